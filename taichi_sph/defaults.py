@@ -21,6 +21,10 @@ SOLVER = {
     "max_steps": None,             # optional cap on the number of steps
     "dt_collapse_ratio": 1.0e-6,   # stop when dt < ratio * initial dt (numerical failure)
     "debris_density_ratio": 0.01,  # a failed particle's density stays >= this x rho0 (debris)
+    "reconstruction": "linear",    # Riemann contact states: linear | none (first order, plain P&M 2002);
+                                   # linear: MUSCL-type, slopes from the last velocity gradient (docs/numerics.md)
+    "contact_shear_limit": True,   # Riemann contact: |shear traction t*_t| <= min(k_i, k_k), k = Y/sqrt(3)
+                                   # (docs/numerics.md); False gives the plain acoustic solution
 }
 
 # Johnson-Cook and thermal defaults applied when a material does not set them

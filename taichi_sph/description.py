@@ -17,6 +17,7 @@ from . import defaults
 
 SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")
+RECONSTRUCTIONS = ("linear", "none")
 PRECISIONS = ("f32", "f64")
 EOS_MODELS = ("murnaghan", "mie-gruneisen", "tillotson")
 STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
@@ -110,6 +111,8 @@ class SolverSettings:
     precision: str = defaults.SOLVER["precision"]
     artificial_stress: bool = defaults.SOLVER["artificial_stress"]
     artificial_stress_epsilon: float = defaults.SOLVER["artificial_stress_epsilon"]
+    contact_shear_limit: bool = defaults.SOLVER["contact_shear_limit"]
+    reconstruction: str = defaults.SOLVER["reconstruction"]
     artificial_stress_exponent: float = defaults.SOLVER["artificial_stress_exponent"]
     av_alpha: float = defaults.SOLVER["av_alpha"]
     av_beta: float = defaults.SOLVER["av_beta"]

@@ -55,6 +55,7 @@ SOLVER = {
     "end_time": Q("time", "positive"), "cfl": Q(check="positive"),
     "h_factor": Q(check="positive"), "integrator": C(description.INTEGRATORS),
     "precision": C(description.PRECISIONS), "artificial_stress": BOOL,
+    "contact_shear_limit": BOOL, "reconstruction": C(description.RECONSTRUCTIONS),
     "artificial_stress_epsilon": Q(check="nonnegative"),
     "artificial_stress_exponent": Q(check="positive"),
     "av_alpha": Q(check="nonnegative"), "av_beta": Q(check="nonnegative"),

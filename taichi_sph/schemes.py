@@ -5,7 +5,8 @@ All four share the kernel, neighbour grid, EOS and strength; they differ only in
   energy conserve pairwise);
 - riemann: Parshikov & Medin (2002) inter-particle contact — the acoustic Riemann solution in the
   pair frame (e_R, e_S, e_T) with longitudinal impedances along e_R and transverse ones across it
-  (physics.md §3.2); written basis-free: the S and T components are the part normal to e_R;
+  (physics.md §3.2; riemann.py), with the plastic limit on its shear traction and the linear
+  reconstruction of its velocities (docs/numerics.md; solver `contact_shear_limit`, `reconstruction`);
 - viscosity: classic plus Monaghan's (1992) artificial viscosity Pi_ik (physics.md §3.3);
 - hybrid: (1 - beta) classic + beta Riemann for every rate (physics.md §3.4); beta is a per-particle
   field and the pair uses beta_ik = (beta_i + beta_k)/2 so that the pair terms stay antisymmetric.
@@ -21,6 +22,7 @@ from . import materials as mat
 from .kernel import kernel_derivative, kernel_value
 from .linalg import symmetric_eigen
 from .neighbours import continuous_cell_coordinates, row_slots, stencil_rows
+from .riemann import NO_SHEAR_LIMIT, acoustic_contact, impedances, reconstructed_velocities
 
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
@@ -36,54 +38,14 @@ def symmetric_matrix(s):
 
 
 @ti.func
-def impedances(density, sound_speed, shear_modulus):
-    """Z_l = rho C_l with C_l = sqrt(c^2 + 4 mu / (3 rho)) and Z_t = rho C_t = sqrt(mu rho)."""
-    z_l = density * ti.sqrt(sound_speed * sound_speed + 4.0 * shear_modulus / (3.0 * density))
-    z_t = ti.sqrt(shear_modulus * density)
-    return z_l, z_t
-
-
-@ti.func
-def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_failed):
-    """Acoustic solution of the contact problem between i (left) and k (right) along e = e_R
-    (Parshikov & Medin 2002; physics.md §3.2). `t_i = sigma_i e` is particle i's traction.
-
-        u^R*    = (Z_l,i u_i^R + Z_l,k u_k^R + s_k^RR - s_i^RR) / (Z_l,i + Z_l,k)
-        s^RR*   = (Z_l,k s_i^RR + Z_l,i s_k^RR + Z_l,i Z_l,k (u_k^R - u_i^R)) / (Z_l,i + Z_l,k)
-    and the same across e_R with Z_t; Z_t,i + Z_t,k = 0 gives averaged transverse velocity and
-    no shear traction; a pair with a failed particle carries no tension (s^RR* <= 0).
-    Returns (contact velocity u*, contact traction t*)."""
-    u_i_r = u_i.dot(e)
-    u_k_r = u_k.dot(e)
-    t_i_r = t_i.dot(e)
-    t_k_r = t_k.dot(e)
-    inv_sum = 1.0 / (z_l_i + z_l_k)          # one division, several products (no arcp in Taichi)
-    u_star_r = (z_l_i * u_i_r + z_l_k * u_k_r + t_k_r - t_i_r) * inv_sum
-    t_star_r = (z_l_k * t_i_r + z_l_i * t_k_r + z_l_i * z_l_k * (u_k_r - u_i_r)) * inv_sum
-    if either_failed:
-        t_star_r = ti.min(t_star_r, 0.0)
-    u_i_t = u_i - u_i_r * e
-    u_k_t = u_k - u_k_r * e
-    t_i_t = t_i - t_i_r * e
-    t_k_t = t_k - t_k_r * e
-    u_star_t = 0.5 * (u_i_t + u_k_t)
-    t_star_t = ti.Vector([0.0, 0.0, 0.0])
-    zt_sum = z_t_i + z_t_k
-    if zt_sum > 0.0:
-        inv_t = 1.0 / zt_sum
-        u_star_t = (z_t_i * u_i_t + z_t_k * u_k_t + t_k_t - t_i_t) * inv_t
-        t_star_t = (z_t_k * t_i_t + z_t_i * t_k_t + z_t_i * z_t_k * (u_k_t - u_i_t)) * inv_t
-    return u_star_r * e + u_star_t, t_star_r * e + t_star_t
-
-
-
-@ti.func
-def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), params: ti.template(),
-               dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
-               u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, h, beta, weight):
+def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+               params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
+               u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, h, beta,
+               shear_limit, grad_i, grad_k, weight):
     """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
     dx = x_k - x_i, r2 = |dx|^2 > 0; a = sigma / rho^2; volume_k = m_k / rho_k. Every term is
-    proportional to |W'|, which `weight` multiplies."""
+    proportional to |W'|, which `weight` multiplies; shear_limit bounds the contact shear traction;
+    grad_i, grad_k are the velocity gradients of the contact's reconstruction (`reconstruct`)."""
     r = ti.sqrt(r2)
     e = dx * (1.0 / r)
     abs_dw = -kernel_derivative(r, h) * weight
@@ -108,9 +70,13 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), params: 
         d_e = -0.5 * m_k * relative.dot(force)
         grad_u = volume_k * (-relative).outer_product(grad_w)
     if ti.static(scheme == RIEMANN or scheme == HYBRID):
-        u_star, t_star = acoustic_contact(e, u_i, sigma_i @ e, z_l_i, z_t_i,
-                                          u_k, sigma_k @ e, z_l_k, z_t_k,
-                                          failed_i != 0 or failed_k != 0)
+        u_left = u_i
+        u_right = u_k
+        if ti.static(reconstruct):
+            u_left, u_right = reconstructed_velocities(dx, u_i, grad_i, u_k, grad_k)
+        u_star, t_star = acoustic_contact(e, u_left, sigma_i @ e, z_l_i, z_t_i,
+                                          u_right, sigma_k @ e, z_l_k, z_t_k,
+                                          failed_i != 0 or failed_k != 0, shear_limit)
         scale = 2.0 * abs_dw * volume_k * inv_rho_i   # 2 m_k |W'| / (rho_i rho_k)
         slip = u_i - u_star
         rho_r = 2.0 * m_k * slip.dot(grad_w)
@@ -137,7 +103,7 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), params: 
 
 
 @ti.kernel
-def pair_inputs(artificial_stress: ti.template(), n: ti.i32,
+def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), n: ti.i32,
                 density: ti.types.ndarray(dtype=float, ndim=1),
                 mass: ti.types.ndarray(dtype=float, ndim=1),
                 pressure: ti.types.ndarray(dtype=float, ndim=1),
@@ -145,13 +111,19 @@ def pair_inputs(artificial_stress: ti.template(), n: ti.i32,
                 sound_speed: ti.types.ndarray(dtype=float, ndim=1),
                 material: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
+                strain_rate: ti.types.ndarray(dtype=float, ndim=1),
+                internal_energy: ti.types.ndarray(dtype=float, ndim=1),
                 table: ti.types.ndarray(dtype=float, ndim=2), artificial_stress_epsilon: float,
                 stress: ti.types.ndarray(ndim=1), impedance_volume: ti.types.ndarray(ndim=1),
                 inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
+                shear_strength: ti.types.ndarray(dtype=float, ndim=1),
                 artificial_stress_tensor: ti.types.ndarray(ndim=1)):
     """Per-particle values every pair needs, computed once per rate evaluation (after the sort):
     sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of physics.md §1 (mu = 0 for a
-    failed particle), 1/rho^2; and, when enabled, the artificial stress R of Gray, Monaghan &
+    failed particle), 1/rho^2, the shear yield stress k = Y/sqrt(3) that bounds the contact shear
+    traction when `shear_limited` (else, and for a material without yield, NO_SHEAR_LIMIT),
+    and, when enabled, the artificial stress R of Gray, Monaghan &
     Swift (2001), eq. 28-29: in the principal frame of sigma, R'_aa = -epsilon sigma'_aa / rho^2
     where sigma'_aa > 0 (tension), else 0."""
     for i in range(n):
@@ -163,6 +135,13 @@ def pair_inputs(artificial_stress: ti.template(), n: ti.i32,
         stress[i] = ti.Vector([s[0] - p, s[1] - p, s[2] - p, s[3], s[4], s[5]])
         impedance_volume[i] = ti.Vector([z_l, z_t, mass[i] / rho])
         inverse_density_squared[i] = 1.0 / (rho * rho)
+        k = NO_SHEAR_LIMIT
+        if ti.static(shear_limited):
+            m = material[i]
+            if table[m, mat.STRENGTH] != mat.STRENGTH_NONE:
+                y = mat.yield_stress(table, m, plastic_strain[i], strain_rate[i], internal_energy[i])
+                k = ti.min(y * (1.0 / ti.sqrt(3.0)), NO_SHEAR_LIMIT)
+        shear_strength[i] = k
         if ti.static(artificial_stress):
             sigma = symmetric_matrix(s) - p * ti.Matrix.identity(float, 3)
             values, vectors = symmetric_eigen(sigma)
@@ -184,14 +163,17 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 
 
 @ti.func
-def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), mirrored: ti.template(),
-               params: ti.template(), position: ti.template(), velocity: ti.template(),
+def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+               mirrored: ti.template(), params: ti.template(), gradient_x: ti.template(),
+               gradient_y: ti.template(), gradient_z: ti.template(), position: ti.template(), velocity: ti.template(),
                density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
                smoothing_length: ti.template(), failed: ti.template(), beta: ti.template(),
                artificial_stress_tensor: ti.template(), stress: ti.template(),
                impedance_volume: ti.template(), inverse_density_squared: ti.template(),
+               shear_strength: ti.template(),
                k, weight, query, reflection, shift, is_wall, wall_normal,
-               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i):
+               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i,
+               k_i, grad_i):
     """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
     times `weight` (1; 0 gives exact zeros, for padding)."""
     x_k = position[k]
@@ -203,6 +185,9 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), mirrored
     r_k = ti.Matrix.zero(float, 3, 3)
     if ti.static(artificial_stress):
         r_k = symmetric_matrix(artificial_stress_tensor[k])
+    grad_k = ti.Matrix.zero(float, 3, 3)
+    if ti.static(reconstruct):
+        grad_k = gradient_matrix(gradient_x, gradient_y, gradient_z, k)
     if ti.static(mirrored):                           # neighbour seen through the mirror
         dx = reflection @ x_k + shift - x_i
         r2 = dx.dot(dx)
@@ -210,13 +195,15 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), mirrored
         sigma_k = reflection @ sigma_k @ reflection.transpose()
         if ti.static(artificial_stress):
             r_k = reflection @ r_k @ reflection.transpose()
+        if ti.static(reconstruct):
+            grad_k = reflection @ grad_k @ reflection.transpose()
     iv_k = impedance_volume[k]
     p_rho, p_u, p_e, p_grad = pair_rates(
-        scheme, artificial_stress, params,
+        scheme, artificial_stress, reconstruct, params,
         dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
         u_k, density[k], mass[k], iv_k[2], sigma_k * inverse_density_squared[k], sigma_k,
         sound_speed[k], iv_k[0], iv_k[1], failed[k], r_k, 0.5 * support,
-        0.5 * (beta_i + beta[k]), weight)
+        0.5 * (beta_i + beta[k]), ti.min(k_i, shear_strength[k]), grad_i, grad_k, weight)
     if ti.static(mirrored):
         if is_wall:
             push = p_u.dot(wall_normal)
@@ -232,17 +219,19 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), mirrored
 
 
 @ti.func
-def _visit(scheme: ti.template(), artificial_stress: ti.template(), mirrored: ti.template(),
-           batch: ti.template(), pad: ti.template(),
-           params: ti.template(), grid_real: ti.template(), grid_int: ti.template(),
+def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+           mirrored: ti.template(), batch: ti.template(), pad: ti.template(),
+           params: ti.template(), gradient_x: ti.template(),
+               gradient_y: ti.template(), gradient_z: ti.template(), grid_real: ti.template(), grid_int: ti.template(),
            cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
            density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
            smoothing_length: ti.template(), failed: ti.template(), beta: ti.template(),
            artificial_stress_tensor: ti.template(), stress: ti.template(),
            impedance_volume: ti.template(), inverse_density_squared: ti.template(),
+           shear_strength: ti.template(),
            query, reflection, shift, is_wall, wall_normal,
            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i,
-           d_rho, d_u, d_e, grad_u, count):
+           k_i, grad_i, d_rho, d_u, d_e, grad_u, count):
     """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
     image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
     are visited row by row (z, then y), each row in slot order: x, then particle id.
@@ -261,12 +250,14 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), mirrored: ti
                 for k in range(begin, end):
                     if _accepted(k, query, h_i, position, smoothing_length) != 0:
                         p_rho, p_u, p_e, p_grad = _neighbour(
-                            scheme, artificial_stress, mirrored, params, position, velocity,
+                            scheme, artificial_stress, reconstruct, mirrored, params, gradient_x, gradient_y,
+                            gradient_z,
+                            position, velocity,
                             density, mass, sound_speed, smoothing_length, failed, beta,
                             artificial_stress_tensor, stress, impedance_volume,
-                            inverse_density_squared, k, 1.0, query, reflection, shift, is_wall,
-                            wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i,
-                            z_t_i, failed_i, r_i, h_i, beta_i)
+                            inverse_density_squared, shear_strength, k, 1.0, query, reflection,
+                            shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
+                            c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i, k_i, grad_i)
                         d_rho += p_rho
                         d_u += p_u
                         d_e += p_e
@@ -302,12 +293,13 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), mirrored: ti
                     m += 1
             for j in range(m):
                 p_rho, p_u, p_e, p_grad = _neighbour(
-                    scheme, artificial_stress, mirrored, params, position, velocity,
+                    scheme, artificial_stress, reconstruct, mirrored, params, gradient_x, gradient_y, gradient_z,
+                    position, velocity,
                     density, mass, sound_speed, smoothing_length, failed, beta,
                     artificial_stress_tensor, stress, impedance_volume,
-                    inverse_density_squared, found[j], ti.cast(j < accepted, float), query,
-                    reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i,
-                    sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i)
+                    inverse_density_squared, shear_strength, found[j], ti.cast(j < accepted, float),
+                    query, reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i,
+                    a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i, k_i, grad_i)
                 d_rho += p_rho
                 d_u += p_u
                 d_e += p_e
@@ -316,8 +308,8 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), mirrored: ti
 
 
 @ti.kernel
-def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), has_images: ti.template(),
-                  batch: ti.template(), pad: ti.template(), n: ti.i32,
+def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+                  has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
                   position: ti.types.ndarray(ndim=1),
                   velocity: ti.types.ndarray(ndim=1),
                   density: ti.types.ndarray(dtype=float, ndim=1),
@@ -332,6 +324,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), has_i
                   stress: ti.types.ndarray(ndim=1),
                   impedance_volume: ti.types.ndarray(ndim=1),
                   inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
+                  shear_strength: ti.types.ndarray(dtype=float, ndim=1),
                   table: ti.types.ndarray(dtype=float, ndim=2),
                   params: ti.types.ndarray(dtype=float, ndim=1),
                   grid_real: ti.types.ndarray(dtype=float, ndim=1),
@@ -343,11 +336,17 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), has_i
                   internal_energy_rate: ti.types.ndarray(dtype=float, ndim=1),
                   deviatoric_stress_rate: ti.types.ndarray(ndim=1),
                   strain_rate: ti.types.ndarray(dtype=float, ndim=1),
-                  neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+                  neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  gradient_x: ti.types.ndarray(ndim=1), gradient_y: ti.types.ndarray(ndim=1),
+                  gradient_z: ti.types.ndarray(ndim=1), gradient_new_x: ti.types.ndarray(ndim=1),
+                  gradient_new_y: ti.types.ndarray(ndim=1), gradient_new_z: ti.types.ndarray(ndim=1)):
     """Rates of every particle (one thread each, gather only): its pairs with the real particles
     near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
     Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
-    Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared."""
+    Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared
+    and shear_strength. With `reconstruct`, the pairs read the velocity gradients of the last
+    evaluation from the rows `gradient_*` and this evaluation's go to `gradient_new_*`, which
+    `store_velocity_gradient` copies over once all pairs are done."""
     h_max = params[P_H_MAX]
     for i in range(n):
         x_i = position[i]
@@ -365,16 +364,22 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), has_i
         if ti.static(artificial_stress):
             r_i = symmetric_matrix(artificial_stress_tensor[i])
         beta_i = beta[i]
+        k_i = shear_strength[i]
+        grad_i = ti.Matrix.zero(float, 3, 3)
+        if ti.static(reconstruct):
+            grad_i = gradient_matrix(gradient_x, gradient_y, gradient_z, i)
         inv_rho_i = 1.0 / rho_i
         identity = ti.Matrix.identity(float, 3)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
         d_rho, d_u, d_e, grad_u, count = _visit(
-            scheme, artificial_stress, False, batch, pad, params, grid_real, grid_int, cell_start, position,
+            scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient_x, gradient_y,
+            gradient_z, grid_real,
+            grid_int, cell_start, position,
             velocity, density, mass, sound_speed, smoothing_length, failed, beta,
             artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
-            x_i, identity, zero3, False, zero3,
+            shear_strength, x_i, identity, zero3, False, zero3,
             x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], failed_i, r_i, h_i, beta_i,
-            0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
+            k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
         if ti.static(has_images):
             for g in range(n_images):         # mirror images, in table order
                 reflection = ti.Matrix([[images[g, 0], images[g, 1], images[g, 2]],
@@ -384,17 +389,23 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), has_i
                 query = reflection @ x_i + shift
                 if (query - x_i).norm() < 4.0 * h_max:
                     d_rho, d_u, d_e, grad_u, count = _visit(
-                        scheme, artificial_stress, True, batch, pad, params, grid_real, grid_int, cell_start,
+                        scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient_x,
+                        gradient_y, gradient_z,
+                        grid_real, grid_int, cell_start,
                         position, velocity, density, mass, sound_speed, smoothing_length, failed,
                         beta, artificial_stress_tensor, stress, impedance_volume,
-                        inverse_density_squared, query, reflection, shift, images[g, 15] > 0.5,
-                        ti.Vector([images[g, 12], images[g, 13], images[g, 14]]),
+                        inverse_density_squared, shear_strength, query, reflection, shift,
+                        images[g, 15] > 0.5, ti.Vector([images[g, 12], images[g, 13], images[g, 14]]),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], failed_i,
-                        r_i, h_i, beta_i, d_rho, d_u, d_e, grad_u, count)
+                        r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
         density_rate[i] = d_rho
         acceleration[i] = d_u
         internal_energy_rate[i] = d_e
         neighbour_count[i] = count
+        if ti.static(reconstruct):
+            gradient_new_x[i] = ti.Vector([grad_u[0, 0], grad_u[0, 1], grad_u[0, 2]])
+            gradient_new_y[i] = ti.Vector([grad_u[1, 0], grad_u[1, 1], grad_u[1, 2]])
+            gradient_new_z[i] = ti.Vector([grad_u[2, 0], grad_u[2, 1], grad_u[2, 2]])
         strain = 0.5 * (grad_u + grad_u.transpose())
         spin = 0.5 * (grad_u - grad_u.transpose())
         deviatoric_strain = strain - strain.trace() / 3.0 * ti.Matrix.identity(float, 3)
@@ -407,3 +418,22 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), has_i
         for a, b in ti.static(ti.ndrange(3, 3)):
             dd += deviatoric_strain[a, b] * deviatoric_strain[a, b]
         strain_rate[i] = ti.sqrt(2.0 / 3.0 * dd)
+
+
+@ti.func
+def gradient_matrix(gradient_x: ti.template(), gradient_y: ti.template(), gradient_z: ti.template(), k):
+    """Velocity gradient L of particle k from its three rows."""
+    return ti.Matrix.rows([gradient_x[k], gradient_y[k], gradient_z[k]])
+
+
+@ti.kernel
+def store_velocity_gradient(n: ti.i32, gradient_x: ti.types.ndarray(ndim=1),
+                            gradient_y: ti.types.ndarray(ndim=1), gradient_z: ti.types.ndarray(ndim=1),
+                            gradient_new_x: ti.types.ndarray(ndim=1),
+                            gradient_new_y: ti.types.ndarray(ndim=1),
+                            gradient_new_z: ti.types.ndarray(ndim=1)):
+    """velocity_gradient_* <- velocity_gradient_new_* (the slopes of the next evaluation)."""
+    for i in range(n):
+        gradient_x[i] = gradient_new_x[i]
+        gradient_y[i] = gradient_new_y[i]
+        gradient_z[i] = gradient_new_z[i]

@@ -154,19 +154,28 @@ class Simulation:
         self.grid.build(s, self.max_smoothing_length, reorder=reorder)
         g = self.grid
         stress, impedance_volume, inverse_density_squared = s.pair_inputs()
-        schemes.pair_inputs(self.artificial_stress_on, self.n, s.density, s.mass, s.pressure,
-                            s.deviatoric_stress, s.sound_speed, s.material, s.failed, self.table,
-                            self.settings.artificial_stress_epsilon, stress, impedance_volume,
-                            inverse_density_squared, s.artificial_stress)
-        schemes.compute_rates(self.scheme_id, self.artificial_stress_on, self.n_images > 0,
+        gradient = (s.velocity_gradient_x, s.velocity_gradient_y, s.velocity_gradient_z)
+        gradient_new = (s.velocity_gradient_new_x, s.velocity_gradient_new_y, s.velocity_gradient_new_z)
+        schemes.pair_inputs(self.artificial_stress_on, bool(self.settings.contact_shear_limit),
+                            self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
+                            s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
+                            s.internal_energy, self.table, self.settings.artificial_stress_epsilon,
+                            stress, impedance_volume, inverse_density_squared, s.shear_strength,
+                            s.artificial_stress)
+        reconstruct = self.settings.reconstruction == "linear" and self.scheme_id in (
+            schemes.RIEMANN, schemes.HYBRID)
+        schemes.compute_rates(self.scheme_id, self.artificial_stress_on, reconstruct, self.n_images > 0,
                               *self._pair_batch, self.n,
                               s.position, s.velocity, s.density, s.mass, s.deviatoric_stress,
                               s.sound_speed, s.smoothing_length, s.material, s.failed, s.beta,
                               s.artificial_stress, stress, impedance_volume, inverse_density_squared,
+                              s.shear_strength,
                               self.table, self.params, g.grid_real, g.grid_int, g.cell_start,
                               self.images, self.n_images, s.density_rate, s.acceleration,
                               s.internal_energy_rate, s.deviatoric_stress_rate, s.strain_rate,
-                              s.neighbour_count)
+                              s.neighbour_count, *gradient, *gradient_new)
+        if reconstruct:
+            schemes.store_velocity_gradient(self.n, *gradient, *gradient_new)
 
     def _health_check(self) -> float:
         """Run the time-step/health kernel; raise NumericalFailure on a non-finite particle."""

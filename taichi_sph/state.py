@@ -30,6 +30,11 @@ LAYOUT = {
     "material": ("i", "hot"),
     "failed": ("i", "hot"),
     "beta": ("f", "hot"),                 # hybrid blending coefficient (per particle)
+    # velocity gradient L (rows dU_x/dx_b, dU_y/dx_b, dU_z/dx_b) of the last rate evaluation:
+    # the slopes of the Riemann contact's linear reconstruction (schemes.reconstructed_velocities)
+    "velocity_gradient_x": ("v3", "hot"),
+    "velocity_gradient_y": ("v3", "hot"),
+    "velocity_gradient_z": ("v3", "hot"),
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
     "plastic_strain": ("f", "cold"),
@@ -48,6 +53,9 @@ LAYOUT = {
     "deviatoric_stress_rate": ("v6", "rate"),
     "strain_rate": ("f", "rate"),          # equivalent strain rate sqrt(2/3 e':e') for Johnson-Cook
     "neighbour_count": ("i", "rate"),
+    "velocity_gradient_new_x": ("v3", "rate"),   # L of this evaluation, copied to velocity_gradient_*
+    "velocity_gradient_new_y": ("v3", "rate"),   # once every particle's pairs are done
+    "velocity_gradient_new_z": ("v3", "rate"),
 }
 SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratch_v6"}
 
@@ -69,6 +77,8 @@ class ParticleState:
             setattr(self, name, runtime.ndarray(_dtype(kind), n))
         for kind, name in SCRATCH.items():
             setattr(self, name, runtime.ndarray(_dtype(kind), n))
+        # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
+        self.shear_strength = runtime.ndarray(_dtype("f"), n)
         # artificial stress tensor R_i (Gray, Monaghan & Swift 2001): only allocated when used
         self.artificial_stress = runtime.ndarray(_dtype("v6"), n if artificial_stress else 1)
 
@@ -98,6 +108,7 @@ class ParticleState:
         sizes["v6"] = 6 * sizes["f"]
         total = sum(sizes[kind] for kind, _ in LAYOUT.values())
         total += sum(sizes[kind] for kind in SCRATCH)
+        total += sizes["f"]                                   # shear_strength
         total += sizes["v6"] * self.artificial_stress.shape[0] / self.n
         return int(total * self.n)
 

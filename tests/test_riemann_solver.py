@@ -4,11 +4,12 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph import runtime
-from taichi_sph.schemes import acoustic_contact
+from taichi_sph.riemann import NO_SHEAR_LIMIT, acoustic_contact
 
 
-def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed):
-    """physics.md §3.2 component by component in the frame (e_R, e_S, e_T)."""
+def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SHEAR_LIMIT):
+    """physics.md §3.2 component by component in the frame (e_R, e_S, e_T); then the shear
+    traction (S and T components together) scaled back to at most `limit` (docs/numerics.md)."""
     helper = np.array([1.0, 0, 0]) if abs(e[0]) < 0.9 else np.array([0, 1.0, 0])
     e_s = np.cross(e, helper)
     e_s /= np.linalg.norm(e_s)
@@ -27,6 +28,9 @@ def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed):
             ss = min(ss, 0.0)
         u_star += us * basis
         t_star += ss * basis
+    shear = t_star - (t_star @ e) * e
+    if np.linalg.norm(shear) > limit:
+        t_star = (t_star @ e) * e + shear * (limit / np.linalg.norm(shear))
     return u_star, t_star
 
 
@@ -34,11 +38,12 @@ def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed):
 def _solve(e: ti.types.ndarray(ndim=1), u_i: ti.types.ndarray(ndim=1), s_i: ti.types.ndarray(ndim=1),
            z_i: ti.types.ndarray(ndim=2), u_k: ti.types.ndarray(ndim=1),
            s_k: ti.types.ndarray(ndim=1), z_k: ti.types.ndarray(ndim=2),
-           failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+           failed: ti.types.ndarray(dtype=ti.i32, ndim=1), limit: ti.types.ndarray(ndim=1),
            u_out: ti.types.ndarray(ndim=1), t_out: ti.types.ndarray(ndim=1)):
     for c in range(e.shape[0]):
         u_star, t_star = acoustic_contact(e[c], u_i[c], s_i[c] @ e[c], z_i[c, 0], z_i[c, 1],
-                                          u_k[c], s_k[c] @ e[c], z_k[c, 0], z_k[c, 1], failed[c] != 0)
+                                          u_k[c], s_k[c] @ e[c], z_k[c, 0], z_k[c, 1], failed[c] != 0,
+                                          limit[c])
         u_out[c] = u_star
         t_out[c] = t_star
 
@@ -58,9 +63,11 @@ def _run(cases):
     z_k.from_numpy(np.array([c["z_k"] for c in cases]))
     failed = runtime.ndarray(ti.i32, n)
     failed.from_numpy(np.array([c["failed"] for c in cases], dtype=np.int32))
-    u_out, t_out = runtime.ndarray(vec, n), ti.ndarray(vec, n)
+    limit = runtime.ndarray(ti.f64, n)
+    limit.from_numpy(np.array([c.get("limit", NO_SHEAR_LIMIT) for c in cases]))
+    u_out, t_out = runtime.ndarray(vec, n), runtime.ndarray(vec, n)
     _solve(arrays["e"], arrays["u_i"], arrays["s_i"], z_i, arrays["u_k"], arrays["s_k"], z_k, failed,
-           u_out, t_out)
+           limit, u_out, t_out)
     return u_out.to_numpy(), t_out.to_numpy()
 
 
@@ -116,3 +123,27 @@ def test_failed_pair_carries_no_tension():
     assert intact @ e > 0
     c["failed"] = True
     assert np.allclose(_run([c])[1][0], 0.0)
+
+
+def test_shear_traction_is_scaled_back_to_the_shear_yield():
+    """The plastic limit of docs/numerics.md: |t*_t| <= min(k_i, k_k); the normal traction, the
+    contact velocity and the direction of the shear traction are those of the acoustic solution.
+    Random pairs, half of them with a limit below their acoustic shear traction."""
+    rng = np.random.default_rng(9)
+    cases = [_random_case(rng) for _ in range(20)]
+    for j, c in enumerate(cases):
+        c["limit"] = rng.uniform(1e7, 1e8) if j % 2 == 0 else 1e12
+    u_star, t_star = _run(cases)
+    limited = 0
+    for c, us, ts in zip(cases, u_star, t_star):
+        free_u, free_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
+                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], False)
+        e = c["e"]
+        shear, free_shear = ts - (ts @ e) * e, free_t - (free_t @ e) * e
+        assert np.allclose(us, free_u, rtol=1e-12, atol=1e-9)
+        assert np.isclose(ts @ e, free_t @ e, rtol=1e-12)
+        assert np.linalg.norm(shear) <= c["limit"] * (1 + 1e-12)
+        assert np.allclose(shear, free_shear * min(1.0, c["limit"] / np.linalg.norm(free_shear)),
+                           rtol=1e-12, atol=1e-3)
+        limited += np.linalg.norm(free_shear) > c["limit"]
+    assert limited == 10          # the limit acted exactly where it was below the acoustic value

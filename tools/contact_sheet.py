@@ -28,14 +28,27 @@ def frame_files(out, view):
     return folder, sorted(folder.glob("frame_*.png"), key=lambda p: int(re.sub(r"\D", "", p.stem) or 0))
 
 
-def label(path):
-    """'t = 12.000 µs  (step 345)' from the PNG's text entries, or the step of the file name."""
+def png_text(path):
+    """The PNG's text entries (time, step, ...), {} where they cannot be read."""
     try:
         from PIL import Image
         with Image.open(path) as image:
-            text = dict(getattr(image, "text", {}) or {})
+            return dict(getattr(image, "text", {}) or {})
     except Exception:  # noqa: BLE001 - an unreadable entry only loses the label
-        text = {}
+        return {}
+
+
+def nearest_in_time(files, times, parser):
+    """The frame nearest to each requested time [s] (from the PNG's time entry)."""
+    stamped = [(float(png_text(path)["time"]), path) for path in files if "time" in png_text(path)]
+    if not stamped:
+        parser.error("--times needs frames with a time entry (written by taichi_sph)")
+    return [min(stamped, key=lambda item: abs(item[0] - t))[1] for t in times]
+
+
+def label(path):
+    """'t = 12.000 µs  (step 345)' from the PNG's text entries, or the step of the file name."""
+    text = png_text(path)
     step = text.get("step") or str(int(re.sub(r"\D", "", path.stem) or 0))
     if "time" in text:
         return f"t = {float(text['time']) * 1e6:.3f} µs  (step {step})"
@@ -59,6 +72,9 @@ def main(argv=None):
     parser.add_argument("--columns", type=int, default=4, help="thumbnails per row (default 4)")
     parser.add_argument("--max-frames", type=int, default=36,
                         help="at most this many frames, evenly spaced (default 36; 0: all)")
+    parser.add_argument("--times", nargs="+", metavar="T",
+                        help="the frames nearest to these times, e.g. 1.7us 12.9us (bare numbers "
+                             "in seconds); replaces --max-frames")
     parser.add_argument("--width", type=float, default=4.0,
                         help="width of one thumbnail in inches at 100 dpi (default 4)")
     parser.add_argument("--dest", help="PNG to write (default OUT/plots/contact_sheet[_VIEW].png)")
@@ -70,7 +86,16 @@ def main(argv=None):
         views = sorted(p.name for p in (Path(args.out) / "frames").glob("*") if p.is_dir())
         hint = f" (views with frames: {', '.join(views)})" if views else ""
         parser.error(f"no frames in {folder}{hint}")
-    files = pick(files, args.max_frames or None)
+    if args.times:
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from slice_common import parse_time
+        try:
+            times = [parse_time(t) for t in args.times]
+        except ValueError as error:
+            parser.error(f"--times: {error}")
+        files = nearest_in_time(files, times, parser)
+    else:
+        files = pick(files, args.max_frames or None)
     first = matplotlib.image.imread(files[0])
     aspect = first.shape[0] / first.shape[1]
     columns = min(args.columns, len(files))

@@ -1,0 +1,281 @@
+#!/usr/bin/env python
+"""Rerun the seed's four experiments (physics.md §6) over schemes, material models and two
+resolutions, tabulate the outcomes, and regenerate the figures of docs/results.md.
+
+    python tools/reproduce_seed.py                      # everything: 4 x 3 x 2 x 2 = 48 runs
+    python tools/reproduce_seed.py --default-only       # hybrid + seed model, both levels (8 runs)
+    python tools/reproduce_seed.py --scene cube --level coarse --scheme riemann
+    python tools/reproduce_seed.py --table-only         # rebuild table and figures from OUT
+
+Each run is `python -m taichi_sph SCENE --dx DX --out OUT/SCENE/LEVEL_SCHEME_MODEL --quiet
+--set solver.scheme=SCHEME [--set MATERIAL.model=johnson-cook ...]`; its summary.json (with
+`perforation`, docs/analysis.md) is the record. A run whose summary.json says it finished is not
+run again unless --force, so an interrupted campaign resumes where it stopped. The records go to
+OUT/runs.json; the table (markdown, one row per run, with the command of each row) goes to
+OUT/table.md and, with --docs, replaces the block between the markers in docs/results.md;
+figures (section-view frames at the seed's figure times, line-slice profiles along the impact
+axis) go to OUT/figures/ and, with --docs, to docs/results/.
+
+Long: on the 2-vCPU machine of docs/performance.md the 8 default runs take about an hour and
+the whole table about five; not part of the test suite. Needs matplotlib (taichi_sph[tools]).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TOOLS = ROOT / "tools"
+SCHEMES = ("hybrid", "riemann", "viscosity")
+MODELS = ("seed", "johnson-cook")
+LEVELS = ("coarse", "fine")
+DEFAULT = ("hybrid", "seed")
+MARK_BEGIN = "<!-- reproduce_seed: table begin -->"
+MARK_END = "<!-- reproduce_seed: table end -->"
+
+
+@dataclass(frozen=True)
+class Experiment:
+    scene: str                 # scene file, relative to the repository root
+    perforated: bool           # the seed's outcome (LS-DYNA, the experiment, the seed's SPH)
+    levels: dict               # level -> lattice spacing (the --dx of the run)
+    materials: tuple           # material names whose model is switched
+    figure_times_us: tuple     # the times of the seed's figures
+    seed_section: str
+    target: str = "plate"      # the body whose perforation decides the outcome
+
+
+# Levels: `fine` is the scene's own spacing for the plate experiments (16 fragment layers,
+# docs/scene-format.md), `coarse` 1.5-1.6x coarser, chosen so that the fragment or the plate
+# keeps whole layers. The satellite's own spacing (8.5 mm, 2.7 million particles) needs a GPU:
+# both of its levels here are coarser.
+EXPERIMENTS = {
+    "cube": Experiment("scenes/cube.xml", True, {"coarse": "0.576 mm", "fine": "0.36 mm"},
+                       ("steel20", "steel09g2s"),
+                       (1.7, 12.9, 19.3, 25.8, 32.3, 38.8, 45.3, 51.8), "5.1"),
+    "tile": Experiment("scenes/tile.xml", False, {"coarse": "0.45 mm", "fine": "0.3 mm"},
+                       ("steel20", "steel09g2s"),
+                       (0.59, 3.9, 7.8, 10.4, 13.0, 15.6, 18.2, 20.8), "5.2"),
+    "sphere": Experiment("scenes/sphere.xml", True, {"coarse": "0.6 mm", "fine": "0.375 mm"},
+                         ("steel20", "steel09g2s"),
+                         (0.0, 11.7, 13.0, 24.7, 37.6, 44.1, 55.9, 65.0), "5.3"),
+    "satellite": Experiment("scenes/satellite.xml", True, {"coarse": "30 mm", "fine": "20 mm"},
+                            ("iron", "plastic"), (417.0, 814.0), "5.4", target="inner_shell"),
+}
+
+
+def command(name: str, level: str, scheme: str, model: str, out: Path) -> list:
+    experiment = EXPERIMENTS[name]
+    argv = [sys.executable, "-m", "taichi_sph", experiment.scene, "--dx", experiment.levels[level],
+            "--out", str(out), "--quiet", "--set", f"solver.scheme={scheme}"]
+    if model != "seed":
+        for material in experiment.materials:
+            argv += ["--set", f"{material}.model={model}"]
+    return argv
+
+
+def shown(argv: list) -> str:
+    """The command as a user types it (python -m ..., repository-relative paths)."""
+    words = ["python"] + [str(a) for a in argv[1:]]
+    return " ".join(shlex.quote(w) for w in words)
+
+
+def run_dir(out: Path, name: str, level: str, scheme: str, model: str) -> Path:
+    return out / name / f"{level}_{scheme}_{model}"
+
+
+def finished(folder: Path) -> dict | None:
+    path = folder / "summary.json"
+    if not path.exists():
+        return None
+    summary = json.loads(path.read_text())
+    return summary if summary.get("exit") == "done" else None
+
+
+def machine() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cpus": os.cpu_count(), "platform": platform.platform(),
+            "python": platform.python_version()}
+
+
+def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: list,
+           summary: dict | None, wall_s: float | None, returncode: int | None) -> dict:
+    experiment = EXPERIMENTS[name]
+    row = {"scene": name, "level": level, "dx": experiment.levels[level], "scheme": scheme,
+           "model": model, "command": shown(argv), "folder": str(folder), "returncode": returncode,
+           "expected_perforated": experiment.perforated}
+    if summary is None:
+        row["status"] = "failed" if returncode not in (None, 0) else "not run"
+        return row
+    perforation = (summary.get("perforation") or {}).get(experiment.target, {})
+    energy = summary.get("energy", {})
+    e0, e1 = energy.get("initial"), energy.get("final")
+    row.update({
+        "status": "done", "particles": summary.get("particles"), "steps": summary.get("steps"),
+        "time": summary.get("time"), "wall_s": summary.get("wall_seconds", wall_s),
+        "particle_steps_per_second": summary.get("particle_steps_per_second"),
+        "energy_drift": (e1 - e0) / e0 if e0 else None,
+        "perforated": perforation.get("perforated"),
+        "residual_velocity": perforation.get("residual_velocity"),
+        "hole_diameter": perforation.get("hole_diameter"),
+        "penetration_depth": perforation.get("penetration_depth"),
+        "bulge_height": perforation.get("bulge_height"),
+        "plug_mass": perforation.get("plug_mass"),
+        "failed_fraction": {b: v.get("failed_fraction") for b, v in summary.get("bodies", {}).items()},
+    })
+    row["agrees_with_seed"] = row["perforated"] == experiment.perforated
+    return row
+
+
+def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: Path) -> list:
+    """Contact sheets of the section views at the seed's figure times and the axis profiles."""
+    experiment = EXPERIMENTS[name]
+    times = [f"{t}us" for t in experiment.figure_times_us]
+    stem = f"{name}_{level}_{scheme}_{model}"
+    made = []
+    for view in ("side", "plastic", "failed"):
+        if (folder / "frames" / view).is_dir():
+            target = dest / f"{stem}_{view}.png"
+            subprocess.run([sys.executable, str(TOOLS / "contact_sheet.py"), str(folder), "--view", view,
+                            "--times", *times, "--width", "3", "--dest", str(target)], check=True,
+                           stdout=subprocess.DEVNULL)
+            made.append(target)
+    if (folder / "slices" / "axis.h5").exists():
+        for field in ("velocity_z", "pressure"):
+            subprocess.run([sys.executable, str(TOOLS / "plot_line_slice.py"), str(folder), "axis",
+                            "--field", field, "--times", *times, "--dest", str(dest / stem)],
+                           check=True, stdout=subprocess.DEVNULL)
+        made += sorted((dest / stem).glob("*_profiles.png"))
+    return made
+
+
+def fmt(value, scale=1.0, digits=1, unit=""):
+    if value is None:
+        return "–"
+    return f"{value * scale:.{digits}f}{unit}"
+
+
+def table(rows: list) -> str:
+    lines = ["| scene | level (dx) | scheme | model | outcome | seed | residual velocity [m/s] | "
+             "hole [mm] | penetration [mm] | bulge [mm] | particles | steps | wall [s] | dE/E₀ |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    commands = []
+    for i, r in enumerate(rows, 1):
+        seed = "perforated" if r["expected_perforated"] else "not perforated"
+        if r["status"] != "done":
+            outcome = r["status"]
+            cells = ["–"] * 8
+        else:
+            outcome = ("**perforated**" if r["perforated"] else "**not perforated**")
+            outcome += "" if r["agrees_with_seed"] else " ✗"
+            cells = [fmt(r["residual_velocity"], 1.0, 0) if r["perforated"] else "–",
+                     fmt(r["hole_diameter"], 1e3, 1) if r["perforated"] else "–",
+                     "–" if r["perforated"] else fmt(r["penetration_depth"], 1e3, 2),
+                     fmt(r["bulge_height"], 1e3, 2), str(r["particles"]), str(r["steps"]),
+                     fmt(r["wall_s"], 1.0, 0), fmt(r["energy_drift"], 1.0, 6) if r["energy_drift"] is not None else "–"]
+        lines.append(f"| {r['scene']} | {r['level']} ({r['dx']}) | {r['scheme']} | {r['model']} | "
+                     f"{outcome} [{i}] | {seed} | " + " | ".join(cells) + " |")
+        commands.append(f"[{i}] `{r['command']}`")
+    return "\n".join(lines) + "\n\nCommands (then `python -m taichi_sph analyze FOLDER`, which " \
+        "the run's summary.json already holds):\n\n" + "\n".join(f"- {c}" for c in commands) + "\n"
+
+
+def replace_block(path: Path, block: str):
+    text = path.read_text()
+    if MARK_BEGIN not in text or MARK_END not in text:
+        raise SystemExit(f"{path}: the markers {MARK_BEGIN!r} and {MARK_END!r} are missing")
+    head, rest = text.split(MARK_BEGIN, 1)
+    _, tail = rest.split(MARK_END, 1)
+    path.write_text(head + MARK_BEGIN + "\n" + block + MARK_END + tail)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="tools/reproduce_seed.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scene", nargs="+", choices=sorted(EXPERIMENTS), default=list(EXPERIMENTS))
+    parser.add_argument("--level", nargs="+", choices=LEVELS, default=list(LEVELS))
+    parser.add_argument("--scheme", nargs="+", choices=SCHEMES, default=list(SCHEMES))
+    parser.add_argument("--model", nargs="+", choices=MODELS, default=list(MODELS))
+    parser.add_argument("--default-only", action="store_true", help="only hybrid + seed model")
+    parser.add_argument("--out", default="out/seed", help="campaign folder (default out/seed)")
+    parser.add_argument("--force", action="store_true", help="rerun finished runs too")
+    parser.add_argument("--table-only", action="store_true", help="run nothing; tabulate what is there")
+    parser.add_argument("--no-figures", action="store_true")
+    parser.add_argument("--docs", action="store_true",
+                        help="also write the table into docs/results.md and the figures to docs/results/")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    combos = [(s, lv, sc, m) for s in args.scene for lv in args.level
+              for sc in (["hybrid"] if args.default_only else args.scheme)
+              for m in (["seed"] if args.default_only else args.model)]
+    records_path = out / "runs.json"
+    records = json.loads(records_path.read_text()) if records_path.exists() else {}
+    for name, level, scheme, model in combos:
+        folder = run_dir(out, name, level, scheme, model)
+        argv_run = command(name, level, scheme, model, folder)
+        summary = finished(folder)
+        key = f"{name}/{level}/{scheme}/{model}"
+        if args.table_only or (summary is not None and not args.force):
+            if key not in records or summary is not None:
+                records[key] = record(name, level, scheme, model, folder, argv_run, summary, None, None)
+            continue
+        print(f"[{datetime.datetime.now():%H:%M:%S}] {key}: {shown(argv_run)}", flush=True)
+        if folder.exists():
+            shutil.rmtree(folder)
+        started = time.time()
+        result = subprocess.run(argv_run, cwd=ROOT)
+        wall = time.time() - started
+        summary = finished(folder)
+        records[key] = record(name, level, scheme, model, folder, argv_run, summary, wall, result.returncode)
+        records[key].update({"machine": machine(), "date": datetime.datetime.now(datetime.timezone.utc)
+                             .isoformat(timespec="seconds")})
+        r = records[key]
+        print(f"    {r['status']}: perforated={r.get('perforated')} residual={r.get('residual_velocity')} "
+              f"wall={wall:.0f} s", flush=True)
+        tmp = records_path.with_suffix(".tmp")
+        tmp.write_text(json.dumps(records, indent=1))
+        os.replace(tmp, records_path)
+    order = {k: i for i, k in enumerate(
+        f"{s}/{lv}/{sc}/{m}" for s in EXPERIMENTS for lv in LEVELS for sc in SCHEMES for m in MODELS)}
+    rows = [records[k] for k in sorted(records, key=lambda k: order.get(k, 1 << 30))]
+    tmp = records_path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(records, indent=1))
+    os.replace(tmp, records_path)
+    block = table(rows)
+    (out / "table.md").write_text(block)
+    print(block)
+    if not args.no_figures:
+        dest = ROOT / "docs" / "results" if args.docs else out / "figures"
+        dest.mkdir(parents=True, exist_ok=True)
+        for r in rows:
+            if r["status"] != "done":
+                continue
+            wanted = (r["scheme"], r["model"]) == DEFAULT or not r.get("agrees_with_seed", True)
+            if wanted or not args.docs:
+                for path in figures(r["scene"], r["level"], r["scheme"], r["model"], Path(r["folder"]), dest):
+                    print(f"figure {path}")
+    if args.docs:
+        replace_block(ROOT / "docs" / "results.md", block)
+        print("updated docs/results.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
