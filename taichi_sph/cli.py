@@ -1,5 +1,6 @@
 """Command line: `python -m taichi_sph SCENE.xml` generates and runs a scene; sub-commands
-`generate`, `run`, `resume`, `export`, `preview`, `bench`. Bad input prints one message per
+`generate`, `run`, `resume`, `export`, `analyze`, `preview`, `bench`, `sweep` (sweep.py) and
+`ballistic-limit` (ballistic.py). Bad input prints one message per
 problem and exits 2 (never a traceback); numerical failure exits 3; interruption 130."""
 from __future__ import annotations
 
@@ -184,11 +185,17 @@ def main(argv=None):
     if argv and argv[0] == "bench":
         from . import bench
         return bench.main(argv[1:], prog="python -m taichi_sph bench")
+    if argv and argv[0] == "sweep":
+        from . import sweep
+        return sweep.main(argv[1:])
+    if argv and argv[0] == "ballistic-limit":
+        from . import ballistic
+        return ballistic.main(argv[1:])
     parser = argparse.ArgumentParser(
         prog="python -m taichi_sph",
         description="SPH simulation of high-velocity impact. 'python -m taichi_sph SCENE.xml' "
                     "generates and runs a scene; see also the sub-commands "
-                    + ", ".join(COMMANDS) + " (each with --help).")
+                    + ", ".join(COMMANDS + ("sweep", "ballistic-limit")) + " (each with --help).")
     if argv and argv[0] in COMMANDS:
         sub = parser.add_subparsers(dest="command")
         gen = sub.add_parser("generate", help="write the initial particles of a scene to a case folder")

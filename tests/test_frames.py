@@ -251,6 +251,21 @@ def test_contact_sheet_tool(tiny_output, tmp_path):
     assert result.returncode == 2 and "nope" in result.stderr
 
 
+@needs_vulkan
+def test_contact_sheet_picks_the_frames_nearest_to_requested_times(tiny_output):
+    """--times: the main view has frames at 0, 0.2 and 0.4 us."""
+    sys.path.insert(0, str(ROOT / "tools"))
+    import contact_sheet
+    _, files = contact_sheet.frame_files(tiny_output, None)
+    chosen = contact_sheet.nearest_in_time(files, [0.12e-6, 1.0, 0.0], parser=None)
+    times = [float(render.read_png_text(p)["time"]) for p in chosen]
+    assert times == pytest.approx([0.2e-6, 0.4e-6, 0.0], abs=1e-15)
+    result = subprocess.run([sys.executable, ROOT / "tools" / "contact_sheet.py", tiny_output,
+                             "--times", "0.1us", "0.4us", "--dest", tiny_output / "t.png"],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0 and (tiny_output / "t.png").is_file(), result.stderr
+
+
 def test_colour_helpers():
     assert np.allclose(frames.map_colours([0.0, 1.0], 0, 1, frames.VIRIDIS),
                        frames.VIRIDIS[[0, -1]])

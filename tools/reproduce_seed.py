@@ -25,7 +25,6 @@ import argparse
 import datetime
 import json
 import os
-import platform
 import shlex
 import shutil
 import subprocess
@@ -35,6 +34,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+from validation.run import machine  # noqa: E402  (the machine record of the validation files)
 TOOLS = ROOT / "tools"
 SCHEMES = ("hybrid", "riemann", "viscosity")
 MODELS = ("seed", "johnson-cook")
@@ -100,19 +102,6 @@ def finished(folder: Path) -> dict | None:
         return None
     summary = json.loads(path.read_text())
     return summary if summary.get("exit") == "done" else None
-
-
-def machine() -> dict:
-    cpu = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {"cpu": cpu, "cpus": os.cpu_count(), "platform": platform.platform(),
-            "python": platform.python_version()}
 
 
 def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: list,

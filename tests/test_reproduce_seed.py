@@ -1,0 +1,54 @@
+"""tools/reproduce_seed.py without running anything: its experiments match the bundled scenes
+(files, material names, the seed's outcome in physics.md §6), its commands switch the model of
+exactly those materials, and its table shows finished and missing runs."""
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+import reproduce_seed  # noqa: E402
+from taichi_sph.scene import load_scene  # noqa: E402
+from taichi_sph.units import parse_quantity  # noqa: E402
+
+
+@pytest.mark.parametrize("name", sorted(reproduce_seed.EXPERIMENTS))
+def test_experiment_matches_its_scene(name):
+    experiment = reproduce_seed.EXPERIMENTS[name]
+    scene = load_scene(ROOT / experiment.scene, dx=parse_quantity(experiment.levels["coarse"], "length"))
+    assert set(experiment.materials) <= set(scene.materials)
+    assert experiment.target in {b.name for b in scene.bodies}
+    assert max(experiment.figure_times_us) * 1e-6 <= scene.solver.end_time
+    coarse, fine = (parse_quantity(experiment.levels[k], "length") for k in ("coarse", "fine"))
+    assert coarse >= 1.5 * fine * (1 - 1e-9)          # the issue's "at least 1.5x finer"
+
+
+def test_seed_outcomes_are_those_of_physics_md():
+    outcomes = {n: e.perforated for n, e in reproduce_seed.EXPERIMENTS.items()}
+    assert outcomes == {"cube": True, "tile": False, "sphere": True, "satellite": True}
+
+
+def test_command_switches_the_model_of_the_experiment_materials(tmp_path):
+    argv = reproduce_seed.command("satellite", "fine", "riemann", "johnson-cook", tmp_path)
+    text = " ".join(argv)
+    assert "--dx 20 mm" in text and "solver.scheme=riemann" in text
+    assert "iron.model=johnson-cook" in text and "plastic.model=johnson-cook" in text
+    seed = " ".join(reproduce_seed.command("cube", "coarse", "hybrid", "seed", tmp_path))
+    assert ".model=" not in seed
+
+
+def test_table_rows_for_done_and_missing_runs(tmp_path):
+    summary = {"exit": "done", "particles": 100, "steps": 10, "time": 6e-5, "wall_seconds": 12.0,
+               "energy": {"initial": 10.0, "final": 10.001},
+               "perforation": {"plate": {"perforated": False, "penetration_depth": 0.0051,
+                                         "bulge_height": 0.0033}},
+               "bodies": {"plate": {"failed_fraction": 0.01}}}
+    argv = reproduce_seed.command("tile", "coarse", "hybrid", "seed", tmp_path)
+    done = reproduce_seed.record("tile", "coarse", "hybrid", "seed", tmp_path, argv, summary, 12.0, 0)
+    missing = reproduce_seed.record("cube", "fine", "riemann", "seed", tmp_path, argv, None, None, None)
+    assert done["agrees_with_seed"] and done["energy_drift"] == pytest.approx(1e-4)
+    text = reproduce_seed.table([done, missing])
+    assert "**not perforated** [1]" in text and "5.10" in text and "not run [2]" in text
+    assert "python -m taichi_sph scenes/tile.xml --dx '0.45 mm'" in text
