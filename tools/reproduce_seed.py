@@ -133,20 +133,22 @@ def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: l
     return row
 
 
-def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: Path) -> list:
-    """Contact sheets of the section views at the seed's figure times and the axis profiles."""
+def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: Path,
+            full: bool = True) -> list:
+    """Contact sheets of the section views at the seed's figure times and the axis profiles
+    (not `full`: only the sheet of the plastic-strain or failed view)."""
     experiment = EXPERIMENTS[name]
     times = [f"{t}us" for t in experiment.figure_times_us]
     stem = f"{name}_{level}_{scheme}_{model}"
     made = []
-    for view in ("side", "plastic", "failed"):
+    for view in ("side", "plastic", "failed") if full else ("plastic", "failed"):
         if (folder / "frames" / view).is_dir():
             target = dest / f"{stem}_{view}.png"
             subprocess.run([sys.executable, str(TOOLS / "contact_sheet.py"), str(folder), "--view", view,
                             "--times", *times, "--width", "3", "--dest", str(target)], check=True,
                            stdout=subprocess.DEVNULL)
             made.append(target)
-    if (folder / "slices" / "axis.h5").exists():
+    if full and (folder / "slices" / "axis.h5").exists():
         for field in ("velocity_z", "pressure"):
             subprocess.run([sys.executable, str(TOOLS / "plot_line_slice.py"), str(folder), "axis",
                             "--field", field, "--times", *times, "--dest", str(dest / stem)],
@@ -256,9 +258,12 @@ def main(argv=None) -> int:
         for r in rows:
             if r["status"] != "done":
                 continue
-            wanted = (r["scheme"], r["model"]) == DEFAULT or not r.get("agrees_with_seed", True)
-            if wanted or not args.docs:
-                for path in figures(r["scene"], r["level"], r["scheme"], r["model"], Path(r["folder"]), dest):
+            default = (r["scheme"], r["model"]) == DEFAULT
+            if default or not args.docs or not r.get("agrees_with_seed", True):
+                # in docs/: everything of the default runs, one sheet of each run that disagrees
+                full = default or not args.docs
+                for path in figures(r["scene"], r["level"], r["scheme"], r["model"],
+                                    Path(r["folder"]), dest, full):
                     print(f"figure {path}")
     if args.docs:
         replace_block(ROOT / "docs" / "results.md", block)
