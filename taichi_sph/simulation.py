@@ -17,7 +17,7 @@ import numpy as np
 import taichi as ti
 
 from . import boundaries, defaults, integrate, materials, runtime, schemes
-from .description import INTEGRATORS, SCHEMES, SceneDescription
+from .description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES, SceneDescription
 from .errors import InputError, NumericalFailure
 from .neighbours import NeighbourGrid
 from .state import LAYOUT, ParticleState
@@ -40,6 +40,9 @@ class Simulation:
         if settings.integrator not in INTEGRATORS:
             problems.append(f"solver integrator: expected one of {', '.join(INTEGRATORS)}, "
                             f"got '{settings.integrator}'")
+        if settings.reconstruction not in RECONSTRUCTIONS:
+            problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
+                            f"got '{settings.reconstruction}'")
         if not scene.bodies or scene.particle_count() == 0:
             problems.append("the scene has no particles")
         for body in scene.bodies:

@@ -108,3 +108,11 @@ def test_no_heating_in_a_linear_velocity_field():
     linear, _ = _heating_in_shear_flow("linear")
     assert first_order > 10.0 * scale          # the dissipation is really there without it
     assert linear < 0.02 * first_order
+
+
+def test_an_unknown_reconstruction_is_refused():
+    material = elastic_material()
+    body = Body("block", material.name, box_lattice([0, 0, 0], [4e-3] * 3, 1e-3), 1e-3)
+    from taichi_sph.errors import InputError
+    with pytest.raises(InputError, match="reconstruction: expected one of linear, none, got 'cubic'"):
+        Simulation(scene([body], [material], reconstruction="cubic"))
