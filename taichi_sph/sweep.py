@@ -26,7 +26,7 @@ import subprocess
 import sys
 import time
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import EXIT_BAD_INPUT, InputError
@@ -48,7 +48,6 @@ class Case:
     folder: str = ""                     # SWEEPDIR-relative output folder
     scene_hash: str = ""                 # sha1 of the resolved scene (empty: it did not load)
     error: str = ""                      # why the case could not be set up
-    extra: dict = field(default_factory=dict)
 
 
 def _numbers_and_unit(text: str):
