@@ -52,10 +52,10 @@ def code(field: str) -> int:
 
 
 @ti.func
-def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature):
+def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature, process):
     """Field number `code` (CODES) of one particle's values, as f32 (SI units): velocity u,
     deviatoric stress s (xx yy zz xy yz xz), pressure p, density, internal energy, plastic
-    strain, failed flag, beta, body index, temperature."""
+    strain, failed flag, beta, body index, temperature, owner process."""
     value = 0.0
     if code == _DENSITY:
         value = rho
@@ -84,7 +84,9 @@ def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature):
         value = beta
     elif code == _BODY:
         value = ti.cast(body, float)
-    return ti.cast(value, ti.f32)  # _PROCESS: 0 in a single-process run
+    elif code == _PROCESS:
+        value = ti.cast(process, float)
+    return ti.cast(value, ti.f32)
 
 
 @ti.func
@@ -92,13 +94,13 @@ def particle_scalar(code, i, velocity: ti.template(), density: ti.template(),
                     pressure: ti.template(), deviatoric_stress: ti.template(),
                     internal_energy: ti.template(), plastic_strain: ti.template(),
                     failed: ti.template(), beta: ti.template(), body: ti.template(),
-                    material: ti.template(), table: ti.template()):
+                    material: ti.template(), table: ti.template(), process: ti.template()):
     """Field number `code` of particle slot i of the simulation's arrays, as f32."""
     m = material[i]
     temperature = table[m, materials.T_ROOM] + internal_energy[i] / table[m, materials.CV]
     return scalar_of(code, velocity[i], deviatoric_stress[i], pressure[i], density[i],
                      internal_energy[i], plastic_strain[i], failed[i], beta[i], body[i],
-                     temperature)
+                     temperature, process[i])
 
 
 def host_scalar(field: str, state: dict) -> np.ndarray:

@@ -131,7 +131,8 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
             pressure: ti.types.ndarray(ndim=1), deviatoric_stress: ti.types.ndarray(ndim=1),
             internal_energy: ti.types.ndarray(ndim=1), plastic_strain: ti.types.ndarray(ndim=1),
             failed: ti.types.ndarray(ndim=1), beta: ti.types.ndarray(ndim=1),
-            body: ti.types.ndarray(ndim=1), material: ti.types.ndarray(ndim=1),
+            body: ti.types.ndarray(ndim=1), process: ti.types.ndarray(ndim=1),
+            material: ti.types.ndarray(ndim=1),
             smoothing_length: ti.types.ndarray(ndim=1), table: ti.types.ndarray(ndim=2),
             neighbour_count: ti.types.ndarray(ndim=1), interior_count: ti.i32,
             images: ti.types.ndarray(ndim=2), n_images: ti.i32,
@@ -171,7 +172,7 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
         temperature = table[mat, materials.T_ROOM] + internal_energy[i] / table[mat, materials.CV]
         out_value[k] = fields.scalar_of(code, u, s, pressure[i], density[i], internal_energy[i],
                                         plastic_strain[i], failed[i], beta[i], body[i],
-                                        temperature)
+                                        temperature, process[i])
         if (cut == 0 or side >= 0.0) and not hidden:
             out_position[k] = (p - origin) * scale
             out_radius[k] = ti.cast(smoothing_length[i], ti.f32) * radius_factor
@@ -270,7 +271,7 @@ class ParticleRenderer:
         slots = sim.n * (1 + images)
         _gather(sim.n, fields.code(field), s.position, s.velocity, s.density, s.pressure,
                 s.deviatoric_stress, s.internal_energy, s.plastic_strain, s.failed, s.beta, s.body,
-                s.material, s.smoothing_length, sim.table, s.neighbour_count,
+                s.process, s.material, s.smoothing_length, sim.table, s.neighbour_count,
                 interior_count(sim.settings.h_factor) if cull else 0, self.images, images,
                 ti.Vector(origin.tolist(), ti.f32), float(scale), float(radius_factor), int(cut),
                 ti.Vector(normal.tolist(), ti.f32), ti.Vector(point.tolist(), ti.f32),

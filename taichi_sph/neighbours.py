@@ -29,8 +29,13 @@ from . import defaults, runtime
 
 # grid_real: origin x y z, cell edge, search radius in cells (2 h_max / edge plus a round-off margin)
 GRID_REAL = 5
-# grid_int: dims x y z, number of cells
-GRID_INT = 4
+# grid_int: dims x y z, number of cells (of this grid), cell offset x y z (global cell coordinates
+# of this grid's cell (0, 0, 0)), global dims x y z. A single process's grid is the whole global
+# grid (offset 0). A process of a domain-decomposed run (parallel.py) holds the block of cells of
+# the global grid that covers its own and its halo particles: the global grid (origin, edge,
+# search radius) is the one a single process would build over all particles, so every pair
+# sum visits its neighbours in the same order as in a single-process run.
+GRID_INT = 10
 
 
 @ti.kernel
@@ -52,10 +57,13 @@ def _bounding_box(position: ti.types.ndarray(ndim=1), n: ti.i32, block: ti.i32,
 
 
 @ti.kernel
-def _grid_parameters(box: ti.types.ndarray(dtype=float, ndim=1), support: float, subdivisions: ti.i32,
-                     capacity: ti.i32, grid_real: ti.types.ndarray(dtype=float, ndim=1),
+def _grid_parameters(box: ti.types.ndarray(dtype=float, ndim=1),
+                     local_box: ti.types.ndarray(dtype=float, ndim=1), support: float,
+                     subdivisions: ti.i32, capacity: ti.i32,
+                     grid_real: ti.types.ndarray(dtype=float, ndim=1),
                      grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1)):
-    # serial: a single grid for the whole step
+    # serial: a single grid for the whole step. `box` bounds all particles (of every process),
+    # `local_box` the particles of this grid (the same box in a single-process run).
     min_edge = support / subdivisions
     extent = ti.Vector([box[3] - box[0], box[4] - box[1], box[5] - box[2]]) + min_edge
     edge = min_edge
@@ -70,21 +78,31 @@ def _grid_parameters(box: ti.types.ndarray(dtype=float, ndim=1), support: float,
             cells = ti.floor(extent / edge) + 1.0
     for d in ti.static(range(3)):
         grid_real[d] = box[d] - 0.5 * min_edge
-        grid_int[d] = ti.cast(cells[d], ti.i32)
+        grid_int[7 + d] = ti.cast(cells[d], ti.i32)
     grid_real[3] = edge
     # Cell coordinates t = (x - origin) / edge carry a relative round-off of a few ulp (f32:
     # ~2e-7 t); the margin keeps every pair within `support` inside the visited cells.
     largest = ti.max(cells[0], ti.max(cells[1], cells[2]))
     grid_real[4] = support / edge * (1.0 + 1.0e-4) + 1.0e-3 + 1.0e-6 * largest
+    for d in ti.static(range(3)):  # the block of global cells that holds this grid's particles
+        top = grid_int[7 + d] - 1
+        low = ti.min(ti.max(ti.cast(ti.floor((local_box[d] - grid_real[d]) / edge), ti.i32), 0), top)
+        high = ti.min(ti.max(ti.cast(ti.floor((local_box[3 + d] - grid_real[d]) / edge), ti.i32),
+                             low), top)
+        grid_int[4 + d] = low
+        grid_int[d] = high - low + 1
     grid_int[3] = grid_int[0] * grid_int[1] * grid_int[2]
 
 
 @ti.func
 def cell_coordinates(x, grid_real: ti.template(), grid_int: ti.template()):
-    """Integer cell coordinates of point x, clamped into the grid."""
+    """Integer cell coordinates (of this grid) of point x, clamped into the global grid, then
+    into this grid's block of it."""
     c = ti.cast(ti.floor(continuous_cell_coordinates(x, grid_real)), ti.i32)
+    global_dims = ti.Vector([grid_int[7], grid_int[8], grid_int[9]])
+    offset = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
     dims = ti.Vector([grid_int[0], grid_int[1], grid_int[2]])
-    return ti.max(ti.min(c, dims - 1), 0)
+    return ti.max(ti.min(ti.max(ti.min(c, global_dims - 1), 0) - offset, dims - 1), 0)
 
 
 @ti.func
@@ -96,7 +114,9 @@ def continuous_cell_coordinates(x, grid_real: ti.template()):
 
 @ti.func
 def raw_cell_coordinates(x, grid_real: ti.template()):
-    """Cell coordinates of point x, not clamped (x may lie outside the grid)."""
+    """Cell coordinates of point x, not clamped (x may lie outside the grid). Global cell
+    coordinates: equal to this grid's only for a single process's grid (offset 0), which is the
+    only grid slices.py reads."""
     return ti.cast(ti.floor(continuous_cell_coordinates(x, grid_real)), ti.i32)
 
 
@@ -113,11 +133,12 @@ def _gap(t, c):
 
 @ti.func
 def stencil_rows(t, grid_real: ti.template(), grid_int: ti.template()):
-    """Range of cell rows (y0..y1, z0..z1, both inclusive and inside the grid) that can hold a
-    particle within the search radius of the point of cell coordinates t."""
+    """Range of cell rows (y0..y1, z0..z1 of this grid, both inclusive and inside it) that can
+    hold a particle within the search radius of the point of (global) cell coordinates t."""
     radius = grid_real[4]
-    lo = ti.cast(ti.floor(t - radius), ti.i32)
-    hi = ti.cast(ti.floor(t + radius), ti.i32)
+    offset = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
+    lo = ti.cast(ti.floor(t - radius), ti.i32) - offset
+    hi = ti.cast(ti.floor(t + radius), ti.i32) - offset
     return (ti.max(lo[1], 0), ti.min(hi[1], grid_int[1] - 1),
             ti.max(lo[2], 0), ti.min(hi[2], grid_int[2] - 1))
 
@@ -125,18 +146,19 @@ def stencil_rows(t, grid_real: ti.template(), grid_int: ti.template()):
 @ti.func
 def row_slots(t, cy, cz, grid_real: ti.template(), grid_int: ti.template(),
               cell_start: ti.template()):
-    """Slot range [begin, end) of the cells of row (cy, cz) within the search radius of the point
-    of cell coordinates t (begin == end when none): one contiguous range, cells in x order."""
+    """Slot range [begin, end) of the cells of row (cy, cz) (of this grid) within the search
+    radius of the point of (global) cell coordinates t (begin == end when none): one contiguous
+    range, cells in x order."""
     radius = grid_real[4]
-    gy = _gap(t[1], ti.cast(cy, float))
-    gz = _gap(t[2], ti.cast(cz, float))
+    gy = _gap(t[1], ti.cast(cy + grid_int[5], float))
+    gz = _gap(t[2], ti.cast(cz + grid_int[6], float))
     rest = radius * radius - gy * gy - gz * gz
     begin = 0
     end = 0
     if rest > 0.0:
         half = ti.sqrt(rest)
-        x0 = ti.max(ti.cast(ti.floor(t[0] - half), ti.i32), 0)
-        x1 = ti.min(ti.cast(ti.floor(t[0] + half), ti.i32), grid_int[0] - 1)
+        x0 = ti.max(ti.cast(ti.floor(t[0] - half), ti.i32) - grid_int[4], 0)
+        x1 = ti.min(ti.cast(ti.floor(t[0] + half), ti.i32) - grid_int[4], grid_int[0] - 1)
         if x0 <= x1:
             row = (cz * grid_int[1] + cy) * grid_int[0]
             begin = cell_start[row + x0]
@@ -223,50 +245,81 @@ def _gather(source: ti.types.ndarray(), order: ti.types.ndarray(dtype=ti.i32, nd
 
 
 class NeighbourGrid:
-    """Cell lists of one run. `build(state)` sorts the particles into cell order."""
+    """Cell lists of one run. `build(state)` sorts the particles into cell order.
+
+    `n` is the number of particle slots the grid can sort (a process of a decomposed run sorts
+    fewer, `build(..., n=...)`); the cell arrays grow when a decomposed run's block of cells
+    outgrows them."""
 
     def __init__(self, n: int, settings=None):
         settings = dict(defaults.NEIGHBOURS, **(settings or {}))
         self.n = n
-        self.capacity = max(settings["min_cell_capacity"],
-                            int(settings["max_cells_per_particle"] * n))
+        self.max_cells_per_particle = settings["max_cells_per_particle"]
+        self.min_cell_capacity = settings["min_cell_capacity"]
         self.block = settings["scan_block"]
         self.reduce_block = settings["reduce_block"]
         self.subdivisions = settings["cells_per_support"]
         self.box = runtime.ndarray(float, 6)
+        self.global_box = runtime.ndarray(float, 6)
         self.grid_real = runtime.ndarray(float, GRID_REAL)
         self.grid_int = runtime.ndarray(ti.i32, GRID_INT)
-        self.cell_count = runtime.ndarray(ti.i32, self.capacity)
-        self.cell_start = runtime.ndarray(ti.i32, self.capacity + 1)
-        self.cell_fill = runtime.ndarray(ti.i32, self.capacity)
-        self.block_sum = runtime.ndarray(ti.i32, (self.capacity + self.block - 1) // self.block)
+        self._allocate_cells(self.cell_capacity(n))
         self.particle_cell = runtime.ndarray(ti.i32, n)
         self.order = runtime.ndarray(ti.i32, n)
+
+    def cell_capacity(self, particles: int) -> int:
+        """Cells a grid over `particles` particles may have before its cells grow."""
+        return max(self.min_cell_capacity, int(self.max_cells_per_particle * particles))
+
+    def _allocate_cells(self, capacity: int):
+        self.capacity = capacity
+        self.cell_count = runtime.ndarray(ti.i32, capacity)
+        self.cell_start = runtime.ndarray(ti.i32, capacity + 1)
+        self.cell_fill = runtime.ndarray(ti.i32, capacity)
+        self.block_sum = runtime.ndarray(ti.i32, (capacity + self.block - 1) // self.block)
 
     def nbytes(self) -> int:
         """Bytes of device memory held by the grid."""
         return 4 * (3 * self.capacity + 1 + 2 * self.n + self.block_sum.shape[0]) + 4 * (
-            6 + GRID_REAL) + 4 * GRID_INT
+            12 + GRID_REAL) + 4 * GRID_INT
 
-    def build(self, state, max_smoothing_length: float, reorder: bool = True):
-        """Bin the particles of `state` into cells for a search radius of 2 max_smoothing_length
-        and, when `reorder`, permute every particle array into cell order (then slot == particle
-        index). Pair loops need `reorder`."""
-        n = self.n
+    def build(self, state, max_smoothing_length: float, reorder: bool = True, n: int | None = None,
+              global_box=None, global_count: int | None = None):
+        """Bin the first `n` (default: all) particles of `state` into cells for a search radius
+        of 2 max_smoothing_length and, when `reorder`, permute every particle array into cell
+        order (then slot == particle index). Pair loops need `reorder`.
+
+        A process of a decomposed run passes `global_box`, a function from this process's
+        bounding box (NumPy, min xyz then max xyz) to the box of all processes' particles, and
+        `global_count`, the number of particles of all processes: the grid is then the block of
+        the single-process grid over all particles that covers this process's particles."""
+        n = self.n if n is None else n
         _bounding_box(state.position, n, self.reduce_block, self.box)
-        _grid_parameters(self.box, 2.0 * max_smoothing_length, self.subdivisions, self.capacity,
-                         self.grid_real, self.grid_int)
+        if global_box is None:
+            _grid_parameters(self.box, self.box, 2.0 * max_smoothing_length, self.subdivisions,
+                             self.capacity, self.grid_real, self.grid_int)
+        else:
+            self.global_box.from_numpy(global_box(self.box.to_numpy()).astype(
+                self.box.to_numpy().dtype))
+            _grid_parameters(self.global_box, self.box, 2.0 * max_smoothing_length,
+                             self.subdivisions, self.cell_capacity(global_count), self.grid_real,
+                             self.grid_int)
+            cells = int(self.grid_int[3])
+            if cells > self.capacity:
+                self._allocate_cells(int(cells * 1.25) + 1)
         _count(state.position, n, self.grid_real, self.grid_int, self.cell_count, self.cell_fill,
                self.particle_cell)
         _scan_blocks(self.cell_count, self.cell_start, self.block_sum, self.grid_int, self.block)
         _scatter(n, self.particle_cell, self.cell_start, self.cell_fill, self.order)
         _sort_cells(self.grid_int, self.cell_start, self.order, state.particle_id)
         if reorder:
-            self.apply_order(state, self.order)
+            self.apply_order(state, self.order, n)
 
-    def apply_order(self, state, order):
-        """Permute the particle arrays of `state`: slot s receives the particle of slot order[s]."""
+    def apply_order(self, state, order, n: int | None = None):
+        """Permute the first `n` (default: all) particle slots of `state`: slot s receives the
+        particle of slot order[s]."""
+        n = self.n if n is None else n
         for name, scratch_name in state.reordered():
             scratch = getattr(state, scratch_name)
-            _gather(getattr(state, name), order, scratch, self.n)
+            _gather(getattr(state, name), order, scratch, n)
             state.swap(name, scratch_name)

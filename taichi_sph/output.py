@@ -69,7 +69,8 @@ def write_particles(path, state: dict, time: float, step: int, body_names):
                 if name == "failed":
                     data = state["failed"].astype(np.uint8)
                 elif name == "process":
-                    data = np.zeros(len(state["id"]), dtype=np.int32)
+                    data = np.asarray(state.get("process", np.zeros(len(state["id"]))),
+                                      dtype=np.int32)
                 elif name in ("body", "id"):
                     data = state[name].astype(np.int32)
                 else:

@@ -40,6 +40,11 @@ LAYOUT = {
     "plastic_strain": ("f", "cold"),
     "body": ("i", "cold"),
     "particle_id": ("i", "cold"),
+    "process": ("i", "cold"),             # owner process (parallel.py); 0 in a single-process run
+    # equivalent strain rate sqrt(2/3 e':e') for Johnson-Cook, written by the pair loop and read
+    # by the constitutive update and by the next evaluation's pair_inputs (after the sort): so
+    # it follows the particles when they are sorted
+    "strain_rate": ("f", "cold"),
     # start of step (predictor-corrector)
     "position_start": ("v3", "start"),
     "velocity_start": ("v3", "start"),
@@ -51,7 +56,6 @@ LAYOUT = {
     "acceleration": ("v3", "rate"),
     "internal_energy_rate": ("f", "rate"),
     "deviatoric_stress_rate": ("v6", "rate"),
-    "strain_rate": ("f", "rate"),          # equivalent strain rate sqrt(2/3 e':e') for Johnson-Cook
     "neighbour_count": ("i", "rate"),
     "velocity_gradient_new_x": ("v3", "rate"),   # L of this evaluation, copied to velocity_gradient_*
     "velocity_gradient_new_y": ("v3", "rate"),   # once every particle's pairs are done
