@@ -87,3 +87,13 @@ SCENE = {
     "perpendicular_tolerance": 1e-6,  # |n1 . n2| below this counts as perpendicular
     "overlap_warning_particles": 1,  # warn when at least this many particles of a body lie in another
 }
+
+# Domain-decomposed runs over MPI (parallel.py)
+PARALLEL = {
+    "capacity_factor": 1.5,        # particle slots per process = this x its own particles + extra
+    "capacity_extra": 4096,        # (room for the halo copies and arriving migrants; grows if short)
+    "halo_margin": 1.0e-3,         # halo width = 2 h_max (1 + this): round-off of the pair distance test
+    "rebalance_every": 50,         # steps between checks of the load balance (0: never rebalance)
+    "rebalance_imbalance": 1.10,   # cut the boxes again when max/mean particles per process exceeds this
+    "rebalance_sample": 200_000,   # positions gathered (over all processes) to cut the new boxes
+}

@@ -144,13 +144,18 @@ def time_step_and_health(n: ti.i32, cfl: float,
                          density_rate: ti.types.ndarray(dtype=float, ndim=1),
                          status_real: ti.types.ndarray(dtype=float, ndim=1),
                          status_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                         debris_density_ratio: float):
+                         debris_density_ratio: float,
+                         process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
     """status_real[0] = CFL step of physics.md §4,
         dt = cfl min_i h_i / sqrt(max(C_l,i, |u_i|)^2 + (h_i drho_i/dt / rho_i)^2);
-    status_int[0] = 8 * (first particle slot with a non-finite quantity) + quantity code."""
+    status_int[0] = 8 * (first particle slot with a non-finite quantity) + quantity code.
+    Over the particles owned by process `rank` (all of them in a single-process run; the halo
+    copies of a decomposed run are skipped)."""
     status_real[0] = 1.0e30
     status_int[0] = NO_PROBLEM
     for i in range(n):
+        if process[i] != rank:
+            continue
         rho = density[i]
         u = velocity[i]
         x = position[i]

@@ -39,7 +39,7 @@ class Progress:
         self.last = now
         elapsed = now - self.start
         fraction = sim.time / self.end_time if self.end_time else 1.0
-        rate = sim.n * (sim.step_count - self.first_step) / elapsed if elapsed > 0 else 0.0
+        rate = sim.total_particles * (sim.step_count - self.first_step) / elapsed if elapsed > 0 else 0.0
         done = sim.time - self.first_time
         eta = elapsed * (self.end_time - sim.time) / done if done > 0 else float("nan")
         line = (f"step {sim.step_count}  t = {sim.time:.4e} s ({100 * fraction:5.1f}%)  "
@@ -181,13 +181,24 @@ class Run:
     `run` (fresh start) and `resume` (state from OUT/checkpoint)."""
 
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
-                 initial_bodies=None, wall_before=0.0, arch_request="cpu"):
+                 initial_bodies=None, wall_before=0.0, arch_request="cpu", view=None):
+        """`view`: for a decomposed run (parallel.py), process 0's MergedView of all particles,
+        which the outputs read (None on the other processes, which write only their own
+        particle dumps); a single-process run's outputs read `sim` itself."""
         self.scene, self.out_dir, self.sim, self.stop = scene, Path(out_dir), sim, stop
-        self.quiet, self.max_steps = quiet, max_steps
+        self.distributed = hasattr(sim, "comm")
+        self.view = view if self.distributed else sim
+        self.root = self.view is not None
+        self.quiet, self.max_steps = quiet or not self.root, max_steps
         self.initial = initial if initial is not None else sim.diagnostics()
-        self.initial_bodies = initial_bodies if initial_bodies is not None else _bodies(sim)
+        if initial_bodies is None and self.root:
+            initial_bodies = _bodies(self.view)
+        self.initial_bodies = initial_bodies
         self.wall_before, self.arch_request = wall_before, arch_request
-        self.tasks = output_tasks(scene, sim, self.out_dir)
+        self.tasks = output_tasks(scene, self.view, self.out_dir) if self.root else []
+        if self.distributed:
+            from .parallel_output import ProcessDumps
+            self.tasks.append(ProcessDumps(scene.output, self.out_dir, sim))
         self.scene_hash = checkpoint.scene_hash(scene.resolved_xml)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
@@ -200,17 +211,26 @@ class Run:
         sim, scene = self.sim, self.scene
         wall = self.wall_seconds()
         final = sim.diagnostics() if exit_name != "numerical-failure" else None
+        parallel = None
+        if self.distributed:  # collective
+            from .parallel_output import parallel_summary
+            parallel = parallel_summary(sim)
+        if not self.root:
+            return None
         summary = {
             "scene": scene.name, "scheme": scene.solver.scheme, "arch": sim.arch,
-            "precision": sim.precision, "particles": sim.n, "steps": sim.step_count,
+            "precision": sim.precision, "particles": sim.total_particles, "steps": sim.step_count,
             "time": sim.time, "end_time": scene.solver.end_time, "wall_seconds": wall,
-            "particle_steps_per_second": sim.n * sim.step_count / wall if wall > 0 else 0.0,
+            "particle_steps_per_second": sim.total_particles * sim.step_count / wall
+            if wall > 0 else 0.0,
             "momentum": {"initial": self.initial["momentum"],
                          "final": final["momentum"] if final else None},
             "energy": {"initial": self.initial["energy"], "final": final["energy"] if final else None},
-            "bodies": _bodies(sim, self.initial_bodies),
+            "bodies": _bodies(self.view, self.initial_bodies),
             "exit": exit_name,
         }
+        if parallel is not None:
+            summary["parallel"] = parallel
         if message:
             summary["message"] = message
         return summary
@@ -221,7 +241,12 @@ class Run:
         sim = self.sim
         if self.checkpoint_step == sim.step_count:
             return
-        checkpoint.write(self.out_dir, sim, {
+        self.synchronise()
+        if not self.root:
+            sim.diagnostics()  # summary() below is collective
+            self.checkpoint_step = sim.step_count
+            return
+        checkpoint.write(self.out_dir, self.view, {
             "scene": self.scene.name, "scene_hash": self.scene_hash, "initial": self.initial,
             "initial_bodies": self.initial_bodies, "wall_seconds": self.wall_seconds(),
             "arch_request": self.arch_request})
@@ -246,6 +271,12 @@ class Run:
         for when in checkpoints + [end_time]:
             if not _reached(start, when):
                 due.setdefault(when, [])
+        view_due = {when: any(task in self.tasks[:self.own_tasks] for task in tasks)
+                    for when, tasks in due.items()}
+        if self.distributed:  # the same stops, and the same merged-view refreshes, everywhere
+            view_due = sim.comm.bcast(view_due if self.root else None, root=0)
+            for when in view_due:
+                due.setdefault(when, [])
         stops = sorted(due)
         progress = Progress(sim, end_time, self.quiet)
         exit_name, message, code = "done", None, EXIT_DONE
@@ -256,7 +287,12 @@ class Run:
             progress(sim)
             if self.on_step is not None:
                 self.on_step(sim, stop)  # may wait (paused) or call stop.request(reason)
-            if stop.reason and not _reached(sim.time, target[0]):
+            stopping = bool(stop.reason)
+            if self.distributed:  # every process stops at the same step
+                stopping = sim.agree(stopping)
+                if stopping and not stop.reason:
+                    stop.reason = "another process was interrupted"
+            if stopping and not _reached(sim.time, target[0]):
                 raise _Interrupted(stop.reason)  # at a step boundary: the state is consistent
         try:
             for target[0] in stops:
@@ -265,9 +301,12 @@ class Run:
                 remaining = None if self.max_steps is None else self.max_steps - sim.step_count
                 sim.advance_to(target[0], max_steps=remaining, callback=after_step)
                 if _reached(sim.time, target[0]):
-                    snapshot = Snapshot(sim)
+                    if view_due.get(target[0]):
+                        self.synchronise()
+                    snapshot = Snapshot(self.view) if self.root else None
                     for task in due[target[0]]:
-                        task.write(sim, snapshot)
+                        task.write(self.view if task in self.tasks[:self.own_tasks] else sim,
+                                   snapshot)
                     if target[0] in checkpoints:
                         self.write_checkpoint()
                 if self.max_steps is not None and sim.step_count >= self.max_steps:
@@ -285,12 +324,17 @@ class Run:
             progress.close()
         if exit_name != "numerical-failure" and not _reached(sim.time, end_time):
             # stopped early: the state where the run stopped, and a checkpoint to resume from
-            if not output.particle_dump_path(self.out_dir, sim.step_count).exists():
-                ParticleDumps(scene.output, self.out_dir).write(sim, Snapshot(sim))
+            self.synchronise()
+            if self.root and not output.particle_dump_path(self.out_dir, sim.step_count).exists():
+                ParticleDumps(scene.output, self.out_dir).write(self.view, Snapshot(self.view))
             self.write_checkpoint()
         for task in self.tasks:
             task.finish(sim)
+        if exit_name != "numerical-failure":
+            self.synchronise()
         summary = self.summary(exit_name, message)
+        if summary is None:
+            return code
         if exit_name != "numerical-failure":
             perforation = self.perforation()
             if perforation is not None:
@@ -308,7 +352,23 @@ class Run:
         except (ValueError, InputError) as error:
             print(f"warning: no perforation analysis: {error}", file=sys.stderr)
             return None
-        return analysis.perforation(Snapshot(self.sim).state(), geometry, self.sim.time)
+        return analysis.perforation(Snapshot(self.view).state(), geometry, self.sim.time)
+
+    @property
+    def own_tasks(self) -> int:
+        """The first tasks read the merged view (or the single-process sim); a decomposed run
+        appends one that reads this process's own particles."""
+        return len(self.tasks) - 1 if self.distributed else len(self.tasks)
+
+    def synchronise(self):
+        """A decomposed run: refresh process 0's merged view from every process (collective;
+        nothing for a single-process run or when the view is current)."""
+        if not self.distributed or getattr(self, "_synchronised_step", None) == self.sim.step_count:
+            return
+        merged = self.sim.gather_state()
+        if self.root:
+            self.view.update(merged)
+        self._synchronised_step = self.sim.step_count
 
 
 def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
@@ -316,25 +376,38 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
     """Run `scene` to its end time writing into `out_dir`; returns the process exit code.
     `on_step(sim, stop)` is called after every step (gui.py: draws, waits while paused, and
     asks the run to stop through `stop.request(reason)`)."""
+    from . import parallel
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    comm = parallel.world()  # None: a single process (no MPI needed)
+    root = comm is None or comm.Get_rank() == 0
+    if root:
+        out_dir.mkdir(parents=True, exist_ok=True)
     stop = StopRequest()
     stop.install()  # from here on a signal stops the run at a step boundary, never mid-step
     try:
-        if scene.resolved_xml:
+        if scene.resolved_xml and root:
             output.write_text(out_dir / "scene.xml", scene.resolved_xml)
-        sim = Simulation(scene, arch=arch, precision=precision)
+        view = None
+        if comm is None:
+            sim = Simulation(scene, arch=arch, precision=precision)
+        else:
+            if on_step is not None:
+                raise InputError(["--gui: not with several MPI processes"])
+            sim = parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision)
+            view = parallel.MergedView(scene, arch, precision, sim) if root else None
         max_steps = max_steps if max_steps is not None else scene.solver.max_steps
-        the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch)
+        the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch,
+                      view=view)
         the_run.on_step = on_step
-        if not quiet:
-            print(f"{scene.name}: {sim.n} particles on {sim.arch} ({sim.precision}), scheme "
-                  f"{scene.solver.scheme}, dt0 = {sim.dt:.3e} s, end {scene.solver.end_time:.3e} s",
-                  file=sys.stderr)
-        snapshot = Snapshot(sim)
-        for task in the_run.tasks:
+        if not the_run.quiet:
+            processes = f" in {comm.Get_size()} processes" if comm is not None else ""
+            print(f"{scene.name}: {sim.total_particles} particles{processes} on {sim.arch} "
+                  f"({sim.precision}), scheme {scene.solver.scheme}, dt0 = {sim.dt:.3e} s, end "
+                  f"{scene.solver.end_time:.3e} s", file=sys.stderr)
+        snapshot = Snapshot(the_run.view) if root else None
+        for index, task in enumerate(the_run.tasks):
             if task.at_start:
-                task.write(sim, snapshot)
+                task.write(the_run.view if index < the_run.own_tasks else sim, snapshot)
         return the_run.loop()
     finally:
         stop.uninstall()

@@ -34,17 +34,19 @@ PRECISIONS = {"f32": ti.f32, "f64": ti.f64}
 _current = None  # (arch request, precision, obtained arch name)
 
 
-def init(arch: str = "cpu", precision: str = "f32", debug: bool = False, quiet: bool = True) -> str:
+def init(arch: str = "cpu", precision: str = "f32", debug: bool = False, quiet: bool = True,
+         cpu_threads: int | None = None) -> str:
     """Initialise Taichi (again, if arch or precision change) and return the arch obtained.
 
-    Raises BackendError when `arch` is unknown or the machine cannot provide it.
+    Raises BackendError when `arch` is unknown or the machine cannot provide it. `cpu_threads`
+    caps the CPU backend's threads (the processes of a decomposed run share the cores).
     """
     global _current
     if arch not in ARCHES:
         raise BackendError(f"--arch: expected one of {', '.join(ARCHES)}, got '{arch}'")
     if precision not in PRECISIONS:
         raise BackendError(f"--precision: expected f32 or f64, got '{precision}'")
-    if _current is not None and _current[:2] == (arch, precision):
+    if _current is not None and _current[:2] == (arch, precision) and cpu_threads is None:
         return _current[2]
     if _current is not None:
         _detach_live_ndarrays()
@@ -52,7 +54,8 @@ def init(arch: str = "cpu", precision: str = "f32", debug: bool = False, quiet: 
     with contextlib.redirect_stdout(io.StringIO() if quiet else sys.stderr):
         ti.init(arch=ARCHES[arch], default_fp=PRECISIONS[precision], default_ip=ti.i32,
                 debug=debug, log_level=ti.WARN if quiet else ti.INFO,
-                offline_cache=True)
+                offline_cache=True,
+                **({"cpu_max_num_threads": int(cpu_threads)} if cpu_threads else {}))
     obtained = obtained_arch()
     if obtained not in _ACCEPTED[arch]:
         _current = None

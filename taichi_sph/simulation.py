@@ -54,7 +54,8 @@ class Simulation:
         self.scene = scene
         self.settings = settings
         self.precision = precision or settings.precision
-        self.arch = runtime.init(arch, self.precision)
+        self.rank = getattr(self, "rank", 0)  # this process (parallel.DistributedSimulation)
+        self.arch = runtime.init(arch, self.precision, cpu_threads=getattr(self, "cpu_threads", None))
         self.scheme_id = schemes.SCHEME_IDS[settings.scheme]
         self.artificial_stress_on = bool(settings.artificial_stress)
         self.body_names = [b.name for b in scene.bodies]
@@ -63,8 +64,7 @@ class Simulation:
         self._table_np = materials.material_table(self._material_list)
 
         self.n = scene.particle_count()
-        self.state = ParticleState(self.n, self.artificial_stress_on)
-        self.grid = NeighbourGrid(self.n)
+        self._allocate(self.n)
         batch = defaults.NEIGHBOURS["cpu_pair_batch"] if self.arch in ("x64", "arm64") else 0
         pad = max(1, min(defaults.NEIGHBOURS["cpu_pair_pad"], batch))
         if batch % pad:
@@ -80,7 +80,7 @@ class Simulation:
         self.time = 0.0
         self.step_count = 0
         self._upload_initial_state()
-        self.max_smoothing_length = float(self.state.smoothing_length.to_numpy().max())
+        self.max_smoothing_length = self._max_smoothing_length()
         self.params = _upload(self._params())
         self._constitutive(accumulate=False)
         self._evaluate_rates()
@@ -101,6 +101,11 @@ class Simulation:
         return p
 
     def _upload_initial_state(self):
+        self._write_arrays(self._initial_arrays())
+
+    def _initial_arrays(self) -> dict:
+        """Every per-particle array of the initial state (all the scene's particles, in body
+        order: slot == particle id)."""
         scene, settings = self.scene, self.settings
         arrays = {name: [] for name in ("position", "velocity", "mass", "density", "smoothing_length",
                                         "material", "body", "internal_energy", "deviatoric_stress")}
@@ -125,23 +130,32 @@ class Simulation:
                 np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(count, 6)
             arrays["deviatoric_stress"].append(stress)
         values = {name: np.concatenate(parts) for name, parts in arrays.items()}
-        values["particle_id"] = np.arange(self.n, dtype=np.int32)
-        values["beta"] = np.full(self.n, settings.beta)
+        total = scene.particle_count()
+        values["particle_id"] = np.arange(total, dtype=np.int32)
+        values["beta"] = np.full(total, settings.beta)
         for name, (kind, _) in LAYOUT.items():
             if name not in values:
-                shape = {"f": (self.n,), "i": (self.n,), "v3": (self.n, 3), "v6": (self.n, 6)}[kind]
+                shape = {"f": (total,), "i": (total,), "v3": (total, 3), "v6": (total, 6)}[kind]
                 values[name] = np.zeros(shape, dtype=np.int32 if kind == "i" else np.float64)
-        self._write_arrays(values)
+        return values
 
     def _check_initial_neighbours(self):
-        counts = self.state.neighbour_count.to_numpy()
-        lonely = np.flatnonzero(counts == 0)
+        counts = self.state.neighbour_count.to_numpy()[:self.n]
+        owned = self.state.process.to_numpy()[:self.n] == self.rank
+        lonely = np.flatnonzero((counts == 0) & owned)
         if len(lonely):
             body = self.state.body.to_numpy()
             names = sorted({self.body_names[b] for b in body[lonely]})
             raise InputError(f"{len(lonely)} particle(s) of body {', '.join(names)} have no neighbour "
                              f"within 2h at the start: h_factor {self.settings.h_factor} is too small "
                              "or the body is thinner than its dx")
+
+    def _allocate(self, capacity: int):
+        self.state = ParticleState(capacity, self.artificial_stress_on)
+        self.grid = NeighbourGrid(capacity)
+
+    def _max_smoothing_length(self) -> float:
+        return float(self.state.smoothing_length.to_numpy().max())
 
     # ----------------------------------------------------------------- kernels
     def _constitutive(self, accumulate: bool):
@@ -154,7 +168,7 @@ class Simulation:
     def _evaluate_rates(self, reorder: bool = True):
         """Sort into cell order, then the pair loop's per-particle inputs, then the pair loop."""
         s = self.state
-        self.grid.build(s, self.max_smoothing_length, reorder=reorder)
+        self._build_grid(reorder)
         g = self.grid
         stress, impedance_volume, inverse_density_squared = s.pair_inputs()
         gradient = (s.velocity_gradient_x, s.velocity_gradient_y, s.velocity_gradient_z)
@@ -180,6 +194,9 @@ class Simulation:
         if reconstruct:
             schemes.store_velocity_gradient(self.n, *gradient, *gradient_new)
 
+    def _build_grid(self, reorder: bool):
+        self.grid.build(self.state, self.max_smoothing_length, reorder=reorder)
+
     def _health_check(self) -> float:
         """Run the time-step/health kernel; raise NumericalFailure on a non-finite particle."""
         s = self.state
@@ -187,7 +204,8 @@ class Simulation:
                                        s.position, s.velocity, s.density, s.internal_energy,
                                        s.pressure, s.deviatoric_stress, s.sound_speed,
                                        s.smoothing_length, s.density_rate, self.status_real,
-                                       self.status_int, self.settings.debris_density_ratio)
+                                       self.status_int, self.settings.debris_density_ratio,
+                                       s.process, self.rank)
         flag = int(self.status_int[0])
         if flag != integrate.NO_PROBLEM:
             slot, code = divmod(flag, 8)
@@ -263,8 +281,10 @@ class Simulation:
             compression[at_floor] = 0.0  # as integrate.time_step_and_health
             local = h / np.sqrt(signal ** 2 + compression ** 2)
             slot = int(np.argmin(local))
+            where = (f"step {self.step_count}, t = {self.time:.6e} s: particle "
+                     f"{int(data['particle_id'][slot])} of body '{self.body_names[int(data['body'][slot])]}'")
             raise NumericalFailure(
-                self._where(slot) + f": time step collapsed to {self.dt:.3e} s (< "
+                where + f": time step collapsed to {self.dt:.3e} s (< "
                 f"{self.settings.dt_collapse_ratio:g} x initial {self.initial_dt:.3e} s); this particle "
                 f"limits it (density {data['density'][slot]:.4g} kg/m3, speed {signal[slot]:.4g} m/s)")
 
@@ -337,6 +357,11 @@ class Simulation:
         internal = float(np.sum(m * e))
         return {"momentum": (m[:, None] * u).sum(axis=0).tolist(), "kinetic_energy": kinetic,
                 "internal_energy": internal, "energy": kinetic + internal}
+
+    @property
+    def total_particles(self) -> int:
+        """Particles of the whole run (a decomposed run's processes hold parts of them)."""
+        return self.n
 
     def memory_bytes(self) -> int:
         """Bytes of device memory held by particle and grid arrays."""

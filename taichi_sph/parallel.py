@@ -1,0 +1,544 @@
+"""Domain-decomposed runs over MPI: `mpirun -n P python -m taichi_sph SCENE.xml`.
+
+Each process runs its own Taichi runtime (CPU or GPU) on the particles of its box of a
+recursive coordinate bisection (decomposition.py) plus halo copies of the other processes'
+particles within the kernel support 2 h_max of its box. Before every rate evaluation (once per
+step) it
+
+1. migrates: particles that left its box go, with every non-rate array of state.LAYOUT (the
+   arrays a sort moves: the rates are recomputed right after), to the process whose box holds
+   them; the old halo copies are dropped;
+2. exchanges halos: copies of its particles within 2 h_max of a neighbouring box go to that
+   process (a particle may go to several);
+3. builds its neighbour grid as the block of the single-process grid over *all* particles that
+   covers its own and halo particles (the global bounding box is an allreduce), so the pair loop
+   visits each particle's neighbours in exactly the order of a single-process run.
+
+The time step and the health check are global (allgather), the diagnostics are sums over the
+processes. Owned particles are those whose `process` equals the rank; halo copies carry their
+owner's rank, are integrated along with the rest (and then dropped), and are skipped by the
+health check and every output. With (1)-(3) a P-process run computes the same floating-point
+operations in the same order as a single-process one: its state is bitwise equal, in f32 and
+f64 (tests/test_parallel.py asserts it), so no tolerance has to be argued for.
+
+The boxes are cut again (from a sample of the particle positions) when the largest process
+holds more than `defaults.PARALLEL["rebalance_imbalance"]` times the mean, checked every
+`rebalance_every` steps. The merged view of the outputs (particle dumps, slices, frames,
+checkpoints, summary.json) is assembled on process 0 in a single-process `Simulation` of all
+particles (`MergedView`) at each scheduled output; each process also writes its own particle
+dumps (OUT/process_R/particles/). Host <-> device copies inside the time loop: the migrants and
+halo copies only (the data MPI has to move), 6 numbers of bounding box and a few counts.
+"""
+
+import os
+import sys
+import time as clock
+
+import numpy as np
+import taichi as ti
+
+from . import decomposition, defaults, runtime
+from .errors import InputError, NumericalFailure
+from .simulation import Simulation
+from .state import LAYOUT
+from .state import _dtype as state_dtype
+
+# environment variables that MPI launchers set in each process they start
+_LAUNCHER_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS",
+                       "PMI_RANK", "HYDRA_CONTROL_FD", "MPIEXEC_HOSTNAME")
+
+
+def launched_by_mpi() -> bool:
+    """True when this process was started by mpirun/mpiexec (then mpi4py is needed)."""
+    return any(name in os.environ for name in _LAUNCHER_VARIABLES)
+
+
+def world():
+    """MPI.COMM_WORLD when this process is one of several started by an MPI launcher, else
+    None (a single process needs no MPI installed)."""
+    if not launched_by_mpi():
+        return None
+    try:
+        from mpi4py import MPI
+    except ImportError as error:
+        raise InputError([f"started by an MPI launcher, but mpi4py cannot be imported ({error}): "
+                          "pip install mpi4py (with MPICH or Open MPI installed), or run a "
+                          "single process without mpirun"]) from None
+    comm = MPI.COMM_WORLD
+    if comm.Get_size() == 1:
+        return None
+    previous = sys.excepthook
+
+    def abort_all(kind, value, traceback):  # an error on one process must not hang the others
+        previous(kind, value, traceback)
+        sys.stderr.flush()
+        comm.Abort(1)
+    sys.excepthook = abort_all
+    return comm
+
+
+# ----------------------------------------------------------------------------- kernels
+@ti.kernel
+def _classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+              position: ti.types.ndarray(ndim=1), boxes: ti.types.ndarray(dtype=float, ndim=2),
+              n_boxes: ti.i32, destination: ti.types.ndarray(dtype=ti.i32, ndim=1),
+              counts: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """destination[i] = the process whose box holds particle i (an owned one), or -1 (a halo
+    copy: dropped); counts[d + 1] += 1."""
+    for i in range(n):
+        d = -1
+        if process[i] == rank:
+            x = position[i]
+            for b in range(n_boxes):
+                if d < 0:
+                    if (x[0] >= boxes[b, 0] and x[1] >= boxes[b, 1] and x[2] >= boxes[b, 2]
+                            and x[0] < boxes[b, 3] and x[1] < boxes[b, 4] and x[2] < boxes[b, 5]):
+                        d = b
+            if d < 0:
+                d = rank  # a non-finite position: kept here, the health check reports it
+        destination[i] = d
+        ti.atomic_add(counts[d + 1], 1)
+
+
+@ti.kernel
+def _place(n: ti.i32, destination: ti.types.ndarray(dtype=ti.i32, ndim=1),
+           start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+           fill: ti.types.ndarray(dtype=ti.i32, ndim=1),
+           order: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """order[start[d + 1] + k] = the k-th particle (in no particular order) with destination d."""
+    for i in range(n):
+        d = destination[i] + 1
+        order[start[d] + ti.atomic_add(fill[d], 1)] = i
+
+
+@ti.kernel
+def _select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
+                 box: ti.types.ndarray(dtype=float, ndim=1), width: float,
+                 index: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                 counter: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """index[0 .. counter[0]) = the particles (of slots 0 .. n) within `width` of the box."""
+    counter[0] = 0
+    for i in range(n):
+        x = position[i]
+        gap = ti.Vector([0.0, 0.0, 0.0])
+        for d in ti.static(range(3)):
+            gap[d] = ti.max(0.0, ti.max(box[d] - x[d], x[d] - box[3 + d]))
+        if gap.dot(gap) < width * width:
+            index[ti.atomic_add(counter[0], 1)] = i
+
+
+@ti.kernel
+def _pack_range(source: ti.types.ndarray(), start: ti.i32, count: ti.i32,
+                target: ti.types.ndarray()):
+    for j in range(count):
+        target[j] = source[start + j]
+
+
+@ti.kernel
+def _pack_indexed(source: ti.types.ndarray(), index: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  count: ti.i32, target: ti.types.ndarray()):
+    for j in range(count):
+        target[j] = source[index[j]]
+
+
+@ti.kernel
+def _unpack(source: ti.types.ndarray(), count: ti.i32, target: ti.types.ndarray(), start: ti.i32):
+    for j in range(count):
+        target[start + j] = source[j]
+
+
+@ti.kernel
+def _fill_int(target: ti.types.ndarray(dtype=ti.i32, ndim=1), start: ti.i32, count: ti.i32,
+              value: ti.i32):
+    for j in range(count):
+        target[start + j] = value
+
+
+# ----------------------------------------------------------------------------- the simulation
+class DistributedSimulation(Simulation):
+    """The part of a run that one MPI process holds (see the module docstring). Same API as
+    `Simulation`; `read_state` and `diagnostics` cover this process's own particles
+    (diagnostics summed over all processes), `gather_state` all of them on process 0."""
+
+    def __init__(self, scene, comm, arch: str = "cpu", precision: str | None = None,
+                 check_neighbours: bool = True, cpu_threads: int | None = None):
+        self.comm = comm
+        self.rank = comm.Get_rank()
+        self.size = comm.Get_size()
+        if cpu_threads is None and arch == "cpu":
+            cpu_threads = max(1, (os.cpu_count() or 1) // _processes_on_this_node(comm))
+        self.cpu_threads = cpu_threads
+        self.settings_parallel = dict(defaults.PARALLEL)
+        positions = np.concatenate([np.asarray(b.positions, dtype=np.float64).reshape(-1, 3)
+                                    for b in scene.bodies]) if scene.bodies else np.zeros((0, 3))
+        self.global_count = len(positions)
+        if self.global_count < self.size:
+            raise InputError([f"{self.size} processes for {self.global_count} particles: at "
+                              "least one particle per process"])
+        self.decomposition = decomposition.bisect(positions, self.size)
+        self._initial_owner = self.decomposition.owner(positions)
+        self.n_owned = int(np.sum(self._initial_owner == self.rank))
+        self.exchange_seconds = 0.0   # wall time in migration + halo exchange (all steps)
+        self.exchanges = 0
+        self.rebalances = 0
+        super().__init__(scene, arch=arch, precision=precision, check_neighbours=check_neighbours)
+
+    # ------------------------------------------------------------- set-up (hooks of Simulation)
+    def _allocate(self, capacity: int):
+        self.capacity = int(self.n_owned * self.settings_parallel["capacity_factor"]) + \
+            self.settings_parallel["capacity_extra"]
+        self.n = self.n_owned
+        super()._allocate(self.capacity)
+        self._allocate_exchange(self.capacity)
+
+    def _allocate_exchange(self, capacity: int):
+        self.destination = runtime.ndarray(ti.i32, capacity)
+        self.send_index = runtime.ndarray(ti.i32, capacity)
+        self.order = runtime.ndarray(ti.i32, capacity)
+        self.counts = runtime.ndarray(ti.i32, self.size + 1)
+        self.fill = runtime.ndarray(ti.i32, self.size + 1)
+        self.start = runtime.ndarray(ti.i32, self.size + 1)
+        self.counter = runtime.ndarray(ti.i32, 1)
+        self.boxes = runtime.ndarray(float, (self.size, 6))
+        self._upload_boxes()
+        self._buffers = {}
+
+    def _upload_boxes(self):
+        boxes = np.ascontiguousarray(self.decomposition.boxes, dtype=self._float())
+        self.boxes.from_numpy(boxes)
+        self._box_arrays = []
+        for box in boxes:
+            array = runtime.ndarray(float, 6)
+            array.from_numpy(np.ascontiguousarray(box))
+            self._box_arrays.append(array)
+
+    def _float(self):
+        return np.float64 if self.precision == "f64" else np.float32
+
+    def _initial_arrays(self) -> dict:
+        values = super()._initial_arrays()
+        mine = self._initial_owner == self.rank
+        values = {name: array[mine] for name, array in values.items()}
+        values["process"][:] = self.rank
+        return values
+
+    def _write_arrays(self, values: dict):
+        """Write arrays of this process's particles (first slots), or of all particles (a
+        checkpoint being restored: this process keeps those of its box)."""
+        lengths = {len(array) for array in values.values()}
+        if lengths == {self.global_count} and self.global_count != self.n_owned:
+            positions = np.asarray(values["position"], dtype=np.float64)
+            self.decomposition = decomposition.bisect(positions, self.size)
+            self._upload_boxes()
+            mine = self.decomposition.owner(positions) == self.rank
+            values = {name: np.asarray(array)[mine] for name, array in values.items()}
+            values["process"] = np.full(int(mine.sum()), self.rank, dtype=np.int32)
+            self.n_owned = self.n = int(mine.sum())
+            self._ensure_capacity(self.n_owned)
+        for name, array in values.items():
+            target = getattr(self.state, name)
+            full = target.to_numpy()
+            full[:len(array)] = array
+            target.from_numpy(full)
+
+    def _max_smoothing_length(self) -> float:
+        local = float(self.state.smoothing_length.to_numpy()[:self.n].max()) if self.n else 0.0
+        return float(self.comm.allreduce(local, op=_mpi().MAX))
+
+    def _check_initial_neighbours(self):
+        message = None
+        try:
+            super()._check_initial_neighbours()
+        except InputError as error:
+            message = str(error)
+        messages = [m for m in self.comm.allgather(message) if m]
+        if messages:
+            raise InputError(messages)
+
+    # ------------------------------------------------------------- the exchange
+    def _evaluate_rates(self, reorder: bool = True):
+        self._exchange()
+        super()._evaluate_rates(reorder)
+
+    def _build_grid(self, reorder: bool):
+        comm, mpi = self.comm, _mpi()
+
+        def global_box(local):
+            local = np.ascontiguousarray(local, dtype=np.float64)
+            lows, highs = np.empty(3), np.empty(3)
+            comm.Allreduce(np.ascontiguousarray(local[:3]), lows, op=mpi.MIN)
+            comm.Allreduce(np.ascontiguousarray(local[3:]), highs, op=mpi.MAX)
+            return np.concatenate([lows, highs])
+        self.grid.build(self.state, self.max_smoothing_length, reorder=reorder, n=self.n,
+                        global_box=global_box, global_count=self.global_count)
+
+    def _exchange(self):
+        started = clock.perf_counter()
+        self._maybe_rebalance()
+        self._migrate()
+        self._exchange_halo()
+        self.exchange_seconds += clock.perf_counter() - started
+        self.exchanges += 1
+
+    def _moving_arrays(self):
+        """(name, array) of the arrays that follow a particle: every non-rate LAYOUT array."""
+        for name, _ in self.state.reordered():
+            yield name, getattr(self.state, name)
+
+    def _migrate(self):
+        """Send the owned particles that left this box to their new owners, drop the halo."""
+        s, size = self.state, self.size
+        self.counts.fill(0)
+        _classify(self.n, self.rank, s.process, s.position, self.boxes, size, self.destination,
+                  self.counts)
+        counts = self.counts.to_numpy()        # [dropped, to process 0, 1, ...]
+        # slot order: staying, then to each other process, then the dropped halo
+        groups = [self.rank + 1] + [q + 1 for q in range(size) if q != self.rank] + [0]
+        start = np.zeros(size + 1, dtype=np.int32)
+        position = 0
+        for g in groups:
+            start[g] = position
+            position += counts[g]
+        self.start.from_numpy(start)
+        self.fill.fill(0)
+        _place(self.n, self.destination, self.start, self.fill, self.order)
+        self.grid.apply_order(s, self.order, self.n)
+        staying = int(counts[self.rank + 1])
+        outgoing = []
+        for q in range(size):
+            if q == self.rank or counts[q + 1] == 0:
+                outgoing.append(None)
+            else:
+                outgoing.append(self._pack(int(start[q + 1]), int(counts[q + 1])))
+        incoming = self.comm.alltoall(outgoing)
+        arriving = sum(_count(message) for message in incoming if message is not None)
+        self._ensure_capacity(staying + arriving, keep=staying)
+        self.n_owned = staying
+        for message in incoming:
+            if message is not None:
+                count = _count(message)
+                self._unpack(message, self.n_owned)
+                _fill_int(self.state.process, self.n_owned, count, self.rank)
+                self.n_owned += count
+        self.n = self.n_owned
+
+    def _exchange_halo(self):
+        """Copy this process's particles within 2 h_max of a neighbouring box to its owner."""
+        width = self.halo_width()
+        neighbours = set(self.decomposition.neighbours(self.rank, width))
+        outgoing = []
+        for q in range(self.size):
+            if q not in neighbours:
+                outgoing.append(None)
+                continue
+            box = self._box_arrays[q]
+            _select_near(self.n_owned, self.state.position, box, width, self.send_index,
+                         self.counter)
+            count = int(self.counter[0])
+            outgoing.append(self._pack_selected(count) if count else None)
+        incoming = self.comm.alltoall(outgoing)
+        total = self.n_owned + sum(_count(m) for m in incoming if m is not None)
+        self._ensure_capacity(total, keep=self.n_owned)
+        filled = self.n_owned
+        for message in incoming:
+            if message is not None:
+                self._unpack(message, filled)
+                filled += _count(message)
+        self.n = filled
+
+    def halo_width(self) -> float:
+        """Distance from a box within which a particle can be a neighbour of one inside it:
+        the kernel support 2 h_max (pairs accept r < h_i + h_k <= 2 h_max), with a margin for
+        the round-off of the distance test."""
+        return 2.0 * self.max_smoothing_length * (1.0 + self.settings_parallel["halo_margin"])
+
+    # ------------------------------------------------------------- packing
+    def _buffer(self, name: str, array, count: int):
+        """A device buffer of the element type of LAYOUT array `name` with room for `count`
+        particles (one per array, grown when short)."""
+        existing = self._buffers.get(name)
+        if existing is None or existing.shape[0] < count:
+            existing = runtime.ndarray(state_dtype(LAYOUT[name][0]), max(count, int(1.25 * count) + 64))
+            self._buffers[name] = existing
+        return existing
+
+    def _pack(self, start: int, count: int) -> dict:
+        message = {}
+        for name, array in self._moving_arrays():
+            buffer = self._buffer(name, array, count)
+            _pack_range(array, start, count, buffer)
+            message[name] = buffer.to_numpy()[:count].copy()
+        return message
+
+    def _pack_selected(self, count: int) -> dict:
+        message = {}
+        for name, array in self._moving_arrays():
+            buffer = self._buffer(name, array, count)
+            _pack_indexed(array, self.send_index, count, buffer)
+            message[name] = buffer.to_numpy()[:count].copy()
+        return message
+
+    def _unpack(self, message: dict, start: int):
+        count = _count(message)
+        for name, array in self._moving_arrays():
+            buffer = self._buffer(name, array, count)
+            host = buffer.to_numpy()
+            host[:count] = message[name]
+            buffer.from_numpy(host)
+            _unpack(buffer, count, array, start)
+
+    def _ensure_capacity(self, needed: int, keep: int | None = None):
+        """Grow every per-particle array (keeping the first `keep` slots) to hold `needed`."""
+        if needed <= self.capacity:
+            return
+        keep = self.n if keep is None else keep
+        saved = {name: getattr(self.state, name).to_numpy()[:keep] for name in LAYOUT}
+        self.capacity = int(needed * self.settings_parallel["capacity_factor"]) + \
+            self.settings_parallel["capacity_extra"]
+        Simulation._allocate(self, self.capacity)
+        for name, array in saved.items():
+            target = getattr(self.state, name)
+            full = target.to_numpy()
+            full[:keep] = array
+            target.from_numpy(full)
+        self.destination = runtime.ndarray(ti.i32, self.capacity)
+        self.send_index = runtime.ndarray(ti.i32, self.capacity)
+        self.order = runtime.ndarray(ti.i32, self.capacity)
+
+    def _maybe_rebalance(self):
+        every = self.settings_parallel["rebalance_every"]
+        if every <= 0 or self.exchanges == 0 or self.exchanges % every:
+            return
+        counts = self.comm.allgather(self.n_owned)
+        if decomposition.imbalance(counts) <= self.settings_parallel["rebalance_imbalance"]:
+            return
+        self.rebalance()
+
+    def rebalance(self):
+        """Cut the boxes again from a sample of every process's particle positions (all
+        processes compute the same boxes from the same gathered sample)."""
+        limit = max(1, self.settings_parallel["rebalance_sample"] // self.size)
+        owned = self._owned_mask()
+        positions = self.state.position.to_numpy()[:self.n][owned].astype(np.float64)
+        stride = max(1, len(positions) // limit)
+        sample = np.concatenate(self.comm.allgather(positions[::stride]))
+        self.decomposition = decomposition.bisect(sample, self.size)
+        self._upload_boxes()
+        self.rebalances += 1
+
+    # ------------------------------------------------------------- global checks
+    def _health_check(self) -> float:
+        message, dt = None, float("inf")
+        try:
+            dt = super()._health_check()
+        except NumericalFailure as failure:
+            message = f"process {self.rank}: {failure}"
+        results = self.comm.allgather((message, dt))
+        failures = [m for m, _ in results if m]
+        if failures:
+            raise NumericalFailure(failures[0])
+        return min(d for _, d in results)
+
+    def _check_time_step(self):
+        collapsed = self.dt < self.settings.dt_collapse_ratio * self.initial_dt
+        if not collapsed:  # dt and initial_dt are global: every process agrees
+            return
+        message = None
+        try:
+            super()._check_time_step()
+        except NumericalFailure as failure:
+            message = f"process {self.rank}: {failure}"
+        messages = [m for m in self.comm.allgather(message) if m]
+        raise NumericalFailure(messages[0] if messages else "time step collapsed")
+
+    # ------------------------------------------------------------- state I/O
+    def _owned_mask(self) -> np.ndarray:
+        return self.state.process.to_numpy()[:self.n] == self.rank
+
+    def read_state(self, order_by_id: bool = True) -> dict:
+        """This process's own particles (not the halo copies)."""
+        owned = self._owned_mask()
+        data = {name: getattr(self.state, name).to_numpy()[:self.n][owned] for name in LAYOUT}
+        if order_by_id:
+            order = np.argsort(data["particle_id"], kind="stable")
+            data = {name: array[order] for name, array in data.items()}
+        from . import materials
+        table = self._table_np
+        m = data["material"]
+        data["temperature"] = table[m, materials.T_ROOM] + data["internal_energy"] / table[m, materials.CV]
+        data["id"] = data["particle_id"]
+        return data
+
+    def gather_state(self):
+        """All particles' arrays (ordered by id) on process 0, None on the others (collective)."""
+        parts = self.comm.gather(self.read_state(order_by_id=False), root=0)
+        if self.rank != 0:
+            return None
+        merged = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
+        order = np.argsort(merged["particle_id"], kind="stable")
+        return {name: array[order] for name, array in merged.items()}
+
+    def write_state(self, values: dict, time=None, step=None, dt=None):
+        raise NotImplementedError("write_state on a decomposed run: restore a checkpoint instead")
+
+    def diagnostics(self) -> dict:
+        """Total momentum and energies over every process's own particles (collective)."""
+        data = self.read_state(order_by_id=False)
+        m = data["mass"].astype(np.float64)
+        u = data["velocity"].astype(np.float64)
+        e = data["internal_energy"].astype(np.float64)
+        local = np.concatenate([(m[:, None] * u).sum(axis=0),
+                                [0.5 * float(np.sum(m * np.sum(u * u, axis=1))), float(np.sum(m * e))]])
+        total = np.empty_like(local)
+        self.comm.Allreduce(np.ascontiguousarray(local), total, op=_mpi().SUM)
+        return {"momentum": total[:3].tolist(), "kinetic_energy": float(total[3]),
+                "internal_energy": float(total[4]), "energy": float(total[3] + total[4])}
+
+    @property
+    def total_particles(self) -> int:
+        return self.global_count
+
+    def owned_counts(self) -> list:
+        """Particles owned by each process (collective)."""
+        return self.comm.allgather(self.n_owned)
+
+    def agree(self, flag: bool) -> bool:
+        """True on every process when `flag` is true on any (collective)."""
+        return bool(self.comm.allreduce(bool(flag), op=_mpi().LOR))
+
+
+def _count(message: dict) -> int:
+    return len(message["particle_id"])
+
+
+def _mpi():
+    from mpi4py import MPI
+    return MPI
+
+
+def _processes_on_this_node(comm) -> int:
+    node = comm.Split_type(_mpi().COMM_TYPE_SHARED)
+    count = node.Get_size()
+    node.Free()
+    return count
+
+
+class MergedView(Simulation):
+    """Process 0's single-process copy of all particles, refreshed from `gather_state` at each
+    scheduled output, that the output tasks (dumps, slices, frames, checkpoints) read exactly
+    as they read a single-process run."""
+
+    def __init__(self, scene, arch, precision, distributed):
+        self.distributed = distributed
+        super().__init__(scene, arch=arch, precision=precision, check_neighbours=False)
+
+    def update(self, merged: dict):
+        d = self.distributed
+        values = {name: merged[name] for name in LAYOUT}
+        rates = {name: values.pop(name) for name, (_, group) in LAYOUT.items() if group == "rate"}
+        Simulation.write_state(self, values, time=d.time, step=d.step_count, dt=d.dt)
+        # the slices read the grid of the current positions, in cell order
+        self.grid.build(self.state, self.max_smoothing_length, reorder=True)
+        Simulation.write_state(self, rates)
+        for name in Simulation.RESUME_ATTRIBUTES:
+            setattr(self, name, getattr(d, name))
