@@ -94,9 +94,18 @@ def cmd_generate(args):
     if not args.out:
         raise InputError(["generate: --out DIR is required"])
     output.write_case(args.out, scene)
+    if args.processes is not None:
+        from .parallel_output import write_process_files
+        if not 1 <= args.processes <= scene.particle_count():
+            raise InputError([f"generate --processes: expected 1 to {scene.particle_count()} "
+                              f"(the scene's particles), got {args.processes}"])
+        write_process_files(args.out, scene, args.processes)
     if not args.quiet:
         counts = ", ".join(f"{b.name} {len(b.positions)}" for b in scene.bodies)
         print(f"wrote {args.out}: {scene.particle_count()} particles ({counts})")
+        if args.processes is not None:
+            print(f"wrote {args.out}/process_0 .. process_{args.processes - 1}: metadata.json "
+                  "and particles.h5 of each process (recursive coordinate bisection)")
     return 0
 
 
@@ -200,6 +209,9 @@ def main(argv=None):
         sub = parser.add_subparsers(dest="command")
         gen = sub.add_parser("generate", help="write the initial particles of a scene to a case folder")
         gen.add_argument("scene")
+        gen.add_argument("--processes", type=int, metavar="P",
+                         help="also write CASE/process_R/{metadata.json,particles.h5} for the P "
+                              "processes of a decomposed run (docs/parallel.md)")
         _common(gen)
         run = sub.add_parser("run", help="run a generated case folder")
         run.add_argument("case")

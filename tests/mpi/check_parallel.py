@@ -1,0 +1,106 @@
+"""Checks of a decomposed run, run under MPI by tests/test_parallel.py:
+
+    mpirun -n 2 python tests/mpi/check_parallel.py f64
+    mpirun -n 2 python tests/mpi/check_parallel.py f32
+
+Every process steps a DistributedSimulation and, beside it, a single-process Simulation of
+the same scene, and asserts after every step that its own particles are bitwise equal to the
+same particles of the single-process run (every array of state.LAYOUT, neighbour counts
+included: the halo exchange found every pair the single-process search finds), with the same
+global time step; that particles migrated between processes (with all their fields: equality
+covers them) and the boxes were re-cut on the way; that the conserved totals agree to
+round-off of the summation order; that the merged state on process 0 is the single-process
+state; and that the generator's per-process files cover every particle once and load back.
+Prints "parallel checks passed" on process 0."""
+import sys
+import tempfile
+
+import numpy as np
+from mpi4py import MPI
+
+sys.path.insert(0, __file__.rsplit("/", 2)[0])  # tests/ for conftest's helpers
+from conftest import box_lattice, elastic_material, scene  # noqa: E402
+
+from taichi_sph import parallel, parallel_output  # noqa: E402
+from taichi_sph.description import Body, Boundary, Material  # noqa: E402
+from taichi_sph.simulation import Simulation  # noqa: E402
+from taichi_sph.state import LAYOUT  # noqa: E402
+
+comm = MPI.COMM_WORLD
+precision = sys.argv[1] if len(sys.argv) > 1 else "f64"
+STEPS = 60
+
+
+def impact_scene():
+    """A steel-like block at 1.5 km/s on a plate, half model (symmetry plane x = 0), elastic-
+    plastic with failure, hybrid scheme with reconstruction: every code path of the pair loop."""
+    dx = 1.0e-3
+    steel = Material(name="steel", density=7850.0, eos="murnaghan", bulk_modulus=160e9,
+                     murnaghan_n=4.0, shear_modulus=80e9, strength="von-mises",
+                     yield_stress=1.0e9, failure_strain=0.3)
+    plate = Body("plate", "steel", box_lattice([3e-3, 0, -3e-3], [6e-3, 10e-3, 6e-3], dx), dx,
+                 role="target")
+    fragment = Body("fragment", "steel", box_lattice([1.5e-3, 0, 2.1e-3], [3e-3, 4e-3, 4e-3], dx),
+                    dx, velocity=(0.0, 0.0, -1500.0), role="projectile")
+    return scene([plate, fragment], [steel],
+                 boundaries=[Boundary(type="symmetry", point=(0, 0, 0), normal=(1, 0, 0))],
+                 precision=precision, scheme="hybrid", end_time=1e-3)
+
+
+def check(condition, message):
+    if not condition:
+        print(f"process {comm.Get_rank()}: FAILED: {message}", file=sys.stderr, flush=True)
+        comm.Abort(1)
+
+
+description = impact_scene()
+distributed = parallel.DistributedSimulation(description, comm)
+distributed.settings_parallel["rebalance_every"] = 7      # re-cut often (any imbalance)
+distributed.settings_parallel["rebalance_imbalance"] = 1.0
+reference = Simulation(description)
+first_owner = {int(i): comm.Get_rank() for i in distributed.read_state()["particle_id"]}
+for step in range(STEPS + 1):
+    if step:
+        distributed.step()
+        reference.step()
+    check(distributed.dt == reference.dt, f"step {step}: dt {distributed.dt} != {reference.dt}")
+    mine = distributed.read_state()
+    full = reference.read_state()
+    ids = mine["particle_id"]
+    for name in LAYOUT:
+        if name == "process":
+            continue
+        check(np.array_equal(mine[name], full[name][ids]), f"step {step}: {name} differs")
+    check(np.all(mine["neighbour_count"] > 0), "an owned particle without neighbours")
+counts = comm.allgather(len(mine["particle_id"]))
+check(sum(counts) == reference.n, f"owned counts {counts} do not add up to {reference.n}")
+every_id = np.concatenate(comm.allgather(mine["particle_id"]))
+check(np.array_equal(np.sort(every_id), np.arange(reference.n)), "a particle owned twice or never")
+moved = sum(comm.allgather(sum(first_owner.get(int(i), -1) != comm.Get_rank() for i in ids)))
+check(moved > 0, "no particle migrated: the check does not exercise migration")
+check(distributed.rebalances > 0, "the boxes were never re-cut")
+total, single = distributed.diagnostics(), reference.diagnostics()
+for key in ("kinetic_energy", "internal_energy", "energy"):
+    check(abs(total[key] - single[key]) <= 1e-12 * abs(single["energy"]), f"{key} differs")
+check(np.allclose(total["momentum"], single["momentum"], rtol=0, atol=1e-12 * np.linalg.norm(
+    single["momentum"])), "momentum differs")
+merged = distributed.gather_state()
+if comm.Get_rank() == 0:
+    full = reference.read_state()
+    for name in LAYOUT:
+        if name != "process":
+            check(np.array_equal(merged[name], full[name]), f"merged {name} differs")
+    check(set(np.unique(merged["process"])) == set(range(comm.Get_size())), "process field")
+    with tempfile.TemporaryDirectory() as folder:
+        parallel_output.write_process_files(folder, description, comm.Get_size())
+        files = parallel_output.read_process_files(folder)
+        check(sorted(files) == list(range(comm.Get_size())), "per-process files missing")
+        ids = np.concatenate([arrays["id"] for _, arrays in files.values()])
+        check(np.array_equal(np.sort(ids), np.arange(reference.n)), "generator files: ids")
+        positions = np.concatenate([np.asarray(b.positions).reshape(-1, 3)
+                                    for b in description.bodies])
+        for meta, arrays in files.values():
+            check(meta["particles"] == len(arrays["id"]), "metadata count")
+            check(np.array_equal(arrays["position"], positions[arrays["id"]]), "positions")
+    print(f"parallel checks passed ({precision}, {comm.Get_size()} processes, {STEPS} steps, "
+          f"{moved} migrated, {distributed.rebalances} re-cuts, owned {counts})", flush=True)

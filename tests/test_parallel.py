@@ -1,0 +1,159 @@
+"""Domain decomposition (decomposition.py) and decomposed runs over MPI (parallel.py).
+
+The decomposition and halo criteria are checked here against brute force; the runs are checked
+under `mpirun -n 2` (tests/mpi/check_parallel.py, and the CLI end to end): a 2-process run is
+bitwise equal to a single-process one (f32 and f64), which is what the exchange is built to
+give (parallel.py's docstring says why), so the comparison has no tolerance."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+from taichi_sph import decomposition
+
+from conftest import TINY_IMPACT, box_lattice
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _mpi_available() -> bool:
+    if shutil.which("mpirun") is None:
+        return False
+    try:
+        import mpi4py  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+# in CI MPI is installed by .ci/run: a missing MPI is a failure there, not a skip
+needs_mpi = pytest.mark.skipif(not _mpi_available() and not os.environ.get("CI"),
+                               reason="mpirun / mpi4py not installed (.ci/run installs them)")
+
+
+def _mpirun(processes, *args, timeout=600):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    return subprocess.run(["mpirun", "-n", str(processes), sys.executable, *map(str, args)],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
+
+
+@pytest.mark.parametrize("processes", [2, 3, 5, 8])
+def test_bisection_owns_every_particle_exactly_once(processes):
+    rng = np.random.default_rng(processes)
+    points = np.concatenate([box_lattice([0, 0, 0], [1.0, 0.6, 0.3], 0.02),
+                             rng.normal(size=(500, 3))])
+    parts = decomposition.bisect(points, processes)
+    owner = parts.owner(points)
+    counts = np.bincount(owner, minlength=processes)
+    assert counts.sum() == len(points) and np.all(counts > 0)
+    inside = [np.all((points >= b[:3]) & (points < b[3:]), axis=1) for b in parts.boxes]
+    assert np.array_equal(np.sum(inside, axis=0), np.ones(len(points)))  # boxes do not overlap
+    # RCB splits counts in proportion; lattice planes make it uneven by at most a plane or so
+    assert decomposition.imbalance(counts) < 1.25
+
+
+def test_halo_of_a_box_holds_every_neighbour_of_its_particles():
+    """Brute force: every pair within the support 2h whose first particle lies in box p has its
+    second particle in p or within the halo width of p."""
+    rng = np.random.default_rng(7)
+    points = rng.uniform(-1, 1, size=(1500, 3)) * [1.0, 0.5, 0.25]
+    support = 0.15
+    parts = decomposition.bisect(points, 4)
+    owner = parts.owner(points)
+    distance = np.linalg.norm(points[:, None, :] - points[None, :, :], axis=2)
+    for p, box in enumerate(parts.boxes):
+        near = decomposition.distance_to_box(points, box) < support
+        needed = np.any(distance[owner == p] < support, axis=0)
+        assert np.all(near[needed])
+        halo_senders = {int(q) for q in owner[near & (owner != p)]}
+        assert halo_senders <= set(parts.neighbours(p, support))
+
+
+def test_owner_refuses_a_point_without_coordinates():
+    parts = decomposition.bisect(np.random.default_rng(1).normal(size=(50, 3)), 2)
+    with pytest.raises(ValueError):
+        parts.owner([[np.nan, 0.0, 0.0]])
+
+
+@needs_mpi
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_two_processes_step_bitwise_like_one(precision):
+    result = _mpirun(2, ROOT / "tests" / "mpi" / "check_parallel.py", precision)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "parallel checks passed" in result.stdout
+
+
+@needs_mpi
+def test_cli_run_on_two_processes_writes_the_single_process_outputs(tmp_path):
+    xml = tmp_path / "tiny.xml"
+    xml.write_text(f"""<scene name="tiny">
+  <solver scheme="hybrid" end_time="3 us" precision="f64"/>
+{TINY_IMPACT}  <output every="1 us"><particles every="1 us"/>
+    <slice name="axis" type="line" points="0 0 6 mm; 0 0 -6 mm" resolution="25"
+           fields="density velocity_z process" every="1 us"/></output>
+</scene>""")
+    single = subprocess.run([sys.executable, "-m", "taichi_sph", str(xml), "--out",
+                             str(tmp_path / "one"), "--quiet"], capture_output=True, text=True,
+                            cwd=ROOT, timeout=600)
+    assert single.returncode == 0, single.stderr
+    double = _mpirun(2, "-m", "taichi_sph", xml, "--out", tmp_path / "two", "--quiet")
+    assert double.returncode == 0, double.stdout + double.stderr
+    one = sorted((tmp_path / "one" / "particles").glob("*.h5"))
+    two = sorted((tmp_path / "two" / "particles").glob("*.h5"))
+    assert [p.name for p in one] == [p.name for p in two] and len(one) >= 4
+    with h5py.File(one[-1]) as a, h5py.File(two[-1]) as b:
+        for name in a:
+            if name != "process":
+                assert np.array_equal(a[name][()], b[name][()]), name
+        assert set(np.unique(b["process"][()])) == {0, 1}
+        merged_ids = b["id"][()]
+    own = []
+    for rank in (0, 1):
+        dumps = sorted((tmp_path / "two" / f"process_{rank}" / "particles").glob("*.h5"))
+        assert [p.name for p in dumps] == [p.name for p in two]
+        with h5py.File(dumps[-1]) as f:
+            assert np.all(f["process"][()] == rank)
+            own.append(f["id"][()])
+    assert np.array_equal(np.sort(np.concatenate(own)), np.sort(merged_ids))
+    summary_one = json.loads((tmp_path / "one" / "summary.json").read_text())
+    summary_two = json.loads((tmp_path / "two" / "summary.json").read_text())
+    assert summary_two["steps"] == summary_one["steps"]
+    assert summary_two["particles"] == summary_one["particles"]
+    assert summary_two["parallel"]["processes"] == 2
+    assert sum(summary_two["parallel"]["owned_particles"]) == summary_one["particles"]
+    with h5py.File(tmp_path / "one" / "slices" / "axis.h5") as a, \
+            h5py.File(tmp_path / "two" / "slices" / "axis.h5") as b:
+        for name in ("density", "velocity_z"):
+            assert np.array_equal(a[name][()], b[name][()], equal_nan=True), name
+        process = b["process"][()]
+        assert np.nanmax(process) > 0 and np.nanmin(process) < 1  # both owners on the axis
+
+
+def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):
+    from taichi_sph import parallel_output
+    xml = tmp_path / "tiny.xml"
+    xml.write_text(f'<scene name="tiny"><solver end_time="1 us"/>{TINY_IMPACT}</scene>')
+    result = subprocess.run([sys.executable, "-m", "taichi_sph", "generate", str(xml), "--out",
+                             str(tmp_path / "case"), "--processes", "3"], capture_output=True,
+                            text=True, cwd=ROOT)
+    assert result.returncode == 0, result.stderr
+    files = parallel_output.read_process_files(tmp_path / "case")
+    assert sorted(files) == [0, 1, 2]
+    ids = np.concatenate([arrays["id"] for _, arrays in files.values()])
+    assert np.array_equal(np.sort(ids), np.arange(320))
+    for rank, (meta, arrays) in files.items():
+        assert meta["process"] == rank and meta["processes"] == 3
+        assert meta["particles"] == len(arrays["id"]) == sum(meta["bodies"].values())
+        low = [-np.inf if v is None else v for v in meta["box"]["low"]]
+        high = [np.inf if v is None else v for v in meta["box"]["high"]]
+        assert np.all((arrays["position"] >= low) & (arrays["position"] < high))
+    bad = subprocess.run([sys.executable, "-m", "taichi_sph", "generate", str(xml), "--out",
+                          str(tmp_path / "bad"), "--processes", "0"], capture_output=True,
+                         text=True, cwd=ROOT)
+    assert bad.returncode == 2 and "--processes" in bad.stderr and "Traceback" not in bad.stderr
