@@ -37,7 +37,7 @@ needs_mpi = pytest.mark.skipif(not _mpi_available() and not os.environ.get("CI")
                                reason="mpirun / mpi4py not installed (.ci/run installs them)")
 
 
-def _mpirun(processes, *args, timeout=600):
+def _mpirun(processes, *args, timeout=300):
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     return subprocess.run(["mpirun", "-n", str(processes), sys.executable, *map(str, args)],
                           capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env)
