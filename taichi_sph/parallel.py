@@ -459,15 +459,7 @@ class DistributedSimulation(Simulation):
         """This process's own particles (not the halo copies)."""
         owned = self._owned_mask()
         data = {name: getattr(self.state, name).to_numpy()[:self.n][owned] for name in LAYOUT}
-        if order_by_id:
-            order = np.argsort(data["particle_id"], kind="stable")
-            data = {name: array[order] for name, array in data.items()}
-        from . import materials
-        table = self._table_np
-        m = data["material"]
-        data["temperature"] = table[m, materials.T_ROOM] + data["internal_energy"] / table[m, materials.CV]
-        data["id"] = data["particle_id"]
-        return data
+        return self._finish_state(data, order_by_id)
 
     def gather_state(self):
         """All particles' arrays (ordered by id) on process 0, None on the others (collective)."""

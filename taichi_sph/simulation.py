@@ -311,6 +311,10 @@ class Simulation:
     def read_state(self, order_by_id: bool = True) -> dict:
         """Every per-particle array as NumPy (ordered by original particle id), plus temperature."""
         data = {name: getattr(self.state, name).to_numpy() for name in LAYOUT}
+        return self._finish_state(data, order_by_id)
+
+    def _finish_state(self, data: dict, order_by_id: bool) -> dict:
+        """Order per-particle arrays by id (when asked) and add temperature and id."""
         if order_by_id:
             order = np.argsort(data["particle_id"], kind="stable")
             data = {name: array[order] for name, array in data.items()}
