@@ -246,12 +246,13 @@ def restore(sim, checkpoint: Checkpoint):
     """Write the checkpoint's arrays and clock into `sim` (built by `Simulation(scene)` from a
     scene prepared by `prepare_scene`, same precision)."""
     meta = checkpoint.meta
-    if sim.n != meta["particles"]:
-        raise InputError([f"{checkpoint.folder}: {meta['particles']} particles, the scene has {sim.n}"])
+    if sim.total_particles != meta["particles"]:
+        raise InputError([f"{checkpoint.folder}: {meta['particles']} particles, the scene has "
+                          f"{sim.total_particles}"])
     if sim.precision != meta["precision"]:
         raise InputError([f"{checkpoint.folder}: written in {meta['precision']}, cannot resume in "
                           f"{sim.precision}"])
-    sim._write_arrays({name: checkpoint.arrays[name] for name in LAYOUT})
+    sim.restore_arrays({name: checkpoint.arrays[name] for name in LAYOUT})
     for name in EXTRA_ARRAYS:
         target = getattr(sim.state, name, None)
         if name in checkpoint.arrays and target is not None and target.shape[0] == sim.n:

@@ -147,19 +147,22 @@ class DistributedSimulation(Simulation):
         values["process"][:] = self.rank
         return values
 
+    def restore_arrays(self, values: dict):
+        """Write the arrays of *all* particles (a checkpoint, any slot order, from a run on any
+        number of processes): the boxes are cut from its positions, this process keeps the
+        particles of its box (halo copies dropped; the next exchange makes new ones)."""
+        positions = np.asarray(values["position"], dtype=np.float64)
+        self.decomposition = decomposition.bisect(positions, self.size)
+        self._upload_boxes()
+        mine = self.decomposition.owner(positions) == self.rank
+        values = {name: np.asarray(array)[mine] for name, array in values.items()}
+        values["process"] = np.full(int(mine.sum()), self.rank, dtype=np.int32)
+        self._ensure_capacity(int(mine.sum()), keep=0)
+        self.n_owned = self.n = int(mine.sum())
+        self._write_arrays(values)
+
     def _write_arrays(self, values: dict):
-        """Write arrays of this process's particles (first slots), or of all particles (a
-        checkpoint being restored: this process keeps those of its box)."""
-        lengths = {len(array) for array in values.values()}
-        if lengths == {self.global_count} and self.global_count != self.n_owned:
-            positions = np.asarray(values["position"], dtype=np.float64)
-            self.decomposition = decomposition.bisect(positions, self.size)
-            self._upload_boxes()
-            mine = self.decomposition.owner(positions) == self.rank
-            values = {name: np.asarray(array)[mine] for name, array in values.items()}
-            values["process"] = np.full(int(mine.sum()), self.rank, dtype=np.int32)
-            self.n_owned = self.n = int(mine.sum())
-            self._ensure_capacity(self.n_owned)
+        """Write arrays of this process's own particles into its first slots."""
         for name, array in values.items():
             target = getattr(self.state, name)
             full = target.to_numpy()
@@ -307,7 +310,7 @@ class DistributedSimulation(Simulation):
         count = _count(message)
         for name, array in self._moving_arrays():
             buffer = self._buffer(name, array, count)
-            host = buffer.to_numpy()
+            host = np.zeros((buffer.shape[0],) + message[name].shape[1:], message[name].dtype)
             host[:count] = message[name]
             buffer.from_numpy(host)
             _unpack(buffer, count, array, start)
@@ -396,7 +399,26 @@ class DistributedSimulation(Simulation):
         return {name: array[order] for name, array in merged.items()}
 
     def write_state(self, values: dict, time=None, step=None, dt=None):
-        raise NotImplementedError("write_state on a decomposed run: restore a checkpoint instead")
+        """Overwrite per-particle arrays given for *all* particles, ordered by id (as
+        `gather_state` gives them): each process takes the values of its own particles."""
+        owned = np.flatnonzero(self._owned_mask())
+        ids = self.state.particle_id.to_numpy()[owned]
+        for name, array in values.items():
+            if name not in LAYOUT:
+                continue
+            if len(array) != self.global_count:
+                raise ValueError(f"write_state: '{name}' has {len(array)} values, the run "
+                                 f"{self.global_count} particles")
+            target = getattr(self.state, name)
+            full = target.to_numpy()
+            full[owned] = np.asarray(array)[ids]
+            target.from_numpy(full)
+        if time is not None:
+            self.time = float(time)
+        if step is not None:
+            self.step_count = int(step)
+        if dt is not None:
+            self.dt = float(dt)
 
     def diagnostics(self) -> dict:
         """Total momentum and energies over every process's own particles (collective)."""

@@ -242,19 +242,18 @@ class Run:
         if self.checkpoint_step == sim.step_count:
             return
         self.synchronise()
-        if not self.root:
-            sim.diagnostics()  # summary() below is collective
-            self.checkpoint_step = sim.step_count
-            return
-        checkpoint.write(self.out_dir, self.view, {
-            "scene": self.scene.name, "scene_hash": self.scene_hash, "initial": self.initial,
-            "initial_bodies": self.initial_bodies, "wall_seconds": self.wall_seconds(),
-            "arch_request": self.arch_request})
+        if self.root:
+            checkpoint.write(self.out_dir, self.view, {
+                "scene": self.scene.name, "scene_hash": self.scene_hash, "initial": self.initial,
+                "initial_bodies": self.initial_bodies, "wall_seconds": self.wall_seconds(),
+                "arch_request": self.arch_request})
         self.checkpoint_step = sim.step_count
-        output.write_json(self.out_dir / "summary.json", self.summary(
+        summary = self.summary(  # collective in a decomposed run; None off process 0
             "interrupted", f"running: summary as of the checkpoint at step {sim.step_count}, "
             f"t = {sim.time:.6e} s (if the run was killed: python -m taichi_sph resume "
-            f"{self.out_dir})"))
+            f"{self.out_dir})")
+        if summary is not None:
+            output.write_json(self.out_dir / "summary.json", summary)
 
     def loop(self) -> int:
         """Step from the current state to the end time writing what is due; returns the exit code."""
@@ -387,14 +386,9 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
     try:
         if scene.resolved_xml and root:
             output.write_text(out_dir / "scene.xml", scene.resolved_xml)
-        view = None
-        if comm is None:
-            sim = Simulation(scene, arch=arch, precision=precision)
-        else:
-            if on_step is not None:
-                raise InputError(["--gui: not with several MPI processes"])
-            sim = parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision)
-            view = parallel.MergedView(scene, arch, precision, sim) if root else None
+        if comm is not None and on_step is not None:
+            raise InputError(["--gui: not with several MPI processes"])
+        sim, view = _simulation(scene, comm, arch, precision)
         max_steps = max_steps if max_steps is not None else scene.solver.max_steps
         the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch,
                       view=view)
@@ -438,23 +432,38 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None) -> int:
     stop = StopRequest()
     stop.install()
     try:
+        from . import parallel
         arch = arch or meta.get("arch_request", "cpu")
-        sim = Simulation(scene, arch=arch, precision=meta["precision"], check_neighbours=False)
+        comm = parallel.world()  # a checkpoint holds every particle: any number of processes
+        sim, view = _simulation(scene, comm, arch, meta["precision"], check_neighbours=False)
         checkpoint.restore(sim, saved)
         limit = scene.solver.max_steps if max_steps is None else saved.step + max_steps
         the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=limit,
                       initial=meta["initial"], initial_bodies=meta["initial_bodies"],
-                      wall_before=meta["wall_seconds"], arch_request=arch)
+                      wall_before=meta["wall_seconds"], arch_request=arch, view=view)
         the_run.checkpoint_step = saved.step
         for task in the_run.tasks:
             task.resume(sim.time)
-        if not quiet:
+        if not the_run.quiet:
             print(f"{scene.name}: resuming at step {sim.step_count}, t = {sim.time:.4e} s: "
-                  f"{sim.n} particles on {sim.arch} ({sim.precision}), end {end_time:.3e} s",
-                  file=sys.stderr)
+                  f"{sim.total_particles} particles on {sim.arch} ({sim.precision}), end "
+                  f"{end_time:.3e} s", file=sys.stderr)
         return the_run.loop()
     finally:
         stop.uninstall()
+
+
+def _simulation(scene, comm, arch, precision, check_neighbours=True):
+    """(simulation, merged view): a single process's Simulation and None, or this process's
+    part of a decomposed run (parallel.py) and, on process 0, the MergedView its outputs read."""
+    if comm is None:
+        return Simulation(scene, arch=arch, precision=precision,
+                          check_neighbours=check_neighbours), None
+    from . import parallel
+    sim = parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision,
+                                         check_neighbours=check_neighbours)
+    view = parallel.MergedView(scene, arch, precision, sim) if comm.Get_rank() == 0 else None
+    return sim, view
 
 
 def _bodies(sim, initial=None):

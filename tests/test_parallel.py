@@ -157,3 +157,38 @@ def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):
                           str(tmp_path / "bad"), "--processes", "0"], capture_output=True,
                          text=True, cwd=ROOT)
     assert bad.returncode == 2 and "--processes" in bad.stderr and "Traceback" not in bad.stderr
+
+
+@needs_mpi
+def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
+    """Stopped at --max-steps (a checkpoint of every particle), resumed under mpirun -n 2 and,
+    from a copy, in a single process: both end bitwise equal to an uninterrupted run."""
+    xml = tmp_path / "tiny.xml"
+    xml.write_text(f"""<scene name="tiny">
+  <solver scheme="hybrid" end_time="3 us" precision="f64"/>
+{TINY_IMPACT}  <output><particles every="1 us"/></output>
+</scene>""")
+    run = [sys.executable, "-m", "taichi_sph"]
+    whole = subprocess.run(run + [str(xml), "--out", str(tmp_path / "whole"), "--quiet"],
+                           capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert whole.returncode == 0, whole.stderr
+    first = _mpirun(2, "-m", "taichi_sph", xml, "--out", tmp_path / "two", "--quiet",
+                    "--max-steps", "17")
+    assert first.returncode == 0, first.stdout + first.stderr
+    assert (tmp_path / "two" / "checkpoint" / "manifest.json").is_file()
+    shutil.copytree(tmp_path / "two", tmp_path / "one")
+    again = _mpirun(2, "-m", "taichi_sph", "resume", tmp_path / "two", "--quiet")
+    assert again.returncode == 0, again.stdout + again.stderr
+    single = subprocess.run(run + ["resume", str(tmp_path / "one"), "--quiet"],
+                            capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert single.returncode == 0, single.stderr
+    reference = sorted((tmp_path / "whole" / "particles").glob("*.h5"))[-1]
+    for folder in ("two", "one"):
+        final = tmp_path / folder / "particles" / reference.name
+        with h5py.File(reference) as a, h5py.File(final) as b:
+            for name in a:
+                if name != "process":
+                    assert np.array_equal(a[name][()], b[name][()]), (folder, name)
+        summary = json.loads((tmp_path / folder / "summary.json").read_text())
+        assert summary["exit"] == "done" and summary["steps"] == json.loads(
+            (tmp_path / "whole" / "summary.json").read_text())["steps"]
