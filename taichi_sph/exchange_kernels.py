@@ -54,23 +54,35 @@ def _select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
 
 
 @ti.kernel
-def _pack_range(source: ti.types.ndarray(), start: ti.i32, count: ti.i32,
-                target: ti.types.ndarray()):
+def _pack(source: ti.types.ndarray(), width: ti.template(), index: ti.types.ndarray(dtype=ti.i32, ndim=1),
+          indexed: ti.i32, start: ti.i32, count: ti.i32, target: ti.types.ndarray(ndim=2),
+          column: ti.i32):
+    """target[j, column ..] = the value (width 0: a scalar; else a vector of `width`) of
+    particle index[j] (`indexed`) or start + j: one array into its columns of a message."""
     for j in range(count):
-        target[j] = source[start + j]
+        k = start + j
+        if indexed != 0:
+            k = index[j]
+        if ti.static(width == 0):
+            target[j, column] = source[k]
+        else:
+            value = source[k]
+            for c in ti.static(range(width)):
+                target[j, column + c] = value[c]
 
 
 @ti.kernel
-def _pack_indexed(source: ti.types.ndarray(), index: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                  count: ti.i32, target: ti.types.ndarray()):
+def _unpack(source: ti.types.ndarray(ndim=2), column: ti.i32, count: ti.i32,
+            target: ti.types.ndarray(), width: ti.template(), start: ti.i32):
+    """The inverse of _pack: columns of a received message into slots start .. start + count."""
     for j in range(count):
-        target[j] = source[index[j]]
-
-
-@ti.kernel
-def _unpack(source: ti.types.ndarray(), count: ti.i32, target: ti.types.ndarray(), start: ti.i32):
-    for j in range(count):
-        target[start + j] = source[j]
+        if ti.static(width == 0):
+            target[start + j] = source[j, column]
+        else:
+            value = target[start + j]
+            for c in ti.static(range(width)):
+                value[c] = source[j, column + c]
+            target[start + j] = value
 
 
 @ti.kernel

@@ -38,12 +38,10 @@ import numpy as np
 import taichi as ti
 
 from . import decomposition, defaults, runtime
-from .exchange_kernels import (_classify, _fill_int, _pack_indexed, _pack_range, _place,
-                               _select_near, _unpack)
+from .exchange_kernels import _classify, _fill_int, _pack, _place, _select_near, _unpack
 from .errors import InputError, NumericalFailure
 from .simulation import Simulation
 from .state import LAYOUT
-from .state import _dtype as state_dtype
 
 # environment variables that MPI launchers set in each process they start
 _LAUNCHER_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS",
@@ -237,7 +235,7 @@ class DistributedSimulation(Simulation):
             if q == self.rank or counts[q + 1] == 0:
                 outgoing.append(None)
             else:
-                outgoing.append(self._pack(int(start[q + 1]), int(counts[q + 1])))
+                outgoing.append(self._pack_message(int(counts[q + 1]), start=int(start[q + 1])))
         incoming = self.comm.alltoall(outgoing)
         arriving = sum(_count(message) for message in incoming if message is not None)
         self._ensure_capacity(staying + arriving, keep=staying)
@@ -263,7 +261,7 @@ class DistributedSimulation(Simulation):
             _select_near(self.n_owned, self.state.position, box, width, self.send_index,
                          self.counter)
             count = int(self.counter[0])
-            outgoing.append(self._pack_selected(count) if count else None)
+            outgoing.append(self._pack_message(count, indexed=True) if count else None)
         incoming = self.comm.alltoall(outgoing)
         total = self.n_owned + sum(_count(m) for m in incoming if m is not None)
         self._ensure_capacity(total, keep=self.n_owned)
@@ -281,39 +279,47 @@ class DistributedSimulation(Simulation):
         return 2.0 * self.max_smoothing_length * (1.0 + self.settings_parallel["halo_margin"])
 
     # ------------------------------------------------------------- packing
-    def _buffer(self, name: str, array, count: int):
-        """A device buffer of the element type of LAYOUT array `name` with room for `count`
-        particles (one per array, grown when short)."""
-        existing = self._buffers.get(name)
+    def _columns(self):
+        """(name, array, width (0: scalar), message part, first column) of each moving array:
+        a message is two 2-D arrays, "float" (every float array, vectors spread over columns)
+        and "int", so that a message costs two device-to-host copies, not one per array."""
+        widths = {"f": 0, "i": 0, "v3": 3, "v6": 6}
+        used = {"float": 0, "int": 0}
+        for name, array in self._moving_arrays():
+            kind = LAYOUT[name][0]
+            part = "int" if kind == "i" else "float"
+            yield name, array, widths[kind], part, used[part]
+            used[part] += max(widths[kind], 1)
+
+    def _buffer(self, part: str, count: int):
+        """The device buffer of a message part with room for `count` particles (grown when
+        short)."""
+        existing = self._buffers.get(part)
         if existing is None or existing.shape[0] < count:
-            existing = runtime.ndarray(state_dtype(LAYOUT[name][0]), max(count, int(1.25 * count) + 64))
-            self._buffers[name] = existing
+            width = sum(max(w, 1) for _, _, w, p, _ in self._columns() if p == part)
+            dtype = ti.i32 if part == "int" else float
+            existing = runtime.ndarray(dtype, (max(count, int(1.25 * count) + 64), width))
+            self._buffers[part] = existing
         return existing
 
-    def _pack(self, start: int, count: int) -> dict:
-        message = {}
-        for name, array in self._moving_arrays():
-            buffer = self._buffer(name, array, count)
-            _pack_range(array, start, count, buffer)
-            message[name] = buffer.to_numpy()[:count].copy()
-        return message
-
-    def _pack_selected(self, count: int) -> dict:
-        message = {}
-        for name, array in self._moving_arrays():
-            buffer = self._buffer(name, array, count)
-            _pack_indexed(array, self.send_index, count, buffer)
-            message[name] = buffer.to_numpy()[:count].copy()
-        return message
+    def _pack_message(self, count: int, start: int = 0, indexed: bool = False) -> dict:
+        """The particles of slots start .. start + count, or (`indexed`) of send_index[:count]."""
+        buffers = {part: self._buffer(part, count) for part in ("float", "int")}
+        for _, array, width, part, column in self._columns():
+            _pack(array, width, self.send_index, int(indexed), start, count, buffers[part], column)
+        return {part: buffer.to_numpy()[:count].copy() for part, buffer in buffers.items()}
 
     def _unpack(self, message: dict, start: int):
         count = _count(message)
-        for name, array in self._moving_arrays():
-            buffer = self._buffer(name, array, count)
-            host = np.zeros((buffer.shape[0],) + message[name].shape[1:], message[name].dtype)
-            host[:count] = message[name]
+        buffers = {}
+        for part in ("float", "int"):
+            buffer = self._buffer(part, count)
+            host = np.zeros(buffer.shape, message[part].dtype)
+            host[:count] = message[part]
             buffer.from_numpy(host)
-            _unpack(buffer, count, array, start)
+            buffers[part] = buffer
+        for _, array, width, part, column in self._columns():
+            _unpack(buffers[part], column, count, array, width, start)
 
     def _ensure_capacity(self, needed: int, keep: int | None = None):
         """Grow every per-particle array (keeping the first `keep` slots) to hold `needed`."""
@@ -447,7 +453,7 @@ class DistributedSimulation(Simulation):
 
 
 def _count(message: dict) -> int:
-    return len(message["particle_id"])
+    return len(message["int"])
 
 
 def _mpi():
