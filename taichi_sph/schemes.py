@@ -339,8 +339,10 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                   neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   gradient_x: ti.types.ndarray(ndim=1), gradient_y: ti.types.ndarray(ndim=1),
                   gradient_z: ti.types.ndarray(ndim=1), gradient_new_x: ti.types.ndarray(ndim=1),
-                  gradient_new_y: ti.types.ndarray(ndim=1), gradient_new_z: ti.types.ndarray(ndim=1)):
-    """Rates of every particle (one thread each, gather only): its pairs with the real particles
+                  gradient_new_y: ti.types.ndarray(ndim=1), gradient_new_z: ti.types.ndarray(ndim=1),
+                  process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
+    """Rates of every particle owned by process `rank` (all of them in a single-process run;
+    a decomposed run's halo copies only serve as neighbours) (one thread each, gather only): its pairs with the real particles
     near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
     Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
     Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared
@@ -349,6 +351,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     `store_velocity_gradient` copies over once all pairs are done."""
     h_max = params[P_H_MAX]
     for i in range(n):
+        if process[i] != rank:
+            continue
         x_i = position[i]
         u_i = velocity[i]
         rho_i = density[i]

@@ -190,7 +190,7 @@ class Simulation:
                               self.table, self.params, g.grid_real, g.grid_int, g.cell_start,
                               self.images, self.n_images, s.density_rate, s.acceleration,
                               s.internal_energy_rate, s.deviatoric_stress_rate, s.strain_rate,
-                              s.neighbour_count, *gradient, *gradient_new)
+                              s.neighbour_count, *gradient, *gradient_new, s.process, self.rank)
         if reconstruct:
             schemes.store_velocity_gradient(self.n, *gradient, *gradient_new)
 

@@ -192,3 +192,22 @@ def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
         summary = json.loads((tmp_path / folder / "summary.json").read_text())
         assert summary["exit"] == "done" and summary["steps"] == json.loads(
             (tmp_path / "whole" / "summary.json").read_text())["steps"]
+
+
+@needs_mpi
+def test_a_numerical_failure_stops_every_process_and_keeps_the_outputs(tmp_path):
+    """A time-step collapse (made certain by a ratio of 0.999: any shrinking counts) found by
+    the processes together: exit code 3 everywhere, summary.json says where and when."""
+    xml = tmp_path / "tiny.xml"
+    xml.write_text(f"""<scene name="tiny">
+  <solver scheme="hybrid" end_time="3 us" precision="f64" dt_collapse_ratio="0.999"/>
+{TINY_IMPACT}  <output><particles every="1 us"/></output>
+</scene>""")
+    result = _mpirun(2, "-m", "taichi_sph", xml, "--out", tmp_path / "out", "--quiet")
+    assert result.returncode == 3, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["exit"] == "numerical-failure"
+    assert "time step collapsed" in summary["message"] and "process" in summary["message"]
+    assert "particle" in summary["message"] and "t = " in summary["message"]
+    assert (tmp_path / "out" / "particles" / "particles_000000.h5").is_file()
