@@ -84,14 +84,19 @@ class DistributedSimulation(Simulation):
     (diagnostics summed over all processes), `gather_state` all of them on process 0."""
 
     def __init__(self, scene, comm, arch: str = "cpu", precision: str | None = None,
-                 check_neighbours: bool = True, cpu_threads: int | None = None):
+                 check_neighbours: bool = True, cpu_threads: int | None = None,
+                 settings: dict | None = None):
+        """`settings`: overrides of defaults.PARALLEL."""
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
         if cpu_threads is None and arch == "cpu":
             cpu_threads = max(1, (os.cpu_count() or 1) // _processes_on_this_node(comm))
         self.cpu_threads = cpu_threads
-        self.settings_parallel = dict(defaults.PARALLEL)
+        unknown = set(settings or {}) - set(defaults.PARALLEL)
+        if unknown:
+            raise ValueError(f"unknown parallel settings: {', '.join(sorted(unknown))}")
+        self.settings_parallel = dict(defaults.PARALLEL, **(settings or {}))
         positions = np.concatenate([np.asarray(b.positions, dtype=np.float64).reshape(-1, 3)
                                     for b in scene.bodies]) if scene.bodies else np.zeros((0, 3))
         self.global_count = len(positions)

@@ -54,9 +54,11 @@ def check(condition, message):
 
 
 description = impact_scene()
-distributed = parallel.DistributedSimulation(description, comm)
-distributed.settings_parallel["rebalance_every"] = 7      # re-cut often (any imbalance)
-distributed.settings_parallel["rebalance_imbalance"] = 1.0
+# re-cut often (at any imbalance); no spare particle slots, so that the halo and every arrival
+# of migrants grow the arrays
+distributed = parallel.DistributedSimulation(description, comm, settings={
+    "rebalance_every": 7, "rebalance_imbalance": 1.0, "capacity_factor": 1.0,
+    "capacity_extra": 0})
 reference = Simulation(description)
 first_owner = {int(i): comm.Get_rank() for i in distributed.read_state()["particle_id"]}
 for step in range(STEPS + 1):
@@ -79,6 +81,8 @@ check(np.array_equal(np.sort(every_id), np.arange(reference.n)), "a particle own
 moved = sum(comm.allgather(sum(first_owner.get(int(i), -1) != comm.Get_rank() for i in ids)))
 check(moved > 0, "no particle migrated: the check does not exercise migration")
 check(distributed.rebalances > 0, "the boxes were never re-cut")
+# the arrays started with exactly the initially owned particles; the halo needed more
+check(distributed.capacity > len(first_owner), "the particle arrays never grew")
 total, single = distributed.diagnostics(), reference.diagnostics()
 for key in ("kinetic_energy", "internal_energy", "energy"):
     check(abs(total[key] - single[key]) <= 1e-12 * abs(single["energy"]), f"{key} differs")
