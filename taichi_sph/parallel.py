@@ -16,7 +16,8 @@ step) it
 
 The time step and the health check are global (allgather), the diagnostics are sums over the
 processes. Owned particles are those whose `process` equals the rank; halo copies carry their
-owner's rank, are integrated along with the rest (and then dropped), and are skipped by the
+owner's rank, serve the pair loop as neighbours only (their own rates are not computed), go through
+the cheap per-particle kernels with the rest (and are then dropped), and are skipped by the
 health check and every output. With (1)-(3) a P-process run computes the same floating-point
 operations in the same order as a single-process one: its state is bitwise equal, in f32 and
 f64 (tests/test_parallel.py asserts it), so no tolerance has to be argued for.
@@ -27,7 +28,8 @@ holds more than `defaults.PARALLEL["rebalance_imbalance"]` times the mean, check
 checkpoints, summary.json) is assembled on process 0 in a single-process `Simulation` of all
 particles (`MergedView`) at each scheduled output; each process also writes its own particle
 dumps (OUT/process_R/particles/). Host <-> device copies inside the time loop: the migrants and
-halo copies only (the data MPI has to move), 6 numbers of bounding box and a few counts.
+halo copies only (the data MPI has to move; two packed arrays per message), 6 numbers of
+bounding box, the local cell count and a few particle counts.
 """
 
 import os
