@@ -426,12 +426,7 @@ class DistributedSimulation(Simulation):
             full = target.to_numpy()
             full[owned] = np.asarray(array)[ids]
             target.from_numpy(full)
-        if time is not None:
-            self.time = float(time)
-        if step is not None:
-            self.step_count = int(step)
-        if dt is not None:
-            self.dt = float(dt)
+        self._set_clock(time, step, dt)
 
     def diagnostics(self) -> dict:
         """Total momentum and energies over every process's own particles (collective)."""

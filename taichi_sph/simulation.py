@@ -344,6 +344,9 @@ class Simulation:
             full = getattr(self.state, name).to_numpy()
             full[slot_of_id[np.arange(len(array))]] = array
             self._write_arrays({name: full})
+        self._set_clock(time, step, dt)
+
+    def _set_clock(self, time=None, step=None, dt=None):
         if time is not None:
             self.time = float(time)
         if step is not None:
