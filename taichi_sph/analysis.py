@@ -190,6 +190,10 @@ def _thickness_direction(x, direction):
 
 
 # ----------------------------------------------------------------------------- analysis
+# the particle arrays `perforation` reads (Simulation.collect names)
+STATE_FIELDS = ("position", "velocity", "mass", "body", "failed")
+
+
 def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
     """Per target body: perforated, residual_velocity, hole_diameter, penetration_depth,
     bulge_height, plug_mass, residual_mass, time (see docs/analysis.md)."""

@@ -3,6 +3,7 @@
 Layout:
     OUT/checkpoint/manifest.json     which data file is current, plus the clock and run metadata
     OUT/checkpoint/state_000007.h5   every per-particle array of the state, in slot order
+                                     (a decomposed run: every process's, ordered by id)
 
 A checkpoint is the raw device state: every array of `state.LAYOUT` (rates included: the
 predictor uses the previous step's rates) and the artificial stress tensor, as the particles lie
@@ -95,17 +96,33 @@ def capture(sim) -> tuple:
         array = getattr(sim.state, name, None)
         if array is not None and array.shape[0] == sim.n:
             arrays[name] = array.to_numpy()
+    return arrays, capture_clock(sim)
+
+
+def capture_clock(sim) -> dict:
+    """The host values the next step depends on (Simulation.RESUME_ATTRIBUTES)."""
     values = {}
     for name in sim.RESUME_ATTRIBUTES:
         value = getattr(sim, name)
         values[name] = value if isinstance(value, (bool, int, float)) else float(value)
-    return arrays, values
+    return values
 
 
 def write(out_dir, sim, meta: dict) -> Path:
     """Write a checkpoint of `sim` into OUT/checkpoint (see the module docstring for why a kill
     at any moment leaves the previous one usable). `meta`: run metadata to keep in the manifest
-    (scene hash, initial diagnostics, wall seconds, ...). Returns the folder."""
+    (scene hash, initial diagnostics, wall seconds, ...). Returns the folder (None on the
+    processes of a decomposed run other than 0: there it is collective, and process 0 writes
+    every particle, ordered by id)."""
+    if sim.decomposed:  # collective: every array of every particle, one at a time, by id
+        arrays, values = sim.collect(list(LAYOUT)), capture_clock(sim)
+        if not sim.is_root:
+            for _ in arrays:
+                pass
+            return None
+    else:
+        arrays, values = capture(sim)
+        arrays = arrays.items()
     folder = Path(out_dir) / FOLDER
     folder.mkdir(parents=True, exist_ok=True)
     previous = _read_manifest(folder, missing_ok=True)
@@ -115,12 +132,11 @@ def write(out_dir, sim, meta: dict) -> Path:
     if name == current:  # never overwrite the file the current manifest names
         sequence += 1
         name = f"state_{sequence:06d}.h5"
-    arrays, values = capture(sim)
 
     def write_data(tmp):
         with h5py.File(tmp, "w") as f:
             group = f.create_group("arrays")
-            for key, array in arrays.items():
+            for key, array in arrays:
                 group.create_dataset(key, data=array)
             f.attrs["step"] = int(sim.step_count)
             f.attrs["time"] = float(sim.time)
@@ -131,7 +147,7 @@ def write(out_dir, sim, meta: dict) -> Path:
     manifest.update({
         "format": FORMAT, "sequence": sequence, "data": name,
         "sha256": _sha256(folder / name), "bytes": (folder / name).stat().st_size,
-        "particles": sim.n, "precision": sim.precision, "arch": sim.arch,
+        "particles": sim.total_particles, "precision": sim.precision, "arch": sim.arch,
         "scheme": sim.settings.scheme, "integrator": sim.settings.integrator,
         "clock": values, "written": clock.strftime("%Y-%m-%dT%H:%M:%S%z"),
     })

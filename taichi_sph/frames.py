@@ -12,7 +12,11 @@ the section, or hidden inside a body, moved behind the camera); a second colours
 the colour map. Only the visible particles' values come back to the host,
 and only when the range is automatic (robust minimum and maximum: the 0.5 and 99.5 percentiles
 of the visible particles that have not failed; symmetric about 0 for signed fields). Nothing
-runs between output stops, so rendering costs the simulation only its own time.
+runs between output stops, so rendering costs the simulation only its own time. In a decomposed
+run (parallel.py) each process runs the first kernel on its own particles (halo copies left out:
+their neighbour counts are not computed there), and the visible slots of every process are
+gathered into process 0's buffers, which only it colours and draws: a frame needs the memory of
+the visible particles, not of all of them, and is the single-process picture.
 
 Colour maps (tables sampled from the published maps, linearly interpolated): viridis for
 fields >= 0, cool-warm (Moreland) for signed ones (velocity and stress components, pressure),
@@ -131,7 +135,7 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
             pressure: ti.types.ndarray(ndim=1), deviatoric_stress: ti.types.ndarray(ndim=1),
             internal_energy: ti.types.ndarray(ndim=1), plastic_strain: ti.types.ndarray(ndim=1),
             failed: ti.types.ndarray(ndim=1), beta: ti.types.ndarray(ndim=1),
-            body: ti.types.ndarray(ndim=1), process: ti.types.ndarray(ndim=1),
+            body: ti.types.ndarray(ndim=1), process: ti.types.ndarray(ndim=1), owner: ti.i32,
             material: ti.types.ndarray(ndim=1),
             smoothing_length: ti.types.ndarray(ndim=1), table: ti.types.ndarray(ndim=2),
             neighbour_count: ti.types.ndarray(ndim=1), interior_count: ti.i32,
@@ -145,8 +149,9 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
     matrix, shift): position in the view's unit frame, radius, field value (velocity and stress
     reflected with the position), flag = failed (0 | 1), or -1 when not drawn: cut away by the
     section (cut != 0), or inside the body (at least `interior_count` neighbours, 0: none, and not
-    within 2 dx of the section: hidden behind others); such a slot is put at `behind` (behind the
-    camera, clipped) with radius 0. Fixed slots, no atomic counter: lavapipe's atomics are not
+    within 2 dx of the section: hidden behind others), or another process's (`process` is not
+    `owner`, -1: any; a decomposed run's halo copies); such a slot is put at `behind` (behind
+    the camera, clipped) with radius 0. Fixed slots, no atomic counter: lavapipe's atomics are not
     reliable (shared/docs/taichi-notes.md), and the picture does not depend on a packing order."""
     for i, g in ti.ndrange(n, n_images + 1):
         x = position[i]
@@ -170,16 +175,17 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
         k = g * n + i
         mat = material[i]
         temperature = table[mat, materials.T_ROOM] + internal_energy[i] / table[mat, materials.CV]
-        out_value[k] = fields.scalar_of(code, u, s, pressure[i], density[i], internal_energy[i],
-                                        plastic_strain[i], failed[i], beta[i], body[i],
-                                        temperature, process[i])
-        if (cut == 0 or side >= 0.0) and not hidden:
+        out_value[k] = ti.cast(fields.scalar_of(code, u, s, pressure[i], density[i],
+                                                internal_energy[i], plastic_strain[i], failed[i],
+                                                beta[i], body[i], temperature, process[i]), ti.f32)
+        mine = owner < 0 or process[i] == owner
+        if (cut == 0 or side >= 0.0) and not hidden and mine:
             out_position[k] = (p - origin) * scale
             out_radius[k] = ti.cast(smoothing_length[i], ti.f32) * radius_factor
             out_flag[k] = ti.select(failed[i] != 0, 1, 0)
         else:
             out_position[k] = behind
-            out_radius[k] = 0.0
+            out_radius[k] = ti.f32(0.0)
             out_flag[k] = -1
 
 
@@ -226,8 +232,10 @@ class Drawn:
 
 
 class ParticleRenderer:
-    """GGUI buffers for one simulation's particles (f32 ndarrays of its size), filled on the
-    device. Made per Simulation: after a new ti.init the arrays of the old one are gone."""
+    """GGUI buffers for one simulation's particles (f32 ndarrays of its size, grown with it),
+    filled on the device. Made per Simulation: after a new ti.init the arrays of the old one are
+    gone. In a decomposed run (parallel.py) every process marks its own visible particles, and
+    process 0 draws those of every process (`prepare` is collective there, None elsewhere)."""
 
     def __init__(self, sim):
         self.sim = sim
@@ -237,14 +245,22 @@ class ParticleRenderer:
         if len(mirrors):
             dtype = np.float64 if runtime.current_precision() == "f64" else np.float32
             self.images.from_numpy(mirrors.astype(dtype))
-        n = sim.n * (1 + self.n_images)
-        vec3 = ti.types.vector(3, ti.f32)
-        self.position = runtime.ndarray(vec3, n)
-        self.colour = runtime.ndarray(vec3, n)
-        self.radius = runtime.ndarray(ti.f32, n)
-        self.value = runtime.ndarray(ti.f32, n)
-        self.flag = runtime.ndarray(ti.i32, n)  # 0 intact, 1 failed, -1 not drawn
+        self.slots = 0
+        self._allocate(max(sim.n, 1) * (1 + self.n_images))
         self._luts = {}
+
+    def _allocate(self, slots: int):
+        vec3 = ti.types.vector(3, ti.f32)
+        self.slots = slots
+        self.position = runtime.ndarray(vec3, slots)
+        self.colour = runtime.ndarray(vec3, slots)
+        self.radius = runtime.ndarray(ti.f32, slots)
+        self.value = runtime.ndarray(ti.f32, slots)
+        self.flag = runtime.ndarray(ti.i32, slots)  # 0 intact, 1 failed, -1 not drawn
+
+    def _ensure(self, slots: int):
+        if slots > self.slots:  # a decomposed run's process holds more particles than before
+            self._allocate(int(1.25 * slots) + 64)
 
     def _lut(self, table):
         key = id(table)
@@ -269,14 +285,20 @@ class ParticleRenderer:
         camera = (view.camera - origin) * scale
         images = self.n_images if mirror else 0
         slots = sim.n * (1 + images)
+        self._ensure(slots)
+        behind = ti.Vector((camera * 10.0).tolist(), ti.f32)
         _gather(sim.n, fields.code(field), s.position, s.velocity, s.density, s.pressure,
                 s.deviatoric_stress, s.internal_energy, s.plastic_strain, s.failed, s.beta, s.body,
-                s.process, s.material, s.smoothing_length, sim.table, s.neighbour_count,
+                s.process, sim.rank if sim.decomposed else -1, s.material, s.smoothing_length,
+                sim.table, s.neighbour_count,
                 interior_count(sim.settings.h_factor) if cull else 0, self.images, images,
                 ti.Vector(origin.tolist(), ti.f32), float(scale), float(radius_factor), int(cut),
                 ti.Vector(normal.tolist(), ti.f32), ti.Vector(point.tolist(), ti.f32),
-                self.position, self.radius, self.value, self.flag,
-                ti.Vector((camera * 10.0).tolist(), ti.f32))
+                self.position, self.radius, self.value, self.flag, behind)
+        if sim.decomposed:
+            slots = self._merge(slots, behind)
+            if slots is None:
+                return None
         automatic = value_range is None
         if automatic:
             low, high = self._automatic_range(field, slots)
@@ -292,6 +314,30 @@ class ParticleRenderer:
         return Drawn(add, tuple(camera), tuple(view.up), view.fov_degrees, slots, low, high,
                      automatic, self)
 
+    def _merge(self, slots: int, behind):
+        """A decomposed run: the drawn slots of every process in process 0's buffers (their
+        count; None on the other processes). Collective."""
+        flag = self.flag.to_numpy()[:slots]
+        drawn = flag >= 0
+        part = (self.position.to_numpy()[:slots][drawn], self.radius.to_numpy()[:slots][drawn],
+                self.value.to_numpy()[:slots][drawn], flag[drawn])
+        parts = self.sim.gather_on_root(part)
+        if parts is None:
+            return None
+        position, radius, value, flag = (np.concatenate(column) for column in zip(*parts))
+        total = len(flag)
+        if total == 0:  # nothing visible: one undrawn slot (GGUI draws at least one)
+            position = np.array([behind.to_numpy()], dtype=np.float32)
+            radius, value = np.zeros(1, np.float32), np.zeros(1, np.float32)
+            flag, total = np.full(1, -1, np.int32), 1
+        self._ensure(total)
+        for target, data in ((self.position, position), (self.radius, radius),
+                             (self.value, value), (self.flag, flag)):
+            full = np.zeros(target.shape + tuple(data.shape[1:]), dtype=data.dtype)
+            full[:total] = data
+            target.from_numpy(full)
+        return total
+
     def _automatic_range(self, field, slots):
         flag = self.flag.to_numpy()[:slots]
         values = self.value.to_numpy()[:slots].astype(np.float64)[flag >= 0]
@@ -306,8 +352,11 @@ class ParticleRenderer:
 
     def image(self, field, view: View, width, height, value_range=None, section=True,
               mirror=True, cull=True):
-        """(RGB uint8 image (height, width, 3), Drawn) of the particles, without caption."""
+        """(RGB uint8 image (height, width, 3), Drawn) of the particles, without caption
+        ((None, None) off process 0 of a decomposed run)."""
         drawn = self.prepare(field, view, value_range, section, mirror, cull)
+        if drawn is None:
+            return None, None
         image = render.render_image(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,
                                     drawn.add, drawn.fov_degrees, LIGHTS)
         return image, drawn
@@ -457,11 +506,13 @@ class FrameTask(OutputTask):
     """OUT/frames[/VIEW]/frame_STEP.png every <frames every>, and at t = 0."""
 
     name = "frames"
+    root = True
 
     def __init__(self, spec, scene, out_dir, renderer, box=None):
         self.spec, self.scene_name, self.out_dir = spec, scene.name, Path(out_dir)
         self.view = resolve_view(spec, scene, box)
         self.renderer = renderer
+        self.root = renderer.sim.is_root  # the process that writes the files
         self.written, self.seconds = 0, 0.0  # frames written by this process, time spent
 
     def times(self, end_time):
@@ -472,15 +523,19 @@ class FrameTask(OutputTask):
         spec = self.spec
         image, drawn = self.renderer.image(spec.field, self.view, spec.width, spec.height,
                                            spec.range)
+        if drawn is None:  # not process 0 of a decomposed run
+            return None, None
         lines = caption_lines(self.scene_name, spec.name, sim.time, sim.step_count, spec.field,
                               drawn.low, drawn.high, drawn.automatic)
         return decorate(image, lines, spec.field, drawn.low, drawn.high, spec.field != "failed"), drawn
 
-    def write(self, sim, snapshot=None):
+    def write(self, sim):
         import time as clock
         from .output import atomic_write
         started = clock.perf_counter()
         image, drawn = self.render(sim)
+        if image is None:
+            return
         text = {"time": repr(float(sim.time)), "step": str(sim.step_count), "field": self.spec.field,
                 "range": f"{drawn.low!r} {drawn.high!r}",
                 "range_kind": "automatic" if drawn.automatic else "fixed",
@@ -492,6 +547,8 @@ class FrameTask(OutputTask):
 
     def resume(self, time):
         """Drop the frames written after `time` (those of the run being continued)."""
+        if not self.root:
+            return
         folder = frame_folder(self.out_dir, self.spec.name)
         for path in sorted(folder.glob("frame_*.png")):
             try:
@@ -511,15 +568,20 @@ def tasks(scene, sim, out_dir) -> list:
         print("note: <frames> are not written while the interactive window is open (GGUI "
               "allows one window per process); run without --gui to write them", file=sys.stderr)
         return []
-    for spec in specs:
-        render.reserve(spec.width, spec.height)
-    try:
-        render.open_window(1, 1)  # now (at the reserved size): a missing Vulkan shows before t = 0
-    except RuntimeError as error:
+    problem = None
+    if sim.is_root:  # the process that draws (a decomposed run's others only mark particles)
+        for spec in specs:
+            render.reserve(spec.width, spec.height)
+        try:
+            render.open_window(1, 1)  # now (at the reserved size): a missing Vulkan shows before t = 0
+        except RuntimeError as error:
+            problem = str(error)
+    problem = sim.broadcast(problem)  # every process of a decomposed run stops alike
+    if problem is not None:
         from .errors import BackendError
         raise BackendError(f"the scene's <frames> are rendered with Taichi's GGUI, which needs "
-                           f"Vulkan ({error}): install a GPU driver or Mesa's software Vulkan "
-                           f"(apt-get install mesa-vulkan-drivers), or remove the <frames>") from None
+                           f"Vulkan ({problem}): install a GPU driver or Mesa's software Vulkan "
+                           f"(apt-get install mesa-vulkan-drivers), or remove the <frames>")
     renderer = ParticleRenderer(sim)
     box = scene_box(scene)
     return [FrameTask(spec, scene, out_dir, renderer, box) for spec in specs]

@@ -114,9 +114,8 @@ def continuous_cell_coordinates(x, grid_real: ti.template()):
 
 @ti.func
 def raw_cell_coordinates(x, grid_real: ti.template()):
-    """Cell coordinates of point x, not clamped (x may lie outside the grid). Global cell
-    coordinates: equal to this grid's only for a single process's grid (offset 0), which is the
-    only grid slices.py reads."""
+    """Global cell coordinates of point x, not clamped (x may lie outside the grid): this
+    grid's plus its offset (grid_int[4:7]; 0 for a single process's grid)."""
     return ti.cast(ti.floor(continuous_cell_coordinates(x, grid_real)), ti.i32)
 
 

@@ -63,18 +63,25 @@ def _json_default(value):
 
 def write_particles(path, state: dict, time: float, step: int, body_names):
     """Particle dump with the contract's datasets; `state` as Simulation.read_state() gives it."""
+    def fields():
+        for name in PARTICLE_FIELDS:
+            if name == "process" and "process" not in state:
+                yield name, np.zeros(len(state["id"]), dtype=np.int32)
+            else:
+                yield name, state[name]
+    write_particle_fields(path, fields(), time, step, body_names)
+
+
+def write_particle_fields(path, fields, time: float, step: int, body_names):
+    """Particle dump from (name, array) pairs of every name of PARTICLE_FIELDS, written as they
+    come (Simulation.collect gives them one at a time)."""
     def write(tmp):
         with h5py.File(tmp, "w") as f:
-            for name in PARTICLE_FIELDS:
+            for name, data in fields:
                 if name == "failed":
-                    data = state["failed"].astype(np.uint8)
-                elif name == "process":
-                    data = np.asarray(state.get("process", np.zeros(len(state["id"]))),
-                                      dtype=np.int32)
-                elif name in ("body", "id"):
-                    data = state[name].astype(np.int32)
-                else:
-                    data = state[name]
+                    data = np.asarray(data).astype(np.uint8)
+                elif name in ("body", "id", "process"):
+                    data = np.asarray(data).astype(np.int32)
                 f.create_dataset(name, data=data)
             f.attrs["time"] = float(time)
             f.attrs["step"] = int(step)

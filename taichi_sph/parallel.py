@@ -24,10 +24,10 @@ f64 (tests/test_parallel.py asserts it), so no tolerance has to be argued for.
 
 The boxes are cut again (from a sample of the particle positions) when the largest process
 holds more than `defaults.PARALLEL["rebalance_imbalance"]` times the mean, checked every
-`rebalance_every` steps. The merged view of the outputs (particle dumps, slices, frames,
-checkpoints, summary.json) is assembled on process 0 in a single-process `Simulation` of all
-particles (`MergedView`) at each scheduled output; each process also writes its own particle
-dumps (OUT/process_R/particles/). Host <-> device copies inside the time loop: the migrants and
+`rebalance_every` steps. The merged outputs (particle dumps, slices, frames, checkpoints,
+summary.json) are written by process 0 from collective operations over every process's own
+particles (parallel_state.py): no process holds a copy of all particles; each process also
+writes its own particle dumps (OUT/process_R/particles/). Host <-> device copies inside the time loop: the migrants and
 halo copies only (the data MPI has to move; two packed arrays per message), 6 numbers of
 bounding box, the local cell count and a few particle counts.
 """
@@ -42,6 +42,7 @@ import taichi as ti
 from . import decomposition, defaults, runtime
 from .exchange_kernels import _classify, _fill_int, _pack, _place, _select_near, _unpack
 from .errors import InputError, NumericalFailure
+from .parallel_state import ProcessState
 from .simulation import Simulation
 from .state import LAYOUT
 
@@ -80,10 +81,10 @@ def world():
 
 
 # ----------------------------------------------------------------------------- the simulation
-class DistributedSimulation(Simulation):
+class DistributedSimulation(ProcessState, Simulation):
     """The part of a run that one MPI process holds (see the module docstring). Same API as
-    `Simulation`; `read_state` and `diagnostics` cover this process's own particles
-    (diagnostics summed over all processes), `gather_state` all of them on process 0."""
+    `Simulation`; `read_state` covers this process's own particles, `diagnostics` and the
+    output hooks (`collect`, `sum_on_root`, ...) all of them (parallel_state.py)."""
 
     def __init__(self, scene, comm, arch: str = "cpu", precision: str | None = None,
                  check_neighbours: bool = True, cpu_threads: int | None = None,
@@ -392,68 +393,6 @@ class DistributedSimulation(Simulation):
         messages = [m for m in self.comm.allgather(message) if m]
         raise NumericalFailure(messages[0] if messages else "time step collapsed")
 
-    # ------------------------------------------------------------- state I/O
-    def _owned_mask(self) -> np.ndarray:
-        return self.state.process.to_numpy()[:self.n] == self.rank
-
-    def read_state(self, order_by_id: bool = True) -> dict:
-        """This process's own particles (not the halo copies)."""
-        owned = self._owned_mask()
-        data = {name: getattr(self.state, name).to_numpy()[:self.n][owned] for name in LAYOUT}
-        return self._finish_state(data, order_by_id)
-
-    def gather_state(self):
-        """All particles' arrays (ordered by id) on process 0, None on the others (collective)."""
-        parts = self.comm.gather(self.read_state(order_by_id=False), root=0)
-        if self.rank != 0:
-            return None
-        merged = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
-        order = np.argsort(merged["particle_id"], kind="stable")
-        return {name: array[order] for name, array in merged.items()}
-
-    def write_state(self, values: dict, time=None, step=None, dt=None):
-        """Overwrite per-particle arrays given for *all* particles, ordered by id (as
-        `gather_state` gives them): each process takes the values of its own particles."""
-        owned = np.flatnonzero(self._owned_mask())
-        ids = self.state.particle_id.to_numpy()[owned]
-        for name, array in values.items():
-            if name not in LAYOUT:
-                continue
-            if len(array) != self.global_count:
-                raise ValueError(f"write_state: '{name}' has {len(array)} values, the run "
-                                 f"{self.global_count} particles")
-            target = getattr(self.state, name)
-            full = target.to_numpy()
-            full[owned] = np.asarray(array)[ids]
-            target.from_numpy(full)
-        self._set_clock(time, step, dt)
-
-    def diagnostics(self) -> dict:
-        """Total momentum and energies over every process's own particles (collective)."""
-        data = self.read_state(order_by_id=False)
-        m = data["mass"].astype(np.float64)
-        u = data["velocity"].astype(np.float64)
-        e = data["internal_energy"].astype(np.float64)
-        local = np.concatenate([(m[:, None] * u).sum(axis=0),
-                                [0.5 * float(np.sum(m * np.sum(u * u, axis=1))), float(np.sum(m * e))]])
-        total = np.empty_like(local)
-        self.comm.Allreduce(np.ascontiguousarray(local), total, op=_mpi().SUM)
-        return {"momentum": total[:3].tolist(), "kinetic_energy": float(total[3]),
-                "internal_energy": float(total[4]), "energy": float(total[3] + total[4])}
-
-    @property
-    def total_particles(self) -> int:
-        return self.global_count
-
-    def owned_counts(self) -> list:
-        """Particles owned by each process (collective)."""
-        return self.comm.allgather(self.n_owned)
-
-    def agree(self, flag: bool) -> bool:
-        """True on every process when `flag` is true on any (collective)."""
-        return bool(self.comm.allreduce(bool(flag), op=_mpi().LOR))
-
-
 def _count(message: dict) -> int:
     return len(message["int"])
 
@@ -468,24 +407,3 @@ def _processes_on_this_node(comm) -> int:
     count = node.Get_size()
     node.Free()
     return count
-
-
-class MergedView(Simulation):
-    """Process 0's single-process copy of all particles, refreshed from `gather_state` at each
-    scheduled output, that the output tasks (dumps, slices, frames, checkpoints) read exactly
-    as they read a single-process run."""
-
-    def __init__(self, scene, arch, precision, distributed):
-        self.distributed = distributed
-        super().__init__(scene, arch=arch, precision=precision, check_neighbours=False)
-
-    def update(self, merged: dict):
-        d = self.distributed
-        values = {name: merged[name] for name in LAYOUT}
-        rates = {name: values.pop(name) for name, (_, group) in LAYOUT.items() if group == "rate"}
-        Simulation.write_state(self, values, time=d.time, step=d.step_count, dt=d.dt)
-        # the slices read the grid of the current positions, in cell order
-        self.grid.build(self.state, self.max_smoothing_length, reorder=True)
-        Simulation.write_state(self, rates)
-        for name in Simulation.RESUME_ATTRIBUTES:
-            setattr(self, name, getattr(d, name))

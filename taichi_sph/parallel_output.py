@@ -36,7 +36,7 @@ class ProcessDumps(OutputTask):
     def times(self, end_time):
         return schedule(self.every, end_time)
 
-    def write(self, sim, snapshot=None):
+    def write(self, sim):
         state = sim.read_state()
         output.write_particles(output.particle_dump_path(self.folder, sim.step_count), state,
                                sim.time, sim.step_count, sim.body_names)

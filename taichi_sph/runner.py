@@ -63,24 +63,12 @@ def schedule(every, end_time):
     return times
 
 
-class Snapshot:
-    """The state at one output stop, copied to the host at most once and shared by the tasks
-    that need host arrays (particle dumps, frames); slices sample on the device instead."""
-
-    def __init__(self, sim):
-        self.sim = sim
-        self._state = None
-
-    def state(self) -> dict:
-        if self._state is None:
-            self._state = self.sim.read_state()
-        return self._state
-
-
 class OutputTask:
     """One kind of scheduled output. The runner calls `write` at each of `times()` (also at
     t = 0 when `at_start`), `finish` once at the end, and `resume(time)` before continuing a run
-    from a checkpoint taken at `time` (drop whatever was written after it)."""
+    from a checkpoint taken at `time` (drop whatever was written after it). In a decomposed run
+    (parallel.py) every process holds the same tasks and calls `write` at the same stops: the
+    merged outputs are collective (Simulation.collect, sum_on_root, ...) and written by process 0."""
 
     name = "output"
     at_start = True
@@ -88,7 +76,7 @@ class OutputTask:
     def times(self, end_time) -> list:
         raise NotImplementedError
 
-    def write(self, sim, snapshot: Snapshot):
+    def write(self, sim):
         raise NotImplementedError
 
     def finish(self, sim):
@@ -103,18 +91,25 @@ class ParticleDumps(OutputTask):
 
     name = "particles"
 
-    def __init__(self, settings, out_dir):
+    def __init__(self, settings, out_dir, root=True):
         self.every = settings.particles.every if settings is not None and settings.particles else None
-        self.out_dir = out_dir
+        self.out_dir, self.root = out_dir, root
 
     def times(self, end_time):
         return schedule(self.every, end_time)
 
-    def write(self, sim, snapshot):
-        output.write_particles(output.particle_dump_path(self.out_dir, sim.step_count),
-                               snapshot.state(), sim.time, sim.step_count, sim.body_names)
+    def write(self, sim):
+        fields = sim.collect(output.PARTICLE_FIELDS)  # one array at a time (collective)
+        if not sim.is_root:
+            for _ in fields:
+                pass
+            return
+        output.write_particle_fields(output.particle_dump_path(self.out_dir, sim.step_count),
+                                     fields, sim.time, sim.step_count, sim.body_names)
 
     def resume(self, time):
+        if not self.root:
+            return
         for path in sorted((Path(self.out_dir) / "particles").glob("particles_*.h5")):
             try:
                 with h5py.File(path, "r") as f:
@@ -128,8 +123,11 @@ class ParticleDumps(OutputTask):
 def output_tasks(scene, sim, out_dir) -> list:
     """Every scheduled output of `scene`, in the order they are written at a stop."""
     from . import frames, slices  # here, not at the top: they subclass OutputTask of this module
-    tasks = [ParticleDumps(scene.output, out_dir), *slices.tasks(scene, sim, out_dir),
+    tasks = [ParticleDumps(scene.output, out_dir, sim.is_root), *slices.tasks(scene, sim, out_dir),
              *frames.tasks(scene, sim, out_dir)]
+    if sim.decomposed:
+        from .parallel_output import ProcessDumps
+        tasks.append(ProcessDumps(scene.output, out_dir, sim))
     return tasks
 
 
@@ -181,24 +179,20 @@ class Run:
     `run` (fresh start) and `resume` (state from OUT/checkpoint)."""
 
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
-                 initial_bodies=None, wall_before=0.0, arch_request="cpu", view=None):
-        """`view`: for a decomposed run (parallel.py), process 0's MergedView of all particles,
-        which the outputs read (None on the other processes, which write only their own
-        particle dumps); a single-process run's outputs read `sim` itself."""
+                 initial_bodies=None, wall_before=0.0, arch_request="cpu"):
+        """`sim`: a Simulation, or in a decomposed run this process's DistributedSimulation
+        (parallel.py): then every process makes the same Run, the collective steps (outputs,
+        checkpoints, summary) run on all of them and process 0 writes the merged files."""
         self.scene, self.out_dir, self.sim, self.stop = scene, Path(out_dir), sim, stop
-        self.distributed = hasattr(sim, "comm")
-        self.view = view if self.distributed else sim
-        self.root = self.view is not None
+        self.distributed = sim.decomposed
+        self.root = sim.is_root
         self.quiet, self.max_steps = quiet or not self.root, max_steps
         self.initial = initial if initial is not None else sim.diagnostics()
-        if initial_bodies is None and self.root:
-            initial_bodies = _bodies(self.view)
+        if initial_bodies is None:
+            initial_bodies = _bodies(sim)  # collective; None off process 0
         self.initial_bodies = initial_bodies
         self.wall_before, self.arch_request = wall_before, arch_request
-        self.tasks = output_tasks(scene, self.view, self.out_dir) if self.root else []
-        if self.distributed:
-            from .parallel_output import ProcessDumps
-            self.tasks.append(ProcessDumps(scene.output, self.out_dir, sim))
+        self.tasks = output_tasks(scene, sim, self.out_dir)
         self.scene_hash = checkpoint.scene_hash(scene.resolved_xml)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
@@ -211,8 +205,9 @@ class Run:
         sim, scene = self.sim, self.scene
         wall = self.wall_seconds()
         final = sim.diagnostics() if exit_name != "numerical-failure" else None
+        bodies = _bodies(sim, self.initial_bodies)  # collective, as the next two
         parallel = None
-        if self.distributed:  # collective
+        if self.distributed:
             from .parallel_output import parallel_summary
             parallel = parallel_summary(sim)
         if not self.root:
@@ -226,7 +221,7 @@ class Run:
             "momentum": {"initial": self.initial["momentum"],
                          "final": final["momentum"] if final else None},
             "energy": {"initial": self.initial["energy"], "final": final["energy"] if final else None},
-            "bodies": _bodies(self.view, self.initial_bodies),
+            "bodies": bodies,
             "exit": exit_name,
         }
         if parallel is not None:
@@ -241,9 +236,7 @@ class Run:
         sim = self.sim
         if self.checkpoint_step == sim.step_count:
             return
-        self.synchronise()
-        if self.root:
-            checkpoint.write(self.out_dir, self.view, {
+        checkpoint.write(self.out_dir, sim, {  # collective in a decomposed run
                 "scene": self.scene.name, "scene_hash": self.scene_hash, "initial": self.initial,
                 "initial_bodies": self.initial_bodies, "wall_seconds": self.wall_seconds(),
                 "arch_request": self.arch_request})
@@ -270,13 +263,7 @@ class Run:
         for when in checkpoints + [end_time]:
             if not _reached(start, when):
                 due.setdefault(when, [])
-        view_due = {when: any(task in self.tasks[:self.own_tasks] for task in tasks)
-                    for when, tasks in due.items()}
-        if self.distributed:  # the same stops, and the same merged-view refreshes, everywhere
-            view_due = sim.comm.bcast(view_due if self.root else None, root=0)
-            for when in view_due:
-                due.setdefault(when, [])
-        stops = sorted(due)
+        stops = sorted(due)  # the same on every process of a decomposed run: the same tasks
         progress = Progress(sim, end_time, self.quiet)
         exit_name, message, code = "done", None, EXIT_DONE
         self.started = clock.perf_counter()
@@ -300,12 +287,8 @@ class Run:
                 remaining = None if self.max_steps is None else self.max_steps - sim.step_count
                 sim.advance_to(target[0], max_steps=remaining, callback=after_step)
                 if _reached(sim.time, target[0]):
-                    if view_due.get(target[0]):
-                        self.synchronise()
-                    snapshot = Snapshot(self.view) if self.root else None
                     for task in due[target[0]]:
-                        task.write(self.view if task in self.tasks[:self.own_tasks] else sim,
-                                   snapshot)
+                        task.write(sim)
                     if target[0] in checkpoints:
                         self.write_checkpoint()
                 if self.max_steps is not None and sim.step_count >= self.max_steps:
@@ -323,51 +306,36 @@ class Run:
             progress.close()
         if exit_name != "numerical-failure" and not _reached(sim.time, end_time):
             # stopped early: the state where the run stopped, and a checkpoint to resume from
-            self.synchronise()
-            if self.root and not output.particle_dump_path(self.out_dir, sim.step_count).exists():
-                ParticleDumps(scene.output, self.out_dir).write(self.view, Snapshot(self.view))
+            dumped = output.particle_dump_path(self.out_dir, sim.step_count).exists()
+            if not sim.broadcast(dumped):  # process 0's file system decides
+                ParticleDumps(scene.output, self.out_dir, self.root).write(sim)
             self.write_checkpoint()
         for task in self.tasks:
             task.finish(sim)
-        if exit_name != "numerical-failure":
-            self.synchronise()
         summary = self.summary(exit_name, message)
+        perforation = self.perforation() if exit_name != "numerical-failure" else None
         if summary is None:
             return code
-        if exit_name != "numerical-failure":
-            perforation = self.perforation()
-            if perforation is not None:
-                summary["perforation"] = perforation
+        if perforation is not None:
+            summary["perforation"] = perforation
         output.write_json(self.out_dir / "summary.json", summary)
         return code
 
     def perforation(self):
         """summary.json's `perforation` per target body (analysis.py, docs/analysis.md) for the
-        current state, or None when the scene has no projectile and target."""
+        current state, or None when the scene has no projectile and target (or off process 0;
+        collective in a decomposed run)."""
         if not analysis.applicable(self.scene.bodies):
+            return None
+        state = dict(self.sim.collect(analysis.STATE_FIELDS))
+        if not self.root:
             return None
         try:
             geometry = analysis.geometry_of_output(self.out_dir, self.scene)
         except (ValueError, InputError) as error:
             print(f"warning: no perforation analysis: {error}", file=sys.stderr)
             return None
-        return analysis.perforation(Snapshot(self.view).state(), geometry, self.sim.time)
-
-    @property
-    def own_tasks(self) -> int:
-        """The first tasks read the merged view (or the single-process sim); a decomposed run
-        appends one that reads this process's own particles."""
-        return len(self.tasks) - 1 if self.distributed else len(self.tasks)
-
-    def synchronise(self):
-        """A decomposed run: refresh process 0's merged view from every process (collective;
-        nothing for a single-process run or when the view is current)."""
-        if not self.distributed or getattr(self, "_synchronised_step", None) == self.sim.step_count:
-            return
-        merged = self.sim.gather_state()
-        if self.root:
-            self.view.update(merged)
-        self._synchronised_step = self.sim.step_count
+        return analysis.perforation(state, geometry, self.sim.time)
 
 
 def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
@@ -388,20 +356,18 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
             output.write_text(out_dir / "scene.xml", scene.resolved_xml)
         if comm is not None and on_step is not None:
             raise InputError(["--gui: not with several MPI processes"])
-        sim, view = _simulation(scene, comm, arch, precision)
+        sim = _simulation(scene, comm, arch, precision)
         max_steps = max_steps if max_steps is not None else scene.solver.max_steps
-        the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch,
-                      view=view)
+        the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch)
         the_run.on_step = on_step
         if not the_run.quiet:
             processes = f" in {comm.Get_size()} processes" if comm is not None else ""
             print(f"{scene.name}: {sim.total_particles} particles{processes} on {sim.arch} "
                   f"({sim.precision}), scheme {scene.solver.scheme}, dt0 = {sim.dt:.3e} s, end "
                   f"{scene.solver.end_time:.3e} s", file=sys.stderr)
-        snapshot = Snapshot(the_run.view) if root else None
-        for index, task in enumerate(the_run.tasks):
+        for task in the_run.tasks:
             if task.at_start:
-                task.write(the_run.view if index < the_run.own_tasks else sim, snapshot)
+                task.write(sim)
         return the_run.loop()
     finally:
         stop.uninstall()
@@ -435,12 +401,12 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None) -> int:
         from . import parallel
         arch = arch or meta.get("arch_request", "cpu")
         comm = parallel.world()  # a checkpoint holds every particle: any number of processes
-        sim, view = _simulation(scene, comm, arch, meta["precision"], check_neighbours=False)
+        sim = _simulation(scene, comm, arch, meta["precision"], check_neighbours=False)
         checkpoint.restore(sim, saved)
         limit = scene.solver.max_steps if max_steps is None else saved.step + max_steps
         the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=limit,
                       initial=meta["initial"], initial_bodies=meta["initial_bodies"],
-                      wall_before=meta["wall_seconds"], arch_request=arch, view=view)
+                      wall_before=meta["wall_seconds"], arch_request=arch)
         the_run.checkpoint_step = saved.step
         for task in the_run.tasks:
             task.resume(sim.time)
@@ -454,27 +420,35 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None) -> int:
 
 
 def _simulation(scene, comm, arch, precision, check_neighbours=True):
-    """(simulation, merged view): a single process's Simulation and None, or this process's
-    part of a decomposed run (parallel.py) and, on process 0, the MergedView its outputs read."""
+    """A single process's Simulation, or this process's part of a decomposed run (parallel.py)."""
     if comm is None:
-        return Simulation(scene, arch=arch, precision=precision,
-                          check_neighbours=check_neighbours), None
+        return Simulation(scene, arch=arch, precision=precision, check_neighbours=check_neighbours)
     from . import parallel
-    sim = parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision,
-                                         check_neighbours=check_neighbours)
-    view = parallel.MergedView(scene, arch, precision, sim) if comm.Get_rank() == 0 else None
-    return sim, view
+    return parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision,
+                                          check_neighbours=check_neighbours)
 
 
 def _bodies(sim, initial=None):
-    state = sim.read_state()
+    """summary.json's `bodies`: mass, mass-weighted velocity and failed fraction of each body
+    (float64 sums; collective in a decomposed run, None off process 0)."""
+    slots = sim._owned_slots()
+    body = sim.owned_field("body", slots)
+    mass = sim.owned_field("mass", slots).astype(np.float64)
+    velocity = sim.owned_field("velocity", slots).astype(np.float64)
+    failed = sim.owned_field("failed", slots) != 0
+    sums = np.zeros((len(sim.scene.bodies), 6))  # mass, momentum (3), count, failed count
+    for index in range(len(sim.scene.bodies)):
+        mask = body == index
+        sums[index, 0] = mass[mask].sum()
+        sums[index, 1:4] = (mass[mask, None] * velocity[mask]).sum(axis=0)
+        sums[index, 4:] = mask.sum(), failed[mask].sum()
+    sums = sim.sum_on_root(sums)
+    if sums is None:
+        return None
     result = {}
     for index, body in enumerate(sim.scene.bodies):
-        mask = state["body"] == index
-        mass = state["mass"][mask].astype(np.float64)
-        total = float(mass.sum())
-        velocity = (mass[:, None] * state["velocity"][mask]).sum(axis=0) / total if total else np.zeros(3)
-        result[body.name] = {"role": body.role, "mass": total, "velocity": velocity.tolist(),
-                             "failed_fraction": float(np.mean(state["failed"][mask] != 0))
-                             if mask.any() else 0.0}
+        total, count = float(sums[index, 0]), sums[index, 4]
+        result[body.name] = {"role": body.role, "mass": total,
+                             "velocity": (sums[index, 1:4] / total if total else np.zeros(3)).tolist(),
+                             "failed_fraction": float(sums[index, 5] / count) if count else 0.0}
     return result

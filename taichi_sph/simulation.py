@@ -376,6 +376,65 @@ class Simulation:
         """Particles of the whole run (a decomposed run's processes hold parts of them)."""
         return self.n
 
+    # ----------------------------------------------------------------- merged outputs
+    # The output tasks call these on every process of a decomposed run, where they are
+    # collective (parallel_state.py); in a single process they reduce to reading the arrays.
+    decomposed = False  # True for parallel.DistributedSimulation
+
+    @property
+    def is_root(self) -> bool:
+        """Whether this process writes the merged outputs (process 0)."""
+        return self.rank == 0
+
+    def _owned_slots(self):
+        """Slots of the particles this process owns (None: all of its first n)."""
+        return None
+
+    def owned_field(self, name: str, slots=None) -> np.ndarray:
+        """Host copy of one per-particle array (a state.LAYOUT name, `id` or `temperature`)
+        of this process's own particles (`slots`, from `_owned_slots`), in slot order."""
+        if name == "id":
+            name = "particle_id"
+        if name == "temperature":
+            material = self.owned_field("material", slots)
+            energy = self.owned_field("internal_energy", slots)
+            table = self._table_np
+            return table[material, materials.T_ROOM] + energy / table[material, materials.CV]
+        data = getattr(self.state, name).to_numpy()[:self.n]
+        return data if slots is None else data[slots]
+
+    def collect(self, names):
+        """Yield (name, array of every particle of the run, ordered by id) for each of `names`
+        in turn, on process 0 ((name, None) on the others), so that a merged output holds one
+        array of all particles at a time, never the whole state. Collective: every process
+        iterates over the same names."""
+        slots = self._owned_slots()
+        ids = self.concatenate_on_root(self.owned_field("particle_id", slots))
+        order = None if ids is None else np.argsort(ids, kind="stable")
+        for name in names:
+            part = self.concatenate_on_root(self.owned_field(name, slots))
+            yield name, None if part is None else part[order]
+
+    def concatenate_on_root(self, array: np.ndarray):
+        """Every process's `array` concatenated in rank order on process 0 (None elsewhere)."""
+        return array
+
+    def sum_on_root(self, array: np.ndarray):
+        """The element-wise sum of every process's float64 `array` on process 0 (None elsewhere)."""
+        return array
+
+    def gather_on_root(self, value) -> list | None:
+        """[value of process 0, of process 1, ...] on process 0 (None elsewhere)."""
+        return [value]
+
+    def broadcast(self, value):
+        """Process 0's `value`, on every process."""
+        return value
+
+    def allreduce(self, value, op: str):
+        """`op` ("sum", "min" or "max") of a number over every process, on every process."""
+        return value
+
     def memory_bytes(self) -> int:
         """Bytes of device memory held by particle and grid arrays."""
         return self.state.nbytes() + self.grid.nbytes()

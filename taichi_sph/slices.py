@@ -48,7 +48,10 @@ cfl h; the skin cfl h_max covers that, so no particle within 2h of a probe is mi
 `fixed_dt` larger than the CFL step, a particle at the very edge of its support could be). The
 channels are computed in groups (kinematic, stress, thermal, state), each only when a field of
 it is asked for: one compiled kernel per combination in use. Only the probe values come back to
-the host (no copy of the particle state).
+the host (no copy of the particle state). The kernel returns the two sums of the quotient, which
+the host divides: in a decomposed run (parallel.py) each process sums over its own particles on
+its own grid (halo copies left out), and process 0 adds the processes' sums first, so a slice
+equals the single-process one to the round-off of the reordered sum.
 """
 
 import sys
@@ -166,7 +169,7 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                        internal_energy: ti.types.ndarray(dtype=float, ndim=1),
                        plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
                        body: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                       process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       process: ti.types.ndarray(dtype=ti.i32, ndim=1), owner: ti.i32,
                        table: ti.types.ndarray(dtype=float, ndim=2),
                        images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
                        reach: float,
@@ -175,14 +178,20 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                        cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                        cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
                        values: ti.types.ndarray(dtype=float, ndim=2)):
-    """values[p, :N_CHANNELS] = Shepard interpolants at probe p (density, pressure and the
-    channel `groups` asked for; the others 0), values[p, WEIGHT] = the normalisation
-    sum_k V_k W (0 where no particle is within its support: the host sets NaN).
+    """values[p, :N_CHANNELS] = the kernel sums sum_k V_k f_k W at probe p (density, pressure
+    and the channel `groups` asked for; the others 0), values[p, WEIGHT] = the normalisation
+    sum_k V_k W (0 where no particle is within its support); the host divides (after adding
+    the sums of every process in a decomposed run). Over the particles whose `process` is
+    `owner` (-1: all; a decomposed run's halo copies are another process's particles).
     `reach` = radius searched around each probe (>= 2 h_max)."""
-    origin = ti.Vector([grid_real[0], grid_real[1], grid_real[2]])
+    # this grid is the block of cells block .. block + dims - 1 of the global grid (a
+    # decomposed run's process; offset 0 in a single process): cell coordinates are global
     edge = grid_real[3]
-    far = origin + edge * ti.Vector([grid_int[0], grid_int[1], grid_int[2]])
-    top = ti.Vector([grid_int[0] - 1, grid_int[1] - 1, grid_int[2] - 1])
+    block = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
+    dims = ti.Vector([grid_int[0], grid_int[1], grid_int[2]])
+    origin = ti.Vector([grid_real[0], grid_real[1], grid_real[2]]) + edge * block  # the block's
+    far = origin + edge * dims
+    top = dims - 1
     for p in range(n_probes):
         x = probes[p]
         weight = 0.0
@@ -204,8 +213,8 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
             low = query - reach
             high = query + reach
             if use and (high >= origin).all() and (low < far).all():
-                first = ti.max(raw_cell_coordinates(low, grid_real), 0)
-                last = ti.min(raw_cell_coordinates(high, grid_real), top)
+                first = ti.max(raw_cell_coordinates(low, grid_real) - block, 0)
+                last = ti.min(raw_cell_coordinates(high, grid_real) - block, top)
                 for cz in range(first[2], last[2] + 1):
                     for cy in range(first[1], last[1] + 1):
                         # the part of this x-row of cells within `reach` of the query (a sphere):
@@ -217,8 +226,10 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                         end = 0
                         if rest > 0.0:
                             half = ti.sqrt(rest)
-                            x0 = ti.max(raw_cell_coordinates(query - half, grid_real)[0], first[0])
-                            x1 = ti.min(raw_cell_coordinates(query + half, grid_real)[0], last[0])
+                            x0 = ti.max(raw_cell_coordinates(query - half, grid_real)[0]
+                                        - block[0], first[0])
+                            x1 = ti.min(raw_cell_coordinates(query + half, grid_real)[0]
+                                        - block[0], last[0])
                             if x0 <= x1:
                                 row = flat_cell(ti.Vector([0, cy, cz]), grid_int)
                                 begin = cell_start[row + x0]
@@ -227,7 +238,7 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                             offset = position[k] - query
                             h = smoothing_length[k]
                             r2 = offset.dot(offset)
-                            if r2 < 4.0 * h * h:
+                            if r2 < 4.0 * h * h and (owner < 0 or process[k] == owner):
                                 rho = density[k]
                                 w = mass[k] / rho * kernel_value(ti.sqrt(r2), h)
                                 weight += w
@@ -254,15 +265,12 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                                     state += w * ti.Vector(
                                         [plastic_strain[k], ti.cast(failed[k], float), beta[k],
                                          ti.cast(body[k], float), ti.cast(process[k], float)])
-        inverse = 0.0
-        if weight > 0.0:
-            inverse = 1.0 / weight
         total = ti.Vector([base[0], base[1], kinematic[0], kinematic[1], kinematic[2],
                            kinematic[3], stress[0], stress[1], stress[2], stress[3], stress[4],
                            stress[5], stress[6], thermal[0], thermal[1], state[0], state[1],
                            state[2], state[3], state[4]])
         for c in ti.static(range(N_CHANNELS)):
-            values[p, c] = total[c] * inverse
+            values[p, c] = total[c]
         values[p, WEIGHT] = weight
 
 
@@ -283,22 +291,31 @@ class Sampler:
         self.reach = 2.0 * sim.max_smoothing_length * (1.0 + 0.5 * max(sim.settings.cfl, 0.0))
 
     def evaluate(self, sim, groups: int = ALL_GROUPS) -> np.ndarray:
-        """(count, N_CHANNELS + 1) array: the channels (of `groups`; the others 0), NaN where
-        the weight is 0, and the weight."""
+        """(count, N_CHANNELS + 1) float64 array: the channels (of `groups`; the others 0), NaN
+        where the weight is 0, and the weight; None off process 0 (in a decomposed run every
+        process sums over its own particles, process 0 adds the sums: collective)."""
         s, g = sim.state, sim.grid
         interpolate_kernel(int(groups), self.count, self.probes, s.position, s.velocity,
                            s.density, s.mass, s.pressure, s.deviatoric_stress,
                            s.smoothing_length, s.material, s.failed, s.beta, s.internal_energy,
-                           s.plastic_strain, s.body, s.process,
+                           s.plastic_strain, s.body, s.process, sim.rank if sim.decomposed else -1,
                            sim.table, sim.images, sim.n_images, self.reach, g.grid_real,
                            g.grid_int, g.cell_start, g.cell_count, self.values)
-        result = self.values.to_numpy()
-        result[result[:, WEIGHT] <= 0.0, :N_CHANNELS] = np.nan
+        result = sim.sum_on_root(self.values.to_numpy().astype(np.float64))
+        if result is None:
+            return None
+        weight = result[:, WEIGHT]
+        empty = weight <= 0.0
+        result[:, :N_CHANNELS] /= np.where(empty, 1.0, weight)[:, None]
+        result[empty, :N_CHANNELS] = np.nan
         return result
 
     def sample(self, sim, fields) -> dict:
-        """field name -> array of shape `shape` (+ (3,) for velocity), in the run's precision."""
+        """field name -> array of shape `shape` (+ (3,) for velocity), in the run's precision
+        (None off process 0 of a decomposed run; collective there)."""
         result = self.evaluate(sim, groups_of(fields))
+        if result is None:
+            return None
         values = {}
         for name in fields:
             if name == "velocity":
@@ -328,9 +345,10 @@ class SliceTask(OutputTask):
         self.path = output.slice_path(out_dir, spec.name)
         self.points = probe_points(spec)
         self.sampler = Sampler(sim, self.points)
-        h_min = float(sim.state.smoothing_length.to_numpy().min())
+        own = sim.owned_field("smoothing_length", sim._owned_slots())
+        h_min = sim.allreduce(float(own.min()) if len(own) else float("inf"), "min")
         self.warnings = density_warnings(spec, h_min)
-        for warning in self.warnings:
+        for warning in self.warnings if sim.is_root else ():
             print(f"warning: {warning}", file=sys.stderr)
         dimensions = description.FIELD_DIMENSIONS
         from .units import SI_UNIT
@@ -341,18 +359,23 @@ class SliceTask(OutputTask):
             units=tuple(SI_UNIT[dimensions[f]] for f in spec.fields), points=self.points,
             dtype=self.sampler.float_dtype, warnings=tuple(self.warnings))
         self._continue = False  # append to the file on disk (after resume) rather than start anew
+        self.root = sim.is_root  # the process that writes the file
 
     def times(self, end_time):
         return schedule(self.spec.every, end_time)
 
-    def write(self, sim, snapshot=None):
+    def write(self, sim):
         values = self.sampler.sample(sim, self.spec.fields)
+        if values is None:  # not process 0 of a decomposed run
+            return
         output.append_slice_sample(self.path, self.header, values, sim.time, sim.step_count,
                                    fresh=not self._continue)
         self._continue = True
 
     def resume(self, time):
         """Keep the samples at or before `time` in the existing file; append after them."""
+        if not self.root:
+            return
         existed = self.path.exists()
         self._continue = output.truncate_slice(self.path, time, self.header)
         if existed and not self._continue:

@@ -204,6 +204,7 @@ class Array:
 class Sim:
     RESUME_ATTRIBUTES = ("time", "step_count")
     n, precision, arch = 50000, "f64", "x64"
+    total_particles, decomposed, is_root = n, False, True
     class settings: scheme, integrator = "hybrid", "predictor-corrector"
     class state: pass
 

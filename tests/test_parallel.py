@@ -3,7 +3,9 @@
 The decomposition and halo criteria are checked here against brute force; the runs are checked
 under `mpirun -n 2` (tests/mpi/check_parallel.py, and the CLI end to end): a 2-process run is
 bitwise equal to a single-process one (f32 and f64), which is what the exchange is built to
-give (parallel.py's docstring says why), so the comparison has no tolerance."""
+give (parallel.py's docstring says why), so the comparison of the particle state has no
+tolerance. Slices are sums over the particles that each process forms over its own, so they
+agree to the round-off of a reordered sum (the tolerance is argued where it is used)."""
 import json
 import os
 import shutil
@@ -89,14 +91,32 @@ def test_two_processes_step_bitwise_like_one(precision):
     assert "parallel checks passed" in result.stdout
 
 
-@needs_mpi
-def test_cli_run_on_two_processes_writes_the_single_process_outputs(tmp_path):
+def _vulkan_available():
+    probe = "import taichi as ti; ti.init(arch=ti.cpu); ti.ui.Window('p', (8, 8), show_window=False)"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+VULKAN = _vulkan_available()
+
+
+@pytest.fixture(scope="module")
+def one_and_two(tmp_path_factory):
+    """The same scene run in one process and under mpirun -n 2 (frames only where Vulkan is)."""
+    if not _mpi_available():
+        pytest.skip("mpirun / mpi4py not installed")
+    tmp_path = tmp_path_factory.mktemp("one_and_two")
+    frames = ("""    <frames field="velocity_z" every="1 us" width="240" height="180"/>
+    <frames name="cut" field="pressure" every="1 us" width="240" height="180" section="0 1 0"/>
+""" if VULKAN else "")
     xml = tmp_path / "tiny.xml"
     xml.write_text(f"""<scene name="tiny">
   <solver scheme="hybrid" end_time="3 us" precision="f64"/>
 {TINY_IMPACT}  <output every="1 us"><particles every="1 us"/>
     <slice name="axis" type="line" points="0 0 6 mm; 0 0 -6 mm" resolution="25"
-           fields="density velocity_z process" every="1 us"/></output>
+           fields="density velocity_z process" every="1 us"/>
+    <slice name="plane" type="plane" points="-5 0 -5 mm; 5 0 -5 mm; -5 0 5 mm"
+           resolution="21 21" fields="density velocity_z von_mises_stress" every="1 us"/>
+{frames}  </output>
 </scene>""")
     single = subprocess.run([sys.executable, "-m", "taichi_sph", str(xml), "--out",
                              str(tmp_path / "one"), "--quiet"], capture_output=True, text=True,
@@ -104,6 +124,12 @@ def test_cli_run_on_two_processes_writes_the_single_process_outputs(tmp_path):
     assert single.returncode == 0, single.stderr
     double = _mpirun(2, "-m", "taichi_sph", xml, "--out", tmp_path / "two", "--quiet")
     assert double.returncode == 0, double.stdout + double.stderr
+    return tmp_path
+
+
+@needs_mpi
+def test_cli_run_on_two_processes_writes_the_single_process_outputs(one_and_two):
+    tmp_path = one_and_two
     one = sorted((tmp_path / "one" / "particles").glob("*.h5"))
     two = sorted((tmp_path / "two" / "particles").glob("*.h5"))
     assert [p.name for p in one] == [p.name for p in two] and len(one) >= 4
@@ -127,12 +153,41 @@ def test_cli_run_on_two_processes_writes_the_single_process_outputs(tmp_path):
     assert summary_two["particles"] == summary_one["particles"]
     assert summary_two["parallel"]["processes"] == 2
     assert sum(summary_two["parallel"]["owned_particles"]) == summary_one["particles"]
-    with h5py.File(tmp_path / "one" / "slices" / "axis.h5") as a, \
-            h5py.File(tmp_path / "two" / "slices" / "axis.h5") as b:
-        for name in ("density", "velocity_z"):
-            assert np.array_equal(a[name][()], b[name][()], equal_nan=True), name
+    with h5py.File(tmp_path / "two" / "slices" / "axis.h5") as b:
         process = b["process"][()]
         assert np.nanmax(process) > 0 and np.nanmin(process) < 1  # both owners on the axis
+    # each process sums the kernel sums over its own particles, process 0 adds them: the same
+    # terms in another order, so f64 round-off of a reordered sum (a probe has at most a few
+    # hundred terms: relative error <= ~1e-13 of the sum of their magnitudes; measured: <= 2e-15
+    # relative to the field's largest value), and NaN at the same probes
+    for name, fields in (("axis", ("density", "velocity_z")),
+                         ("plane", ("density", "velocity_z", "von_mises_stress"))):
+        with h5py.File(tmp_path / "one" / "slices" / f"{name}.h5") as a, \
+                h5py.File(tmp_path / "two" / "slices" / f"{name}.h5") as b:
+            for field in fields:
+                one, two = a[field][()], b[field][()]
+                assert one.shape == two.shape and len(one) == 4, (name, field)
+                assert np.array_equal(np.isnan(one), np.isnan(two)), (name, field)
+                scale = np.nanmax(np.abs(one))
+                assert np.allclose(one, two, rtol=1e-12, atol=1e-12 * scale, equal_nan=True), \
+                    (name, field)
+
+
+@needs_mpi
+@pytest.mark.skipif(not VULKAN, reason="no Vulkan driver (apt-get install mesa-vulkan-drivers)")
+def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
+    """Each process marks its own visible particles, process 0 draws them all: the same
+    particles with the same values and range, so the same pixels (draw order does not matter
+    for opaque spheres that do not coincide)."""
+    from taichi_sph import render
+    image = pytest.importorskip("matplotlib.image")  # the tools extra (.ci/run installs it)
+    one = sorted((one_and_two / "one" / "frames").rglob("*.png"))
+    two = sorted((one_and_two / "two" / "frames").rglob("*.png"))
+    assert len(one) == 8 and [p.relative_to(one_and_two / "one") for p in one] == \
+        [p.relative_to(one_and_two / "two") for p in two]
+    for a, b in zip(one, two):
+        assert render.read_png_text(a)["range"] == render.read_png_text(b)["range"], a.name
+        assert np.array_equal(image.imread(a), image.imread(b)), a
 
 
 def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):

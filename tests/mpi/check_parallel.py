@@ -10,7 +10,11 @@ included: the halo exchange found every pair the single-process search finds), w
 global time step; that particles migrated between processes (with all their fields: equality
 covers them) and the boxes were re-cut on the way; that the conserved totals agree to
 round-off of the summation order; that the merged state on process 0 is the single-process
-state; and that the generator's per-process files cover every particle once and load back.
+state (gathered whole, and one array at a time as the particle dumps and checkpoints are
+written); that the merged outputs are the single-process ones: slices to the round-off of
+their reordered sums, frames the same particles (each drawn once, with the same value), the
+per-body totals of summary.json; and that the generator's per-process files cover every
+particle once and load back.
 Prints "parallel checks passed" on process 0."""
 import sys
 import tempfile
@@ -21,7 +25,7 @@ from mpi4py import MPI
 sys.path.insert(0, __file__.rsplit("/", 2)[0])  # tests/ for conftest's helpers
 from conftest import box_lattice, elastic_material, scene  # noqa: E402
 
-from taichi_sph import parallel, parallel_output  # noqa: E402
+from taichi_sph import frames, output, parallel, parallel_output, runner, slices  # noqa: E402
 from taichi_sph.description import Body, Boundary, Material  # noqa: E402
 from taichi_sph.simulation import Simulation  # noqa: E402
 from taichi_sph.state import LAYOUT  # noqa: E402
@@ -95,6 +99,62 @@ if comm.Get_rank() == 0:
         if name != "process":
             check(np.array_equal(merged[name], full[name]), f"merged {name} differs")
     check(set(np.unique(merged["process"])) == set(range(comm.Get_size())), "process field")
+# the merged outputs: collective on every process, compared on process 0
+collected = dict(distributed.collect(output.PARTICLE_FIELDS))
+probes = slices.probe_points(type("Spec", (), {"points": [[-1e-3, 0, -7e-3], [7e-3, 0, -7e-3],
+                                                          [-1e-3, 0, 7e-3]], "type": "plane",
+                                               "resolution": (17, 23)})())
+fields = ("density", "velocity", "von_mises_stress", "temperature", "plastic_strain")
+sampled = slices.Sampler(distributed, probes).sample(distributed, fields)
+bodies = runner._bodies(distributed)
+view = frames.View(np.array([-30e-3, -40e-3, 25e-3]), np.zeros(3), np.array([0.0, 0.0, 1.0]), 30.0,
+                   np.array([0.0, 1.0, 0.0]), np.zeros(3))
+
+
+def drawn_particles(renderer, cull):
+    """(position, value) of the drawn slots, as rows sorted lexicographically."""
+    drawn = renderer.prepare("velocity_z", view, cull=cull)
+    if drawn is None:
+        return None
+    flag = renderer.flag.to_numpy()[:drawn.slots]
+    rows = np.column_stack([renderer.position.to_numpy()[:drawn.slots],
+                            renderer.value.to_numpy()[:drawn.slots]])[flag >= 0]
+    return rows[np.lexsort(rows.T[::-1])], drawn.low, drawn.high
+
+
+renderer = frames.ParticleRenderer(distributed)
+pictures = [drawn_particles(renderer, cull) for cull in (False, True)]
+if comm.Get_rank() == 0:
+    full = reference.read_state()
+    for name, array in collected.items():
+        if name != "process":
+            check(np.array_equal(array, full[name]), f"collected {name} differs")
+    # f64: a reordered f64 sum of <= a few hundred terms (<= ~1e-13 relative); f32: the kernel
+    # sums are f32 (a reordered f32 sum: <= ~1e-5 relative), added in f64
+    tolerance = 1e-12 if precision == "f64" else 1e-5
+    single = slices.Sampler(reference, probes).sample(reference, fields)
+    for name in fields:
+        a, b = sampled[name], single[name]
+        check(np.array_equal(np.isnan(a), np.isnan(b)), f"slice {name}: NaN elsewhere")
+        check(np.isfinite(b).sum() > 100, f"slice {name}: the plane misses the bodies")
+        scale = np.nanmax(np.abs(b))
+        check(np.allclose(a, b, rtol=tolerance, atol=tolerance * scale, equal_nan=True),
+              f"slice {name} differs by {np.nanmax(np.abs(a - b)) / scale:.3g} (relative)")
+    for name, totals in runner._bodies(reference).items():
+        check(np.isclose(bodies[name]["mass"], totals["mass"], rtol=1e-12), f"{name} mass")
+        check(np.allclose(bodies[name]["velocity"], totals["velocity"], rtol=1e-9, atol=1e-9),
+              f"{name} velocity")
+        check(bodies[name]["failed_fraction"] == totals["failed_fraction"], f"{name} failed")
+    single_renderer = frames.ParticleRenderer(reference)
+    for cull, picture in zip((False, True), pictures):
+        rows, low, high = picture
+        expected, expected_low, expected_high = drawn_particles(single_renderer, cull)
+        check(rows.shape == expected.shape, f"frame (cull={cull}): {len(rows)} drawn, "
+              f"single process {len(expected)}")
+        check(np.array_equal(rows, expected), f"frame (cull={cull}): other particles drawn")
+        check((low, high) == (expected_low, expected_high), f"frame (cull={cull}): range")
+    check(len(pictures[1][0]) < len(pictures[0][0]), "the frame culls nothing")
+if comm.Get_rank() == 0:
     with tempfile.TemporaryDirectory() as folder:
         parallel_output.write_process_files(folder, description, comm.Get_size())
         files = parallel_output.read_process_files(folder)
