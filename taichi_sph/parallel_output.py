@@ -50,15 +50,20 @@ class ProcessDumps(OutputTask):
 
 
 def parallel_summary(sim) -> dict:
-    """summary.json's `parallel`: processes, owned particles now, halo-exchange cost
-    (collective: every process calls it)."""
+    """summary.json's `parallel`: processes, owned particles now, halo-exchange cost, and the
+    memory of each process: bytes of its particle and grid arrays (on its device) and its peak
+    resident host memory (collective: every process calls it)."""
+    import resource
     counts = sim.owned_counts()
     seconds = sim.comm.allgather(sim.exchange_seconds)
+    device = sim.comm.allgather(int(sim.memory_bytes()))
+    host = sim.comm.allgather(1024 * resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
     return {"processes": sim.size, "owned_particles": counts,
             "decomposition": "recursive coordinate bisection",
             "boxes": sim.decomposition.boxes.tolist(), "rebalances": sim.rebalances,
             "exchange_seconds": seconds,
-            "exchange_seconds_per_step": [s / max(sim.exchanges, 1) for s in seconds]}
+            "exchange_seconds_per_step": [s / max(sim.exchanges, 1) for s in seconds],
+            "particle_array_bytes": device, "peak_host_bytes": host}
 
 
 def write_process_files(case_dir, scene, processes: int) -> list:
