@@ -147,9 +147,7 @@ class DistributedSimulation(ProcessState, Simulation):
         return np.float64 if self.precision == "f64" else np.float32
 
     def _initial_arrays(self) -> dict:
-        values = super()._initial_arrays()
-        mine = self._initial_owner == self.rank
-        values = {name: array[mine] for name, array in values.items()}
+        values = super()._initial_arrays(keep=self._initial_owner == self.rank)
         values["process"][:] = self.rank
         return values
 

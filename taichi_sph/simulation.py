@@ -103,18 +103,25 @@ class Simulation:
     def _upload_initial_state(self):
         self._write_arrays(self._initial_arrays())
 
-    def _initial_arrays(self) -> dict:
-        """Every per-particle array of the initial state (all the scene's particles, in body
-        order: slot == particle id)."""
+    def _initial_arrays(self, keep: np.ndarray | None = None) -> dict:
+        """Every per-particle array of the initial state: all the scene's particles, in body
+        order (slot == particle id), or only those where the boolean mask `keep` (over particle
+        ids) is true (a decomposed run's process: it never builds the arrays of the others)."""
         scene, settings = self.scene, self.settings
         arrays = {name: [] for name in ("position", "velocity", "mass", "density", "smoothing_length",
                                         "material", "body", "internal_energy", "deviatoric_stress")}
+        first = 0
         for index, body in enumerate(scene.bodies):
-            count = len(body.positions)
+            total_b = len(body.positions)
+            mine = slice(None) if keep is None else keep[first:first + total_b]
+            first += total_b
+            count = total_b if keep is None else int(np.count_nonzero(mine))
             m = scene.materials[body.material]
-            arrays["position"].append(np.asarray(body.positions, dtype=np.float64).reshape(count, 3))
+            arrays["position"].append(
+                np.asarray(body.positions, dtype=np.float64).reshape(total_b, 3)[mine])
             if body.velocities is not None:
-                arrays["velocity"].append(np.asarray(body.velocities, dtype=np.float64).reshape(count, 3))
+                arrays["velocity"].append(
+                    np.asarray(body.velocities, dtype=np.float64).reshape(total_b, 3)[mine])
             else:
                 arrays["velocity"].append(np.tile(np.asarray(body.velocity, dtype=np.float64), (count, 1)))
             arrays["mass"].append(np.full(count, m.density * body.dx ** 3))
@@ -127,11 +134,12 @@ class Simulation:
                 energy = m.specific_heat * (body.temperature - m.room_temperature)
             arrays["internal_energy"].append(np.full(count, energy))
             stress = np.zeros((count, 6)) if body.deviatoric_stress is None else \
-                np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(count, 6)
+                np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(total_b, 6)[mine]
             arrays["deviatoric_stress"].append(stress)
         values = {name: np.concatenate(parts) for name, parts in arrays.items()}
-        total = scene.particle_count()
-        values["particle_id"] = np.arange(total, dtype=np.int32)
+        ids = np.arange(scene.particle_count(), dtype=np.int32)
+        values["particle_id"] = ids if keep is None else ids[keep]
+        total = len(values["particle_id"])
         values["beta"] = np.full(total, settings.beta)
         for name, (kind, _) in LAYOUT.items():
             if name not in values:
