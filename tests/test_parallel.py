@@ -102,8 +102,8 @@ VULKAN = _vulkan_available()
 @pytest.fixture(scope="module")
 def one_and_two(tmp_path_factory):
     """The same scene run in one process and under mpirun -n 2 (frames only where Vulkan is)."""
-    if not _mpi_available():
-        pytest.skip("mpirun / mpi4py not installed")
+    if not _mpi_available() and not os.environ.get("CI"):  # as needs_mpi
+        pytest.skip("mpirun / mpi4py not installed (.ci/run installs them)")
     tmp_path = tmp_path_factory.mktemp("one_and_two")
     frames = ("""    <frames field="velocity_z" every="1 us" width="240" height="180"/>
     <frames name="cut" field="pressure" every="1 us" width="240" height="180" section="0 1 0"/>
