@@ -153,6 +153,13 @@ def test_cli_run_on_two_processes_writes_the_single_process_outputs(one_and_two)
     assert summary_two["particles"] == summary_one["particles"]
     assert summary_two["parallel"]["processes"] == 2
     assert sum(summary_two["parallel"]["owned_particles"]) == summary_one["particles"]
+    # the analysis reads the same (gathered) arrays: the same numbers
+    assert "perforation" in summary_one and summary_two["perforation"] == summary_one["perforation"]
+    for name, body in summary_one["bodies"].items():  # float64 sums in another order
+        other = summary_two["bodies"][name]
+        assert other["mass"] == pytest.approx(body["mass"], rel=1e-12)
+        assert other["velocity"] == pytest.approx(body["velocity"], rel=1e-9, abs=1e-9)
+        assert other["failed_fraction"] == body["failed_fraction"]
     with h5py.File(tmp_path / "two" / "slices" / "axis.h5") as b:
         process = b["process"][()]
         assert np.nanmax(process) > 0 and np.nanmin(process) < 1  # both owners on the axis
