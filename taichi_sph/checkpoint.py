@@ -26,6 +26,7 @@ import hashlib
 import json
 import os
 import time as clock
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -65,7 +66,8 @@ def checkpoint_times(output_settings, end_time: float) -> list:
 
 @dataclass
 class Checkpoint:
-    """A checkpoint read back: `meta` (the manifest) and `arrays` (slot order)."""
+    """A checkpoint read back: `meta` (the manifest) and `arrays` (slot order; a StoredArrays:
+    read when asked for)."""
 
     folder: Path
     meta: dict
@@ -231,18 +233,62 @@ def load(out_dir) -> Checkpoint:
         raise InputError([f"{data}: damaged (its SHA-256 differs from the manifest's)"])
     try:
         with h5py.File(data, "r") as f:
-            arrays = {name: f["arrays"][name][...] for name in f["arrays"]}
+            shapes = {name: f["arrays"][name].shape for name in f["arrays"]}
             step = int(f.attrs["step"])
     except (OSError, KeyError, ValueError) as error:
         raise InputError([f"{data}: not a readable checkpoint ({error})"]) from None
-    missing = [name for name in LAYOUT if name not in arrays]
+    missing = [name for name in LAYOUT if name not in shapes]
     if missing:
         raise InputError([f"{data}: arrays missing: {', '.join(missing)}"])
     n = meta.get("particles")
-    wrong = [name for name, a in arrays.items() if a.shape[0] != n]
+    wrong = [name for name, shape in shapes.items() if not shape or shape[0] != n]
     if wrong or step != meta["clock"]["step_count"]:
         raise InputError([f"{data}: inconsistent with {MANIFEST} (particles or step)"])
-    return Checkpoint(folder, meta, arrays)
+    return Checkpoint(folder, meta, StoredArrays(data, list(shapes)))
+
+
+class StoredArrays(Mapping):
+    """The per-particle arrays of a checkpoint's data file, each read when first asked for
+    (and kept); `rows` reads only some rows, in blocks, without keeping them: each process of a
+    decomposed resume holds its own particles' values, never every array of all particles.
+    Valid while the data file is there: the next checkpoint written removes it."""
+
+    BLOCK = 1 << 20  # rows read at a time by `rows`
+
+    def __init__(self, path: Path, names: list):
+        self.path, self.names, self._read = Path(path), names, {}
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name not in self.names:
+            raise KeyError(name)
+        if name not in self._read:
+            self._read[name] = self._open(lambda f: f["arrays"][name][...])
+        return self._read[name]
+
+    def __iter__(self):
+        return iter(self.names)
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def rows(self, name: str, mask: np.ndarray) -> np.ndarray:
+        """The rows of array `name` where the boolean `mask` (one entry per particle) is true."""
+        if name in self._read:
+            return self._read[name][mask]
+
+        def read(f):
+            dataset = f["arrays"][name]
+            parts = [dataset[start:start + self.BLOCK][mask[start:start + self.BLOCK]]
+                     for start in range(0, dataset.shape[0], self.BLOCK)]
+            return np.concatenate(parts) if parts else dataset[:0]
+        return self._open(read)
+
+    def _open(self, read):
+        try:
+            with h5py.File(self.path, "r") as f:
+                return read(f)
+        except (OSError, KeyError, ValueError) as error:
+            raise InputError([f"{self.path}: not a readable checkpoint ({error})"]) from None
 
 
 def prepare_scene(scene, checkpoint: Checkpoint):
@@ -268,10 +314,11 @@ def restore(sim, checkpoint: Checkpoint):
     if sim.precision != meta["precision"]:
         raise InputError([f"{checkpoint.folder}: written in {meta['precision']}, cannot resume in "
                           f"{sim.precision}"])
-    sim.restore_arrays({name: checkpoint.arrays[name] for name in LAYOUT})
+    sim.restore_arrays(checkpoint.arrays)  # reads the LAYOUT arrays it needs
     for name in EXTRA_ARRAYS:
         target = getattr(sim.state, name, None)
-        if name in checkpoint.arrays and target is not None and target.shape[0] == sim.n:
+        if (name in checkpoint.arrays and target is not None and not sim.decomposed
+                and target.shape[0] == sim.n):
             target.from_numpy(np.ascontiguousarray(checkpoint.arrays[name]))
     clock_values = meta["clock"]
     missing = [name for name in sim.RESUME_ATTRIBUTES if name not in clock_values]

@@ -151,15 +151,22 @@ class DistributedSimulation(ProcessState, Simulation):
         values["process"][:] = self.rank
         return values
 
-    def restore_arrays(self, values: dict):
-        """Write the arrays of *all* particles (a checkpoint, any slot order, from a run on any
-        number of processes): the boxes are cut from its positions, this process keeps the
-        particles of its box (halo copies dropped; the next exchange makes new ones)."""
+    def restore_arrays(self, values):
+        """Write the arrays of *all* particles (a checkpoint: a mapping with every LAYOUT name,
+        any slot order, from a run on any number of processes): the boxes are cut from its
+        positions, this process keeps the particles of its box (halo copies dropped; the next
+        exchange makes new ones), reading only their rows when `values` can (`rows`)."""
         positions = np.asarray(values["position"], dtype=np.float64)
         self.decomposition = decomposition.bisect(positions, self.size)
         self._upload_boxes()
         mine = self.decomposition.owner(positions) == self.rank
-        values = {name: np.asarray(array)[mine] for name, array in values.items()}
+        del positions
+
+        def own(name):
+            if hasattr(values, "rows"):
+                return values.rows(name, mine)
+            return np.asarray(values[name])[mine]
+        values = {name: own(name) for name in LAYOUT if name != "process"}
         values["process"] = np.full(int(mine.sum()), self.rank, dtype=np.int32)
         self._ensure_capacity(int(mine.sum()), keep=0)
         self.n_owned = self.n = int(mine.sum())

@@ -316,10 +316,12 @@ class Simulation:
             dtype = np.int32 if kind == "i" else _float_dtype(self.precision)
             target.from_numpy(np.ascontiguousarray(array, dtype=dtype))
 
-    def restore_arrays(self, values: dict):
-        """Write every per-particle array of a checkpoint (all particles, slot order; one
-        written by a decomposed run too: this process owns them all)."""
-        values = dict(values, process=np.zeros(len(values["particle_id"]), dtype=np.int32))
+    def restore_arrays(self, values):
+        """Write every per-particle array of a checkpoint (`values`: a mapping with every
+        state.LAYOUT name; all particles, slot order; one written by a decomposed run too: this
+        process owns them all)."""
+        values = {name: values[name] for name in LAYOUT if name != "process"}
+        values["process"] = np.zeros(len(values["particle_id"]), dtype=np.int32)
         self._write_arrays(values)
 
     def read_state(self, order_by_id: bool = True) -> dict:

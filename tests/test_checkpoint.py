@@ -144,6 +144,21 @@ def test_interrupt_request_inside_the_loop(tmp_path, monkeypatch):
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # handlers restored
 
 
+def test_stored_arrays_read_selected_rows_in_blocks(tmp_path):
+    """What a decomposed resume reads of each array (its own particles' rows, a block at a
+    time) equals the same rows of the whole array."""
+    scene_file = _scene_file(tmp_path)
+    out = tmp_path / "out"
+    assert _run(scene_file, out, max_steps=3) == 0
+    arrays = checkpoint.load(out).arrays
+    arrays.BLOCK = 7  # several blocks, the last one partial
+    whole = checkpoint.load(out).arrays
+    mask = np.random.default_rng(3).random(len(whole["particle_id"])) < 0.4
+    for name in ("position", "deviatoric_stress", "particle_id", "failed"):
+        assert np.array_equal(arrays.rows(name, mask), whole[name][mask]), name
+    assert len(arrays.rows("mass", np.zeros(len(mask), dtype=bool))) == 0
+
+
 def test_failed_write_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
     scene_file = _scene_file(tmp_path)
     out = tmp_path / "out"
