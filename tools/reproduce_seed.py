@@ -107,9 +107,12 @@ def finished(folder: Path) -> dict | None:
 def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: list,
            summary: dict | None, wall_s: float | None, returncode: int | None) -> dict:
     experiment = EXPERIMENTS[name]
+    processes = ((summary or {}).get("parallel") or {}).get("processes")
+    launcher = f"mpirun -n {processes} " if processes else ""  # a decomposed run (docs/parallel.md)
     row = {"scene": name, "level": level, "dx": experiment.levels[level], "scheme": scheme,
-           "model": model, "command": shown(argv), "folder": str(folder), "returncode": returncode,
-           "expected_perforated": experiment.perforated}
+           "model": model, "command": launcher + shown(argv), "folder": str(folder),
+           "returncode": returncode, "expected_perforated": experiment.perforated,
+           "processes": processes or 1}
     if summary is None:
         row["status"] = "failed" if returncode not in (None, 0) else "not run"
         return row
@@ -180,7 +183,9 @@ def table(rows: list) -> str:
                      fmt(r["hole_diameter"], 1e3, 1) if r["perforated"] else "–",
                      "–" if r["perforated"] else fmt(r["penetration_depth"], 1e3, 2),
                      fmt(r["bulge_height"], 1e3, 2), str(r["particles"]), str(r["steps"]),
-                     fmt(r["wall_s"], 1.0, 0), fmt(r["energy_drift"], 1.0, 6) if r["energy_drift"] is not None else "–"]
+                     fmt(r["wall_s"], 1.0, 0) + (f" ({r['processes']} MPI processes)"
+                                                 if r.get("processes", 1) > 1 else ""),
+                     fmt(r["energy_drift"], 1.0, 6) if r["energy_drift"] is not None else "–"]
         lines.append(f"| {r['scene']} | {r['level']} ({r['dx']}) | {r['scheme']} | {r['model']} | "
                      f"{outcome} [{i}] | {seed} | " + " | ".join(cells) + " |")
         commands.append(f"[{i}] `{r['command']}`")
@@ -206,6 +211,9 @@ def main(argv=None) -> int:
     parser.add_argument("--default-only", action="store_true", help="only hybrid + seed model")
     parser.add_argument("--out", default="out/seed", help="campaign folder (default out/seed)")
     parser.add_argument("--force", action="store_true", help="rerun finished runs too")
+    parser.add_argument("--processes", type=int, default=1,
+                        help="run each case under mpirun -n P, 1 thread per process on the CPU "
+                             "(docs/parallel.md; default 1: no MPI)")
     parser.add_argument("--table-only", action="store_true", help="run nothing; tabulate what is there")
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument("--docs", action="store_true",
@@ -231,7 +239,8 @@ def main(argv=None) -> int:
         if folder.exists():
             shutil.rmtree(folder)
         started = time.time()
-        result = subprocess.run(argv_run, cwd=ROOT)
+        launcher = ["mpirun", "-n", str(args.processes)] if args.processes > 1 else []
+        result = subprocess.run(launcher + argv_run, cwd=ROOT)
         wall = time.time() - started
         summary = finished(folder)
         records[key] = record(name, level, scheme, model, folder, argv_run, summary, wall, result.returncode)
