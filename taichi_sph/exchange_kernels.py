@@ -1,16 +1,16 @@
 """Device kernels of the exchange of a decomposed run (parallel.py): classify the particles by
-destination box, place them in destination order, select those near a box, pack and unpack
-arrays to and from the send/receive buffers."""
+destination box (neighbours.scatter_by_key then places them in that order), select those near a box,
+pack and unpack arrays to and from the send/receive buffers."""
 import taichi as ti
 
 
 @ti.kernel
 def _classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
               position: ti.types.ndarray(ndim=1), boxes: ti.types.ndarray(dtype=float, ndim=2),
-              n_boxes: ti.i32, destination: ti.types.ndarray(dtype=ti.i32, ndim=1),
+              n_boxes: ti.i32, group: ti.types.ndarray(dtype=ti.i32, ndim=1),
               counts: ti.types.ndarray(dtype=ti.i32, ndim=1)):
-    """destination[i] = the process whose box holds particle i (an owned one), or -1 (a halo
-    copy: dropped); counts[d + 1] += 1."""
+    """group[i] = 1 + the process whose box holds particle i (an owned one), or 0 (a halo copy:
+    dropped); counts[group[i]] += 1 (then neighbours.scatter_by_key places the particles by group)."""
     for i in range(n):
         d = -1
         if process[i] == rank:
@@ -22,19 +22,8 @@ def _classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, n
                         d = b
             if d < 0:
                 d = rank  # a non-finite position: kept here, the health check reports it
-        destination[i] = d
+        group[i] = d + 1
         ti.atomic_add(counts[d + 1], 1)
-
-
-@ti.kernel
-def _place(n: ti.i32, destination: ti.types.ndarray(dtype=ti.i32, ndim=1),
-           start: ti.types.ndarray(dtype=ti.i32, ndim=1),
-           fill: ti.types.ndarray(dtype=ti.i32, ndim=1),
-           order: ti.types.ndarray(dtype=ti.i32, ndim=1)):
-    """order[start[d + 1] + k] = the k-th particle (in no particular order) with destination d."""
-    for i in range(n):
-        d = destination[i] + 1
-        order[start[d] + ti.atomic_add(fill[d], 1)] = i
 
 
 @ti.kernel

@@ -208,10 +208,13 @@ def _scan_blocks(cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
 
 
 @ti.kernel
-def _scatter(n: ti.i32, particle_cell: ti.types.ndarray(dtype=ti.i32, ndim=1),
-             cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
-             cell_fill: ti.types.ndarray(dtype=ti.i32, ndim=1),
-             order: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+def scatter_by_key(n: ti.i32, particle_cell: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   cell_fill: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   order: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """Counting-sort placement: order[cell_start[c] + k] = the k-th particle (in no particular
+    order) whose key particle_cell[i] is c; cell_fill must be 0. Also places the particles of
+    a decomposed run's exchange by destination (parallel.py)."""
     for i in range(n):
         c = particle_cell[i]
         slot = cell_start[c] + ti.atomic_add(cell_fill[c], 1)
@@ -309,7 +312,7 @@ class NeighbourGrid:
         _count(state.position, n, self.grid_real, self.grid_int, self.cell_count, self.cell_fill,
                self.particle_cell)
         _scan_blocks(self.cell_count, self.cell_start, self.block_sum, self.grid_int, self.block)
-        _scatter(n, self.particle_cell, self.cell_start, self.cell_fill, self.order)
+        scatter_by_key(n, self.particle_cell, self.cell_start, self.cell_fill, self.order)
         _sort_cells(self.grid_int, self.cell_start, self.order, state.particle_id)
         if reorder:
             self.apply_order(state, self.order, n)

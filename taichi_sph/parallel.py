@@ -40,8 +40,9 @@ import numpy as np
 import taichi as ti
 
 from . import decomposition, defaults, runtime
-from .exchange_kernels import _classify, _fill_int, _pack, _place, _select_near, _unpack
+from .exchange_kernels import _classify, _fill_int, _pack, _select_near, _unpack
 from .errors import InputError, NumericalFailure
+from .neighbours import scatter_by_key
 from .parallel_state import ProcessState
 from .simulation import Simulation
 from .state import LAYOUT
@@ -123,7 +124,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self._allocate_exchange(self.capacity)
 
     def _allocate_exchange(self, capacity: int):
-        self.destination = runtime.ndarray(ti.i32, capacity)
+        self.group = runtime.ndarray(ti.i32, capacity)  # 1 + destination process, 0: dropped
         self.send_index = runtime.ndarray(ti.i32, capacity)
         self.order = runtime.ndarray(ti.i32, capacity)
         self.counts = runtime.ndarray(ti.i32, self.size + 1)
@@ -228,7 +229,7 @@ class DistributedSimulation(ProcessState, Simulation):
         """Send the owned particles that left this box to their new owners, drop the halo."""
         s, size = self.state, self.size
         self.counts.fill(0)
-        _classify(self.n, self.rank, s.process, s.position, self.boxes, size, self.destination,
+        _classify(self.n, self.rank, s.process, s.position, self.boxes, size, self.group,
                   self.counts)
         counts = self.counts.to_numpy()        # [dropped, to process 0, 1, ...]
         # slot order: staying, then to each other process, then the dropped halo
@@ -240,7 +241,7 @@ class DistributedSimulation(ProcessState, Simulation):
             position += counts[g]
         self.start.from_numpy(start)
         self.fill.fill(0)
-        _place(self.n, self.destination, self.start, self.fill, self.order)
+        scatter_by_key(self.n, self.group, self.start, self.fill, self.order)
         self.grid.apply_order(s, self.order, self.n)
         staying = int(counts[self.rank + 1])
         outgoing = []
@@ -348,7 +349,7 @@ class DistributedSimulation(ProcessState, Simulation):
             full = target.to_numpy()
             full[:keep] = array
             target.from_numpy(full)
-        self.destination = runtime.ndarray(ti.i32, self.capacity)
+        self.group = runtime.ndarray(ti.i32, self.capacity)
         self.send_index = runtime.ndarray(ti.i32, self.capacity)
         self.order = runtime.ndarray(ti.i32, self.capacity)
 
