@@ -117,10 +117,8 @@ def write(out_dir, sim, meta: dict) -> Path:
     processes of a decomposed run other than 0: there it is collective, and process 0 writes
     every particle, ordered by id)."""
     if sim.decomposed:  # collective: every array of every particle, one at a time, by id
-        arrays, values = sim.collect(list(LAYOUT)), capture_clock(sim)
-        if not sim.is_root:
-            for _ in arrays:
-                pass
+        arrays, values = sim.collect_on_root(list(LAYOUT)), capture_clock(sim)
+        if arrays is None:
             return None
     else:
         arrays, values = capture(sim)

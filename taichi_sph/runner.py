@@ -99,10 +99,8 @@ class ParticleDumps(OutputTask):
         return schedule(self.every, end_time)
 
     def write(self, sim):
-        fields = sim.collect(output.PARTICLE_FIELDS)  # one array at a time (collective)
-        if not sim.is_root:
-            for _ in fields:
-                pass
+        fields = sim.collect_on_root(output.PARTICLE_FIELDS)  # one array at a time (collective)
+        if fields is None:
             return
         output.write_particle_fields(output.particle_dump_path(self.out_dir, sim.step_count),
                                      fields, sim.time, sim.step_count, sim.body_names)

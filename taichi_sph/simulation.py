@@ -425,6 +425,16 @@ class Simulation:
             part = self.concatenate_on_root(self.owned_field(name, slots))
             yield name, None if part is None else part[order]
 
+    def collect_on_root(self, names):
+        """`collect(names)` on process 0; elsewhere the collective is run through and None
+        returned (the caller writes only on process 0)."""
+        fields = self.collect(names)
+        if self.is_root:
+            return fields
+        for _ in fields:
+            pass
+        return None
+
     def concatenate_on_root(self, array: np.ndarray):
         """Every process's `array` concatenated in rank order on process 0 (None elsewhere)."""
         return array
