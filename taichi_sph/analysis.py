@@ -297,10 +297,9 @@ def geometry_of_output(out_dir, scene) -> ImpactGeometry:
     return ImpactGeometry.from_initial(initial, scene.bodies, scene.boundaries)
 
 
-def analyze_output(out_dir, step=None) -> dict:
-    """Perforation of every target of the run in `out_dir`, from its first particle dump (the
-    geometry at t = 0) and its last one (or the dump of `step`). Raises InputError naming what
-    is missing."""
+def _prepared(out_dir):
+    """(dumps, geometry) of the run in `out_dir`: its particle dumps in step order and the
+    impact geometry from the first one. Raises InputError naming what is missing."""
     from pathlib import Path
 
     from . import output
@@ -319,13 +318,48 @@ def analyze_output(out_dir, step=None) -> dict:
     if not applicable(scene.bodies):
         raise InputError([f"{scene_file}: perforation analysis needs a body with "
                           "role=\"projectile\" and one with role=\"target\""])
-    chosen = dumps[-1] if step is None else output.particle_dump_path(out_dir, int(step))
-    if not chosen.is_file():
-        raise InputError([f"{chosen}: no dump of step {step} (dumps: "
-                          f"{', '.join(d.stem.split('_')[-1] for d in dumps)})"])
     try:
         geometry = geometry_of_output(out_dir, scene)
     except ValueError as error:
         raise InputError([f"{dumps[0]}: {error}"]) from None
-    state, attrs = output.read_particles(chosen, ANALYSED_FIELDS)
+    return dumps, geometry
+
+
+def _analyze_dump(path, geometry) -> dict:
+    from . import output
+    state, attrs = output.read_particles(path, ANALYSED_FIELDS)
     return perforation(state, geometry, attrs["time"])
+
+
+def analyze_output(out_dir, step=None) -> dict:
+    """Perforation of every target of the run in `out_dir`, from its first particle dump (the
+    geometry at t = 0) and its last one (or the dump of `step`). Raises InputError naming what
+    is missing."""
+    from . import output
+    from .errors import InputError
+
+    dumps, geometry = _prepared(out_dir)
+    chosen = dumps[-1] if step is None else output.particle_dump_path(out_dir, int(step))
+    if not chosen.is_file():
+        raise InputError([f"{chosen}: no dump of step {step} (dumps: "
+                          f"{', '.join(d.stem.split('_')[-1] for d in dumps)})"])
+    return _analyze_dump(chosen, geometry)
+
+
+def analyze_history(out_dir) -> dict:
+    """The analysis of every particle dump of the run in `out_dir`, in time order:
+    {target: [result, ...]}, each result as from `analyze_output` with its `step` added. Shows
+    when a target was perforated, and what a run stopped earlier would have concluded."""
+    dumps, geometry = _prepared(out_dir)
+    history = {}
+    for path in dumps:
+        step = int(path.stem.split("_")[-1])
+        for target, result in _analyze_dump(path, geometry).items():
+            history.setdefault(target, []).append({"step": step, **result})
+    return history
+
+
+def first_perforated(results) -> dict | None:
+    """The first entry of a target's history (`analyze_history`) that is perforated, or None.
+    Later entries may be unperforated again only if material came back through the hole."""
+    return next((r for r in results if r["perforated"]), None)

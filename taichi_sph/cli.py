@@ -159,11 +159,37 @@ def cmd_export(args):
     return 0
 
 
+def _analysis_line(name, r) -> str:
+    """One line of `analyze` output for target `name` and result `r`."""
+    mm = 1e3
+    depth = "-" if r["penetration_depth"] is None else f"{r['penetration_depth'] * mm:.2f} mm"
+    outcome = (f"PERFORATED, residual velocity {r['residual_velocity']:.1f} m/s of "
+               f"{r['residual_mass'] * 1e3:.4g} g" if r["perforated"]
+               else f"not perforated, penetration {depth}")
+    return (f"{name} at t = {r['time'] * 1e6:.3f} us: {outcome}; hole "
+            f"{r['hole_diameter'] * mm:.2f} mm; bulge {r['bulge_height'] * mm:.2f} mm; "
+            f"plug {r['plug_mass'] * 1e3:.4g} g")
+
+
 def cmd_analyze(args):
-    """Perforation analysis of OUT (docs/analysis.md): print it, store it in summary.json."""
+    """Perforation analysis of OUT (docs/analysis.md): print it, store it in summary.json.
+    With --history: every dump in time order, and when each target was first perforated."""
     import json
 
     from . import analysis, output
+    if args.history:
+        history = analysis.analyze_history(args.out_dir)
+        if args.json:
+            print(json.dumps(history, indent=2))
+            return 0
+        for name, results in history.items():
+            for r in results:
+                print(f"step {r['step']:>7}  " + _analysis_line(name, r))
+            first = analysis.first_perforated(results)
+            print(f"{name}: " + ("never perforated in the dumps" if first is None else
+                                 f"first perforated in the dump at t = {first['time'] * 1e6:.3f} us"
+                                 f" (step {first['step']})"))
+        return 0
     result = analysis.analyze_output(args.out_dir, step=args.step)
     summary_path = Path(args.out_dir) / "summary.json"
     if summary_path.is_file() and args.step is None:
@@ -177,14 +203,7 @@ def cmd_analyze(args):
         print(json.dumps(result, indent=2))
         return 0
     for name, r in result.items():
-        mm = 1e3
-        depth = "-" if r["penetration_depth"] is None else f"{r['penetration_depth'] * mm:.2f} mm"
-        outcome = (f"PERFORATED, residual velocity {r['residual_velocity']:.1f} m/s of "
-                   f"{r['residual_mass'] * 1e3:.4g} g" if r["perforated"]
-                   else f"not perforated, penetration {depth}")
-        print(f"{name} at t = {r['time'] * 1e6:.3f} us: {outcome}; hole "
-              f"{r['hole_diameter'] * mm:.2f} mm; bulge {r['bulge_height'] * mm:.2f} mm; "
-              f"plug {r['plug_mass'] * 1e3:.4g} g")
+        print(_analysis_line(name, r))
     return 0
 
 
@@ -234,8 +253,12 @@ def main(argv=None):
         ana = sub.add_parser("analyze", help="perforation analysis of OUT (docs/analysis.md); "
                                              "also stored in OUT/summary.json")
         ana.add_argument("out_dir", metavar="OUT")
-        ana.add_argument("--step", type=int, help="analyse the dump of this step (default: the "
-                                                  "last; summary.json is then left alone)")
+        which = ana.add_mutually_exclusive_group()
+        which.add_argument("--step", type=int, help="analyse the dump of this step (default: "
+                                                    "the last; summary.json is then left alone)")
+        which.add_argument("--history", action="store_true",
+                           help="analyse every dump in time order and say when each target was "
+                                "first perforated (summary.json is left alone)")
         ana.add_argument("--json", action="store_true", help="print the result as JSON")
         prev = sub.add_parser("preview", help="render the particles and slices before a run (PNG)")
         prev.add_argument("scene")

@@ -264,5 +264,28 @@ def test_run_stores_the_analysis_in_summary_and_analyze_repeats_it(tmp_path):
     again = cli("analyze", out, "--json")
     assert again.returncode == 0, again.stderr
     assert json.loads(again.stdout) == stored
+    # --history: every dump (t = 0, 0.2, 0.4 us) in order, the last one as stored
+    history = cli("analyze", out, "--history", "--json")
+    assert history.returncode == 0, history.stderr
+    entries = json.loads(history.stdout)["plate"]
+    dump_steps = [int(p.stem.split("_")[-1]) for p in sorted((out / "particles").glob("*.h5"))]
+    assert [e["step"] for e in entries] == dump_steps
+    assert [round(e["time"] * 1e7) for e in entries] == [0, 2, 4]
+    assert {k: v for k, v in entries[-1].items() if k != "step"} == stored["plate"]
+    text = cli("analyze", out, "--history")
+    assert text.returncode == 0 and "plate: never perforated in the dumps" in text.stdout
+    both = cli("analyze", out, "--history", "--step", "0")
+    assert both.returncode == 2 and "not allowed with" in both.stderr
     missing = cli("analyze", tmp_path / "nothing")
     assert missing.returncode == 2 and "no scene.xml" in missing.stderr
+
+
+def test_first_perforated_is_the_earliest_perforated_entry():
+    """`first_perforated` picks the first perforated entry of a history, None when there is
+    none (a hole closing again later does not move it)."""
+    from taichi_sph.analysis import first_perforated
+    history = [{"time": t, "perforated": p} for t, p in
+               [(0.0, False), (1e-5, False), (2e-5, True), (3e-5, False), (4e-5, True)]]
+    assert first_perforated(history)["time"] == 2e-5
+    assert first_perforated(history[:2]) is None
+    assert first_perforated([]) is None
