@@ -105,7 +105,8 @@ def finished(folder: Path) -> dict | None:
 
 
 def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: list,
-           summary: dict | None, wall_s: float | None, returncode: int | None) -> dict:
+           summary: dict | None, wall_s: float | None, returncode: int | None,
+           cache: dict | None = None) -> dict:
     experiment = EXPERIMENTS[name]
     processes = ((summary or {}).get("parallel") or {}).get("processes")
     launcher = f"mpirun -n {processes} " if processes else ""  # a decomposed run (docs/parallel.md)
@@ -133,7 +134,32 @@ def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: l
         "failed_fraction": {b: v.get("failed_fraction") for b, v in summary.get("bodies", {}).items()},
     })
     row["agrees_with_seed"] = row["perforated"] == experiment.perforated
+    if cache is not None and (folder / "particles").is_dir():
+        row.update(timeline(name, folder, row["steps"], cache))
     return row
+
+
+def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
+    """From the run's dumps (`analyze --history`, docs/analysis.md): the time of the first
+    perforated dump of the target, and its state in the last dump at or before the seed's last
+    figure time (what a run stopped where the seed's figures stop would conclude). `cache`
+    (OUT/timelines.json, by folder) keeps it for a run of the same number of steps."""
+    cached = cache.get(str(folder))
+    if cached and cached.get("steps") == steps:
+        return cached["timeline"]
+    from taichi_sph import analysis
+    experiment = EXPERIMENTS[name]
+    history = analysis.analyze_history(folder).get(experiment.target, [])
+    first = analysis.first_perforated(history)
+    last_figure = experiment.figure_times_us[-1] * 1e-6
+    before = [r for r in history if r["time"] <= last_figure * (1 + 1e-6)]
+    at = before[-1] if before else None
+    result = {"first_perforated_time": None if first is None else first["time"],
+              "at_last_figure": None if at is None else
+              {k: at[k] for k in ("time", "perforated", "penetration_depth", "bulge_height",
+                                  "plug_mass")}}
+    cache[str(folder)] = {"steps": steps, "timeline": result}
+    return result
 
 
 def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: Path,
@@ -168,29 +194,69 @@ def fmt(value, scale=1.0, digits=1, unit=""):
 
 def table(rows: list) -> str:
     lines = ["| scene | level (dx) | scheme | model | outcome | seed | residual velocity [m/s] | "
-             "hole [mm] | penetration [mm] | bulge [mm] | particles | steps | wall [s] | dE/E₀ |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "hole [mm] | penetration [mm] | bulge [mm] | first perforated [µs] | particles | steps | "
+             "wall [s] | dE/E₀ |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     commands = []
     for i, r in enumerate(rows, 1):
         seed = "perforated" if r["expected_perforated"] else "not perforated"
         if r["status"] != "done":
             outcome = r["status"]
-            cells = ["–"] * 8
+            cells = ["–"] * 9
         else:
             outcome = ("**perforated**" if r["perforated"] else "**not perforated**")
             outcome += "" if r["agrees_with_seed"] else " ✗"
             cells = [fmt(r["residual_velocity"], 1.0, 0) if r["perforated"] else "–",
                      fmt(r["hole_diameter"], 1e3, 1) if r["perforated"] else "–",
                      "–" if r["perforated"] else fmt(r["penetration_depth"], 1e3, 2),
-                     fmt(r["bulge_height"], 1e3, 2), str(r["particles"]), str(r["steps"]),
+                     fmt(r["bulge_height"], 1e3, 2),
+                     fmt(r.get("first_perforated_time"), 1e6, 0), str(r["particles"]), str(r["steps"]),
                      fmt(r["wall_s"], 1.0, 0) + (f" ({r['processes']} MPI processes)"
                                                  if r.get("processes", 1) > 1 else ""),
                      fmt(r["energy_drift"], 1.0, 6) if r["energy_drift"] is not None else "–"]
         lines.append(f"| {r['scene']} | {r['level']} ({r['dx']}) | {r['scheme']} | {r['model']} | "
                      f"{outcome} [{i}] | {seed} | " + " | ".join(cells) + " |")
         commands.append(f"[{i}] `{r['command']}`")
-    return "\n".join(lines) + "\n\nCommands (then `python -m taichi_sph analyze FOLDER`, which " \
-        "the run's summary.json already holds):\n\n" + "\n".join(f"- {c}" for c in commands) + "\n"
+    note = ("Commands (then `python -m taichi_sph analyze FOLDER`, which the run's summary.json "
+            "already holds; \"first perforated\" is the time of the first particle dump (every "
+            "5 µs; satellite 50 µs) that `python -m taichi_sph analyze FOLDER --history` finds "
+            "perforated):")
+    return "\n".join(lines) + "\n\n" + note + "\n\n" + "\n".join(f"- {c}" for c in commands) + "\n"
+
+
+def last_figure_table(rows: list) -> str:
+    """Each run's target in the last dump at or before the seed's last figure time: what a run
+    stopped there would conclude (the seed's tile figures stop at 20.8 µs, the cube's at 51.8)."""
+    combos = [(sc, m) for sc in SCHEMES for m in MODELS]
+    head = ("| scene | level | seed's last figure | " +
+            " | ".join(f"{sc} + {m}" for sc, m in combos) + " |")
+    lines = [head, "|" + "---|" * (3 + len(combos))]
+    by_key = {(r["scene"], r["level"], r["scheme"], r["model"]): r for r in rows}
+    for name, experiment in EXPERIMENTS.items():
+        for level in LEVELS:
+            cells = []
+            for sc, m in combos:
+                at = (by_key.get((name, level, sc, m)) or {}).get("at_last_figure")
+                if not at:
+                    cells.append("–")
+                elif at["perforated"]:
+                    cells.append(f"perforated ({at['time'] * 1e6:.0f} µs)")
+                elif experiment.target != "plate":  # a curved shell: no flat-plate bulge
+                    cells.append(f"not ({at['time'] * 1e6:.0f} µs)")
+                else:
+                    cells.append(f"not, bulge {at['bulge_height'] * 1e3:.1f} mm "
+                                 f"({at['time'] * 1e6:.0f} µs)")
+            if any(c != "–" for c in cells):
+                lines.append(f"| {name} | {level} | {experiment.figure_times_us[-1]} µs | " +
+                             " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def write_json(path: Path, data: dict):
+    """Write `data` to `path` atomically (a killed campaign keeps the previous file)."""
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
 
 
 def replace_block(path: Path, block: str):
@@ -226,6 +292,8 @@ def main(argv=None) -> int:
               for m in (["seed"] if args.default_only else args.model)]
     records_path = out / "runs.json"
     records = json.loads(records_path.read_text()) if records_path.exists() else {}
+    cache_path = out / "timelines.json"
+    cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
     for name, level, scheme, model in combos:
         folder = run_dir(out, name, level, scheme, model)
         argv_run = command(name, level, scheme, model, folder)
@@ -233,7 +301,8 @@ def main(argv=None) -> int:
         key = f"{name}/{level}/{scheme}/{model}"
         if args.table_only or (summary is not None and not args.force):
             if key not in records or summary is not None:
-                records[key] = record(name, level, scheme, model, folder, argv_run, summary, None, None)
+                records[key] = {**records.get(key, {}), **record(
+                    name, level, scheme, model, folder, argv_run, summary, None, None, cache)}
             continue
         print(f"[{datetime.datetime.now():%H:%M:%S}] {key}: {shown(argv_run)}", flush=True)
         if folder.exists():
@@ -243,22 +312,22 @@ def main(argv=None) -> int:
         result = subprocess.run(launcher + argv_run, cwd=ROOT)
         wall = time.time() - started
         summary = finished(folder)
-        records[key] = record(name, level, scheme, model, folder, argv_run, summary, wall, result.returncode)
+        records[key] = record(name, level, scheme, model, folder, argv_run, summary, wall,
+                              result.returncode, cache)
         records[key].update({"machine": machine(), "date": datetime.datetime.now(datetime.timezone.utc)
                              .isoformat(timespec="seconds")})
         r = records[key]
         print(f"    {r['status']}: perforated={r.get('perforated')} residual={r.get('residual_velocity')} "
               f"wall={wall:.0f} s", flush=True)
-        tmp = records_path.with_suffix(".tmp")
-        tmp.write_text(json.dumps(records, indent=1))
-        os.replace(tmp, records_path)
+        write_json(records_path, records)
     order = {k: i for i, k in enumerate(
         f"{s}/{lv}/{sc}/{m}" for s in EXPERIMENTS for lv in LEVELS for sc in SCHEMES for m in MODELS)}
     rows = [records[k] for k in sorted(records, key=lambda k: order.get(k, 1 << 30))]
-    tmp = records_path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(records, indent=1))
-    os.replace(tmp, records_path)
-    block = table(rows)
+    write_json(records_path, records)
+    write_json(cache_path, cache)
+    block = (table(rows) + "\nThe target in the last particle dump at or before the seed's last "
+             "figure time (`python -m taichi_sph analyze FOLDER --history`):\n\n" +
+             last_figure_table(rows))
     (out / "table.md").write_text(block)
     print(block)
     if not args.no_figures:
