@@ -52,3 +52,27 @@ def test_table_rows_for_done_and_missing_runs(tmp_path):
     text = reproduce_seed.table([done, missing])
     assert "**not perforated** [1]" in text and "5.10" in text and "not run [2]" in text
     assert "python -m taichi_sph scenes/tile.xml --dx '0.45 mm'" in text
+
+
+def test_timeline_from_cache_and_last_figure_table(tmp_path):
+    """A cached timeline of a run with the same number of steps is reused (no dumps needed);
+    the last-figure table shows a perforated run, an arrested one with its bulge, and no
+    bulge for the satellite's curved shell."""
+    cached = {"first_perforated_time": 3e-5,
+              "at_last_figure": {"time": 2e-5, "perforated": False, "penetration_depth": 0.0067,
+                                 "bulge_height": 0.0048, "plug_mass": 5.5e-4}}
+    cache = {str(tmp_path): {"steps": 3136, "timeline": cached}}
+    assert reproduce_seed.timeline("tile", tmp_path, 3136, cache) == cached
+    rows = [{"scene": "tile", "level": "fine", "scheme": "hybrid", "model": "seed",
+             "at_last_figure": cached["at_last_figure"]},
+            {"scene": "cube", "level": "fine", "scheme": "hybrid", "model": "seed",
+             "at_last_figure": {"time": 5e-5, "perforated": True, "penetration_depth": None,
+                                "bulge_height": 0.003, "plug_mass": 0.002}},
+            {"scene": "satellite", "level": "coarse", "scheme": "riemann", "model": "seed",
+             "at_last_figure": {"time": 8e-4, "perforated": False, "penetration_depth": 1.0,
+                                "bulge_height": 0.93, "plug_mass": 0.0}}]
+    text = reproduce_seed.last_figure_table(rows)
+    assert "| tile | fine | 20.8 µs | not, bulge 4.8 mm (20 µs) |" in text
+    assert "| cube | fine | 51.8 µs | perforated (50 µs) |" in text
+    assert "| satellite | coarse | 814.0 µs | – | – | not (800 µs) |" in text
+    assert "| sphere |" not in text            # no run of it: no row
