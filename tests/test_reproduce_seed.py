@@ -76,3 +76,19 @@ def test_timeline_from_cache_and_last_figure_table(tmp_path):
     assert "| cube | fine | 51.8 µs | perforated (50 µs) |" in text
     assert "| satellite | coarse | 814.0 µs | – | – | not (800 µs) |" in text
     assert "| sphere |" not in text            # no run of it: no row
+
+
+def test_disagreement_gallery_lists_existing_sheets_of_disagreeing_runs(tmp_path):
+    """Only runs that disagree with the seed and whose sheet exists get an image line."""
+    (tmp_path / "tile_fine_riemann_seed_plastic.png").write_bytes(b"png")
+    rows = [{"scene": "tile", "level": "fine", "scheme": "riemann", "model": "seed",
+             "status": "done", "perforated": True, "agrees_with_seed": False},
+            {"scene": "cube", "level": "fine", "scheme": "riemann", "model": "seed",
+             "status": "done", "perforated": True, "agrees_with_seed": True},
+            {"scene": "sphere", "level": "fine", "scheme": "riemann", "model": "johnson-cook",
+             "status": "done", "perforated": False, "agrees_with_seed": False}]
+    text = reproduce_seed.disagreement_gallery(rows, tmp_path)
+    assert "[1] tile, fine, riemann + seed: perforated" in text
+    assert "(results/tile_fine_riemann_seed_plastic.png)" in text
+    assert "cube" not in text and "sphere" not in text     # agrees; no sheet
+    assert reproduce_seed.disagreement_gallery(rows[1:], tmp_path) == ""

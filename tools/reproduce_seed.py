@@ -252,6 +252,29 @@ def last_figure_table(rows: list) -> str:
     return "\n".join(lines) + "\n"
 
 
+def disagreement_gallery(rows: list, dest: Path) -> str:
+    """Markdown for the plastic-strain (or failed) sheet of every run whose outcome is not the
+    seed's, at the seed's figure times, for those sheets that exist in `dest` (docs/results)."""
+    entries = []
+    for i, r in enumerate(rows, 1):
+        if r["status"] != "done" or r.get("agrees_with_seed", True):
+            continue
+        for view in ("plastic", "failed"):
+            sheet = dest / f"{r['scene']}_{r['level']}_{r['scheme']}_{r['model']}_{view}.png"
+            if sheet.exists():
+                outcome = "perforated" if r["perforated"] else "not perforated"
+                entries.append(f"[{i}] {r['scene']}, {r['level']}, {r['scheme']} + {r['model']}: "
+                               f"{outcome} (seed: the opposite), {view} at the seed's figure times"
+                               f"\n\n![{r['scene']} {r['level']} {r['scheme']} {r['model']}]"
+                               f"(results/{sheet.name})\n")
+                break
+    if not entries:
+        return ""
+    return ("\nRuns whose outcome is not the seed's (section y = 0; grey: failed; made with the "
+            "table by `python tools/reproduce_seed.py --table-only --docs`):\n\n" +
+            "\n".join(entries))
+
+
 def write_json(path: Path, data: dict):
     """Write `data` to `path` atomically (a killed campaign keeps the previous file)."""
     tmp = path.with_suffix(".tmp")
@@ -344,6 +367,7 @@ def main(argv=None) -> int:
                                     Path(r["folder"]), dest, full):
                     print(f"figure {path}")
     if args.docs:
+        block += disagreement_gallery(rows, ROOT / "docs" / "results")
         replace_block(ROOT / "docs" / "results.md", block)
         print("updated docs/results.md")
     return 0
