@@ -163,11 +163,14 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
 
 
 def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: Path,
-            full: bool = True) -> list:
+            full: bool = True, end_time: float | None = None) -> list:
     """Contact sheets of the section views at the seed's figure times and the axis profiles
-    (not `full`: only the sheet of the plastic-strain or failed view)."""
+    (not `full`: only the sheet of the plastic-strain or failed view, at 8 times from 0 to
+    `end_time` [s], the end of the run, when given: the whole run, not only the seed's window)."""
     experiment = EXPERIMENTS[name]
     times = [f"{t}us" for t in experiment.figure_times_us]
+    if not full and end_time:
+        times = [f"{end_time * 1e6 * k / 7:.1f}us" for k in range(8)]
     stem = f"{name}_{level}_{scheme}_{model}"
     made = []
     for view in ("side", "plastic", "failed") if full else ("plastic", "failed"):
@@ -254,7 +257,7 @@ def last_figure_table(rows: list) -> str:
 
 def disagreement_gallery(rows: list, dest: Path) -> str:
     """Markdown for the plastic-strain (or failed) sheet of every run whose outcome is not the
-    seed's, at the seed's figure times, for those sheets that exist in `dest` (docs/results)."""
+    seed's (8 frames over the whole run), for those sheets that exist in `dest` (docs/results)."""
     entries = []
     for i, r in enumerate(rows, 1):
         if r["status"] != "done" or r.get("agrees_with_seed", True):
@@ -264,7 +267,8 @@ def disagreement_gallery(rows: list, dest: Path) -> str:
             if sheet.exists():
                 outcome = "perforated" if r["perforated"] else "not perforated"
                 entries.append(f"[{i}] {r['scene']}, {r['level']}, {r['scheme']} + {r['model']}: "
-                               f"{outcome} (seed: the opposite), {view} at the seed's figure times"
+                               f"{outcome} (seed: the opposite), {view}, 8 frames from 0 to "
+                               "the end of the run"
                                f"\n\n![{r['scene']} {r['level']} {r['scheme']} {r['model']}]"
                                f"(results/{sheet.name})\n")
                 break
@@ -364,7 +368,7 @@ def main(argv=None) -> int:
                 # in docs/: everything of the default runs, one sheet of each run that disagrees
                 full = default or not args.docs
                 for path in figures(r["scene"], r["level"], r["scheme"], r["model"],
-                                    Path(r["folder"]), dest, full):
+                                    Path(r["folder"]), dest, full, r.get("time")):
                     print(f"figure {path}")
     if args.docs:
         block += disagreement_gallery(rows, ROOT / "docs" / "results")
