@@ -196,7 +196,8 @@ STATE_FIELDS = ("position", "velocity", "mass", "body", "failed")
 
 def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
     """Per target body: perforated, residual_velocity, hole_diameter, penetration_depth,
-    bulge_height, plug_mass, residual_mass, time (see docs/analysis.md)."""
+    penetration_velocity, bulge_height, bulge_velocity, plug_mass, residual_mass, time (see
+    docs/analysis.md)."""
     failed = state.get("failed", np.zeros(len(state["mass"]), dtype=np.uint8))
     position, velocity, arrays = unfold(state["position"].astype(float),
                                         state["velocity"].astype(float),
@@ -226,10 +227,12 @@ def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
         perforated = bool(hole > 0 and residual_mass > 0)
         residual_velocity = (float((mass[through] * speed[through]).sum() / residual_mass)
                              if perforated else 0.0)
-        depth = None
+        depth = depth_rate = None
         if not perforated and projectile.any():
             depth = max(0.0, float(s[projectile].max() + target.dx / 2 - target.front))
+            depth_rate = _leading_velocity(s, speed, mass, projectile, target.dx)
         bulge = max(0.0, float(s[plate].max() + target.dx / 2 - target.rear)) if plate.any() else 0.0
+        bulge_rate = _leading_velocity(s, speed, mass, plate, target.dx) if plate.any() else 0.0
         results[target.name] = {
             "perforated": perforated,
             "residual_velocity": residual_velocity,
@@ -237,10 +240,20 @@ def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
             "hole_diameter": hole,
             "penetration_depth": depth,
             "bulge_height": bulge,
+            "bulge_velocity": bulge_rate,
+            "penetration_velocity": depth_rate,
             "plug_mass": float(mass[detached & (s > target.rear)].sum()),
             "time": float(time),
         }
     return results
+
+
+def _leading_velocity(s, speed, mass, selected, dx):
+    """Mass-weighted mean of velocity · n over the `selected` particles whose s lies within one
+    dx of their largest s: the rate at which that largest s (the bulge's apex, the projectile's
+    leading face) moves on [m/s]. Positive: still going deeper; about 0 or negative: arrested."""
+    lead = selected & (s >= s[selected].max() - dx)
+    return float((mass[lead] * speed[lead]).sum() / mass[lead].sum())
 
 
 def _hole_diameter(plate_position, target):

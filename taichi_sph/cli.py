@@ -162,13 +162,14 @@ def cmd_export(args):
 def _analysis_line(name, r) -> str:
     """One line of `analyze` output for target `name` and result `r`."""
     mm = 1e3
-    depth = "-" if r["penetration_depth"] is None else f"{r['penetration_depth'] * mm:.2f} mm"
+    depth = "-" if r["penetration_depth"] is None else (
+        f"{r['penetration_depth'] * mm:.2f} mm (leading face at {r['penetration_velocity']:+.1f} m/s)")
     outcome = (f"PERFORATED, residual velocity {r['residual_velocity']:.1f} m/s of "
                f"{r['residual_mass'] * 1e3:.4g} g" if r["perforated"]
                else f"not perforated, penetration {depth}")
     return (f"{name} at t = {r['time'] * 1e6:.3f} us: {outcome}; hole "
-            f"{r['hole_diameter'] * mm:.2f} mm; bulge {r['bulge_height'] * mm:.2f} mm; "
-            f"plug {r['plug_mass'] * 1e3:.4g} g")
+            f"{r['hole_diameter'] * mm:.2f} mm; bulge {r['bulge_height'] * mm:.2f} mm "
+            f"(apex at {r['bulge_velocity']:+.1f} m/s); plug {r['plug_mass'] * 1e3:.4g} g")
 
 
 def cmd_analyze(args):

@@ -233,7 +233,7 @@ def flatten(case: Case, result: dict) -> dict:
     row["projectiles"] = ",".join(b for b, v in bodies.items() if v.get("role") == "projectile")
     for body, analysis in (summary.get("perforation") or {}).items():
         for key in ("perforated", "residual_velocity", "hole_diameter", "penetration_depth",
-                    "bulge_height", "plug_mass"):
+                    "penetration_velocity", "bulge_height", "bulge_velocity", "plug_mass"):
             row[f"{body}.{key}"] = analysis.get(key)
     return row
 

@@ -136,6 +136,27 @@ def test_stretched_bulge_without_hole_is_not_perforated():
     result = perforation(state, geometry(), 6e-5)["plate"]
     assert result["perforated"] is False
     assert result["hole_diameter"] == 0.0
+    # still moving: the apex and the fragment's leading face go on along n = -z
+    assert result["bulge_velocity"] == pytest.approx(25.0)
+    assert result["penetration_velocity"] == pytest.approx(45.0)
+
+
+def test_leading_velocity_is_that_of_the_apex_layer_only():
+    """bulge_velocity is the mass-weighted speed along n of the plate material within one dx of
+    the bulge's apex, not of the whole plate: a dome whose apex layer moves at 30 m/s while the
+    rest of the plate rests; a fragment bouncing back has a negative penetration_velocity."""
+    plate = plate_points()
+    r = np.hypot(plate[:, 0], plate[:, 1])
+    plate[:, 2] -= 3 * DX * np.clip(1 - r / (12 * DX), 0, 1)
+    s = -plate[:, 2]
+    apex = s >= s.max() - DX
+    assert 0 < apex.sum() < len(plate) // 10
+    fragment = cube_points([0, 0, 1 * DX])
+    state = state_of([(0, plate, (0, 0, 0)), (1, fragment, (0, 0, 80.0))])
+    state["velocity"][np.nonzero(apex)[0]] = (0, 0, -30.0)
+    result = perforation(state, geometry(), 1e-5)["plate"]
+    assert result["bulge_velocity"] == pytest.approx(30.0)
+    assert result["penetration_velocity"] == pytest.approx(-80.0)
 
 
 def test_plug_held_only_by_failed_material_is_detached():
@@ -197,6 +218,7 @@ def test_fragment_stopped_inside_gives_penetration_depth():
     assert result["perforated"] is False
     assert result["penetration_depth"] == pytest.approx(4 * DX)
     assert result["hole_diameter"] == 0.0
+    assert result["penetration_velocity"] == 0.0 and result["bulge_velocity"] == 0.0  # at rest
 
 
 def test_fragment_bouncing_back_is_not_perforated():

@@ -52,13 +52,18 @@ def test_table_rows_for_done_and_missing_runs(tmp_path):
     text = reproduce_seed.table([done, missing])
     assert "**not perforated** [1]" in text and "5.10" in text and "not run [2]" in text
     assert "python -m taichi_sph scenes/tile.xml --dx '0.45 mm'" in text
+    assert "| 3.30 | –" in text                       # no timeline: no apex speed
+    moving = reproduce_seed.table([{**done, "final_bulge_velocity": 68.3}])
+    assert "| 3.30 (+68) |" in moving                   # still bulging at the end
+    shell = {**done, "scene": "satellite", "final_bulge_velocity": 5.0}
+    assert "(+5)" not in reproduce_seed.table([shell])  # a shell's cap is no bulge
 
 
 def test_timeline_from_cache_and_last_figure_table(tmp_path):
     """A cached timeline of a run with the same number of steps is reused (no dumps needed);
     the last-figure table shows a perforated run, an arrested one with its bulge, and no
     bulge for the satellite's curved shell."""
-    cached = {"first_perforated_time": 3e-5,
+    cached = {"first_perforated_time": 3e-5, "final_bulge_velocity": 68.0,
               "at_last_figure": {"time": 2e-5, "perforated": False, "penetration_depth": 0.0067,
                                  "bulge_height": 0.0048, "plug_mass": 5.5e-4}}
     cache = {str(tmp_path): {"steps": 3136, "timeline": cached}}

@@ -142,10 +142,12 @@ def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: l
 def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     """From the run's dumps (`analyze --history`, docs/analysis.md): the time of the first
     perforated dump of the target, and its state in the last dump at or before the seed's last
-    figure time (what a run stopped where the seed's figures stop would conclude). `cache`
+    figure time (what a run stopped where the seed's figures stop would conclude), and how fast
+    the bulge's apex still moves in the last dump (a plate not perforated at the end but still
+    bulging has not settled). `cache`
     (OUT/timelines.json, by folder) keeps it for a run of the same number of steps."""
     cached = cache.get(str(folder))
-    if cached and cached.get("steps") == steps:
+    if cached and cached.get("steps") == steps and "final_bulge_velocity" in cached["timeline"]:
         return cached["timeline"]
     from taichi_sph import analysis
     experiment = EXPERIMENTS[name]
@@ -154,7 +156,9 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     last_figure = experiment.figure_times_us[-1] * 1e-6
     before = [r for r in history if r["time"] <= last_figure * (1 + 1e-6)]
     at = before[-1] if before else None
+    final = history[-1] if history else {}
     result = {"first_perforated_time": None if first is None else first["time"],
+              "final_bulge_velocity": final.get("bulge_velocity"),
               "at_last_figure": None if at is None else
               {k: at[k] for k in ("time", "perforated", "penetration_depth", "bulge_height",
                                   "plug_mass")}}
@@ -195,10 +199,19 @@ def fmt(value, scale=1.0, digits=1, unit=""):
     return f"{value * scale:.{digits}f}{unit}"
 
 
+def apex_speed(row: dict) -> str:
+    """" (+68)": the bulge apex's speed along the plate normal in the last dump [m/s]; empty for
+    a curved shell (its "bulge" is the cap itself, docs/analysis.md) or when unknown."""
+    speed = row.get("final_bulge_velocity")
+    if speed is None or EXPERIMENTS[row["scene"]].target != "plate":
+        return ""
+    return f" ({speed:+.0f})"
+
+
 def table(rows: list) -> str:
     lines = ["| scene | level (dx) | scheme | model | outcome | seed | residual velocity [m/s] | "
-             "hole [mm] | penetration [mm] | bulge [mm] | first perforated [µs] | particles | steps | "
-             "wall [s] | dE/E₀ |",
+             "hole [mm] | penetration [mm] | bulge [mm] (apex speed [m/s]) | first perforated [µs] | "
+             "particles | steps | wall [s] | dE/E₀ |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     commands = []
     for i, r in enumerate(rows, 1):
@@ -212,7 +225,7 @@ def table(rows: list) -> str:
             cells = [fmt(r["residual_velocity"], 1.0, 0) if r["perforated"] else "–",
                      fmt(r["hole_diameter"], 1e3, 1) if r["perforated"] else "–",
                      "–" if r["perforated"] else fmt(r["penetration_depth"], 1e3, 2),
-                     fmt(r["bulge_height"], 1e3, 2),
+                     fmt(r["bulge_height"], 1e3, 2) + apex_speed(r),
                      fmt(r.get("first_perforated_time"), 1e6, 0), str(r["particles"]), str(r["steps"]),
                      fmt(r["wall_s"], 1.0, 0) + (f" ({r['processes']} MPI processes)"
                                                  if r.get("processes", 1) > 1 else ""),
