@@ -45,14 +45,20 @@ REQUIRED = ("data", "sha256", "particles", "precision", "clock", "scene_hash", "
             "initial_bodies", "wall_seconds")  # manifest keys resume needs
 
 
-def scene_hash(resolved_xml: str | None) -> str | None:
+def scene_hash(resolved_xml: str | None, any_end_time: bool = False) -> str | None:
     """SHA-256 of a resolved scene in canonical form (re-read and re-resolved, which drops
-    comments and formatting), so that resume can refuse a scene.xml that was changed."""
+    comments and formatting), so that resume can refuse a scene.xml that was changed.
+    `any_end_time`: of the scene with its solver end_time set to a fixed value, so that a run
+    extended to a later end time (`resume --end-time`) still matches its checkpoints."""
     if not resolved_xml:
         return None
     from .scene import load_scene_string
-    canonical = load_scene_string(resolved_xml, "scene.xml", generate=False).resolved_xml
+    overrides = [f"solver.end_time={ANY_END_TIME}"] if any_end_time else []
+    canonical = load_scene_string(resolved_xml, "scene.xml", overrides, generate=False).resolved_xml
     return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+ANY_END_TIME = "1 s"  # the end time scene_hash(any_end_time=True) puts in every scene
 
 
 def checkpoint_times(output_settings, end_time: float) -> list:

@@ -148,7 +148,15 @@ def cmd_run(args):
 
 def cmd_resume(args):
     from . import runner
-    return runner.resume(args.out_dir, arch=args.arch, quiet=args.quiet, max_steps=args.max_steps)
+    end_time = None
+    if args.end_time is not None:
+        from .units import parse_quantity
+        try:
+            end_time = parse_quantity(args.end_time, "time")
+        except ValueError as error:
+            raise InputError([f"--end-time {args.end_time!r}: {error}"]) from None
+    return runner.resume(args.out_dir, arch=args.arch, quiet=args.quiet, max_steps=args.max_steps,
+                         end_time=end_time)
 
 
 def cmd_export(args):
@@ -243,6 +251,8 @@ def main(argv=None):
         res.add_argument("--arch", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
                          help="Taichi backend (default: the one the run was started with)")
         res.add_argument("--max-steps", type=int, help="stop after this many more steps")
+        res.add_argument("--end-time", help="run on to this time instead of the scene's end time, "
+                                            "e.g. '100 us' (rewrites OUT/scene.xml with it)")
         exp = sub.add_parser("export", help="write the particle dumps of OUT as a ParaView time "
                                             "series (XDMF or VTU + PVD)")
         exp.add_argument("out_dir", metavar="OUT")

@@ -192,6 +192,7 @@ class Run:
         self.wall_before, self.arch_request = wall_before, arch_request
         self.tasks = output_tasks(scene, sim, self.out_dir)
         self.scene_hash = checkpoint.scene_hash(scene.resolved_xml)
+        self.scene_hash_any_end_time = checkpoint.scene_hash(scene.resolved_xml, any_end_time=True)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
         self.on_step = None  # on_step(sim, stop) after every step (the interactive window)
@@ -235,7 +236,8 @@ class Run:
         if self.checkpoint_step == sim.step_count:
             return
         checkpoint.write(self.out_dir, sim, {  # collective in a decomposed run
-                "scene": self.scene.name, "scene_hash": self.scene_hash, "initial": self.initial,
+                "scene": self.scene.name, "scene_hash": self.scene_hash,
+                "scene_hash_any_end_time": self.scene_hash_any_end_time, "initial": self.initial,
                 "initial_bodies": self.initial_bodies, "wall_seconds": self.wall_seconds(),
                 "arch_request": self.arch_request})
         self.checkpoint_step = sim.step_count
@@ -371,20 +373,36 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
         stop.uninstall()
 
 
-def resume(out_dir, arch=None, quiet=False, max_steps=None) -> int:
+def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> int:
     """Continue the run in `out_dir` from OUT/checkpoint with OUT/scene.xml (InputError when
     either is missing, damaged or they do not belong together). `max_steps`: at most this many
-    more steps. Returns the process exit code."""
-    from .scene import load_scene
+    more steps. `end_time` [s]: run to this time instead of the scene's end time (it must be
+    after the checkpoint; OUT/scene.xml is rewritten with it, so that the outputs, summary.json
+    and a later resume follow it). Returns the process exit code."""
+    from . import parallel
+    from .scene import load_scene_string
+    from .units import format_quantity
     out_dir = Path(out_dir)
+    comm = parallel.world()  # a checkpoint holds every particle: any number of processes
     saved = checkpoint.load(out_dir)
     scene_file = out_dir / "scene.xml"
     if not scene_file.is_file():
         raise InputError([f"{out_dir}: no scene.xml to resume with"])
-    scene = load_scene(scene_file, generate=False)
-    if checkpoint.scene_hash(scene.resolved_xml) != saved.meta.get("scene_hash"):
+    text = scene_file.read_bytes()
+    scene = load_scene_string(text, str(scene_file), generate=False)
+    if not _belongs(scene, saved):
         raise InputError([f"{scene_file}: not the scene the checkpoint in {saved.folder} was "
                           "written with (the file was changed, or the folder mixes two runs)"])
+    if end_time is not None:
+        if end_time <= saved.time * (1 + 1e-12):
+            raise InputError([f"--end-time {format_quantity(end_time, 'time')}: not after the "
+                              f"checkpoint in {saved.folder} (t = {saved.time:.6g} s)"])
+        scene = load_scene_string(text, str(scene_file), [f"solver.end_time={end_time!r} s"],
+                                  generate=False)
+        if comm is not None:
+            comm.Barrier()  # every process has read the old scene.xml before it is replaced
+        if comm is None or comm.Get_rank() == 0:
+            output.write_text(scene_file, scene.resolved_xml)
     end_time = scene.solver.end_time
     if _reached(saved.time, end_time):
         if not quiet:
@@ -396,9 +414,7 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None) -> int:
     stop = StopRequest()
     stop.install()
     try:
-        from . import parallel
         arch = arch or meta.get("arch_request", "cpu")
-        comm = parallel.world()  # a checkpoint holds every particle: any number of processes
         sim = _simulation(scene, comm, arch, meta["precision"], check_neighbours=False)
         checkpoint.restore(sim, saved)
         limit = scene.solver.max_steps if max_steps is None else saved.step + max_steps
@@ -415,6 +431,15 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None) -> int:
         return the_run.loop()
     finally:
         stop.uninstall()
+
+
+def _belongs(scene, saved) -> bool:
+    """Whether `scene` is the one the checkpoint `saved` was written with: the same resolved
+    scene, or (checkpoints that record it) the same but for the end time (resume --end-time)."""
+    if checkpoint.scene_hash(scene.resolved_xml) == saved.meta.get("scene_hash"):
+        return True
+    any_end = saved.meta.get("scene_hash_any_end_time")
+    return any_end is not None and checkpoint.scene_hash(scene.resolved_xml, True) == any_end
 
 
 def _simulation(scene, comm, arch, precision, check_neighbours=True):

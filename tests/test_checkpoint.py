@@ -283,3 +283,33 @@ def test_resume_refuses_what_it_cannot_trust(tmp_path, capsys):
     (out / "checkpoint" / checkpoint.MANIFEST).write_text("{not json")
     assert cli.main(["resume", str(out), "--quiet"]) == 2
     assert "manifest" in capsys.readouterr().err
+
+
+def test_resume_with_a_later_end_time_extends_the_run(tmp_path, capsys):
+    """A finished run extended with `resume --end-time` ends bitwise equal to a run made to that
+    time from the start (it continues from the last checkpoint, and the output times after it
+    are those of the longer run); OUT/scene.xml takes the new end time, and the checkpoints the
+    extension writes belong to it (a plain resume continues an extension stopped half-way)."""
+    whole, short = tmp_path / "whole", tmp_path / "short"
+    assert _run(_scene_file(tmp_path, end="1 us"), whole) == 0
+    (tmp_path / "s").mkdir()
+    assert _run(_scene_file(tmp_path / "s", end="0.6 us"), short) == 0
+    saved = checkpoint.load(short)
+    assert abs(saved.time - 0.3e-6) < 1e-15          # the last scheduled one before 0.6 us
+    steps_short = json.loads((short / "summary.json").read_text())["steps"]
+    # the end time must lie after the checkpoint; it must be a time
+    assert cli.main(["resume", str(short), "--end-time", "0.2 us", "--quiet"]) == 2
+    assert "not after the checkpoint" in capsys.readouterr().err
+    assert cli.main(["resume", str(short), "--end-time", "5 mm", "--quiet"]) == 2
+    assert "--end-time" in capsys.readouterr().err
+    # extend, stopped 3 steps past the old end, then finished by a plain resume
+    more = steps_short - saved.step + 3
+    assert cli.main(["resume", str(short), "--end-time", "1 us", "--quiet",
+                     "--max-steps", str(more)]) == 0
+    assert checkpoint.load(short).time > 0.6e-6
+    assert load_scene(short / "scene.xml", generate=False).solver.end_time == pytest.approx(1e-6)
+    assert runner.resume(short, quiet=True) == 0
+    _assert_same_end(whole, short)
+    assert json.loads((short / "summary.json").read_text())["end_time"] == pytest.approx(1e-6)
+    names = {p.name for p in (whole / "particles").glob("*.h5")}
+    assert names <= {p.name for p in (short / "particles").glob("*.h5")}
