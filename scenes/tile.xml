@@ -23,8 +23,11 @@
     1.34 million particles).
     The quarter model has about 172 000 particles;
   - materials: the seed's model (Murnaghan + von Mises yield = Johnson-Cook A, failure at D1);
-  - end time 60 us: the seed's figures stop at 21 us with the tile arrested; 60 us shows
-    the rebound or the arrest clearly.
+  - end time 60 us: the seed's figures stop at 21 us with the tile arrested. 60 us is long
+    enough for the seed model's outcome (perforated by 30-50 us), not for Johnson-Cook at
+    dx = 0.3 mm: that plate still bulges at 68 m/s at 60 us and perforates at 80 us
+    (docs/results.md, "Runs that had not settled"); extend a run with
+    `python -m taichi_sph resume OUT --end-time '100 us'`.
 -->
 <scene name="tile">
   <solver scheme="hybrid" beta="0.5" end_time="60 us" cfl="0.3" h_factor="1.3"
