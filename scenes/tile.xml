@@ -26,8 +26,8 @@
   - end time 60 us: the seed's figures stop at 21 us with the tile arrested. 60 us is long
     enough for the seed model's outcome (perforated by 30-50 us), not for Johnson-Cook at
     dx = 0.3 mm: that plate still bulges at 68 m/s at 60 us and perforates at 80 us
-    (docs/results.md, "Runs that had not settled"); extend a run with
-    `python -m taichi_sph resume OUT --end-time '100 us'`.
+    (docs/results.md, "Runs that had not settled"); extend a run with the resume
+    command's end-time option (docs/outputs.md).
 -->
 <scene name="tile">
   <solver scheme="hybrid" beta="0.5" end_time="60 us" cfl="0.3" h_factor="1.3"
