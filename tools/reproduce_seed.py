@@ -24,7 +24,6 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import os
 import shlex
 import shutil
 import subprocess
@@ -36,6 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
+from taichi_sph import output  # noqa: E402  (atomic JSON writes, as for the run outputs)
 from validation.run import machine  # noqa: E402  (the machine record of the validation files)
 TOOLS = ROOT / "tools"
 SCHEMES = ("hybrid", "riemann", "viscosity")
@@ -144,8 +144,9 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     perforated dump of the target, and its state in the last dump at or before the seed's last
     figure time (what a run stopped where the seed's figures stop would conclude), and how fast
     the bulge's apex still moves in the last dump (a plate not perforated at the end but still
-    bulging has not settled). `cache`
-    (OUT/timelines.json, by folder) keeps it for a run of the same number of steps."""
+    bulging has not settled). `cache` (OUT/timelines.json, by folder) keeps it for a run of the
+    same number of steps; entries without `final_bulge_velocity` (written before it was added)
+    are recomputed."""
     cached = cache.get(str(folder))
     if cached and cached.get("steps") == steps and "final_bulge_velocity" in cached["timeline"]:
         return cached["timeline"]
@@ -292,13 +293,6 @@ def disagreement_gallery(rows: list, dest: Path) -> str:
             "\n".join(entries))
 
 
-def write_json(path: Path, data: dict):
-    """Write `data` to `path` atomically (a killed campaign keeps the previous file)."""
-    tmp = path.with_suffix(".tmp")
-    tmp.write_text(json.dumps(data, indent=1))
-    os.replace(tmp, path)
-
-
 def replace_block(path: Path, block: str):
     text = path.read_text()
     if MARK_BEGIN not in text or MARK_END not in text:
@@ -359,12 +353,12 @@ def main(argv=None) -> int:
         r = records[key]
         print(f"    {r['status']}: perforated={r.get('perforated')} residual={r.get('residual_velocity')} "
               f"wall={wall:.0f} s", flush=True)
-        write_json(records_path, records)
+        output.write_json(records_path, records)
     order = {k: i for i, k in enumerate(
         f"{s}/{lv}/{sc}/{m}" for s in EXPERIMENTS for lv in LEVELS for sc in SCHEMES for m in MODELS)}
     rows = [records[k] for k in sorted(records, key=lambda k: order.get(k, 1 << 30))]
-    write_json(records_path, records)
-    write_json(cache_path, cache)
+    output.write_json(records_path, records)
+    output.write_json(cache_path, cache)
     block = (table(rows) + "\nThe target in the last particle dump at or before the seed's last "
              "figure time (`python -m taichi_sph analyze FOLDER --history`):\n\n" +
              last_figure_table(rows))
