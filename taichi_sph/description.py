@@ -18,6 +18,7 @@ from . import defaults
 SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")
 RECONSTRUCTIONS = ("linear", "none")
+BETA_MODES = ("constant", "adaptive")
 PRECISIONS = ("f32", "f64")
 EOS_MODELS = ("murnaghan", "mie-gruneisen", "tillotson")
 STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
@@ -104,6 +105,11 @@ class Boundary:
 class SolverSettings:
     scheme: str = defaults.SOLVER["scheme"]
     beta: float = defaults.SOLVER["beta"]
+    beta_mode: str = defaults.SOLVER["beta_mode"]
+    beta_min: float = defaults.SOLVER["beta_min"]
+    beta_max: float = defaults.SOLVER["beta_max"]
+    beta_decay: float = defaults.SOLVER["beta_decay"]
+    beta_gain: float = defaults.SOLVER["beta_gain"]
     end_time: float = defaults.SOLVER["end_time"]
     cfl: float = defaults.SOLVER["cfl"]
     h_factor: float = defaults.SOLVER["h_factor"]

@@ -123,6 +123,42 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
         failed[i] = is_failed
 
 
+@ti.kernel
+def adapt_beta(n: ti.i32, dt: float, beta_min: float, beta_max: float, decay: float, gain: float,
+               table: ti.types.ndarray(dtype=float, ndim=2),
+               material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+               failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+               density: ti.types.ndarray(dtype=float, ndim=1),
+               density_rate: ti.types.ndarray(dtype=float, ndim=1),
+               sound_speed: ti.types.ndarray(dtype=float, ndim=1),
+               smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
+               beta: ti.types.ndarray(dtype=float, ndim=1)):
+    """The adaptive hybrid coefficient (physics.md §3.4, solver beta_mode="adaptive").
+
+    Shock sensor: the source-decay equation of Morris & Monaghan (1997, J. Comput. Phys. 136,
+    41) for the viscosity coefficient alpha, written for beta:
+        d beta/dt = -(beta - beta_min) / tau + S (beta_max - beta),
+        S = g max(-div u, 0),  tau = h / (decay * C_l),  C_l = sqrt(c^2 + 4 mu / (3 rho)),
+    with div u = -(d rho/dt)/rho, the continuity equation's rate of the last evaluation. Beta
+    grows where the material is compressed (a shock or a closing contact) and relaxes to
+    beta_min over a few h/C_l behind it; isochoric plastic flow (div u = 0) does not raise it.
+    The gain g (1 in Morris & Monaghan; ours): the source integrates to g ln(rho/rho_0) over a
+    compression, so a shock raises beta by at most about (beta_max - beta) g eta, eta the
+    volumetric strain: with g = 1 by ~0.1 in steel on steel at 1 km/s (docs/numerics.md).
+    Over one step the coefficients are frozen and the linear equation is integrated exactly,
+        beta <- beta_eq + (beta - beta_eq) exp(-b dt),  b = 1/tau + S,
+        beta_eq = (beta_min / tau + S beta_max) / b,
+    so beta stays in [beta_min, beta_max] for any dt. A failed particle has mu = 0."""
+    for i in range(n):
+        mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
+        c_l = ti.sqrt(sound_speed[i] * sound_speed[i] + 4.0 * mu / (3.0 * density[i]))
+        relax = decay * c_l / smoothing_length[i]
+        source = gain * ti.max(density_rate[i] / density[i], 0.0)
+        b = relax + source
+        beta_eq = (beta_min * relax + source * beta_max) / b
+        beta[i] = beta_eq + (beta[i] - beta_eq) * ti.exp(-b * dt)
+
+
 @ti.func
 def _finite(x):
     return ti.abs(x) < FINITE_LIMIT  # False for NaN too

@@ -199,7 +199,8 @@ def _build(root: Node, values: dict, problems: Problems, scene_name: str) -> dic
     """Everything but particles: solver, materials, bodies (node, primitives), boundaries."""
     checked = [node for node in root.children if node in values]
     of_tag = {tag: [n for n in checked if n.tag == tag] for tag in ELEMENTS}
-    solver = build_solver(values[of_tag["solver"][0]]) if of_tag["solver"] else SolverSettings()
+    solver = (build_solver(of_tag["solver"][0], values[of_tag["solver"][0]], problems)
+              if of_tag["solver"] else SolverSettings())
     material_names = _unique_names(of_tag["material"], values, "material", problems)
     materials = {}
     for node in of_tag["material"]:
@@ -307,9 +308,13 @@ def resolved_xml(scene: SceneDescription, root: Node, values: dict, built: dict)
     """The scene as XML with every value explicit (SI units), presets expanded."""
     out = Node("scene", {"name": scene.name})
     schema = ELEMENTS
+    # only the beta settings of the mode in use, so that the scene reads back without a warning
+    # (and a constant-beta scene resolves as it did before the adaptive mode existed)
+    unused = ({"beta"} if scene.solver.beta_mode == "adaptive"
+              else {"beta_mode", "beta_min", "beta_max", "beta_decay", "beta_gain"})
     out.add(Node("solver", _attributes(schema["solver"].attributes, [
         (f.name, getattr(scene.solver, f.name)) for f in dataclasses.fields(scene.solver)
-        if f.name in schema["solver"].attributes])))
+        if f.name in schema["solver"].attributes and f.name not in unused])))
     for node in root.children_named("material"):
         material = scene.materials[values[node]["name"]]
         # unset constants of the model not in use (e.g. Grueneisen c0 = 0 under Murnaghan) are

@@ -39,8 +39,24 @@ def check_node(node: Node, problems: Problems) -> dict:
 
 # ---------------------------------------------------------------- solver and materials
 
-def build_solver(values: dict) -> SolverSettings:
-    return SolverSettings(**values)
+def build_solver(node: Node, values: dict, problems: Problems) -> SolverSettings:
+    """The <solver> settings; the adaptive-beta attributes are checked against each other."""
+    solver = SolverSettings(**values)
+    adaptive_only = [name for name in ("beta_min", "beta_max", "beta_decay", "beta_gain") if name in values]
+    if solver.beta_mode == "adaptive":
+        if solver.scheme != "hybrid":
+            problems.error(node, f"beta_mode='adaptive' needs scheme='hybrid' (it is "
+                           f"'{solver.scheme}'): beta only blends the hybrid scheme", "beta_mode")
+        if solver.beta_min > solver.beta_max:
+            problems.error(node, f"beta_min ({solver.beta_min:g}) must not exceed beta_max "
+                           f"({solver.beta_max:g})", "beta_min")
+        if "beta" in values:
+            problems.warn(node, f"beta={values['beta']:g} is ignored with beta_mode='adaptive': "
+                          "beta starts at beta_min and follows the shock sensor")
+    elif adaptive_only:
+        problems.error(node, f"has no effect unless beta_mode='adaptive' (it is "
+                       f"'{solver.beta_mode}')", adaptive_only[0])
+    return solver
 
 
 # attributes a material needs, by its eos and strength choice

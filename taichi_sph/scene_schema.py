@@ -52,6 +52,9 @@ REQUIRED_TEXT = Attr("text", required=True)
 
 SOLVER = {
     "scheme": C(description.SCHEMES), "beta": Q(check="fraction"),
+    "beta_mode": C(description.BETA_MODES), "beta_min": Q(check="fraction"),
+    "beta_max": Q(check="fraction"), "beta_decay": Q(check="positive"),
+    "beta_gain": Q(check="nonnegative"),
     "end_time": Q("time", "positive"), "cfl": Q(check="positive"),
     "h_factor": Q(check="positive"), "integrator": C(description.INTEGRATORS),
     "precision": C(description.PRECISIONS), "artificial_stress": BOOL,

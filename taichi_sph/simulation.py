@@ -57,6 +57,9 @@ class Simulation:
         self.rank = getattr(self, "rank", 0)  # this process (parallel.DistributedSimulation)
         self.arch = runtime.init(arch, self.precision, cpu_threads=getattr(self, "cpu_threads", None))
         self.scheme_id = schemes.SCHEME_IDS[settings.scheme]
+        if settings.beta_mode == "adaptive" and settings.scheme != "hybrid":
+            raise ValueError(f"beta_mode 'adaptive' needs scheme 'hybrid', not '{settings.scheme}'")
+        self.adaptive_beta = settings.beta_mode == "adaptive"
         self.artificial_stress_on = bool(settings.artificial_stress)
         self.body_names = [b.name for b in scene.bodies]
         self.material_names = sorted({b.material for b in scene.bodies})
@@ -140,7 +143,8 @@ class Simulation:
         ids = np.arange(scene.particle_count(), dtype=np.int32)
         values["particle_id"] = ids if keep is None else ids[keep]
         total = len(values["particle_id"])
-        values["beta"] = np.full(total, settings.beta)
+        values["beta"] = np.full(total, settings.beta_min if settings.beta_mode == "adaptive"
+                                 else settings.beta)
         for name, (kind, _) in LAYOUT.items():
             if name not in values:
                 shape = {"f": (total,), "i": (total,), "v3": (total, 3), "v6": (total, 6)}[kind]
@@ -172,6 +176,13 @@ class Simulation:
                                s.internal_energy, s.deviatoric_stress, s.plastic_strain, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
+
+    def _adapt_beta(self, dt: float):
+        s, cfg = self.state, self.settings
+        integrate.adapt_beta(self.n, dt, cfg.beta_min, cfg.beta_max, cfg.beta_decay, cfg.beta_gain,
+                             self.table,
+                             s.material, s.failed, s.density, s.density_rate, s.sound_speed,
+                             s.smoothing_length, s.beta)
 
     def _evaluate_rates(self, reorder: bool = True):
         """Sort into cell order, then the pair loop's per-particle inputs, then the pair loop."""
@@ -267,6 +278,8 @@ class Simulation:
             self._advance(dt)
             self._keep_inside()
             self._constitutive(accumulate=True)
+        if self.adaptive_beta:
+            self._adapt_beta(dt)
         self.time += dt
         self.step_count += 1
         self._rates_current = False

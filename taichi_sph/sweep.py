@@ -229,7 +229,8 @@ def flatten(case: Case, result: dict) -> dict:
     bodies = summary.get("bodies") or {}
     for body, values in bodies.items():
         if values.get("velocity") is not None:
-            row[f"{body}.velocity"] = list(values["velocity"])    # mass-weighted, at the end
+            # mass-weighted, at the end; not "{body}.velocity", the name of a varied value
+            row[f"{body}.final_velocity"] = list(values["velocity"])
     row["projectiles"] = ",".join(b for b, v in bodies.items() if v.get("role") == "projectile")
     for body, analysis in (summary.get("perforation") or {}).items():
         for key in ("perforated", "residual_velocity", "hole_diameter", "penetration_depth",

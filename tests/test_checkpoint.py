@@ -21,15 +21,15 @@ from taichi_sph.scene import load_scene
 from conftest import TINY_IMPACT
 
 SCENE = """<scene name="ck">
-  <solver scheme="hybrid" end_time="{end}" precision="{precision}"/>
+  <solver scheme="hybrid" end_time="{end}" precision="{precision}"{extra}/>
 """ + TINY_IMPACT + """  <output dir="out" every="0.2 us" checkpoint_every="0.3 us"><particles every="0.2 us"/></output>
 </scene>
 """
 
 
-def _scene_file(tmp_path, precision="f64", end="1 us"):
+def _scene_file(tmp_path, precision="f64", end="1 us", extra=""):
     path = tmp_path / f"ck_{precision}.xml"
-    path.write_text(SCENE.format(precision=precision, end=end))
+    path.write_text(SCENE.format(precision=precision, end=end, extra=extra))
     return path
 
 
@@ -77,6 +77,18 @@ def test_resumed_run_is_bitwise_equal_to_uninterrupted(tmp_path, precision):
     assert runner.resume(again, quiet=True) == 0
     _assert_same_end(whole, again)
     assert json.loads((again / "summary.json").read_text())["wall_seconds"] > 0
+
+
+def test_resume_with_adaptive_beta_is_bitwise_equal(tmp_path):
+    """beta is state when it adapts (physics.md §3.4): the checkpoint must carry it."""
+    scene_file = _scene_file(tmp_path, extra=' beta_mode="adaptive" beta_gain="20"')
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    assert _run(scene_file, whole) == 0
+    assert _run(scene_file, split, max_steps=7) == 0
+    assert runner.resume(split, quiet=True) == 0
+    _assert_same_end(whole, split)
+    _, state, _ = _final_dump(whole)
+    assert state["beta"].max() > 0.2   # the sensor fired: beta is not just its start value
 
 
 def test_max_steps_of_resume_counts_more_steps(tmp_path):

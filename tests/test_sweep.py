@@ -68,6 +68,9 @@ def test_sweep_on_a_local_cluster_with_a_bad_case_and_a_rerun(tmp_path):
     assert len(failed) == 1 and "fast" in failed[0]["error"]
     assert len(done) == 2 and all(r["plate.perforated"] is False for r in done)
     assert all(r["particles"] == 320 and r["steps"] > 0 for r in done)
+    # the varied value stays in its column (a body's final velocity has its own)
+    assert sorted(r["fragment.velocity"] for r in done) == ["100 m/s", "300 m/s"]
+    assert all(len(r["fragment.final_velocity"]) == 3 for r in done)
     assert (out / "results.csv").read_text().count("\n") == 4
     assert "3 cases" in result.stdout and "LocalCluster of 2 worker" in result.stdout
     stamps = {r["folder"]: (out / r["folder"] / "summary.json").stat().st_mtime for r in done}
