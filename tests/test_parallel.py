@@ -84,9 +84,10 @@ def test_owner_refuses_a_point_without_coordinates():
 
 
 @needs_mpi
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_two_processes_step_bitwise_like_one(precision):
-    result = _mpirun(2, ROOT / "tests" / "mpi" / "check_parallel.py", precision)
+@pytest.mark.parametrize("precision, beta_mode", [("f64", "constant"), ("f32", "constant"),
+                                                   ("f64", "adaptive")])
+def test_two_processes_step_bitwise_like_one(precision, beta_mode):
+    result = _mpirun(2, ROOT / "tests" / "mpi" / "check_parallel.py", precision, beta_mode)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "parallel checks passed" in result.stdout
 

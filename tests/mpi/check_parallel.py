@@ -32,6 +32,7 @@ from taichi_sph.state import LAYOUT  # noqa: E402
 
 comm = MPI.COMM_WORLD
 precision = sys.argv[1] if len(sys.argv) > 1 else "f64"
+beta_mode = sys.argv[2] if len(sys.argv) > 2 else "constant"   # adaptive: beta is state, in the halo
 STEPS = 60
 
 
@@ -48,7 +49,8 @@ def impact_scene():
                     dx, velocity=(0.0, 0.0, -1500.0), role="projectile")
     return scene([plate, fragment], [steel],
                  boundaries=[Boundary(type="symmetry", point=(0, 0, 0), normal=(1, 0, 0))],
-                 precision=precision, scheme="hybrid", end_time=1e-3)
+                 precision=precision, scheme="hybrid", end_time=1e-3, beta_mode=beta_mode,
+                 **({"beta_gain": 20.0} if beta_mode == "adaptive" else {}))
 
 
 def check(condition, message):
@@ -85,6 +87,8 @@ check(np.array_equal(np.sort(every_id), np.arange(reference.n)), "a particle own
 moved = sum(comm.allgather(sum(first_owner.get(int(i), -1) != comm.Get_rank() for i in ids)))
 check(moved > 0, "no particle migrated: the check does not exercise migration")
 check(distributed.rebalances > 0, "the boxes were never re-cut")
+if beta_mode == "adaptive":
+    check(max(comm.allgather(float(mine["beta"].max()))) > 0.2, "adaptive beta never rose")
 # the arrays started with exactly the initially owned particles; the halo needed more
 check(distributed.capacity > len(first_owner), "the particle arrays never grew")
 total, single = distributed.diagnostics(), reference.diagnostics()
