@@ -29,8 +29,9 @@ from .output import write_text
 
 RESULT = "ballistic_limit.json"
 # a run that has not perforated while its projectile still moves into the target (relative to the
-# target's mean velocity) faster than this fraction of the impact speed ended before its outcome
-# was decided (its end_time is too short)
+# target's mean velocity), or the target's bulge apex or the projectile's leading face still moves
+# out along the target's normal, faster than this fraction of the impact speed ended before its
+# outcome was decided (its end_time is too short)
 UNDECIDED_FRACTION = 0.05
 
 
@@ -216,10 +217,15 @@ def summarize(found: dict, runs: dict, target: str, args) -> dict:
     undecided = []
     for v in speeds:
         row = runs[v]
-        plate = np.asarray(row.get(f"{target}.velocity") or np.zeros(3))
-        forward = [float(np.dot(np.asarray(row[f"{name}.velocity"]) - plate, direction))
+        plate = np.asarray(row.get(f"{target}.final_velocity") or np.zeros(3))
+        forward = [float(np.dot(np.asarray(row[f"{name}.final_velocity"]) - plate, direction))
                    for name in (row.get("projectiles") or "").split(",")
-                   if row.get(f"{name}.velocity") is not None]
+                   if row.get(f"{name}.final_velocity") is not None]
+        # the mean speed of a fragment spread over the crater can be low while its leading face
+        # and the bulge ahead of it still move (docs/analysis.md: bulge_velocity,
+        # penetration_velocity)
+        forward += [float(row[f"{target}.{key}"]) for key in ("bulge_velocity", "penetration_velocity")
+                    if row.get(f"{target}.{key}") is not None]
         if not row[f"{target}.perforated"] and forward and max(forward) > UNDECIDED_FRACTION * v:
             undecided.append(v)
     result = {"scene": str(args.scene), "vary": args.vary, "target": target,

@@ -118,23 +118,33 @@ def test_search_refuses_a_range_that_does_not_bracket():
 
 def test_summary_flags_runs_that_ended_before_their_outcome(tmp_path):
     """Not perforated while the fragment still moves into the (free) plate faster than 5 % of the
-    impact speed: undecided. A fragment moving with the plate, or bouncing back, is decided."""
+    impact speed, or the plate's bulge apex still moves out that fast: undecided. A fragment
+    moving with the plate, or bouncing back, over a plate at rest, is decided. The rows are made
+    by sweep.flatten from run summaries, as the sweep makes them."""
     import argparse
     scene = tmp_path / "tiny.xml"
     scene.write_text(TINY)        # fragment velocity 0 0 -500 m/s: impact direction -z
 
-    def row(perforated, fragment_vz, plate_vz, residual=0.0):
-        return {"plate.perforated": perforated, "plate.residual_velocity": residual,
-                "folder": f"f{fragment_vz}", "projectiles": "fragment",
-                "fragment.velocity": [0.0, 0.0, fragment_vz], "plate.velocity": [0.0, 0.0, plate_vz]}
+    def row(speed, perforated, fragment_vz, plate_vz, residual=0.0, bulge_velocity=0.0):
+        analysis = {"perforated": perforated, "residual_velocity": residual,
+                    "bulge_velocity": None if perforated else bulge_velocity,
+                    "penetration_velocity": None if perforated else bulge_velocity}
+        summary = {"bodies": {"fragment": {"velocity": [0.0, 0.0, fragment_vz], "role": "projectile"},
+                              "plate": {"velocity": [0.0, 0.0, plate_vz], "role": "target"}},
+                   "perforation": {"plate": analysis}}
+        case = sweep.Case(overrides=(), values={"fragment.velocity": f"{speed:g} m/s"},
+                          folder=f"f{speed:g}")
+        return sweep.flatten(case, {"status": "done", "summary": summary})
 
-    runs = {100.0: row(False, -9.7, -5.0), 200.0: row(False, 30.0, -1.0),
-            537.5: row(False, -112.9, -23.6), 600.0: row(True, -150.0, -20.0, 140.0),
-            900.0: row(True, -300.0, -20.0, 290.0)}
+    runs = {100.0: row(100.0, False, -9.7, -5.0), 200.0: row(200.0, False, 30.0, -1.0),
+            450.0: row(450.0, False, -10.0, -8.0, bulge_velocity=31.0),
+            537.5: row(537.5, False, -112.9, -23.6), 600.0: row(600.0, True, -150.0, -20.0, 140.0),
+            900.0: row(900.0, True, -300.0, -20.0, 290.0)}
+    assert runs[537.5]["fragment.velocity"] == "537.5 m/s"   # the varied value, not overwritten
     args = argparse.Namespace(scene=str(scene), vary="fragment.velocity", overrides=[],
                               tolerance="25 m/s")
     found = {"v50": 568.75, "low": 537.5, "high": 600.0, "rounds": 4, "non_monotone": []}
     result = ballistic.summarize(found, runs, "plate", args)
-    assert result["undecided"] == [537.5]
-    assert [r["residual_velocity"] for r in result["runs"]] == [0.0, 0.0, 0.0, 140.0, 290.0]
+    assert result["undecided"] == [450.0, 537.5]
+    assert [r["residual_velocity"] for r in result["runs"]] == [0.0, 0.0, 0.0, 0.0, 140.0, 290.0]
     assert 537.5 <= result["fit"]["v_bl"] <= 600.0
