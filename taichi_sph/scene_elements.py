@@ -42,7 +42,8 @@ def check_node(node: Node, problems: Problems) -> dict:
 def build_solver(node: Node, values: dict, problems: Problems) -> SolverSettings:
     """The <solver> settings; the adaptive-beta attributes are checked against each other."""
     solver = SolverSettings(**values)
-    adaptive_only = [name for name in ("beta_min", "beta_max", "beta_decay", "beta_gain") if name in values]
+    adaptive_only = [name for name in ("beta_min", "beta_max", "beta_decay", "beta_gain")
+                     if name in values]
     if solver.beta_mode == "adaptive":
         if solver.scheme != "hybrid":
             problems.error(node, f"beta_mode='adaptive' needs scheme='hybrid' (it is "

@@ -180,9 +180,8 @@ class Simulation:
     def _adapt_beta(self, dt: float):
         s, cfg = self.state, self.settings
         integrate.adapt_beta(self.n, dt, cfg.beta_min, cfg.beta_max, cfg.beta_decay, cfg.beta_gain,
-                             self.table,
-                             s.material, s.failed, s.density, s.density_rate, s.sound_speed,
-                             s.smoothing_length, s.beta)
+                             self.table, s.material, s.failed, s.density, s.density_rate,
+                             s.sound_speed, s.smoothing_length, s.beta)
 
     def _evaluate_rates(self, reorder: bool = True):
         """Sort into cell order, then the pair loop's per-particle inputs, then the pair loop."""
