@@ -228,7 +228,8 @@ def _build(root: Node, values: dict, problems: Problems, scene_name: str) -> dic
         boundary = build_boundary(node, values[node], problems)
         if boundary is not None:
             boundaries.append((node, boundary))
-    check_symmetry_planes(boundaries, problems)
+    spacings = [values[node]["dx"] for node in of_tag["body"] if values[node].get("dx")]
+    check_symmetry_planes(boundaries, problems, 2.0 * solver.h_factor * max(spacings, default=0.0))
     if not of_tag["body"]:
         problems.error(root, "the scene has no <body>: nothing to simulate")
     output = None

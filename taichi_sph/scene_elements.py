@@ -197,16 +197,37 @@ def build_boundary(node: Node, values: dict, problems: Problems):
     return description.Boundary(values["type"], tuple(values["point"]), unit)
 
 
-def check_symmetry_planes(nodes_and_boundaries, problems: Problems):
-    """Symmetry planes must be mutually perpendicular (at most three)."""
+def check_symmetry_planes(nodes_and_boundaries, problems: Problems, two_h: float):
+    """Symmetry planes must be mutually perpendicular, or parallel and facing each other (a
+    laterally confined slab, at most one pair per direction) at least 2h apart: the solver's
+    mirror images leave out the combined image of a facing pair (boundaries.py), which only a
+    particle within 2h of both planes would see."""
     planes = [(n, b) for n, b in nodes_and_boundaries if b.type == "symmetry"]
     tolerance = defaults.SCENE["perpendicular_tolerance"]
     for index, (node_a, a) in enumerate(planes):
         for node_b, b in planes[index + 1:]:
-            if abs(float(np.dot(a.normal, b.normal))) > tolerance:
-                problems.error(node_b, f"symmetry plane is not perpendicular to the one on "
-                                       f"line {node_a.line}: symmetry planes must be mutually "
-                                       f"perpendicular")
+            cosine = float(np.dot(a.normal, b.normal))
+            if abs(cosine) <= tolerance:
+                continue
+            where = f"the one on line {node_a.line}"
+            if cosine < -1.0 + tolerance:
+                gap = float(np.dot(np.subtract(b.point, a.point), a.normal))
+                if gap <= 0.0:
+                    problems.error(node_b, f"symmetry plane faces away from {where}: no point "
+                                   "lies on the kept side of both (normals point into the "
+                                   "simulated side)", "point")
+                elif gap < two_h:
+                    problems.error(node_b, f"symmetry plane is {gap * 1e3:.4g} mm from {where}, "
+                                   f"less than 2h = {two_h * 1e3:.4g} mm: the mirror images "
+                                   "of two facing planes are exact only for a slab wider than "
+                                   "2h", "point")
+            elif cosine > 1.0 - tolerance:
+                problems.error(node_b, f"symmetry plane is parallel to {where} with the same "
+                               "normal: two parallel planes must face each other", "normal")
+            else:
+                problems.error(node_b, f"symmetry plane is neither perpendicular nor parallel to "
+                               f"{where}: symmetry planes must be mutually perpendicular, or "
+                               "parallel and facing each other", "normal")
 
 
 # ---------------------------------------------------------------- output

@@ -18,6 +18,7 @@ import pytest
 from taichi_sph.errors import InputError
 from taichi_sph.scene import load_scene, load_scene_string
 from taichi_sph.scene_schema import ELEMENTS
+from taichi_sph.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
@@ -213,8 +214,40 @@ def test_symmetry_planes_must_be_perpendicular_and_normals_nonzero():
     text = scene_with(extra='<boundary type="symmetry" point="0 0 0" normal="1 0 0"/>\n'
                             '  <boundary type="symmetry" point="0 0 0" normal="1 1 0"/>\n'
                             '  <boundary type="wall" point="0 0 0" normal="0 0 0"/>')
-    assert_error(text, 'normal="1 1 0"', "not perpendicular")
+    assert_error(text, 'normal="1 1 0"', "neither perpendicular nor parallel", "attribute 'normal'")
     assert_error(text, 'normal="0 0 0"', "zero vector")
+
+
+def _planes(*pairs):
+    return "\n  ".join(f'<boundary type="symmetry" point="{p}" normal="{n}"/>' for p, n in pairs)
+
+
+def test_parallel_symmetry_planes_must_face_each_other_at_least_2h_apart():
+    # 1 mm lattice, h = 1.3 mm: 2h = 2.6 mm
+    too_close = scene_with(extra=_planes(("0 0 0", "1 0 0"), ("2 0 0 mm", "-1 0 0")))
+    assert_error(too_close, 'point="2 0 0 mm"', "attribute 'point'", "2 mm from the one on line",
+                 "less than 2h = 2.6 mm")
+    away = scene_with(extra=_planes(("0 0 0", "1 0 0"), ("-3 0 0 mm", "-1 0 0")))
+    assert_error(away, 'point="-3 0 0 mm"', "faces away")
+    same = scene_with(extra=_planes(("0 0 0", "1 0 0"), ("3 0 0 mm", "1 0 0")))
+    assert_error(same, 'point="3 0 0 mm"', "attribute 'normal'", "same normal")
+
+
+def test_a_laterally_confined_column_is_a_scene_and_stays_in_uniaxial_strain():
+    """Four lateral symmetry planes, two facing pairs 3 mm apart (> 2h): the column keeps the
+    3 x 3 particles between them, and its particles, mirrored on every side, see a lattice
+    infinite across the impact axis, so no lateral velocity arises (to round-off)."""
+    text = scene_with(body='<box center="0 0 0" size="10 10 10 mm"/>', extra=_planes(
+        ("0 0 0", "1 0 0"), ("3 0 0 mm", "-1 0 0"), ("0 0 0", "0 1 0"), ("0 3 0 mm", "0 -1 0")))
+    text = text.replace('dx="1 mm">', 'dx="1 mm" velocity="0 0 -300 m/s">', 1)
+    text = text.replace("</scene>", '  <boundary type="wall" point="0 0 -5 mm" normal="0 0 1"/>\n</scene>')
+    scene = load_scene_string(text, "t.xml")
+    assert scene.particle_count() == 3 * 3 * 10
+    sim = Simulation(scene)
+    sim.advance_to(2e-6)
+    velocity = sim.read_state()["velocity"]
+    assert np.abs(velocity[:, 2] + 300.0).max() > 100.0     # the wall has stopped the foot
+    assert np.abs(velocity[:, :2]).max() < 1e-6 * 300.0
 
 
 def test_empty_scene():
