@@ -8,8 +8,8 @@ SOLVER = {
     "scheme": "hybrid",            # classic | riemann | viscosity | hybrid (physics.md §3)
     "beta": 0.5,                   # hybrid blending (1-beta)*classic + beta*Riemann; the seed found 0.5 best
     "beta_mode": "constant",       # constant (beta everywhere, the seed's) | adaptive (shock sensor, physics.md §3.4)
-    "beta_min": 0.1,               # adaptive: floor and start value of beta (Morris & Monaghan 1997's alpha_min)
-    "beta_max": 1.0,               # adaptive: ceiling of beta (Morris & Monaghan 1997's alpha_max)
+    "beta_min": 0.1,               # adaptive: floor and start value of beta (alpha_min as used with Morris & Monaghan 1997)
+    "beta_max": 1.0,               # adaptive: ceiling of beta (alpha_max as used with Morris & Monaghan 1997)
     "beta_decay": 0.1,             # adaptive: l of the decay time tau = h / (l C_l) (Morris & Monaghan 1997)
     "beta_gain": 1.0,              # adaptive: g, source g max(-div u, 0); 1 is Morris & Monaghan's (ours, not theirs)
     "end_time": 1.0e-5,            # simulated time to reach [s]
