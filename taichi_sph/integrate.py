@@ -123,6 +123,13 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
         failed[i] = is_failed
 
 
+@ti.func
+def longitudinal_speed(table: ti.template(), material, failed, sound_speed, density):
+    """C_l = sqrt(c^2 + 4 mu / (3 rho)) of a particle (physics.md §1); mu = 0 once it has failed."""
+    mu = table[material, mat.SHEAR] * ti.cast(failed == 0, float)
+    return ti.sqrt(sound_speed * sound_speed + 4.0 * mu / (3.0 * density))
+
+
 @ti.kernel
 def adapt_beta(n: ti.i32, dt: float, beta_min: float, beta_max: float, decay: float, gain: float,
                table: ti.types.ndarray(dtype=float, ndim=2),
@@ -148,10 +155,9 @@ def adapt_beta(n: ti.i32, dt: float, beta_min: float, beta_max: float, decay: fl
     Over one step the coefficients are frozen and the linear equation is integrated exactly,
         beta <- beta_eq + (beta - beta_eq) exp(-b dt),  b = 1/tau + S,
         beta_eq = (beta_min / tau + S beta_max) / b,
-    so beta stays in [beta_min, beta_max] for any dt. A failed particle has mu = 0."""
+    so beta stays in [beta_min, beta_max] for any dt."""
     for i in range(n):
-        mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
-        c_l = ti.sqrt(sound_speed[i] * sound_speed[i] + 4.0 * mu / (3.0 * density[i]))
+        c_l = longitudinal_speed(table, material[i], failed[i], sound_speed[i], density[i])
         relax = decay * c_l / smoothing_length[i]
         source = gain * ti.max(density_rate[i] / density[i], 0.0)
         b = relax + source
@@ -212,9 +218,7 @@ def time_step_and_health(n: ti.i32, cfl: float,
         if code != 0:
             ti.atomic_min(status_int[0], i * 8 + code)
         else:
-            mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
-            c = sound_speed[i]
-            c_l = ti.sqrt(c * c + 4.0 * mu / (3.0 * rho))
+            c_l = longitudinal_speed(table, material[i], failed[i], sound_speed[i], rho)
             signal = ti.max(c_l, u.norm())
             h = smoothing_length[i]
             compression = h * density_rate[i] / rho
