@@ -24,6 +24,10 @@ Measurement (target only; speeds are Lagrangian: positions are the particles' in
   plateau (precursor front) or the midpoint between precursor and final plateaus (plastic
   front), interpolated between layers; the speeds are the least-squares slopes of the front
   positions against time over fit_from_us..end_us.
+
+Levels: "coarse" and "fine" are the validation's (LEVELS below); "reduced" is the coarse spacing
+with shorter columns and a shorter time, the version tests/test_validation_reduced.py runs in
+the test suite (docs/validation.md, "Reduced level").
 """
 from __future__ import annotations
 
@@ -42,10 +46,24 @@ TARGET_LENGTH = 0.30    # m: the precursor's toe is still ~25 mm short of the fa
 # planes (taichi_sph/boundaries.py) are all the images the kernel reaches, and the confinement
 # is exact
 WIDTH_CELLS = 3
-RESOLUTIONS = {"coarse": 0.5e-3, "fine": 0.5e-3 / 1.5}  # dx [m]
+RESOLUTIONS = {"coarse": 0.5e-3, "fine": 0.5e-3 / 1.5, "reduced": 0.5e-3}  # dx [m]
 # The hybrid scheme smears each front over ~15 mm at dx = 0.5 mm by 15 us, growing like
 # sqrt(t), while the fronts separate linearly (~1.2 mm/us): 45 us leaves a clean precursor plateau.
 SETTINGS = {"end_us": 45.0, "snapshot_every_us": 1.0, "fit_from_us": 10.0}
+# The reduced level: 30 us, so the columns can be shorter in proportion (the flyer's release
+# reaches the impact face at 2 x 100 mm / C_l = 34 us; the precursor is at 175 mm of the 210 mm
+# target at 30 us). The fronts are then 2.9 standard deviations of their smearing away from
+# the middle of the precursor window instead of 3.5 (docs/validation.md, "Reduced level").
+REDUCED = {"flyer_length": 0.10, "target_length": 0.21, "end_us": 30.0}
+
+
+def level_settings(resolution: str) -> dict:
+    """dx, column lengths [m] and times [us] of one level."""
+    settings = {"dx": RESOLUTIONS[resolution], "flyer_length": FLYER_LENGTH,
+                "target_length": TARGET_LENGTH, **SETTINGS}
+    if resolution == "reduced":
+        settings.update(REDUCED)
+    return settings
 
 
 def load_reference() -> dict:
@@ -66,22 +84,24 @@ def build(resolution: str, scheme: str = "hybrid", precision: str = "f32"):
     from taichi_sph.description import Body, Boundary, Material, SceneDescription, SolverSettings
     from taichi_sph.presets import preset_attributes
 
-    dx = RESOLUTIONS[resolution]
+    level = level_settings(resolution)
+    dx = level["dx"]
     reference = load_reference()
     attributes = preset_attributes(reference["material"]["preset"], reference["material"]["model"])
     attributes["murnaghan_n"] = reference["material"]["murnaghan_n"]
     material = Material(name="steel", **attributes)
     speed = reference["impact_speed"]
     width = WIDTH_CELLS * dx
-    bodies = [Body("flyer", "steel", _lattice(-FLYER_LENGTH, FLYER_LENGTH, dx), dx, velocity=(0.0, 0.0, speed),
+    flyer, target = level["flyer_length"], level["target_length"]
+    bodies = [Body("flyer", "steel", _lattice(-flyer, flyer, dx), dx, velocity=(0.0, 0.0, speed),
                    role="projectile"),
-              Body("target", "steel", _lattice(0.0, TARGET_LENGTH, dx), dx, role="target")]
+              Body("target", "steel", _lattice(0.0, target, dx), dx, role="target")]
     planes = [Boundary("symmetry", (0.0, 0.0, 0.0), (1.0, 0.0, 0.0)),
               Boundary("symmetry", (width, 0.0, 0.0), (-1.0, 0.0, 0.0)),
               Boundary("symmetry", (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
               Boundary("symmetry", (0.0, width, 0.0), (0.0, -1.0, 0.0))]
     solver = SolverSettings(scheme=scheme, precision=precision,
-                            end_time=SETTINGS["end_us"] * 1e-6)
+                            end_time=level["end_us"] * 1e-6)
     return SceneDescription(name="elastic_plastic_wave", solver=solver,
                             materials={"steel": material}, bodies=bodies, boundaries=planes)
 
@@ -122,9 +142,11 @@ def acoustic_speeds(material: dict) -> tuple:
     return np.sqrt((k + 4.0 * mu / 3.0) / rho), np.sqrt(k / rho)
 
 
-def analyse(times, profiles, material: dict) -> dict:
+def analyse(times, profiles, material: dict,
+            fit_from_us: float = SETTINGS["fit_from_us"]) -> dict:
     """Measured values from the target's layer profiles [(z, {"u": .., "stress": ..}), ...]
-    at `times` (stress as the compressive magnitude -sigma_zz)."""
+    at `times` (stress as the compressive magnitude -sigma_zz); the front speeds are fitted
+    from fit_from_us on."""
     c_l, c_p = acoustic_speeds(material)
     t_end = times[-1]
     z, last = profiles[-1]
@@ -135,7 +157,7 @@ def analyse(times, profiles, material: dict) -> dict:
     s_hel = plateau(z, last["stress"], lo, hi)
     u_final = plateau(z, last["u"], 0.3 * plastic_guess, 0.8 * plastic_guess)
     s_final = plateau(z, last["stress"], 0.3 * plastic_guess, 0.8 * plastic_guess)
-    fit = [i for i, t in enumerate(times) if t >= SETTINGS["fit_from_us"] * 1e-6 - 1e-12]
+    fit = [i for i, t in enumerate(times) if t >= fit_from_us * 1e-6 - 1e-12]
     t_fit = np.array([times[i] for i in fit])
     elastic_front = np.array([front_position(profiles[i][0], profiles[i][1]["u"], 0.5 * u_hel)
                               for i in fit])
@@ -162,7 +184,8 @@ def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print) -
 
     reference = load_reference()
     scene = build(resolution, scheme=scheme)
-    dx = RESOLUTIONS[resolution]
+    level = level_settings(resolution)
+    dx = level["dx"]
     started = time.time()
     sim = Simulation(scene, arch=arch)
     setup_s = time.time() - started
@@ -170,8 +193,8 @@ def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print) -
     in_target = state["body"] == 1          # bodies in scene order: flyer 0, target 1
     initial_z = state["position"][in_target, 2]
     times, profiles = [], []
-    every = SETTINGS["snapshot_every_us"] * 1e-6
-    n_snap = int(round(SETTINGS["end_us"] / SETTINGS["snapshot_every_us"]))
+    every = level["snapshot_every_us"] * 1e-6
+    n_snap = int(round(level["end_us"] / level["snapshot_every_us"]))
     for k in range(1, n_snap + 1):
         sim.advance_to(k * every)
         state = sim.read_state()
@@ -184,10 +207,12 @@ def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print) -
             log(f"  t = {sim.time * 1e6:5.1f} us  step {sim.step_count:5d}  "
                 f"max u_z in target {means['u'].max():7.2f} m/s")
     wall_s = time.time() - started
-    result = analyse(times, profiles, reference["material"])
+    result = analyse(times, profiles, reference["material"], level["fit_from_us"])
     z, last = profiles[-1]
     result["final_profile"] = {"z": z.tolist(), "u": last["u"].tolist(),
                                "stress": last["stress"].tolist(), "time": times[-1]}
     result["run"] = {"particles": sim.n, "dx": dx, "steps": sim.step_count, "end_time": sim.time,
-                     "setup_s": setup_s, "wall_s": wall_s, "arch": sim.arch, "scheme": scheme}
+                     "setup_s": setup_s, "wall_s": wall_s, "arch": sim.arch, "scheme": scheme,
+                     "flyer_length": level["flyer_length"],
+                     "target_length": level["target_length"]}
     return result
