@@ -1,6 +1,8 @@
 """Equations of state (physics.md §1) against NumPy references written from the formulas, and
 the thermodynamic sound speed c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho against finite
-differences of the pressure. Tillotson (1962) with the aluminium constants of Melosh (1989)."""
+differences of the pressure. Tillotson (1962) with the aluminium constants of Melosh (1989);
+Murnaghan; Mie-Grueneisen as corrected in physics.md revision 2 (the compression branch is
+an expected failure until issue 16 implements it) with the seed's steel constants."""
 import numpy as np
 import pytest
 import taichi as ti
@@ -101,18 +103,100 @@ def test_tillotson_reference_state_and_small_compression():
                                  rel=1e-12)
 
 
-def test_murnaghan_and_mie_gruneisen_against_the_formulas():
-    """Murnaghan p = (K/n)((rho/rho0)^n - 1); Mie-Grueneisen as physics.md §1, both branches."""
+def test_murnaghan_against_the_formulas():
+    """Murnaghan p = (K/n)((rho/rho0)^n - 1), c^2 = (K/rho0)(rho/rho0)^(n-1) (physics.md §1),
+    in tension, at rho0 and in compression."""
     murnaghan = Material(name="m", density=7850.0, bulk_modulus=160e9, murnaghan_n=5.3)
     rho = np.array([7000.0, 7850.0, 9000.0])
     p, c2 = evaluate(murnaghan, rho, np.zeros(3))
     assert np.allclose(p, 160e9 / 5.3 * ((rho / 7850.0) ** 5.3 - 1), rtol=1e-12)
     assert np.allclose(c2, 160e9 / 7850.0 * (rho / 7850.0) ** 4.3, rtol=1e-12)
-    gruneisen = Material(name="g", density=7850.0, bulk_modulus=1.0, eos="mie-gruneisen",
-                         gruneisen_c0=3800.0, gruneisen_s1=1.58, gruneisen_gamma0=1.7)
-    e = np.array([1e5, 0.0, 2e5])
-    p, _ = evaluate(gruneisen, rho, e)
-    eta = rho / 7850.0 - 1
-    expected = np.where(eta > 0, 7850.0 * 3800.0 ** 2 * eta * (1 + eta) / (1 - 0.58 * eta) ** 2,
-                        7850.0 * 3800.0 ** 2 * eta) + 1.7 * 7850.0 * e
+
+
+# the seed's steels (physics.md §1): rho0 7850 kg/m3, c0 = 3.8 km/s, S1 = 1.58, gamma0 = 1.7
+MG_RHO0, MG_C0, MG_S1, MG_GAMMA0 = 7850.0, 3800.0, 1.58, 1.7
+
+
+def mie_gruneisen():
+    return Material(name="g", density=MG_RHO0, bulk_modulus=1.0, eos="mie-gruneisen",
+                    gruneisen_c0=MG_C0, gruneisen_s1=MG_S1, gruneisen_gamma0=MG_GAMMA0)
+
+
+def mie_gruneisen_revision_2(rho, e):
+    """physics.md revision 2 §1, eta = rho/rho0 - 1: eta > 0:
+    p = rho0 c0^2 eta [1 + (1 - gamma0/2) eta] / [1 - (S1 - 1) eta]^2 + gamma0 rho0 e;
+    eta <= 0: p = rho0 c0^2 eta + gamma0 rho0 e."""
+    eta = rho / MG_RHO0 - 1.0
+    compressed = MG_RHO0 * MG_C0 ** 2 * eta * (1.0 + (1.0 - MG_GAMMA0 / 2.0) * eta) \
+        / (1.0 - (MG_S1 - 1.0) * eta) ** 2
+    return np.where(eta > 0, compressed, MG_RHO0 * MG_C0 ** 2 * eta) + MG_GAMMA0 * MG_RHO0 * e
+
+
+MG_COMPRESSED_RHO = np.array([7900.0, 8500.0, 9500.0, 10500.0])   # eta from 0.006 to 0.34
+MG_COMPRESSED_E = np.array([0.0, 1.0e5, 3.0e5, 6.0e5])
+
+
+def test_mie_gruneisen_tension_branch_against_the_formula():
+    """eta <= 0: p = rho0 c0^2 eta + gamma0 rho0 e and c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho
+    = c0^2 + p gamma0 rho0 / rho^2 (the same in revisions 1 and 2 of physics.md §1)."""
+    rho = np.array([7000.0, 7500.0, 7800.0, MG_RHO0])
+    e = np.array([1.0e5, 0.0, 2.0e5, 3.0e4])
+    p, c2 = evaluate(mie_gruneisen(), rho, e)
+    expected = MG_RHO0 * MG_C0 ** 2 * (rho / MG_RHO0 - 1.0) + MG_GAMMA0 * MG_RHO0 * e
     assert np.allclose(p, expected, rtol=1e-12)
+    assert p[3] == pytest.approx(MG_GAMMA0 * MG_RHO0 * 3.0e4, rel=1e-12)   # eta = 0
+    assert np.allclose(c2, MG_C0 ** 2 + expected * MG_GAMMA0 * MG_RHO0 / rho ** 2, rtol=1e-12)
+
+
+@pytest.mark.xfail(strict=True, reason="physics.md rev 2 Mie–Grüneisen not yet implemented (issue 16)")
+def test_mie_gruneisen_compression_branch_is_that_of_revision_2():
+    """eta > 0: p = rho0 c0^2 eta [1 + (1 - gamma0/2) eta] / [1 - (S1-1) eta]^2 + gamma0 rho0 e
+    (physics.md revision 2 §1; revision 1's numerator (1 + eta) counted the Hugoniot energy
+    twice)."""
+    p, _ = evaluate(mie_gruneisen(), MG_COMPRESSED_RHO, MG_COMPRESSED_E)
+    assert np.allclose(p, mie_gruneisen_revision_2(MG_COMPRESSED_RHO, MG_COMPRESSED_E),
+                       rtol=1e-12)
+
+
+def test_mie_gruneisen_sound_speed_is_the_thermodynamic_derivative_of_its_pressure():
+    """c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho, by central differences of the solver's own
+    pressure, in compression and tension (whichever revision of the pressure is implemented,
+    its sound speed must be its derivative)."""
+    rho = np.concatenate([MG_COMPRESSED_RHO, [7000.0, 7600.0]])
+    e = np.concatenate([MG_COMPRESSED_E, [1.0e5, 0.0]])
+    d_rho, d_e = rho * 1e-6, 1.0e5 * 1e-3
+    p, c2 = evaluate(mie_gruneisen(), rho, e)
+    p_up, _ = evaluate(mie_gruneisen(), rho + d_rho, e)
+    p_down, _ = evaluate(mie_gruneisen(), rho - d_rho, e)
+    p_hot, _ = evaluate(mie_gruneisen(), rho, e + d_e)
+    p_cold, _ = evaluate(mie_gruneisen(), rho, e - d_e)
+    expected = (p_up - p_down) / (2 * d_rho) + p / rho ** 2 * (p_hot - p_cold) / (2 * d_e)
+    assert np.allclose(c2, expected, rtol=1e-6)
+
+
+def _tillotson_state_in(branch, rho, e):
+    """Which branch of Tillotson (1962) / Melosh (1989) a state (rho, e) belongs to."""
+    rho0, e_iv, e_cv = ALUMINIUM["density"], ALUMINIUM["tillotson_Eiv"], ALUMINIUM["tillotson_Ecv"]
+    if rho >= rho0 or e <= e_iv:
+        return branch == "compressed or cold"
+    return branch == ("expanded and hot" if e >= e_cv else "intermediate")
+
+
+@pytest.mark.parametrize("branch, rho, e", [
+    ("compressed or cold", 3500.0, 2.0e6), ("compressed or cold", 3000.0, 2.0e7),
+    ("compressed or cold", 2300.0, 1.0e6), ("intermediate", 2300.0, 8.0e6),
+    ("expanded and hot", 2300.0, 2.0e7), ("expanded and hot", 1000.0, 5.0e7)])
+def test_tillotson_each_branch_by_hand(branch, rho, e):
+    """One state per branch, p written out for that branch alone (aluminium, Melosh 1989):
+    p_c = (a + b/w) rho e + A mu + B mu^2, w = 1 + e/(E0 eta^2); p_e = a rho e
+    + [b rho e / w + A mu exp(-beta z)] exp(-alpha z^2), z = rho0/rho - 1; in between
+    p = [(e - E_iv) p_e + (E_cv - e) p_c] / (E_cv - E_iv)."""
+    assert _tillotson_state_in(branch, rho, e)
+    eta = rho / 2700.0
+    mu, z, w = eta - 1.0, 1.0 / eta - 1.0, 1.0 + e / (5.0e6 * eta ** 2)
+    p_c = (0.5 + 1.63 / w) * rho * e + 75.2e9 * mu + 65.0e9 * mu ** 2
+    p_e = 0.5 * rho * e + (1.63 * rho * e / w + 75.2e9 * mu * np.exp(-5.0 * z)) * np.exp(-5.0 * z * z)
+    expected = {"compressed or cold": p_c, "expanded and hot": p_e,
+                "intermediate": ((e - 3.0e6) * p_e + (13.9e6 - e) * p_c) / (13.9e6 - 3.0e6)}[branch]
+    p, _ = evaluate(aluminium(), np.array([rho]), np.array([e]))
+    assert p[0] == pytest.approx(expected, rel=1e-12)
