@@ -3,13 +3,20 @@
 `preview(scene, path)` draws every particle coloured by body, and the slices' geometry as lines,
 from an oblique view and a section view (cut through the scene's centre, normal to the view's
 right-hand axis), side by side in one PNG: a mistake in geometry or slices shows before a run.
+Below the views a legend names each view, each body's colour (with its material, particle count
+and role) and each slice's outline colour, in the frames' caption font (font.py, frames.py).
 One GGUI window per process, reused.
 """
 import numpy as np
 import taichi as ti
 
+from . import font
+
 BODY_COLOURS = np.array([[0.85, 0.33, 0.10], [0.00, 0.45, 0.74], [0.47, 0.67, 0.19],
                          [0.49, 0.18, 0.56], [0.93, 0.69, 0.13], [0.30, 0.75, 0.93]])
+# slice outlines: dark colours none of the bodies has, so an outline reads against any body
+SLICE_COLOURS = np.array([[0.0, 0.0, 0.0], [0.80, 0.0, 0.55], [0.0, 0.50, 0.40],
+                          [0.55, 0.0, 0.0], [0.45, 0.45, 0.45]])
 BACKGROUND = (1.0, 1.0, 1.0)
 # GGUI (Taichi 1.7.4) crashes (SIGSEGV) when one of two windows is destroyed, and so at the exit
 # of any process that made two: the process has one window at a time, offscreen unless the
@@ -134,12 +141,14 @@ def _slice_segments(slice_spec):
     return segments
 
 
-def render_view(positions, colours, camera, look_at, up, width, height, radius, segments=()):
-    """Render particles (N,3) with colours (N,3) to an RGB uint8 image (height, width, 3)."""
+def render_view(positions, colours, camera, look_at, up, width, height, radius, outlines=()):
+    """Render particles (N,3) with colours (N,3), and `outlines` (pairs of a list of line
+    segments and its RGB colour) to an RGB uint8 image (height, width, 3)."""
     from . import runtime
     origin, scale = unit_frame(camera, look_at)
     positions = (np.asarray(positions, dtype=np.float64) - origin) * scale
-    segments = [((a - origin) * scale, (b - origin) * scale) for a, b in segments]
+    outlines = [([((a - origin) * scale, (b - origin) * scale) for a, b in segments], colour)
+                for segments, colour in outlines if segments]
     camera = (np.asarray(camera, dtype=np.float64) - origin) * scale
     vec3 = ti.types.vector(3, ti.f32)
 
@@ -150,15 +159,16 @@ def render_view(positions, colours, camera, look_at, up, width, height, radius, 
             pos.from_numpy(positions.astype(np.float32))
             col.from_numpy(np.asarray(colours, dtype=np.float32))
             scene.particles(pos, radius=radius * scale, per_vertex_color=col)
-        if segments:
+        for segments, colour in outlines:
             vertices = runtime.ndarray(vec3, 2 * len(segments))
             vertices.from_numpy(np.array([q for s in segments for q in s], dtype=np.float32))
-            scene.lines(vertices, width=3, color=(0.0, 0.0, 0.0))
+            scene.lines(vertices, width=3, color=tuple(map(float, colour)))
     return render_image(width, height, camera, (0.0, 0.0, 0.0), up, add)
 
 
 def preview(scene, path, width=800, height=600):
-    """Write the oblique + section preview of `scene` (a SceneDescription) to `path` (PNG)."""
+    """Write the oblique + section preview of `scene` (a SceneDescription), with its legend
+    below the two views (each width x height), to `path` (PNG); returns the image."""
     from . import runtime
     if not runtime.is_initialised():
         runtime.init("cpu", "f32")
@@ -169,13 +179,13 @@ def preview(scene, path, width=800, height=600):
     centre = 0.5 * (low + high)
     extent = float(np.linalg.norm(high - low)) or 1.0
     dx = min(b.dx for b in scene.bodies)
-    segments = []
-    if scene.output is not None:
-        for s in scene.output.slices:
-            segments += _slice_segments(s)
+    slices = list(scene.output.slices) if scene.output is not None else []
+    # line slices drawn last: one along a plane's edge (an axis on a section) stays visible
+    order = sorted(range(len(slices)), key=lambda k: slices[k].type == "line")
+    outlines = [(_slice_segments(slices[k]), slice_colour(k)) for k in order]
     oblique = centre + extent * np.array([1.2, -1.6, 1.0])
     views = [render_view(positions, colours, oblique, centre, (0, 0, 1), width, height, 0.5 * dx,
-                         segments)]
+                         outlines)]
     # section: the half behind the plane y = centre, seen from -y; a model cut by a symmetry
     # plane normal to y already shows its section on that plane
     cut_by_symmetry = any(b.type == "symmetry" and abs(abs(np.asarray(b.normal)[1]) - 1) < 1e-9
@@ -183,11 +193,82 @@ def preview(scene, path, width=800, height=600):
     keep = np.ones(len(positions), bool) if cut_by_symmetry else positions[:, 1] >= centre[1]
     side = centre + extent * np.array([0.0, -2.2, 0.0])
     views.append(render_view(positions[keep], colours[keep], side, centre, (0, 0, 1), width, height,
-                             0.5 * dx, segments))
+                             0.5 * dx, outlines))
+    section_title = ("section: the symmetry plane, seen from -y" if cut_by_symmetry else
+                     f"section: the half y >= {centre[1] * 1e3:.4g} mm, seen from -y")
+    titles = [f"{scene.name}: oblique view", section_title]
     image = np.concatenate(views, axis=1)
+    image = np.concatenate([image, draw_legend(titles, legend_entries(scene), width, height)])
     from .output import atomic_write
     atomic_write(path, lambda tmp: _write_png(tmp, image))
     return image
+
+
+def slice_colour(k):
+    """The outline colour (RGB in [0, 1]) of the scene's k-th slice."""
+    return SLICE_COLOURS[k % len(SLICE_COLOURS)]
+
+
+def legend_entries(scene):
+    """(kind, label, colour in [0, 1]) of each body ("body": its particles' colour) and each
+    slice ("line" or "outline": its outline colour), in the scene's order."""
+    entries = []
+    for i, b in enumerate(scene.bodies):
+        role = "" if b.role in (None, "", "other") else f", {b.role}"
+        entries.append(("body", f"{b.name}: {b.material}, {len(b.positions)} particles{role}",
+                        BODY_COLOURS[i % len(BODY_COLOURS)]))
+    slices = scene.output.slices if scene.output is not None else []
+    for k, s in enumerate(slices):
+        kind = "line" if s.type == "line" else "outline"
+        entries.append((kind, f"slice {s.name} ({s.type})", slice_colour(k)))
+    return entries
+
+
+def legend_layout(titles, entries, view_width, view_height):
+    """Where draw_legend puts things, in a strip of 2 x view_width columns: a dict with
+    `scale`, `line` (row height), `height` (of the strip), `titles` ((x, y) of each view's
+    title) and `entries` ((x, y) of each entry's symbol, the label drawn after it)."""
+    from .frames import text_scale
+    s = text_scale(view_height)
+    margin, line = 6 * s, font.CELL_HEIGHT * s
+    symbol = 3 * font.CELL_WIDTH * s  # a swatch or a short piece of outline, then a gap
+    titles_at = [(k * view_width + margin, margin) for k in range(len(titles))]
+    x, y = margin, margin + int(1.5 * line)
+    entries_at = []
+    for _, label, _ in entries:
+        w = symbol + font.text_size(label, s)[0]
+        if x > margin and x + w > 2 * view_width - margin:  # wrap to the next row
+            x, y = margin, y + int(1.4 * line)
+        entries_at.append((x, y))
+        x += w + 4 * font.CELL_WIDTH * s
+    return {"scale": s, "line": line, "height": y + line + margin, "titles": titles_at,
+            "entries": entries_at, "symbol": symbol}
+
+
+def draw_legend(titles, entries, view_width, view_height):
+    """The legend strip (RGB uint8, 2 x view_width wide, white): each view's title under it,
+    then each entry's symbol (a filled swatch for a body, a line or a rectangle outline for a
+    slice) and label, flowing over rows."""
+    from .frames import TEXT_COLOUR
+    box = legend_layout(titles, entries, view_width, view_height)
+    s, line = box["scale"], box["line"]
+    strip = np.full((box["height"], 2 * view_width, 3), 255, np.uint8)
+    for (x, y), text in zip(box["titles"], titles):
+        font.draw_text(strip, x, y, text, s, TEXT_COLOUR)
+    for (x, y), (kind, label, colour) in zip(box["entries"], entries):
+        rgb = (np.asarray(colour) * 255.0 + 0.5).astype(np.uint8)
+        x0, x1, y0, y1 = x, x + 2 * font.CELL_WIDTH * s, y, y + line - 2 * s
+        if kind == "body":
+            strip[y0:y1, x0:x1] = rgb
+        elif kind == "line":
+            middle = (y0 + y1) // 2
+            strip[middle - s:middle + s + 1, x0:x1] = rgb
+        else:  # a rectangle outline, 2 s thick
+            t = 2 * s
+            strip[y0:y0 + t, x0:x1] = strip[y1 - t:y1, x0:x1] = rgb
+            strip[y0:y1, x0:x0 + t] = strip[y0:y1, x1 - t:x1] = rgb
+        font.draw_text(strip, x + box["symbol"], y, label, s, TEXT_COLOUR)
+    return strip
 
 
 def _write_png(path, image, text=None, level=6):

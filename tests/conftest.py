@@ -49,3 +49,58 @@ def colliding_blocks(dx=0.01, speed=10.0, **solver):
 @pytest.fixture
 def make_scene():
     return scene
+
+
+# ----------------------------------------------------------------------- tools a test needs
+# A test that needs a system tool (a Vulkan driver, Xvfb, xdotool, MPI, matplotlib) is skipped
+# where the tool is missing, except in CI (environment variable CI set), where it fails: .ci/run
+# installs every one of them, so a missing tool there is a broken set-up, not a skip to ignore.
+import functools  # noqa: E402
+import importlib  # noqa: E402
+import os  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+
+
+def tool_missing(reason):
+    """Stop the running test because a tool is missing: a skip, or in CI a failure. `reason`
+    names the tool and the package that provides it (apt-get or pip)."""
+    if os.environ.get("CI"):
+        pytest.fail(f"{reason}; CI is set, and .ci/run should have installed it", pytrace=False)
+    pytest.skip(reason)
+
+
+def needs_tool(available, reason):
+    """Mark for a test that needs a tool: where `available` is false, tool_missing(reason)
+    runs before the test's fixtures are set up (pytest_runtest_setup below)."""
+    return pytest.mark.needs_tool(available=bool(available), reason=reason)
+
+
+def import_tool(module, reason):
+    """import_module(module), or tool_missing(reason) when it cannot be imported."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        tool_missing(reason)
+
+
+VULKAN_MISSING = "no Vulkan driver (apt-get install mesa-vulkan-drivers)"
+
+
+@functools.lru_cache(maxsize=None)
+def vulkan_available() -> bool:
+    """Whether a child process can make an offscreen GGUI window (once per test session)."""
+    probe = "import taichi as ti; ti.init(arch=ti.cpu); ti.ui.Window('p', (8, 8), show_window=False)"
+    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "needs_tool(available, reason): skipped when the tool is "
+                            "missing, failed when it is missing in CI (conftest.needs_tool)")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    for mark in item.iter_markers("needs_tool"):
+        if not mark.kwargs["available"]:
+            tool_missing(mark.kwargs["reason"])
