@@ -76,15 +76,16 @@ def needs_tool(available, reason):
     return pytest.mark.needs_tool(available=bool(available), reason=reason)
 
 
-def import_tool(module, reason):
-    """import_module(module), or tool_missing(reason) when it cannot be imported."""
+def importable(module) -> bool:
     try:
-        return importlib.import_module(module)
+        importlib.import_module(module)
     except ImportError:
-        tool_missing(reason)
+        return False
+    return True
 
 
 VULKAN_MISSING = "no Vulkan driver (apt-get install mesa-vulkan-drivers)"
+MATPLOTLIB_MISSING = "matplotlib is not installed (pip install -e '.[tools]')"
 
 
 @functools.lru_cache(maxsize=None)

@@ -14,18 +14,13 @@ import pytest
 from taichi_sph import fields, frames, render, runner
 from taichi_sph.description import Body, FrameSpec
 
-from conftest import TINY_IMPACT, box_lattice, elastic_material, scene
+from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice,
+                      elastic_material, importable, needs_tool, scene, vulkan_available)
 
 ROOT = Path(__file__).resolve().parents[1]
 
-
-def _vulkan_available():
-    probe = "import taichi as ti; ti.init(arch=ti.cpu); ti.ui.Window('p', (8, 8), show_window=False)"
-    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
-
-
-needs_vulkan = pytest.mark.skipif(not _vulkan_available(),
-                                  reason="no Vulkan driver (apt-get install mesa-vulkan-drivers)")
+needs_vulkan = needs_tool(vulkan_available(), VULKAN_MISSING)
+needs_matplotlib = needs_tool(importable("matplotlib"), MATPLOTLIB_MISSING)  # tools/contact_sheet.py
 # one GGUI window per process (two crash it at exit): big enough for every view of these tests
 # and for test_preview's (400 x 300), whichever renders first
 render.reserve(400, 300)
@@ -189,6 +184,7 @@ def tiny_output(tmp_path_factory):
 
 
 @needs_vulkan
+@needs_matplotlib
 def test_run_writes_frames_at_the_scheduled_steps(tiny_output):
     import h5py
     out = tiny_output
@@ -229,6 +225,7 @@ def test_resume_drops_frames_after_the_checkpoint(tiny_output, tmp_path):
 
 
 @needs_vulkan
+@needs_matplotlib
 def test_contact_sheet_tool(tiny_output, tmp_path):
     tool = ROOT / "tools" / "contact_sheet.py"
     assert "--columns" in subprocess.run([sys.executable, tool, "--help"], capture_output=True,
@@ -252,6 +249,7 @@ def test_contact_sheet_tool(tiny_output, tmp_path):
 
 
 @needs_vulkan
+@needs_matplotlib
 def test_contact_sheet_picks_the_frames_nearest_to_requested_times(tiny_output):
     """--times: the main view has frames at 0, 0.2 and 0.4 us."""
     sys.path.insert(0, str(ROOT / "tools"))

@@ -13,7 +13,7 @@ import pytest
 
 from taichi_sph import gui
 
-from conftest import TINY_IMPACT
+from conftest import TINY_IMPACT, needs_tool, tool_missing
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -92,7 +92,7 @@ def test_keys():
 @pytest.fixture(scope="module")
 def xvfb():
     if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb)")
+        tool_missing("Xvfb is not installed (apt-get install xvfb)")
     read, write = os.pipe()
     server = subprocess.Popen(["Xvfb", "-displayfd", str(write), "-screen", "0", "1600x1000x24",
                                "-nolisten", "tcp"], pass_fds=(write,), stdout=subprocess.DEVNULL,
@@ -107,7 +107,7 @@ def xvfb():
             number += chunk
     if not number.strip():
         server.kill()
-        pytest.skip("Xvfb did not start")
+        tool_missing("Xvfb did not start (apt-get install xvfb)")
     yield f":{number.decode().strip()}"
     server.terminate()
     server.wait(timeout=10)
@@ -128,10 +128,10 @@ def test_gui_runs_and_stops_cleanly_when_closed(tmp_path, xvfb):
     assert not (out / "frames").exists()
 
 
+@needs_tool(shutil.which("xdotool") is not None,
+            "xdotool is not installed (apt-get install xdotool): key presses not tested")
 def test_gui_keys_pause_step_and_close(tmp_path, xvfb):
     """Real key presses (xdotool): space pauses, n steps once, Escape closes."""
-    if shutil.which("xdotool") is None:
-        pytest.skip("xdotool is not installed (apt-get install xdotool): key presses not tested")
     out = tmp_path / "out"
     log = tmp_path / "stderr.txt"
     env = _env(DISPLAY=xvfb)

@@ -19,7 +19,8 @@ import pytest
 
 from taichi_sph import decomposition
 
-from conftest import TINY_IMPACT, box_lattice
+from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice, importable,
+                      needs_tool, tool_missing, vulkan_available)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,9 +35,9 @@ def _mpi_available() -> bool:
     return True
 
 
-# in CI MPI is installed by .ci/run: a missing MPI is a failure there, not a skip
-needs_mpi = pytest.mark.skipif(not _mpi_available() and not os.environ.get("CI"),
-                               reason="mpirun / mpi4py not installed (.ci/run installs them)")
+MPI_MISSING = ("mpirun / mpi4py not installed (apt-get install mpich libmpich-dev; "
+               "pip install --no-binary mpi4py mpi4py)")
+needs_mpi = needs_tool(_mpi_available(), MPI_MISSING)  # a failure in CI (conftest.tool_missing)
 
 
 def _mpirun(processes, *args, timeout=300):
@@ -92,19 +93,14 @@ def test_two_processes_step_bitwise_like_one(precision, beta_mode):
     assert "parallel checks passed" in result.stdout
 
 
-def _vulkan_available():
-    probe = "import taichi as ti; ti.init(arch=ti.cpu); ti.ui.Window('p', (8, 8), show_window=False)"
-    return subprocess.run([sys.executable, "-c", probe], capture_output=True).returncode == 0
-
-
-VULKAN = _vulkan_available()
+VULKAN = vulkan_available()
 
 
 @pytest.fixture(scope="module")
 def one_and_two(tmp_path_factory):
     """The same scene run in one process and under mpirun -n 2 (frames only where Vulkan is)."""
-    if not _mpi_available() and not os.environ.get("CI"):  # as needs_mpi
-        pytest.skip("mpirun / mpi4py not installed (.ci/run installs them)")
+    if not _mpi_available():  # as needs_mpi
+        tool_missing(MPI_MISSING)
     tmp_path = tmp_path_factory.mktemp("one_and_two")
     frames = ("""    <frames field="velocity_z" every="1 us" width="240" height="180"/>
     <frames name="cut" field="pressure" every="1 us" width="240" height="180" section="0 1 0"/>
@@ -182,13 +178,14 @@ def test_cli_run_on_two_processes_writes_the_single_process_outputs(one_and_two)
 
 
 @needs_mpi
-@pytest.mark.skipif(not VULKAN, reason="no Vulkan driver (apt-get install mesa-vulkan-drivers)")
+@needs_tool(VULKAN, VULKAN_MISSING)
+@needs_tool(importable("matplotlib"), MATPLOTLIB_MISSING)
 def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
     """Each process marks its own visible particles, process 0 draws them all: the same
     particles with the same values and range, so the same pixels (draw order does not matter
     for opaque spheres that do not coincide)."""
     from taichi_sph import render
-    image = pytest.importorskip("matplotlib.image")  # the tools extra (.ci/run installs it)
+    import matplotlib.image as image
     one = sorted((one_and_two / "one" / "frames").rglob("*.png"))
     two = sorted((one_and_two / "two" / "frames").rglob("*.png"))
     assert len(one) == 8 and [p.relative_to(one_and_two / "one") for p in one] == \
