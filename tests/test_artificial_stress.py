@@ -1,7 +1,8 @@
 """Monaghan-Gray artificial stress (Gray, Monaghan & Swift 2001, eqs. 24-29): the per-particle
 tensor R against a NumPy reference in the principal frame of sigma, and the conservation laws
 with it switched on (its pair term (R_i + R_k) f^n grad W is antisymmetric, so total momentum
-is conserved to round-off; the energy term keeps sum m (u^2/2 + e) within 1%)."""
+is conserved to round-off; the energy term keeps sum m (u^2/2 + e) within 1%); in compression,
+where R = 0, a run with it equals the run without it."""
 import numpy as np
 import taichi as ti
 
@@ -10,7 +11,7 @@ from taichi_sph.description import Body
 from taichi_sph.linalg import symmetric_eigen
 from taichi_sph.simulation import Simulation
 
-from conftest import box_lattice, colliding_blocks, elastic_material, scene
+from conftest import box_lattice, elastic_material, scene
 
 EPSILON = 0.3
 
@@ -73,16 +74,41 @@ def test_conservation_with_artificial_stress_in_tension():
     assert abs(after["energy"] - before["energy"]) < 0.01 * before["energy"]
 
 
+def largest_principal_stress(sim):
+    """max over particles of the largest eigenvalue of sigma = -p I + S (tension positive)."""
+    state = sim.read_state(order_by_id=False)
+    s, p = state["deviatoric_stress"], state["pressure"]
+    sigma = np.stack([s[:, 0] - p, s[:, 3], s[:, 5], s[:, 3], s[:, 1] - p, s[:, 4],
+                      s[:, 5], s[:, 4], s[:, 2] - p], axis=1).reshape(-1, 3, 3)
+    return np.linalg.eigvalsh(sigma).max()
+
+
+COMPRESSION_TIME = 2e-5  # 7 steps; the release from the free faces brings tension after ~50 us
+
+
 def test_artificial_stress_changes_nothing_in_compression():
-    """In a head-on collision of elastic blocks the tensile part is small; switching the
-    artificial stress on must still conserve momentum to round-off."""
-    sim = Simulation(colliding_blocks(speed=20.0, scheme="hybrid", artificial_stress=True))
-    before = sim.diagnostics()
-    sim.advance_to(1e-4)
-    after = sim.diagnostics()
-    mass = sim.read_state()["mass"].sum()
-    assert np.all(np.abs(np.subtract(after["momentum"], before["momentum"])) < 1e-12 * mass * 20.0)
-    assert abs(after["energy"] - before["energy"]) < 0.01 * before["energy"]
+    """R is zero where every principal stress is compressive (Gray, Monaghan & Swift 2001,
+    eq. 29), so a block squeezed by u = -rate (x - c) runs exactly as without artificial stress:
+    the same scene with it off and on gives the same state to round-off (f64, fast-math
+    reordering only), while the run without it stays in compression at every step."""
+    runs = {}
+    for switched_on in (False, True):
+        sim = Simulation(expanding_block(rate=-200.0, artificial_stress=switched_on))
+        tension, largest_r = [], []
+
+        def watch(s):
+            tension.append(largest_principal_stress(s))
+            if switched_on:
+                largest_r.append(np.abs(s.state.artificial_stress.to_numpy()).max())
+        sim.advance_to(COMPRESSION_TIME, callback=watch)
+        runs[switched_on] = (sim.read_state(), tension, largest_r, sim.time)
+    without, tension, _, time_off = runs[False]
+    with_r, _, largest_r, time_on = runs[True]
+    assert len(tension) >= 5 and max(tension) < 0.0   # the scene is compressive throughout
+    assert time_on == time_off and max(largest_r) == 0.0
+    for name, reference in without.items():
+        scale = max(np.abs(reference).max(), 1e-300)
+        assert np.abs(with_r[name] - reference).max() <= 1e-12 * scale, name
 
 
 @ti.kernel
