@@ -1,0 +1,153 @@
+"""The unbatched pair loop (the one GPUs run; on a CPU when defaults.NEIGHBOURS["cpu_pair_batch"]
+is 0) against the batched CPU loop and against an O(N^2) NumPy brute force.
+
+The scene: two bodies of different spacing on jittered lattices, random velocities, densities,
+and deviatoric stresses, beside a tilted symmetry plane (mirror ghosts, boundaries.py).
+- For each scheme of physics.md §3 both loops must give the same rates (density rate,
+  acceleration, energy rate, Jaumann stress rate, strain rate, velocity gradient, neighbour
+  count) to f64 round-off: they visit the same candidates in the same order.
+- The unbatched loop's neighbour counts and classic rates (physics.md §3.1: dρ/dt, du/dt,
+  de/dt) must equal a brute-force sum over every pair within 2 h_ik, ghosts included
+  (ghost of k: x -> M x + t, u -> M u, sigma -> M sigma M^T, M = I - 2 n n^T, t = 2 (p.n) n).
+- The start check (a particle with no neighbour within 2h is an input error) must work on it.
+"""
+import numpy as np
+import pytest
+
+from taichi_sph import defaults
+from taichi_sph.description import Body, Boundary
+from taichi_sph.errors import InputError
+from taichi_sph.kernel import kernel_derivative_np
+from taichi_sph.simulation import Simulation
+
+from conftest import box_lattice, elastic_material, scene
+
+PLANE_POINT = np.array([0.004, 0.0, 0.0])
+PLANE_NORMAL = np.array([1.0, 0.3, 0.0]) / np.linalg.norm([1.0, 0.3, 0.0])
+RATES = ("density_rate", "acceleration", "internal_energy_rate", "deviatoric_stress_rate",
+         "strain_rate")
+# stored only where the contact reconstruction reads it (Riemann, hybrid); elsewhere L shows in
+# the Jaumann rate (strain and spin, the initial S being non-zero) and the strain rate
+GRADIENTS = ("velocity_gradient_x", "velocity_gradient_y", "velocity_gradient_z")
+
+
+def _bodies(rng, material):
+    """Two jittered lattices on the kept side of the plane, touching (pairs across bodies)."""
+    bodies = []
+    for name, center, size, dx in (("a", [0.03, 0.02, 0.0], [0.06, 0.05, 0.04], 0.01),
+                                   ("b", [0.03, 0.02, 0.035], [0.04, 0.035, 0.03], 0.007)):
+        x = box_lattice(center, size, dx)
+        x += rng.uniform(-0.2, 0.2, x.shape) * dx
+        x = x[(x - PLANE_POINT) @ PLANE_NORMAL > 0.1 * dx]
+        stress = rng.normal(size=(len(x), 6)) * 1e6
+        stress[:, :3] -= stress[:, :3].mean(axis=1, keepdims=True)   # deviatoric: trace 0
+        bodies.append(Body(name, material.name, x, dx, velocities=rng.normal(size=x.shape) * 5.0,
+                           deviatoric_stress=stress))
+    return bodies
+
+
+def _simulation(scheme, batch, monkeypatch, seed=5):
+    """The scene of the module docstring on the pair loop of `batch` (0: unbatched), with rates
+    evaluated three times after a random density change: the last two read the velocity
+    gradients of the one before (the contact reconstruction of Riemann and hybrid)."""
+    monkeypatch.setitem(defaults.NEIGHBOURS, "cpu_pair_batch", batch)
+    rng = np.random.default_rng(seed)
+    m = elastic_material(murnaghan_n=4.0)
+    bodies = _bodies(rng, m)
+    planes = [Boundary("symmetry", tuple(PLANE_POINT), tuple(PLANE_NORMAL))]
+    sim = Simulation(scene(bodies, [m], planes, scheme=scheme, beta=0.37, av_alpha=1.5))
+    assert sim._pair_batch[0] == batch
+    state = sim.read_state()
+    sim.write_state({"density": state["density"] * rng.uniform(0.98, 1.02, len(state["density"]))})
+    sim.refresh()
+    sim.refresh()
+    return sim
+
+
+@pytest.mark.parametrize("scheme", ["classic", "riemann", "viscosity", "hybrid"])
+def test_unbatched_loop_equals_batched_loop(scheme, monkeypatch):
+    """Both loops sum the same pairs in the same order: equal to f64 round-off, same counts."""
+    batched = _simulation(scheme, defaults.NEIGHBOURS["cpu_pair_batch"], monkeypatch).read_state()
+    unbatched = _simulation(scheme, 0, monkeypatch).read_state()
+    assert np.array_equal(unbatched["neighbour_count"], batched["neighbour_count"])
+    assert batched["neighbour_count"].min() > 0
+    for name in RATES + (GRADIENTS if scheme in ("riemann", "hybrid") else ()):
+        scale = np.abs(batched[name]).max()
+        assert scale > 0.0, name
+        assert np.allclose(unbatched[name], batched[name], rtol=0.0, atol=1e-12 * scale), name
+
+
+def _mirror():
+    n = PLANE_NORMAL
+    return np.eye(3) - 2.0 * np.outer(n, n), 2.0 * (PLANE_POINT @ n) * n
+
+
+def _stress_matrices(state):
+    s = state["deviatoric_stress"]
+    sigma = np.zeros((len(s), 3, 3))
+    for c, (a, b) in enumerate(((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))):
+        sigma[:, a, b] = s[:, c]
+        sigma[:, b, a] = s[:, c]
+    return sigma - state["pressure"][:, None, None] * np.eye(3)
+
+
+def brute_force_classic(state):
+    """Neighbour counts and physics.md §3.1 rates over all pairs within 2 h_ik (h_ik the mean),
+    real neighbours and the ghosts of the symmetry plane."""
+    x, u, m, rho, h = (state[k] for k in ("position", "velocity", "mass", "density",
+                                          "smoothing_length"))
+    sigma = _stress_matrices(state)
+    a = sigma / rho[:, None, None] ** 2
+    n = len(x)
+    counts, d_rho, d_u, d_e = np.zeros(n, int), np.zeros(n), np.zeros((n, 3)), np.zeros(n)
+    mirror, shift = _mirror()
+    for M, t, real in ((np.eye(3), np.zeros(3), True), (mirror, shift, False)):
+        x_k, u_k = x @ M.T + t, u @ M.T
+        a_k = np.einsum("ab,kbc,dc->kad", M, a, M)
+        d = x[:, None, :] - x_k[None, :, :]                     # x_i - x_k
+        r = np.linalg.norm(d, axis=2)
+        h_ik = 0.5 * (h[:, None] + h[None, :])
+        inside = (r < 2.0 * h_ik) & (r > 0.0)
+        if real:
+            np.fill_diagonal(inside, False)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            grad = kernel_derivative_np(r, h_ik)[..., None] * d / r[..., None]   # nabla_i W_ik
+        grad[~inside] = 0.0
+        rel = u[:, None, :] - u_k[None, :, :]
+        force = np.einsum("ikab,ikb->ika", a[:, None] + a_k[None, :], grad)
+        counts += inside.sum(axis=1)
+        d_rho += np.einsum("k,ikc,ikc->i", m, rel, grad)
+        d_u += np.einsum("k,ika->ia", m, force)
+        d_e += -0.5 * np.einsum("k,ika,ika->i", m, rel, force)
+    return counts, d_rho, d_u, d_e
+
+
+def test_unbatched_loop_equals_brute_force(monkeypatch):
+    """Neighbour sets (counts, and the density rate with random velocities, which weighs every
+    neighbour differently) and the classic acceleration and energy rate of the unbatched loop
+    against the O(N^2) sum."""
+    state = _simulation("classic", 0, monkeypatch).read_state()
+    counts, d_rho, d_u, d_e = brute_force_classic(state)
+    assert np.array_equal(state["neighbour_count"], counts)
+    ghosts = counts - brute_force_classic_real_counts(state)
+    assert ghosts.max() > 0                                   # the plane's ghosts took part
+    for got, want in ((state["density_rate"], d_rho), (state["acceleration"], d_u),
+                      (state["internal_energy_rate"], d_e)):
+        assert np.allclose(got, want, rtol=0.0, atol=1e-12 * np.abs(want).max())
+
+
+def brute_force_classic_real_counts(state):
+    x, h = state["position"], state["smoothing_length"]
+    r = np.linalg.norm(x[:, None] - x[None, :], axis=2)
+    inside = (r < h[:, None] + h[None, :]) & (r > 0.0)
+    return inside.sum(axis=1)
+
+
+def test_unbatched_start_check_finds_a_lonely_particle(monkeypatch):
+    """A particle far from every other has no neighbour within 2h: an InputError at start,
+    on the unbatched loop as on the batched one."""
+    monkeypatch.setitem(defaults.NEIGHBOURS, "cpu_pair_batch", 0)
+    m = elastic_material()
+    x = np.vstack([box_lattice([0, 0, 0], [0.04, 0.04, 0.04], 0.01), [[1.0, 1.0, 1.0]]])
+    with pytest.raises(InputError, match="1 particle"):
+        Simulation(scene([Body("a", m.name, x, 0.01)], [m]))
