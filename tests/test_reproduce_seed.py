@@ -1,6 +1,8 @@
 """tools/reproduce_seed.py without running anything: its experiments match the bundled scenes
 (files, material names, the seed's outcome in physics.md §6), its commands switch the model of
 exactly those materials, and its table shows finished and missing runs."""
+import os
+import re
 import sys
 from pathlib import Path
 
@@ -25,9 +27,36 @@ def test_experiment_matches_its_scene(name):
     assert coarse >= 1.5 * fine * (1 - 1e-9)          # the issue's "at least 1.5x finer"
 
 
+# the authoritative spec lives in shared/ beside the clone (CI has it; a user's clone may not)
+PHYSICS_MD = Path(__file__).resolve().parents[2] / "shared/docs/physics.md"
+
+
+def seed_outcomes_of_physics_md(text):
+    """{scene: perforated} from the table of physics.md §6 (its last column, "result"): "no
+    perforation" or "not ..." is False, any other "perforat..." True."""
+    section = text.split("\n## 6.", 1)[1].split("\n## ", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("|")]
+    header = [cell.strip() for cell in rows[0].strip("|").split("|")]
+    assert header[0] == "scene" and header[-1].startswith("result"), header
+    outcomes = {}
+    for row in rows[2:]:                                  # after the |---| separator line
+        cells = [cell.strip() for cell in row.strip("|").split("|")]
+        result = cells[-1].lower()
+        assert "perforat" in result, f"physics.md §6: no outcome in '{cells[-1]}'"
+        outcomes[cells[0]] = re.search(r"\b(no|not)\b", result) is None
+    return outcomes
+
+
 def test_seed_outcomes_are_those_of_physics_md():
+    """Each experiment's `perforated` is the result column of the table in physics.md §6."""
+    if not PHYSICS_MD.is_file():
+        message = f"physics.md not found at {PHYSICS_MD} (shared/ is not beside the clone)"
+        if os.environ.get("CI"):
+            pytest.fail(message + "; CI must provide it")
+        pytest.skip(message)
+    expected = seed_outcomes_of_physics_md(PHYSICS_MD.read_text(encoding="utf-8"))
     outcomes = {n: e.perforated for n, e in reproduce_seed.EXPERIMENTS.items()}
-    assert outcomes == {"cube": True, "tile": False, "sphere": True, "satellite": True}
+    assert outcomes == expected
 
 
 def test_command_switches_the_model_of_the_experiment_materials(tmp_path):
