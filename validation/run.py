@@ -1,6 +1,6 @@
 """Run the validation cases and compare them with their reference data.
 
-    python validation/run.py [--case NAME] [--resolution coarse|fine|both] [--arch cpu]
+    python validation/run.py [--case NAME] [--resolution coarse|fine|both|reduced] [--arch cpu]
                              [--results DIR] [--scheme NAME] [--particles-across-radius N]
                              [--set NAME.ATTRIBUTE=VALUE ...]
 
@@ -12,7 +12,8 @@ Cases (each in validation/<name>/ with its reference.json):
 
 Prints measured vs reference with the relative error and the verdict against the tolerance
 (the tolerances are in each reference.json and explained in docs/validation.md), writes
-validation/results/<case>_<resolution>.json, and exits with status 1 if any quantity misses its
+validation/results/<case>_<resolution>.json (with the commit it ran on and whether tracked files
+had uncommitted changes: "run_on"), and exits with status 1 if any quantity misses its
 tolerance (2 if a run failed numerically). Cost on the 2-vCPU machine of docs/validation.md:
 coarse about 0.5 (Taylor bar) + 1 (wave) minutes, fine about 5 + 1.5 minutes.
 
@@ -81,6 +82,24 @@ def machine() -> dict:
             "python": platform.python_version(), "taichi": taichi_version}
 
 
+def code_version(root: Path = ROOT) -> dict:
+    """The commit the working tree is on and whether tracked files differ from it (git).
+
+    {"commit": None, ...} outside a git checkout or without git."""
+    import subprocess
+
+    def git(*arguments):
+        return subprocess.run(["git", "-C", str(root), *arguments], capture_output=True,
+                              text=True, check=True).stdout
+    try:
+        commit = git("rev-parse", "HEAD").strip()
+        changed = [line[3:] for line in git("status", "--porcelain", "--untracked-files=no")
+                   .splitlines() if line.strip()]
+    except (OSError, subprocess.CalledProcessError):
+        return {"commit": None, "uncommitted_changes": None, "changed_files": []}
+    return {"commit": commit, "uncommitted_changes": bool(changed), "changed_files": changed}
+
+
 def print_table(case: str, resolution: str, rows: list, wall_s: float):
     print(f"\n{case} / {resolution}  (wall {wall_s:.0f} s)")
     print(f"  {'quantity':24s} {'measured':>12s} {'reference':>12s} {'unit':5s} "
@@ -95,7 +114,9 @@ def print_table(case: str, resolution: str, rows: list, wall_s: float):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--case", choices=sorted(CASES) + ["all"], default="all")
-    parser.add_argument("--resolution", choices=("coarse", "fine", "both"), default="coarse")
+    parser.add_argument("--resolution", choices=("coarse", "fine", "both", "reduced"),
+                        default="coarse", help="reduced: the elastic-plastic wave's test-suite "
+                        "level (docs/validation.md); the Taylor bar has none")
     parser.add_argument("--arch", default="cpu")
     parser.add_argument("--results", default=str(ROOT / "validation" / "results"),
                         help="folder for <case>_<resolution>.json (default validation/results)")
@@ -110,6 +131,8 @@ def main(argv=None) -> int:
 
     cases = sorted(CASES) if args.case == "all" else [args.case]
     levels = ("coarse", "fine") if args.resolution == "both" else (args.resolution,)
+    if args.resolution == "reduced":
+        cases = [name for name in cases if name == "elastic_plastic_wave"]
     out = Path(args.results)
     out.mkdir(parents=True, exist_ok=True)
     command = "python validation/run.py " + " ".join(argv if argv is not None else sys.argv[1:])
@@ -156,6 +179,7 @@ def main(argv=None) -> int:
                       "load_average": os.getloadavg(), "machine": machine(),
                       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(
                           timespec="seconds"),
+                      "run_on": code_version(),
                       "reference_source": reference["source"], **result}
             path = out / f"{name}_{label}.json"
             path.write_text(json.dumps(record, indent=1, default=float) + "\n")
