@@ -58,27 +58,83 @@ def test_wave_reference_json_is_what_reference_py_computes():
     assert stored["tolerances"] == fresh["tolerances"]
 
 
-def test_wave_reference_satisfies_the_jump_conditions_and_the_small_strain_limit():
+def test_wave_reference_satisfies_the_eulerian_jump_conditions_across_both_waves():
+    """Rankine-Hugoniot mass and momentum balances (Meyers 1994, ch. 4) in their Eulerian form,
+    rho_a (D - u_a) = rho_b (D - u_b) and rho_a (D - u_a) (u_b - u_a) = sigma_b - sigma_a, with
+    the front's lab-frame speed D = u_a + U rho0 / rho_a, checked on the solution's states
+    (densities, particle velocities, stresses); the stresses are recomputed here from each
+    state's density with the constitutive law of physics.md §1 (linear EOS, S_zz = -2Y/3
+    in plastic flow, S_zz = (4/3) mu ln(rho0/rho) while elastic), not taken from solve()."""
+    exact = wave_reference.solve()["exact"]
+    rho0, bulk, shear, yield_stress = (wave_reference.DENSITY, wave_reference.BULK,
+                                       wave_reference.SHEAR, wave_reference.YIELD)
+
+    def compressive_stress(rho, plastic):
+        deviator = 2 * yield_stress / 3 if plastic else 4 / 3 * shear * math.log(rho / rho0)
+        return bulk * (rho / rho0 - 1) + deviator
+
+    rho_hel = rho0 / exact["hel_stretch"]
+    states = [(rho0, 0.0, 0.0),                       # (density, particle velocity, stress)
+              (rho_hel, exact["hel_particle_velocity"], exact["hel_stress"]),
+              (exact["final_density"], exact["final_particle_velocity"], exact["final_stress"])]
+    # each stated stress is the constitutive law's at its stated density (the HEL state is on
+    # the yield surface: both branches agree there)
+    assert exact["hel_stress"] == pytest.approx(compressive_stress(rho_hel, False), rel=1e-9)
+    assert exact["hel_stress"] == pytest.approx(compressive_stress(rho_hel, True), rel=1e-9)
+    assert exact["final_stress"] == pytest.approx(
+        compressive_stress(exact["final_density"], True), rel=1e-9)
+    assert exact["final_pressure"] == pytest.approx(
+        bulk * (exact["final_density"] / rho0 - 1), rel=1e-9)
+    for (rho_a, u_a, s_a), (rho_b, u_b, s_b), lagrangian_speed in (
+            (states[0], states[1], exact["precursor_speed"]),
+            (states[1], states[2], exact["plastic_speed"])):
+        front = u_a + lagrangian_speed * rho0 / rho_a          # lab-frame front speed D
+        mass_flux = rho_a * (front - u_a)
+        assert mass_flux == pytest.approx(rho_b * (front - u_b), rel=1e-9)
+        assert mass_flux * (u_b - u_a) == pytest.approx(s_b - s_a, rel=1e-9)
+    # impedance match of identical flyer and target: the interface (and the target behind the
+    # plastic wave) moves at half the impact speed
+    assert exact["final_particle_velocity"] == pytest.approx(wave_reference.V_IMPACT / 2,
+                                                             rel=1e-12)
+    # two waves: the plastic shock is slower than the precursor, and it compresses further
+    assert exact["plastic_speed"] < exact["precursor_speed"]
+    assert exact["final_density"] > rho_hel > rho0
+
+
+def test_wave_reference_agrees_with_the_small_strain_closed_forms():
+    """The textbook small-strain values (Meyers 1994, ch. 7), computed here from the material
+    constants: sigma_HEL = Y (K + 4 mu/3)/(2 mu), the longitudinal elastic speed
+    C_l = sqrt((K + 4 mu/3)/rho0), u_HEL = sigma_HEL/(rho0 C_l). The exact (finite-strain)
+    values must exceed them by the second-order term of the convex stress-stretch law: at the
+    HEL, eps = Y/(2 mu), sigma_exact - sigma_small = K (exp(eps) - 1 - eps), between
+    K eps^2/2 and K eps^2/2 exp(eps)."""
     ref = wave_reference.solve()
     exact, acoustic = ref["exact"], ref["acoustic"]
-    rho = wave_reference.DENSITY
-    # Rayleigh lines: rho0 U^2 = [sigma]/[F], [u] = U [F] (compressive magnitudes)
-    assert rho * exact["precursor_speed"] ** 2 == pytest.approx(
-        exact["hel_stress"] / (1 - exact["hel_stretch"]), rel=1e-9)
-    assert exact["hel_particle_velocity"] == pytest.approx(
-        exact["precursor_speed"] * (1 - exact["hel_stretch"]), rel=1e-9)
-    jump_f = exact["hel_stretch"] - exact["final_stretch"]
-    assert rho * exact["plastic_speed"] ** 2 == pytest.approx(
-        (exact["final_stress"] - exact["hel_stress"]) / jump_f, rel=1e-9)
-    assert exact["final_particle_velocity"] - exact["hel_particle_velocity"] == pytest.approx(
-        exact["plastic_speed"] * jump_f, rel=1e-9)
-    assert exact["final_particle_velocity"] == wave_reference.V_IMPACT / 2
-    # the two-wave structure exists, and the acoustic values are the small-strain limit
-    assert exact["plastic_speed"] < exact["precursor_speed"]
-    assert acoustic["hel_stress"] == pytest.approx(acoustic["hel_stress_from_poisson"], rel=1e-12)
-    assert exact["hel_stress"] == pytest.approx(acoustic["hel_stress"], rel=0.01)
-    assert exact["precursor_speed"] == pytest.approx(acoustic["precursor_speed"], rel=0.01)
-    assert exact["plastic_speed"] == pytest.approx(acoustic["plastic_speed"], rel=0.03)
+    rho0, bulk, shear, yield_stress = (wave_reference.DENSITY, wave_reference.BULK,
+                                       wave_reference.SHEAR, wave_reference.YIELD)
+    modulus = bulk + 4 * shear / 3
+    hel_closed_form = yield_stress * modulus / (2 * shear)
+    c_l = math.sqrt(modulus / rho0)
+    assert acoustic["hel_stress"] == pytest.approx(hel_closed_form, rel=1e-12)
+    assert acoustic["precursor_speed"] == pytest.approx(c_l, rel=1e-12)
+    assert acoustic["plastic_speed"] == pytest.approx(math.sqrt(bulk / rho0), rel=1e-12)
+    assert acoustic["hel_particle_velocity"] == pytest.approx(
+        hel_closed_form / (rho0 * c_l), rel=1e-12)
+    eps = yield_stress / (2 * shear)
+    excess = exact["hel_stress"] - hel_closed_form
+    assert bulk * eps ** 2 / 2 <= excess <= bulk * eps ** 2 / 2 * math.exp(eps)
+    # a shock on a law that stiffens with compression is faster than the acoustic wave; at
+    # 0.5 % strain by well under 1 %
+    assert c_l < exact["precursor_speed"] < 1.01 * c_l
+    # Poisson's form of the same HEL: Y (1 - nu)/(1 - 2 nu), nu from K and mu
+    nu = (3 * bulk - 2 * shear) / (2 * (3 * bulk + shear))
+    assert hel_closed_form == pytest.approx(yield_stress * (1 - nu) / (1 - 2 * nu), rel=1e-12)
+    # on the plastic branch sigma = K (1/F - 1) + 2Y/3 the Rayleigh line from F_a to F_b has
+    # the slope K / (F_a F_b): the plastic shock's Lagrangian speed in closed form, F = rho0/rho
+    f_a, f_b = exact["hel_stretch"], rho0 / exact["final_density"]
+    assert exact["plastic_speed"] == pytest.approx(math.sqrt(bulk / (rho0 * f_a * f_b)),
+                                                   rel=1e-9)
+    assert exact["plastic_speed"] > math.sqrt(bulk / rho0)
 
 
 def test_taylor_reference_values_are_the_cited_ratios():
@@ -240,7 +296,8 @@ def test_results_json_when_present_is_complete():
     """Any result a run wrote records its command, machine, wall time and comparison."""
     for path in sorted((ROOT / "validation" / "results").glob("*.json")):
         data = json.loads(path.read_text())
-        assert data["case"] in CASES and data["resolution"] in ("coarse", "fine", "custom")
+        assert data["case"] in CASES
+        assert data["resolution"] in ("coarse", "fine", "reduced", "custom")
         assert data["command"].startswith("python validation/run.py")
         assert data["wall_s"] > 0 and data["machine"]["cpus"]
         assert {r["quantity"] for r in data["comparison"]} == set(
