@@ -322,24 +322,30 @@ SHAPES = {cls.kind: cls
 
 # ---------------------------------------------------------------- placement and rotation
 
+def unit_vector(vector, what: str) -> np.ndarray:
+    """`vector` / |vector|, scaled first by its largest component so that neither huge
+    (1e308) nor tiny (1e-320) components overflow or vanish in the norm. ValueError names
+    `what` for the zero vector or a non-finite one."""
+    v = np.asarray(vector, dtype=float)
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{what} is not finite")
+    scale = float(np.max(np.abs(v)))
+    if scale == 0.0:
+        raise ValueError(f"{what} is the zero vector")
+    v = v / scale
+    return v / np.linalg.norm(v)
+
+
 def rotation_from_axis_angle(axis, angle: float) -> np.ndarray:
     """Rotation matrix (Rodrigues) turning by `angle` [rad] about `axis` (right-hand rule)."""
-    a = np.asarray(axis, dtype=float)
-    norm = np.linalg.norm(a)
-    if norm == 0.0:
-        raise ValueError("rotation axis is the zero vector")
-    x, y, z = a / norm
+    x, y, z = unit_vector(axis, "rotation axis")
     k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
     return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
 
 
 def rotation_from_direction(direction) -> np.ndarray:
     """The smallest rotation that turns the local z axis onto `direction`."""
-    d = np.asarray(direction, dtype=float)
-    norm = np.linalg.norm(d)
-    if norm == 0.0:
-        raise ValueError("direction is the zero vector")
-    d = d / norm
+    d = unit_vector(direction, "direction")
     z = np.array([0.0, 0.0, 1.0])
     axis = np.cross(z, d)
     sine = np.linalg.norm(axis)

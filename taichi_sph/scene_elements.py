@@ -116,7 +116,13 @@ def build_material(node: Node, values: dict, problems: Problems):
     if "bulk_modulus" not in params and params["eos"] == "tillotson":
         params["bulk_modulus"] = params["tillotson_A"]  # K of the Tillotson form at rho0, e = 0
     if "bulk_modulus" not in params:      # Mie-Grueneisen without K: the Hugoniot's rho0 c0^2
-        params["bulk_modulus"] = params["density"] * params["gruneisen_c0"] ** 2
+        c0 = params["gruneisen_c0"]
+        params["bulk_modulus"] = params["density"] * c0 * c0
+        if not math.isfinite(params["bulk_modulus"]):
+            problems.error(node, f"the bulk modulus density * gruneisen_c0^2 = "
+                           f"{params['density']:.6g} kg/m3 * ({c0:.6g} m/s)^2 is not a finite "
+                           f"number: give bulk_modulus, or a smaller gruneisen_c0", "gruneisen_c0")
+            return None
     return Material(name=values["name"], **params)
 
 
@@ -188,12 +194,11 @@ def build_primitive(node: Node, values: dict, problems: Problems, first: bool):
 def build_boundary(node: Node, values: dict, problems: Problems):
     if node in problems.failed:
         return None
-    normal = np.asarray(values["normal"], dtype=float)
-    length = float(np.linalg.norm(normal))
-    if length == 0.0:
-        problems.error(node, "the normal is the zero vector", "normal")
+    try:
+        unit = tuple(float(v) for v in geometry.unit_vector(values["normal"], "the normal"))
+    except ValueError as error:
+        problems.error(node, str(error), "normal")
         return None
-    unit = tuple(float(v) for v in normal / length)
     return description.Boundary(values["type"], tuple(values["point"]), unit)
 
 
@@ -281,7 +286,9 @@ def _frame(node: Node, values: dict, every: float, problems: Problems, name: str
         except UnitError as error:
             problems.error(node, str(error), "range")
             return spec
-        if not low < high:
+        if not (math.isfinite(low) and math.isfinite(high)):
+            problems.error(node, f"both ends must be finite, got '{values['range']}'", "range")
+        elif not low < high:
             problems.error(node, f"low must be below high, got '{values['range']}'", "range")
         spec.range = (low, high)
     if spec.section is not None and not any(spec.section):

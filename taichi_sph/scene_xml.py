@@ -48,8 +48,20 @@ class Node:
         return [child for child in self.children if child.tag == tag]
 
 
+class _DoctypeRefused(Exception):
+    """Raised from expat's DOCTYPE handler: stops the parse before any declaration is read."""
+
+
+DOCTYPE_REFUSED = ("a DOCTYPE is not allowed in a scene file (no document type, entity "
+                   "declarations or external references: write every value out)")
+
+
 def parse_xml(text, source: str) -> Node:
-    """Parse XML text (str or bytes) into Nodes; malformed XML raises InputError with its line."""
+    """Parse XML text (str or bytes) into Nodes; malformed XML raises InputError with its line.
+
+    A DOCTYPE is refused where it starts, before its declarations are read: expat would expand
+    internal entities (a "billion laughs" file grows without bound) and entity references
+    would be values nobody sees in the file."""
     parser = expat.ParserCreate()
     stack: list = []
     roots: list = []
@@ -70,14 +82,26 @@ def parse_xml(text, source: str) -> Node:
         if data.strip() and stack and not stray_text:
             stray_text.append((parser.CurrentLineNumber, stack[-1], data.strip()))
 
+    def refuse_doctype(*_):
+        raise _DoctypeRefused(parser.CurrentLineNumber)
+
     parser.StartElementHandler = start
     parser.EndElementHandler = end
     parser.CharacterDataHandler = characters
+    parser.StartDoctypeDeclHandler = refuse_doctype
     try:
         parser.Parse(text, True)
+    except _DoctypeRefused as refused:
+        raise InputError([f"{source}:{refused.args[0]}: {DOCTYPE_REFUSED}"]) from None
     except expat.ExpatError as error:
         reason = f"{expat.ErrorString(error.code)} (column {error.offset + 1})"
         raise InputError([f"{source}:{error.lineno}: malformed XML: {reason}"]) from None
+    except (LookupError, ValueError) as error:
+        # expat asks Python for an encoding it does not know itself: unknown names raise
+        # LookupError, multi-byte ones (utf-32, shift_jis) ValueError; the declaration that
+        # names it is the first thing in the file
+        raise InputError([f"{source}:1: malformed XML: unsupported encoding in the XML "
+                          f"declaration ({error}); write the file in UTF-8"]) from None
     if stray_text:
         line, node, data = stray_text[0]
         raise InputError([f"{source}:{line}: element {node.label()}: unexpected text "
