@@ -183,6 +183,25 @@ def tiny_output(tmp_path_factory):
     return out
 
 
+def test_a_run_whose_frames_cannot_be_rendered_exits_2_before_any_work(tmp_path):
+    """No Vulkan driver (the loader pointed at none): the run says why and stops with exit 2
+    before t = 0, never a run that ends well with its frames missing."""
+    import os
+    out = tmp_path / "out"
+    env = dict(os.environ, VK_ICD_FILENAMES=str(tmp_path / "none.json"),
+               VK_DRIVER_FILES=str(tmp_path / "none.json"),
+               PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    result = subprocess.run([sys.executable, "-m", "taichi_sph", _tiny_run_scene(tmp_path),
+                             "--out", out], capture_output=True, text=True, env=env, cwd=tmp_path,
+                            timeout=300)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "needs Vulkan" in result.stderr and "mesa-vulkan-drivers" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (out / "frames").exists() and not list(out.glob("particles/*.h5"))
+    summary = out / "summary.json"
+    assert not summary.exists() or json.loads(summary.read_text())["exit"] != "done"
+
+
 @needs_vulkan
 @needs_matplotlib
 def test_run_writes_frames_at_the_scheduled_steps(tiny_output):
