@@ -161,6 +161,7 @@ def main(argv=None) -> int:
             if "per_radius" in options:
                 label = "_".join(variant)
             print(f"running {name} / {label} ...", flush=True)
+            code = code_version()   # before the run: what it ran on
             started, cpu_started = time.time(), time.process_time()
             try:
                 result = module.run(level, arch=args.arch,
@@ -179,7 +180,7 @@ def main(argv=None) -> int:
                       "load_average": os.getloadavg(), "machine": machine(),
                       "date": datetime.datetime.now(datetime.timezone.utc).isoformat(
                           timespec="seconds"),
-                      "run_on": code_version(),
+                      "run_on": code,
                       "reference_source": reference["source"], **result}
             path = out / f"{name}_{label}.json"
             path.write_text(json.dumps(record, indent=1, default=float) + "\n")

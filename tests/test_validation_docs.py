@@ -1,0 +1,138 @@
+"""Every measured number docs/validation.md quotes is in a committed results file.
+
+The convention (stated at the top of docs/validation.md): a line `Backed by: `path@commit`, ...`
+opens a block that runs to the next heading or the next such line; every number with a unit
+(mm, m/s, GPa, %, s, K, particles, steps) in a block must equal, to the digits quoted, a value
+of one of the named files as committed in the named commit (git show commit:path), scaled to
+that unit. A number marked `†` is exempt: the doc says it is derived or not from a results file.
+Every section whose heading names results must have such a block."""
+import json
+import re
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOC = ROOT / "docs" / "validation.md"
+
+UNIT_SCALE = {"m/s": 1.0, "mm": 1e-3, "GPa": 1e9, "%": 1e-2, "particles": 1.0, "steps": 1.0,
+              "s": 1.0, "K": 1.0}
+NUMBER = re.compile(r"(?<![\w./])([+\-−]?(?:[0-9]{1,3}(?: [0-9]{3})+|[0-9]+(?:\.[0-9]+)?))"
+                    r" ?(m/s|mm|GPa|%|particles|steps|s|K)(?![\w/])(†)?")
+FILE_AT_COMMIT = re.compile(r"`(validation/results/[^`@]+\.json)@([0-9a-f]{7,40})`")
+BACKED_BY = "Backed by:"
+
+
+def _git(*arguments):
+    return subprocess.run(["git", "-C", str(ROOT), *arguments], capture_output=True, text=True)
+
+
+def _in_a_git_checkout():
+    return _git("rev-parse", "HEAD").returncode == 0
+
+
+def blocks(text: str) -> list:
+    """[(files [(path, commit)], block text)] for each Backed-by line of the doc."""
+    found, current = [], None
+    for line in text.splitlines():
+        if line.startswith("#"):
+            current = None
+        elif line.startswith(BACKED_BY):
+            current = (FILE_AT_COMMIT.findall(line), [])
+            found.append(current)
+        elif current is not None:
+            current[1].append(line)
+    return [(files, "\n".join(lines)) for files, lines in found]
+
+
+def quoted_numbers(text: str) -> list:
+    """[(as written, value, decimals, unit)] for each unmarked number with a unit."""
+    numbers = []
+    for match in NUMBER.finditer(text):
+        written, unit, exempt = match.groups()
+        if exempt:
+            continue
+        digits = written.replace(" ", "").replace("−", "-")
+        decimals = len(digits.split(".")[1]) if "." in digits else 0
+        numbers.append((match.group(0), float(digits), decimals, unit))
+    return numbers
+
+
+def candidate_values(data) -> list:
+    """The numbers a results file holds: scalars and records (the comparison rows), not long
+    lists of numbers (profiles, front positions); of a history only its last entry; and the
+    spread of each settling range."""
+    values = []
+
+    def walk(node):
+        if isinstance(node, bool):
+            return
+        if isinstance(node, (int, float)):
+            values.append(float(node))
+        elif isinstance(node, dict):
+            for key, value in node.items():
+                if key != "history":
+                    walk(value)
+        elif isinstance(node, list) and (len(node) <= 3
+                                         or all(isinstance(v, dict) for v in node)):
+            for value in node:
+                walk(value)
+
+    walk(data)
+    if isinstance(data.get("history"), list) and data["history"]:
+        walk(data["history"][-1])
+    for low, high in (data.get("settling_range") or {}).values():
+        values.append(high - low)
+    return values
+
+
+def backs(value: float, decimals: int, unit: str, candidates) -> bool:
+    """Does a candidate, in the doc's unit, round to the quoted digits?"""
+    half_step = 0.5 * 10.0 ** -decimals * (1 + 1e-9)
+    return any(abs(c / UNIT_SCALE[unit] - value) <= half_step for c in candidates)
+
+
+def committed_file(path: str, commit: str):
+    shown = _git("show", f"{commit}:{path}")
+    assert shown.returncode == 0, f"{path} is not committed in {commit}: {shown.stderr.strip()}"
+    assert _git("merge-base", "--is-ancestor", commit, "HEAD").returncode == 0, (
+        f"{commit} is not in this branch's history")
+    return json.loads(shown.stdout)
+
+
+def test_number_extraction_reads_units_signs_and_the_exemption_mark():
+    assert quoted_numbers("dx = 1/3 mm") == []
+    numbers = quoted_numbers("L_f 17.13 mm, error +5.7 % and −0.56 %, 8 100 particles, 45 s "
+                             "wall at 45 µs, 21 mm† wide, 5816.5 m/s, σ 1.3744 GPa, 543 K")
+    assert [(v, d, u) for _, v, d, u in numbers] == [
+        (17.13, 2, "mm"), (5.7, 1, "%"), (-0.56, 2, "%"), (8100, 0, "particles"),
+        (45, 0, "s"), (5816.5, 1, "m/s"), (1.3744, 4, "GPa"), (543, 0, "K")]
+    assert backs(17.13, 2, "mm", [0.0171337]) and not backs(17.13, 2, "mm", [0.01712])
+    assert backs(-0.56, 2, "%", [-0.005569]) and not backs(-0.56, 2, "%", [0.005569])
+
+
+@pytest.mark.skipif(not _in_a_git_checkout(), reason="needs the git history of the results")
+def test_every_number_in_the_results_sections_is_in_its_committed_results_file():
+    text = DOC.read_text()
+    found = blocks(text)
+    assert len(found) >= 6
+    sections = re.split(r"\n(?=#)", text)
+    for section in sections:
+        heading = section.splitlines()[0]
+        if heading.startswith("#") and "Results" in heading:
+            assert BACKED_BY in section, f"no {BACKED_BY} line under {heading!r}"
+    cache, unbacked = {}, []
+    for files, block in found:
+        assert files, f"a {BACKED_BY} line names no `path@commit`: {block[:80]!r}"
+        candidates = []
+        for path, commit in files:
+            if (path, commit) not in cache:
+                cache[path, commit] = candidate_values(committed_file(path, commit))
+            candidates += cache[path, commit]
+        numbers = quoted_numbers(block)
+        assert numbers, f"a block with no numbers after {files}"
+        unbacked += [(written, files[0][0]) for written, value, decimals, unit in numbers
+                     if not backs(value, decimals, unit, candidates)]
+    assert not unbacked, "numbers in docs/validation.md not in the named results files:\n" + (
+        "\n".join(f"  {w!r} (block of {p})" for w, p in unbacked))
