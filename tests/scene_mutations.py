@@ -202,6 +202,22 @@ def delete_attribute(draw, text):
     return text[:m.start()] + text[m.end():], f"delete attribute {m.group(1)}"
 
 
+SAMPLE_VALUES = ["1", "0", "2", "true", "false", "1 0 0", "0 0 1", "1 1 0", "2 mm", "1 1 1 mm",
+                 "0.5", "1 GPa", "100 K", "1 us", "3 3 3", "line", "density pressure"]
+
+
+def add_attribute(draw, text):
+    """A known attribute (of that element, mostly) added to a start tag, with some value."""
+    tag, start, tag_end, _ = _pick(draw, element_spans(text))
+    known = sorted(ELEMENTS[tag].attributes) if tag in ELEMENTS else ATTRIBUTE_NAMES
+    name = draw(st.sampled_from(known) if draw(st.booleans()) else st.sampled_from(
+        ATTRIBUTE_NAMES))
+    value = draw(st.one_of(st.sampled_from(SAMPLE_VALUES),
+                           replacement_value(draw(st.sampled_from(SAMPLE_VALUES)))))
+    at = start + 1 + len(tag)
+    return text[:at] + f' {name}="{_escape(value)}"' + text[at:], f"add {tag} {name}={value!r}"
+
+
 def rename_element(draw, text):
     tag, start, tag_end, end = _pick(draw, element_spans(text))
     name = draw(new_name)
@@ -269,7 +285,8 @@ def reference_entity(draw, text):
     return text[:m.start(3)] + reference + text[m.end(3):], f"{m.group(1)}={reference!r}"
 
 
-MUTATIONS = (replace_value, replace_value, replace_value, rename_attribute, delete_attribute,
+MUTATIONS = (replace_value, replace_value, replace_value, add_attribute, add_attribute,
+             rename_attribute, delete_attribute,
              rename_element, delete_element, duplicate_element, move_element, insert_doctype,
              reference_entity)
 

@@ -31,12 +31,11 @@ import scene_mutations  # noqa: E402
 def run(cases: int, random_seed: int, full_share: float, show: int) -> int:
     counts = collections.Counter()
     failures = []
+    every = round(1.0 / full_share) if full_share > 0 else 0
 
     @seed(random_seed)
     @settings(max_examples=cases, database=None, deadline=None, phases=[Phase.generate],
               suppress_health_check=list(HealthCheck))
-    every = round(1.0 / full_share) if full_share > 0 else 0
-
     @given(case=scene_mutations.scene_cases())
     def one_case(case):
         full = bool(every) and sum(counts.values()) % every == 0     # every n-th case filled
