@@ -302,3 +302,32 @@ def test_results_json_when_present_is_complete():
         assert data["wall_s"] > 0 and data["machine"]["cpus"]
         assert {r["quantity"] for r in data["comparison"]} == set(
             CASES[data["case"]].load_reference()["tolerances"])
+        assert set(data["run_on"]) >= {"commit", "uncommitted_changes"}, path
+
+
+def _git(*arguments):
+    import subprocess
+    return subprocess.run(["git", "-C", str(ROOT), *arguments], capture_output=True, text=True)
+
+
+@pytest.mark.skipif(_git("rev-parse", "HEAD").returncode != 0, reason="needs the git history")
+def test_results_without_a_recorded_commit_name_the_commit_that_holds_their_numbers():
+    """A results file written before run.py recorded its commit (run_on.commit null) names the
+    commit its numbers were committed in: that commit's version of the file has the same
+    comparison and date, and the newest commit before the run is older than the run."""
+    import datetime
+    for path in sorted((ROOT / "validation" / "results").rglob("*.json")):
+        data = json.loads(path.read_text())
+        if data["run_on"]["commit"] is not None:
+            continue
+        relative = path.relative_to(ROOT).as_posix()
+        committed = data["results_committed_in"]["commit"]
+        shown = _git("show", f"{committed}:{relative}")
+        assert shown.returncode == 0, (relative, committed)
+        then = json.loads(shown.stdout)
+        assert (then["comparison"], then["date"]) == (data["comparison"], data["date"]), relative
+        before = data["latest_commit_before_run"]
+        commit_date = _git("show", "-s", "--format=%aI", before["commit"]).stdout.strip()
+        started = (datetime.datetime.fromisoformat(data["date"])
+                   - datetime.timedelta(seconds=data["wall_s"]))
+        assert datetime.datetime.fromisoformat(commit_date) <= started, relative
