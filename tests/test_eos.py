@@ -158,6 +158,30 @@ def test_mie_gruneisen_compression_branch_is_that_of_revision_2():
                        rtol=1e-12)
 
 
+@pytest.mark.xfail(strict=True, reason="physics.md rev 2 Mie–Grüneisen not yet implemented (issue 16)")
+def test_mie_gruneisen_on_its_hugoniot_gives_the_hugoniot_pressure():
+    """Rankine-Hugoniot with the linear fit U_s = c0 + S1 u_p (the meaning of c0, S1): behind a
+    shock of particle speed u_p, rho = rho0 U_s/(U_s - u_p), e = u_p^2/2, p = rho0 U_s u_p. The
+    EOS referenced to that Hugoniot (physics.md revision 2 §1) must return p there."""
+    particle_speed = np.array([50.0, 300.0, 600.0, 1200.0])    # up to the seed's 1.2 km/s impact
+    shock_speed = MG_C0 + MG_S1 * particle_speed
+    rho = MG_RHO0 * shock_speed / (shock_speed - particle_speed)
+    p, _ = evaluate(mie_gruneisen(), rho, particle_speed ** 2 / 2.0)
+    assert np.allclose(p, MG_RHO0 * shock_speed * particle_speed, rtol=1e-10)
+
+
+def test_mie_gruneisen_weak_compression_is_linear_acoustics():
+    """For eta -> 0+ both revisions of physics.md §1 reduce to p = rho0 c0^2 eta (1 + O(eta))
+    + gamma0 rho0 e: their first-order coefficients, 2 S1 - 1 and 2 S1 - 1 - gamma0/2, are
+    below 3, so |p / (rho0 c0^2 eta) - 1| < 3 eta at e = 0, and e adds gamma0 rho0 e."""
+    eta = np.array([1e-5, 1e-4, 1e-3])
+    rho = MG_RHO0 * (1.0 + eta)
+    p, _ = evaluate(mie_gruneisen(), rho, np.zeros(3))
+    assert np.all(np.abs(p / (MG_RHO0 * MG_C0 ** 2 * eta) - 1.0) < 3.0 * eta)
+    hot, _ = evaluate(mie_gruneisen(), rho, np.full(3, 2.0e5))
+    assert np.allclose(hot - p, MG_GAMMA0 * MG_RHO0 * 2.0e5, rtol=1e-9)
+
+
 def test_mie_gruneisen_sound_speed_is_the_thermodynamic_derivative_of_its_pressure():
     """c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho, by central differences of the solver's own
     pressure, in compression and tension (whichever revision of the pressure is implemented,
