@@ -71,8 +71,10 @@ def tool_missing(reason):
 
 
 def needs_tool(available, reason):
-    """Mark for a test that needs a tool: where `available` is false, tool_missing(reason)
-    runs before the test's fixtures are set up (pytest_runtest_setup below)."""
+    """Mark for a test that needs a tool: where `available` is false, the test is skipped (a
+    skipif mark), or in CI fails before its fixtures are set up (pytest_runtest_setup below)."""
+    if not os.environ.get("CI"):
+        return pytest.mark.skipif(not available, reason=reason)
     return pytest.mark.needs_tool(available=bool(available), reason=reason)
 
 
@@ -105,3 +107,25 @@ def pytest_runtest_setup(item):
     for mark in item.iter_markers("needs_tool"):
         if not mark.kwargs["available"]:
             tool_missing(mark.kwargs["reason"])
+
+
+def oblique_unequal_collision(**solver):
+    """An asymmetric impact with no symmetry that could hide a non-antisymmetric pair term.
+
+    A heavy elastic projectile (8000 kg/m3, K = 16 GPa, mu = 8 GPa; dx = 6 mm, 6 x 7 x 5 = 210
+    particles) strikes a lighter von Mises target (2500 kg/m3, K = 5 GPa, mu = 2.5 GPa,
+    Y = 100 MPa; dx = 10 mm, 10 x 8 x 4 = 320 particles) off-centre, obliquely: neither velocity
+    lies along a lattice axis and the total momentum is nonzero in every component. The two
+    lattices touch at z = 0 (nearest layers (dx_p + dx_t)/2 apart); the acoustic impedances
+    (1.1e7 and 3.5e6 Pa s/m), particle masses (1.7 and 2.5 g), smoothing lengths and densities
+    of the two bodies all differ."""
+    heavy = elastic_material("heavy", density=8000.0, bulk=1.6e10, shear=8.0e9)
+    soft = elastic_material("soft", density=2500.0, bulk=5.0e9, shear=2.5e9,
+                            strength="von-mises", yield_stress=1.0e8)
+    dx_target, dx_projectile = 0.010, 0.006
+    target = Body("target", soft.name, box_lattice([0.003, -0.002, -0.020], [0.10, 0.08, 0.04],
+                                                   dx_target), dx_target, velocity=(-5.0, 3.0, 10.0))
+    projectile = Body("projectile", heavy.name,
+                      box_lattice([0.017, 0.011, 0.015], [0.036, 0.042, 0.030], dx_projectile),
+                      dx_projectile, velocity=(30.0, -20.0, -100.0))
+    return scene([target, projectile], [heavy, soft], **solver)
