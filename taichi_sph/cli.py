@@ -23,6 +23,9 @@ def _common(parser, scene=True):
         parser.add_argument("--dx", help="lattice spacing of every body, e.g. '0.5 mm'")
     parser.add_argument("--out", help="output folder (replaces <output dir>)")
     parser.add_argument("--quiet", action="store_true", help="print only errors")
+    parser.add_argument("--allow-large", action="store_true",
+                        help="go on when the particles' estimated memory exceeds what this "
+                             "machine has (never past what Taichi's int32 indices reach)")
 
 
 def _runtime(parser):
@@ -64,9 +67,29 @@ def _parse_dx(text):
         raise InputError([f"--dx: expected a length such as '0.5 mm', got '{text}' ({error})"])
 
 
-def _load(args):
+def _check_footprint(args, scene, stage, arch="cpu", counts=None):
+    """Estimate the particles and memory of `scene` (read without particles, or with the exact
+    `counts` of a generated case); refuse (exit 2) when it does not fit; say it unless quiet."""
+    from . import footprint
+    estimate = footprint.scene_footprint(scene, stage, arch, getattr(args, "precision", None),
+                                         counts)
+    footprint.admit(estimate, allow_large=args.allow_large)
+    if not args.quiet:
+        print(footprint.describe(estimate), file=sys.stderr)
+        shortfall = footprint.memory_shortfall(estimate)
+        if shortfall:  # waived by --allow-large
+            print(f"warning: {footprint.headline(estimate)}, {shortfall}; going on "
+                  "(--allow-large)", file=sys.stderr)
+
+
+def _load(args, stage="run", arch="cpu"):
+    """The scene of `args`: checked and sized (_check_footprint) before its particles are made."""
     from .scene import load_scene
-    scene = load_scene(args.scene, overrides=args.overrides, dx=_parse_dx(args.dx), out_dir=args.out)
+    dx = _parse_dx(args.dx)
+    sized = load_scene(args.scene, overrides=args.overrides, dx=dx, out_dir=args.out,
+                       generate=False)
+    _check_footprint(args, sized, stage, arch)
+    scene = load_scene(args.scene, overrides=args.overrides, dx=dx, out_dir=args.out)
     if not args.quiet:
         for warning in scene.warnings:
             print(f"warning: {warning}", file=sys.stderr)
@@ -83,16 +106,16 @@ def _output_dir(scene, args):
 
 def cmd_scene(args):
     _check_gui(args)
-    scene = _load(args)
+    scene = _load(args, "run", args.arch)
     return _runner(args)(scene, _output_dir(scene, args), arch=args.arch, precision=args.precision,
                          quiet=args.quiet, max_steps=args.max_steps)
 
 
 def cmd_generate(args):
     from . import output
-    scene = _load(args)
     if not args.out:
         raise InputError(["generate: --out DIR is required"])
+    scene = _load(args, "generate")
     output.write_case(args.out, scene)
     if args.processes is not None:
         from .parallel_output import write_process_files
@@ -112,7 +135,7 @@ def cmd_generate(args):
 def cmd_preview(args):
     from . import render, runtime
     from .simulation import Simulation
-    scene = _load(args)
+    scene = _load(args, "preview")
     out = Path(args.out or "preview.png")
     runtime.init("cpu", scene.solver.precision)
     sim = Simulation(scene, arch="cpu")  # for the time-step estimate (and a neighbour check)
@@ -127,7 +150,7 @@ def cmd_preview(args):
 
 
 def cmd_run(args):
-    from . import output
+    from . import footprint, output
     from .scene import load_scene
     _check_gui(args)
     case = Path(args.case)
@@ -135,6 +158,7 @@ def cmd_run(args):
         raise InputError([f"{case}: not a generated case (expected scene.xml and particles.h5; "
                           "make one with 'python -m taichi_sph generate SCENE.xml --out DIR')"])
     scene = load_scene(case / "scene.xml", generate=False)
+    _check_footprint(args, scene, "run", args.arch, counts=footprint.case_counts(case))
     positions = output.read_case_positions(case)
     missing = [b.name for b in scene.bodies if b.name not in positions]
     if missing:

@@ -102,3 +102,23 @@ PARALLEL = {
     "rebalance_imbalance": 1.10,   # cut the boxes again when max/mean particles per process exceeds this
     "rebalance_sample": 200_000,   # positions gathered (over all processes) to cut the new boxes
 }
+
+# The size of a run, estimated before any particle is made (footprint.py). Measured with
+# ru_maxrss (python3 3.11, Taichi 1.7.4, x64, f32) on scenes/cube.xml at dx 0.2 and 0.1 mm
+# (316 000 and 2 530 000 particles): after ti.init the process held 112 MiB; generation
+# (load_scene) peaked 86 and 70 B/particle above that; generation + Simulation set-up peaked
+# 627 and 587 B/particle, a line of 582 B/particle + 14 MB, of which memory_bytes() = 348.
+FOOTPRINT = {
+    "volume_samples": 1 << 16,     # points per body for its volume (std. error < 1.3 % for a body
+                                   # filling >= 1 % of its bounding box); the cost does not grow with 1/dx
+    "sample_seed": 15,             # seed of those points: a scene always gets the same estimate
+    "host_bytes_per_particle_generation": 90,  # host peak of generating (load_scene): 86 and 70 measured
+    "host_bytes_per_particle_setup": 240,      # host peak of generation + set-up beside the device
+                                   # arrays: 582 - 348 = 234 measured (the float64 initial arrays)
+    "host_fixed_bytes": 128 << 20, # Python + Taichi after ti.init (112 MiB measured) + the 14 MB
+    "gpu_fixed_bytes": 1 << 30,    # device memory of Taichi's GPU runtime besides the arrays
+                                   # (CUDA preallocates ti.init's device_memory_GB, 1 GB by default)
+    "gpu_memory_bytes": None,      # free memory assumed for a GPU that reports none (not CUDA with
+                                   # nvidia-smi: vulkan, metal); None: the device memory is not checked
+    "nvidia_smi_timeout": 10.0,    # [s] to wait for nvidia-smi's answer about the GPU's free memory
+}

@@ -271,7 +271,7 @@ class NeighbourGrid:
 
     def cell_capacity(self, particles: int) -> int:
         """Cells a grid over `particles` particles may have before its cells grow."""
-        return max(self.min_cell_capacity, int(self.max_cells_per_particle * particles))
+        return cell_capacity(particles, self.min_cell_capacity, self.max_cells_per_particle)
 
     def _allocate_cells(self, capacity: int):
         self.capacity = capacity
@@ -282,8 +282,7 @@ class NeighbourGrid:
 
     def nbytes(self) -> int:
         """Bytes of device memory held by the grid."""
-        return 4 * (3 * self.capacity + 1 + 2 * self.n + self.block_sum.shape[0]) + 4 * (
-            12 + GRID_REAL) + 4 * GRID_INT
+        return grid_bytes(self.n, self.capacity, self.block)
 
     def build(self, state, max_smoothing_length: float, reorder: bool = True, n: int | None = None,
               global_box=None, global_count: int | None = None):
@@ -325,3 +324,15 @@ class NeighbourGrid:
             scratch = getattr(state, scratch_name)
             _gather(getattr(state, name), order, scratch, n)
             state.swap(name, scratch_name)
+
+
+def cell_capacity(particles: int, min_cells: int = defaults.NEIGHBOURS["min_cell_capacity"],
+                  cells_per_particle: float = defaults.NEIGHBOURS["max_cells_per_particle"]) -> int:
+    """Cells a grid over `particles` particles may have before its cells grow."""
+    return max(min_cells, int(cells_per_particle * particles))
+
+
+def grid_bytes(slots: int, capacity: int, block: int = defaults.NEIGHBOURS["scan_block"]) -> int:
+    """Bytes of device memory of a grid sorting `slots` particles into `capacity` cells."""
+    block_sums = (capacity + block - 1) // block
+    return 4 * (3 * capacity + 1 + 2 * slots + block_sums) + 4 * (12 + GRID_REAL) + 4 * GRID_INT

@@ -11,7 +11,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import analysis, checkpoint, output
+from . import analysis, checkpoint, footprint, output
 from .errors import EXIT_DONE, EXIT_NUMERICAL_FAILURE, InputError, NumericalFailure
 from .simulation import Simulation
 
@@ -356,6 +356,7 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
             output.write_text(out_dir / "scene.xml", scene.resolved_xml)
         if comm is not None and on_step is not None:
             raise InputError(["--gui: not with several MPI processes"])
+        footprint.admit_indices(scene)  # past int32 indices the set-up would crash
         sim = _simulation(scene, comm, arch, precision)
         max_steps = max_steps if max_steps is not None else scene.solver.max_steps
         the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch)

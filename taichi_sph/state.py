@@ -106,15 +106,22 @@ class ParticleState:
         return self.scratch_v6, self.scratch_v3, self.scratch_f
 
     def nbytes(self) -> int:
-        """Bytes held per particle by all arrays (state, rates, scratch)."""
-        sizes = {"f": np.dtype(_float_np()).itemsize, "i": 4}
-        sizes["v3"] = 3 * sizes["f"]
-        sizes["v6"] = 6 * sizes["f"]
-        total = sum(sizes[kind] for kind, _ in LAYOUT.values())
-        total += sum(sizes[kind] for kind in SCRATCH)
-        total += sizes["f"]                                   # shear_strength
-        total += sizes["v6"] * self.artificial_stress.shape[0] / self.n
-        return int(total * self.n)
+        """Bytes held by all arrays (state, rates, scratch)."""
+        return state_bytes(self.n, np.dtype(_float_np()).itemsize,
+                           bool(self.artificial_stress.shape[0] == self.n))
+
+
+COMPONENTS = {"f": 1, "i": 1, "v3": 3, "v6": 6}   # scalars per particle of each array kind
+
+
+def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
+    """Bytes of a ParticleState of `n` particles (LAYOUT, scratch, shear strength, artificial
+    stress: n or 1 elements) with floats of `float_bytes` (4 for f32, 8 for f64)."""
+    size = {kind: count * (4 if kind == "i" else float_bytes) for kind, count in COMPONENTS.items()}
+    total = sum(size[kind] for kind, _ in LAYOUT.values())
+    total += sum(size[kind] for kind in SCRATCH)
+    total += size["f"]                                    # shear_strength
+    return total * n + size["v6"] * (n if artificial_stress else 1)
 
 
 def _float_np():
