@@ -5,6 +5,7 @@ InputError whose every message starts with "file:line: ", never another exceptio
 (derandomize); tools/fuzz_scenes.py runs 10 000 with the same strategies. The DOCTYPE refusal
 (no entity expansion) and the bugs the fuzzer found have their own tests below.
 """
+import resource
 import time
 from datetime import timedelta
 
@@ -74,10 +75,12 @@ def _with_doctype(doctype: str, value: str) -> str:
 def test_a_doctype_is_refused_at_its_line_before_any_entity_is_read(name):
     reference = {"billion laughs": "&lol9;", "parameter entity": "0.3 mm"}.get(name, "&v;")
     text = _with_doctype(DOCTYPES[name], reference)
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     started = time.perf_counter()
     with pytest.raises(InputError) as raised:
         load_scene_string(text, "bomb.xml", generate=False)
     assert time.perf_counter() - started < 0.5
+    assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - peak_kib < 20_000
     assert raised.value.messages == [
         "bomb.xml:2: a DOCTYPE is not allowed in a scene file (no document type, entity "
         "declarations or external references: write every value out)"]
