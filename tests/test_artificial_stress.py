@@ -105,10 +105,11 @@ def test_artificial_stress_changes_nothing_in_compression():
     without, tension, _, time_off = runs[False]
     with_r, _, largest_r, time_on = runs[True]
     assert len(tension) >= 5 and max(tension) < 0.0   # the scene is compressive throughout
-    assert time_on == time_off and max(largest_r) == 0.0
+    assert time_on == time_off
     for name, reference in without.items():
         scale = max(np.abs(reference).max(), 1e-300)
         assert np.abs(with_r[name] - reference).max() <= 1e-12 * scale, name
+    assert max(largest_r) == 0.0
 
 
 @ti.kernel
