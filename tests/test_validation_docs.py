@@ -115,13 +115,12 @@ def test_number_extraction_reads_units_signs_and_the_exemption_mark():
 @pytest.mark.skipif(not _in_a_git_checkout(), reason="needs the git history of the results")
 def test_every_number_in_the_results_sections_is_in_its_committed_results_file():
     text = DOC.read_text()
-    found = blocks(text)
-    assert len(found) >= 6
-    sections = re.split(r"\n(?=#)", text)
-    for section in sections:
+    for section in re.split(r"\n(?=#)", text):
         heading = section.splitlines()[0]
         if heading.startswith("#") and "Results" in heading:
             assert BACKED_BY in section, f"no {BACKED_BY} line under {heading!r}"
+    found = blocks(text)
+    assert len(found) >= 6
     cache, unbacked = {}, []
     for files, block in found:
         assert files, f"a {BACKED_BY} line names no `path@commit`: {block[:80]!r}"
