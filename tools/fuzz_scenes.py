@@ -3,7 +3,7 @@
 tests/scene_mutations.py, which the test suite runs 200 of) and count the outcomes.
 
     python tools/fuzz_scenes.py                 # 10 000 cases, a tenth of them filled
-    python tools/fuzz_scenes.py -n 500 --seed 3 --full-share 0.5
+    python tools/fuzz_scenes.py -n 500 --seed 3 --full-share 0.5 --save /tmp/fuzz_failures
 
 Every case must be a valid scene or an InputError whose every message starts with
 "file:line: "; any other exception, message or a hang (a case past 10 s) is a failure: it is
@@ -28,7 +28,7 @@ from hypothesis import HealthCheck, Phase, given, seed, settings  # noqa: E402
 import scene_mutations  # noqa: E402
 
 
-def run(cases: int, random_seed: int, full_share: float, show: int) -> int:
+def run(cases: int, random_seed: int, full_share: float, show: int, save=None) -> int:
     counts = collections.Counter()
     failures = []
     every = round(1.0 / full_share) if full_share > 0 else 0
@@ -53,6 +53,14 @@ def run(cases: int, random_seed: int, full_share: float, show: int) -> int:
         print(f"  {key:28s} {counts[key]:6d}")
     for case, full, detail in failures[:show]:
         print(f"\nFAILED ({'full load' if full else 'checked'}): {case!r}\n  {detail}")
+    if failures and save is not None:      # the whole files, to replay with load_scene
+        save.mkdir(parents=True, exist_ok=True)
+        for index, (case, full, detail) in enumerate(failures):
+            (save / f"failure_{index}.xml").write_bytes(case.data)
+            (save / f"failure_{index}.txt").write_text(
+                f"{case.scene} ({'full load' if full else 'checked'})\n"
+                + "\n".join(case.steps) + f"\n\n{detail}\n", encoding="utf-8")
+        print(f"failing files written to {save}")
     if failures:
         print(f"\n{len(failures)} failures")
     return 1 if failures else 0
@@ -65,8 +73,9 @@ def main(argv=None) -> int:
     parser.add_argument("--full-share", type=float, default=0.1,
                         help="share of the cases whose bodies are filled with particles")
     parser.add_argument("--show", type=int, default=20, help="failures printed in full")
+    parser.add_argument("--save", type=Path, help="folder to write each failing file into")
     args = parser.parse_args(argv)
-    return run(args.cases, args.seed, args.full_share, args.show)
+    return run(args.cases, args.seed, args.full_share, args.show, args.save)
 
 
 if __name__ == "__main__":
