@@ -400,7 +400,10 @@ def outcome(case: Case, full: bool = False) -> tuple:
     previous = signal.signal(signal.SIGALRM, _on_alarm)
     signal.setitimer(signal.ITIMER_REAL, CASE_TIMEOUT_S)
     try:
-        return _load(case, full)
+        result, detail = _load(case, full)
+        if result != "input error" and b"<!DOCTYPE" in case.data:
+            return "other", f"{result}, but the file has a DOCTYPE (it must be refused)"
+        return result, detail
     except InputError as error:
         bad = check_error_messages(error, case.source)
         if bad:
