@@ -83,8 +83,14 @@ def test_legend_below_the_views_shows_each_body_colour_and_slice_outline(tmp_pat
         label_w = font.text_size(label, box["scale"])[0]
         text = legend[y:y + box["line"], x + box["symbol"]:x + box["symbol"] + label_w]
         assert np.any(text < 100), label
-    # the slices' outlines are drawn in the views in their legend colours
+    # the bodies are drawn in their legend colours: "main" (centred) left of "side" (at +x) in
+    # the section view, and the slices' outlines in theirs
     views = image[:H]
+    section = views[:, W:].astype(int)
+    columns = [np.nonzero(np.all(np.abs(section - (np.asarray(c) * 255).astype(int)) < 60, axis=2))[1]
+               for _, _, c in entries[:2]]
+    assert len(columns[0]) > 50 and len(columns[1]) > 5
+    assert columns[0].mean() < W / 2 < columns[1].mean()
     for kind, label, colour in entries[2:]:
         near = np.all(np.abs(views.astype(int) - (np.asarray(colour) * 255).astype(int)) < 40, axis=2)
         assert near.sum() > 50, label
