@@ -15,7 +15,8 @@ Prints measured vs reference with the relative error and the verdict against the
 validation/results/<case>_<resolution>.json (with the commit it ran on and whether tracked files
 had uncommitted changes: "run_on"), and exits with status 1 if any quantity misses its
 tolerance (2 if a run failed numerically). Cost on the 2-vCPU machine of docs/validation.md:
-coarse about 0.5 (Taylor bar) + 1 (wave) minutes, fine about 5 + 1.5 minutes.
+coarse about 0.5 (Taylor bar) + 1 (wave) minutes, fine about 5 + 1.5 minutes. --resolution
+reduced runs only the wave, at the shorter level tests/test_validation_reduced.py asserts.
 
 Diagnostics (not the validation itself): --scheme replaces the solver scheme of both cases
 (default: the scenes' own, hybrid with beta = 0.5), --particles-across-radius sets the Taylor
