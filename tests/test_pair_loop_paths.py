@@ -4,8 +4,9 @@ is 0) against the batched CPU loop and against an O(N^2) NumPy brute force.
 The scene: two bodies of different spacing on jittered lattices, random velocities, densities,
 and deviatoric stresses, beside a tilted symmetry plane (mirror ghosts, boundaries.py).
 - For each scheme of physics.md §3 both loops must give the same rates (density rate,
-  acceleration, energy rate, Jaumann stress rate, strain rate, velocity gradient, neighbour
-  count) to f64 round-off: they visit the same candidates in the same order.
+  acceleration, energy rate, Jaumann stress rate, strain rate, neighbour count, and the stored
+  velocity gradient where the contact reconstruction keeps it) to f64 round-off: they visit the
+  same candidates in the same order (measured: ~5e-16 of each field's largest value).
 - The unbatched loop's neighbour counts and classic rates (physics.md §3.1: dρ/dt, du/dt,
   de/dt) must equal a brute-force sum over every pair within 2 h_ik, ghosts included
   (ghost of k: x -> M x + t, u -> M u, sigma -> M sigma M^T, M = I - 2 n n^T, t = 2 (p.n) n).
@@ -67,7 +68,8 @@ def _simulation(scheme, batch, monkeypatch, seed=5):
 @pytest.mark.parametrize("scheme", ["classic", "riemann", "viscosity", "hybrid"])
 def test_unbatched_loop_equals_batched_loop(scheme, monkeypatch):
     """Both loops sum the same pairs in the same order: equal to f64 round-off, same counts."""
-    batched = _simulation(scheme, defaults.NEIGHBOURS["cpu_pair_batch"], monkeypatch).read_state()
+    batch = defaults.NEIGHBOURS["cpu_pair_batch"] or 128         # the CPU default, if it batches
+    batched = _simulation(scheme, batch, monkeypatch).read_state()
     unbatched = _simulation(scheme, 0, monkeypatch).read_state()
     assert np.array_equal(unbatched["neighbour_count"], batched["neighbour_count"])
     assert batched["neighbour_count"].min() > 0
@@ -129,14 +131,15 @@ def test_unbatched_loop_equals_brute_force(monkeypatch):
     state = _simulation("classic", 0, monkeypatch).read_state()
     counts, d_rho, d_u, d_e = brute_force_classic(state)
     assert np.array_equal(state["neighbour_count"], counts)
-    ghosts = counts - brute_force_classic_real_counts(state)
+    ghosts = counts - real_neighbour_counts(state)
     assert ghosts.max() > 0                                   # the plane's ghosts took part
     for got, want in ((state["density_rate"], d_rho), (state["acceleration"], d_u),
                       (state["internal_energy_rate"], d_e)):
         assert np.allclose(got, want, rtol=0.0, atol=1e-12 * np.abs(want).max())
 
 
-def brute_force_classic_real_counts(state):
+def real_neighbour_counts(state):
+    """Neighbours within 2 h_ik among the real particles only (no ghosts)."""
     x, h = state["position"], state["smoothing_length"]
     r = np.linalg.norm(x[:, None] - x[None, :], axis=2)
     inside = (r < h[:, None] + h[None, :]) & (r > 0.0)
