@@ -40,11 +40,11 @@ def little_memory(monkeypatch):
 
 
 def _refused_quickly(*args):
-    """Run `python -m taichi_sph ARGS` under a 4 GiB address-space cap (a lattice of billions
+    """Run `python -m taichi_sph ARGS` under a 2 GiB address-space cap (a lattice of billions
     of points fails at once instead of filling the machine); -> (exit code, stderr, wall
     seconds, peak RSS bytes of that process alone)."""
     def cap():
-        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+        resource.setrlimit(resource.RLIMIT_AS, (2 << 30, 2 << 30))
     with open(os.devnull, "w") as sink, \
             open(Path(os.environ.get("TMPDIR", "/tmp")) / f"footprint_{os.getpid()}.err",
                  "w+") as err:
@@ -217,22 +217,30 @@ def test_free_gpu_memory_is_read_from_nvidia_smi(monkeypatch):
 
 @pytest.mark.parametrize("artificial_stress", [False, True])
 def test_device_bytes_is_what_a_simulation_holds(artificial_stress):
+    import taichi as ti
+
     from taichi_sph.simulation import Simulation
     scene = colliding_blocks(artificial_stress=artificial_stress)
     sim = Simulation(scene, arch="cpu")
     assert footprint.device_bytes(sim.n, "f64", artificial_stress) == sim.memory_bytes()
+    held = sum(array.to_numpy().nbytes for part in (sim.state, sim.grid)
+               for array in vars(part).values() if isinstance(array, ti.lang._ndarray.Ndarray))
+    # the formula against the arrays allocated: equal but for the grid's few fixed scalars
+    assert abs(held / sim.memory_bytes() - 1) < 1e-3, (held, sim.memory_bytes())
 
 
 def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch):
+    """The stress arrays hold 6 scalars per particle: (2^31 - 1) // 6 = 357 913 941 particles
+    at most (a vector ndarray past 2^31 scalars crashed Taichi 1.7.4)."""
     scene = colliding_blocks()
-    most = (footprint.INT32_INDICES - 1) // footprint.largest_index(1)
-    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (most + 1, 3))  # no memory held
+    other = len(scene.bodies[1].positions)
 
     def never(*args, **kwargs):
         raise AssertionError("the simulation was set up")
     monkeypatch.setattr(runner, "_simulation", never)
-    with pytest.raises(InputError, match="more than a run can index"):
-        runner.run(scene, tmp_path / "out")
-    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (most - len(scene.bodies[1].positions),
-                                                              3))
+    for total in (357_913_942, 400_000_000):   # under 2^31 particles, over it in stress scalars
+        scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (total - other, 3))  # no memory
+        with pytest.raises(InputError, match="more than a run can index.* at most 3.6e8"):
+            runner.run(scene, tmp_path / "out")
+    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (357_913_941 - other, 3))
     footprint.admit_indices(scene)   # exactly the most: accepted
