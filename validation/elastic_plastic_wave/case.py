@@ -50,11 +50,11 @@ RESOLUTIONS = {"coarse": 0.5e-3, "fine": 0.5e-3 / 1.5, "reduced": 0.5e-3}  # dx 
 # The hybrid scheme smears each front over ~15 mm at dx = 0.5 mm by 15 us, growing like
 # sqrt(t), while the fronts separate linearly (~1.2 mm/us): 45 us leaves a clean precursor plateau.
 SETTINGS = {"end_us": 45.0, "snapshot_every_us": 1.0, "fit_from_us": 10.0}
-# The reduced level: 30 us, so the columns can be shorter in proportion (the flyer's release
-# reaches the impact face at 2 x 100 mm / C_l = 34 us; the precursor is at 175 mm of the 210 mm
-# target at 30 us). The fronts are then 2.9 standard deviations of their smearing away from
+# The reduced level: 25 us, so the columns can be shorter in proportion (the flyer's release
+# reaches the impact face at 2 x 85 mm / C_l = 29 us; the precursor is at 146 mm of the 175 mm
+# target at 25 us). The fronts are then 2.6 standard deviations of their smearing away from
 # the middle of the precursor window instead of 3.5 (docs/validation.md, "Reduced level").
-REDUCED = {"flyer_length": 0.10, "target_length": 0.21, "end_us": 30.0}
+REDUCED = {"flyer_length": 0.085, "target_length": 0.175, "end_us": 25.0}
 
 
 def level_settings(resolution: str) -> dict:
