@@ -130,8 +130,14 @@ def estimate_particles(scene) -> dict:
     """Body name -> estimated particle count, from the geometry alone (no lattice)."""
     planes = keep_planes(scene)
     dx_of = {body.name: body.dx for body in scene.bodies}
-    return {name: body_volume(primitives, planes) / dx_of[name] ** 3
+    return {name: _per_cell(body_volume(primitives, planes), dx_of[name])
             for name, primitives in body_primitives(scene)}
+
+
+def _per_cell(volume: float, dx: float) -> float:
+    """volume / dx^3, inf when dx^3 underflows (an absurd dx must not divide by zero)."""
+    cell = dx ** 3
+    return volume / cell if cell > 0 else (math.inf if volume > 0 else 0.0)
 
 
 # ---------------------------------------------------------------- bytes per particle
@@ -145,6 +151,8 @@ def device_bytes(particles: float, precision: str, artificial_stress: bool) -> f
     memory_bytes() reports (particle arrays of state.py + the neighbour grid)."""
     from .neighbours import cell_capacity, grid_bytes
     from .state import state_bytes
+    if not math.isfinite(particles):
+        return math.inf
     n = int(math.ceil(particles))
     return float(state_bytes(n, float_bytes(precision), artificial_stress)
                  + grid_bytes(n, cell_capacity(n)))
@@ -159,12 +167,13 @@ def host_bytes(particles: float, stage: str) -> float:
     return settings["host_fixed_bytes"] + per_particle * particles
 
 
-def largest_index(particles: float) -> int:
+def largest_index(particles: float) -> float:
     """The largest int32 index space a run of `particles` particles allocates: the scalars of
     its widest per-particle array (a vector of 6: the stress arrays; a vector ndarray is
     indexed per scalar, and past 2^31 Taichi 1.7.4 warns and crashes, measured)."""
     from .state import COMPONENTS, LAYOUT
-    return int(math.ceil(particles)) * max(COMPONENTS[kind] for kind, _ in LAYOUT.values())
+    widest = max(COMPONENTS[kind] for kind, _ in LAYOUT.values())
+    return int(math.ceil(particles)) * widest if math.isfinite(particles) else math.inf
 
 
 # ---------------------------------------------------------------- what the machine has
@@ -345,7 +354,9 @@ def gib(value: float) -> str:
 
 
 def format_count(value: float) -> str:
-    """A count to 2 significant digits: '320', '55000', '2.5e9'."""
+    """A count to 2 significant digits: '320', '55000', '2.5e9' ('inf' past floats)."""
+    if not math.isfinite(value):
+        return "inf"
     if value < 1e6:
         return str(int(float(f"{value:.2g}"))) if value >= 100 else str(int(round(value)))
     mantissa, exponent = f"{value:.1e}".split("e")

@@ -244,3 +244,10 @@ def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch):
             runner.run(scene, tmp_path / "out")
     scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (357_913_941 - other, 3))
     footprint.admit_indices(scene)   # exactly the most: accepted
+
+
+def test_an_absurd_spacing_is_refused_without_a_traceback(tiny, tmp_path, capsys):
+    # dx^3 underflows to zero: the estimate must not divide by it
+    assert cli.main([str(tiny), "--dx", "1e-120 m", "--out", str(tmp_path / "o")]) == 2
+    error = capsys.readouterr().err
+    assert "about inf particles: more than a run can index" in error, error
