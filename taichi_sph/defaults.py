@@ -109,16 +109,17 @@ PARALLEL = {
 # (load_scene) peaked 86 and 70 B/particle above that; generation + Simulation set-up peaked
 # 627 and 587 B/particle, a line of 582 B/particle + 14 MB, of which memory_bytes() = 348.
 FOOTPRINT = {
-    "volume_samples": 1 << 16,     # points per body for its volume (std. error < 1.3 % for a body
-                                   # filling >= 1 % of its bounding box); the cost does not grow with 1/dx
+    "volume_samples": 1 << 16,     # points per body for its volume (std. error < 1.3 % for a
+                                   # body filling >= 1 % of its bounding box); any dx, same cost
     "sample_seed": 15,             # seed of those points: a scene always gets the same estimate
-    "host_bytes_per_particle_generation": 90,  # host peak of generating (load_scene): 86 and 70 measured
+    "host_bytes_per_particle_generation": 90,  # host peak of generating (load_scene): 86, 70
+                                               # measured
     "host_bytes_per_particle_setup": 240,      # host peak of generation + set-up beside the device
                                    # arrays: 582 - 348 = 234 measured (the float64 initial arrays)
     "host_fixed_bytes": 128 << 20, # Python + Taichi after ti.init (112 MiB measured) + the 14 MB
     "gpu_fixed_bytes": 1 << 30,    # device memory of Taichi's GPU runtime besides the arrays
                                    # (CUDA preallocates ti.init's device_memory_GB, 1 GB by default)
-    "gpu_memory_bytes": None,      # free memory assumed for a GPU that reports none (not CUDA with
-                                   # nvidia-smi: vulkan, metal); None: the device memory is not checked
+    "gpu_memory_bytes": None,      # free memory assumed for a GPU that reports none (not CUDA
+                                   # with nvidia-smi: vulkan, metal); None: device not checked
     "nvidia_smi_timeout": 10.0,    # [s] to wait for nvidia-smi's answer about the GPU's free memory
 }
