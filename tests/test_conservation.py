@@ -29,9 +29,9 @@ INTEGRATORS = ["predictor-corrector", "euler"]
 # energy has become internal, the target's momentum has changed by more than its initial value).
 OBLIQUE_END_TIME = 3.0e-5
 # The seed's Euler scheme is first order: its energy error in the oblique collision is O(dt)
-# (classic, measured: 74 %, 7.7 %, 1.7 % at cfl 0.3, 0.1, 0.03 over 60 us), so it runs at a
-# tenth of the default CFL number; momentum does not depend on dt.
-EULER_CFL = 0.03
+# (classic, measured: 15.7 %, 3.4 %, 0.88 %, 0.58 % at cfl 0.3, 0.1, 0.03, 0.02), so it runs at
+# a fifteenth of the default CFL number; momentum does not depend on dt.
+EULER_CFL = 0.02
 
 
 @pytest.mark.parametrize("scheme", SCHEMES)
