@@ -31,8 +31,9 @@ def test_reduced_level_is_the_coarse_spacing_for_a_shorter_time():
     scene = wave.build("reduced")
     assert scene.solver.end_time == pytest.approx(reduced["end_us"] * 1e-6)
     flyer, target = scene.bodies
-    assert flyer.positions[:, 2].min() == pytest.approx(-reduced["flyer_length"] + reduced["dx"] / 2)
-    assert target.positions[:, 2].max() == pytest.approx(reduced["target_length"] - reduced["dx"] / 2)
+    half_cell = reduced["dx"] / 2
+    assert flyer.positions[:, 2].min() == pytest.approx(-reduced["flyer_length"] + half_cell)
+    assert target.positions[:, 2].max() == pytest.approx(reduced["target_length"] - half_cell)
     # the flyer's rear-face release (at the longitudinal speed) has not come back to the impact
     # face by the end, and the precursor has not reached the target's far end
     material = wave.load_reference()["material"]
