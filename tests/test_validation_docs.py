@@ -5,7 +5,7 @@ opens a block that runs to the next heading or the next such line; every number 
 (mm, m/s, GPa, %, s, K, particles, steps) in a block must equal, to the digits quoted, a value
 of one of the named files as committed in the named commit (git show commit:path), scaled to
 that unit. A number marked `†` is exempt: the doc says it is derived or not from a results file.
-Every section whose heading names results must have such a block."""
+Every section whose heading names results must open with such a line."""
 import json
 import re
 import subprocess
@@ -118,7 +118,8 @@ def test_every_number_in_the_results_sections_is_in_its_committed_results_file()
     for section in re.split(r"\n(?=#)", text):
         heading = section.splitlines()[0]
         if heading.startswith("#") and "Results" in heading:
-            assert BACKED_BY in section, f"no {BACKED_BY} line under {heading!r}"
+            first = next(line for line in section.splitlines()[1:] if line.strip())
+            assert first.startswith(BACKED_BY), f"{heading!r} does not open with {BACKED_BY}"
     found = blocks(text)
     assert len(found) >= 6
     cache, unbacked = {}, []
