@@ -324,14 +324,17 @@ SHAPES = {cls.kind: cls
 
 def unit_vector(vector, what: str) -> np.ndarray:
     """`vector` / |vector|, scaled first by its largest component so that neither huge
-    (1e308) nor tiny (1e-320) components overflow or vanish in the norm. ValueError names
-    `what` for the zero vector or a non-finite one."""
+    (1e308) nor tiny (1e-200) components overflow or vanish in the norm. ValueError names
+    `what` for the zero vector or a non-finite one. Subnormal components (below 2.2e-308)
+    count as zero: once Taichi has started, the process computes with flush-to-zero, so they
+    would be zero or not depending on what ran before."""
     v = np.asarray(vector, dtype=float)
     if not np.all(np.isfinite(v)):
         raise ValueError(f"{what} is not finite")
+    v = np.where(np.abs(v) < np.finfo(float).tiny, 0.0, v)
     scale = float(np.max(np.abs(v)))
     if scale == 0.0:
-        raise ValueError(f"{what} is the zero vector")
+        raise ValueError(f"{what} is the zero vector (components below 2.2e-308 count as zero)")
     v = v / scale
     return v / np.linalg.norm(v)
 

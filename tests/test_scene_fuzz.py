@@ -112,7 +112,7 @@ def test_an_unsupported_encoding_is_an_input_error_on_line_1(encoding):
 
 @pytest.mark.parametrize("written, expected", [
     ("1e308 1e308 1e308", (3 ** -0.5,) * 3), ("1e-200 0 0", (1.0, 0.0, 0.0)),
-    ("1e-320 0 0", (1.0, 0.0, 0.0)), ("3 4 0", (0.6, 0.8, 0.0))])
+    ("3 4 0", (0.6, 0.8, 0.0))])
 def test_a_boundary_normal_of_huge_or_tiny_components_is_normalised(written, expected):
     # found: |n| overflowed to inf (normal silently (0, 0, 0)) or underflowed to 0 ("zero")
     text = SCENE_TEXTS["tile"].replace('type="symmetry" point="0 0 0" normal="1 0 0"',
@@ -128,8 +128,18 @@ def test_rotations_about_huge_or_tiny_axes_are_those_about_the_same_direction():
                                geometry.rotation_from_axis_angle((1, 1, 0), 1.0), atol=1e-15)
     np.testing.assert_allclose(geometry.rotation_from_direction((1e308, 1e308, 1e308)),
                                geometry.rotation_from_direction((1, 1, 1)), atol=1e-15)
-    np.testing.assert_allclose(geometry.rotation_from_direction((1e-320, 0, 1e-320)),
+    np.testing.assert_allclose(geometry.rotation_from_direction((1e-200, 0, 1e-200)),
                                geometry.rotation_from_direction((1, 0, 1)), atol=1e-15)
+
+
+def test_a_normal_of_subnormal_components_is_the_zero_vector_whatever_ran_before():
+    # found in the full suite: "1e-320 0 0" loaded as (1, 0, 0) alone but was "the zero vector"
+    # after Taichi had run (flush-to-zero); subnormal components now always count as zero
+    text = SCENE_TEXTS["tile"].replace('type="symmetry" point="0 0 0" normal="1 0 0"',
+                                       'type="wall" point="0 0 -1 m" normal="1e-320 0 0"', 1)
+    with pytest.raises(InputError, match=r"x\.xml:\d+: element <boundary>: attribute 'normal': "
+                                         r"the normal is the zero vector"):
+        load_scene_string(text, "x.xml", generate=False)
 
 
 def _tile_with(old: str, new: str) -> str:
