@@ -19,7 +19,10 @@ Outline, for each target body:
    point where the axis crosses the rear face is the hole, when it is closed (it does not reach
    the raster's edge);
 4. perforated = a hole exists and projectile or detached target material is behind the rear
-   face moving away from it (velocity . n > 0).
+   face moving away from it (velocity . n > 0);
+5. the bulge's and the projectile's leading speeds, absolute and relative to the plate's centre
+   of mass (physics.md §6: a free plate takes up momentum and drifts; its rigid motion is not
+   a bulge that still grows).
 """
 from __future__ import annotations
 
@@ -196,8 +199,8 @@ STATE_FIELDS = ("position", "velocity", "mass", "body", "failed")
 
 def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
     """Per target body: perforated, residual_velocity, hole_diameter, penetration_depth,
-    penetration_velocity, bulge_height, bulge_velocity, plug_mass, residual_mass, time (see
-    docs/analysis.md)."""
+    penetration_velocity(_relative), bulge_height, bulge_velocity(_relative),
+    plate_centre_of_mass_velocity, plug_mass, residual_mass, time (see docs/analysis.md)."""
     failed = state.get("failed", np.zeros(len(state["mass"]), dtype=np.uint8))
     position, velocity, arrays = unfold(state["position"].astype(float),
                                         state["velocity"].astype(float),
@@ -233,6 +236,9 @@ def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
             depth_rate = _leading_velocity(s, speed, mass, projectile, target.dx)
         bulge = max(0.0, float(s[plate].max() + target.dx / 2 - target.rear)) if plate.any() else 0.0
         bulge_rate = _leading_velocity(s, speed, mass, plate, target.dx) if plate.any() else 0.0
+        # the plate's rigid drift, taken out of the speeds that say whether it has settled
+        plate_velocity = centre_of_mass_velocity(velocity, mass, plate)
+        drift = float(plate_velocity @ n)
         results[target.name] = {
             "perforated": perforated,
             "residual_velocity": residual_velocity,
@@ -242,10 +248,21 @@ def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
             "bulge_height": bulge,
             "bulge_velocity": bulge_rate,
             "penetration_velocity": depth_rate,
+            "bulge_velocity_relative": bulge_rate - drift if plate.any() else 0.0,
+            "penetration_velocity_relative": None if depth_rate is None else depth_rate - drift,
+            "plate_centre_of_mass_velocity": [float(c) for c in plate_velocity],
             "plug_mass": float(mass[detached & (s > target.rear)].sum()),
             "time": float(time),
         }
     return results
+
+
+def centre_of_mass_velocity(velocity, mass, selected) -> np.ndarray:
+    """Mass-weighted mean velocity of the `selected` particles [m/s]; zero when none are."""
+    if not selected.any():
+        return np.zeros(3)
+    m = mass[selected]
+    return (m[:, None] * velocity[selected]).sum(axis=0) / m.sum()
 
 
 def _leading_velocity(s, speed, mass, selected, dx):

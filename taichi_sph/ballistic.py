@@ -28,10 +28,11 @@ from .errors import InputError
 from .output import write_text
 
 RESULT = "ballistic_limit.json"
-# a run that has not perforated while its projectile still moves into the target (relative to the
-# target's mean velocity), or the target's bulge apex or the projectile's leading face still moves
-# out along the target's normal, faster than this fraction of the impact speed ended before its
-# outcome was decided (its end_time is too short)
+# a run that has not perforated while its projectile still moves into the target, or the target's
+# bulge apex or the projectile's leading face still moves out along the target's normal, faster
+# than this fraction of the impact speed ended before its outcome was decided (its end_time is too
+# short). Every one of these speeds is relative to the plate's centre of mass (physics.md §6): a
+# free plate that took up the projectile's momentum drifts, and drifting is not bulging.
 UNDECIDED_FRACTION = 0.05
 
 
@@ -178,7 +179,8 @@ def main(argv=None, prog="python -m taichi_sph ballistic-limit") -> int:
               + (f"; Lambert-Jonas a = {fit['a']:.3f}, p = {fit['p']:.2f}, v_bl = {fit['v_bl']:.1f} m/s"
                  if fit else "") + f"; wrote {sweep_dir / RESULT}")
         if result["undecided"]:
-            print(f"warning: not perforated at the end time but the projectile still moves, at "
+            print(f"warning: not perforated at the end time but the projectile or the bulge still "
+                  f"moves relative to the plate's centre of mass, at "
                   f"{', '.join(f'{v:g}' for v in result['undecided'])} m/s: a longer "
                   "solver.end_time may change these outcomes and V50", file=sys.stderr)
         if (result.get("fit") or {}).get("note"):
@@ -209,6 +211,29 @@ def _impact_direction(args) -> np.ndarray:
     return vector / norm if norm > 0 else np.zeros(3)
 
 
+def speeds_into_target(row: dict, target: str, direction) -> list:
+    """The speeds [m/s] of a sweep row that say whether `target` has settled, each relative to
+    the plate's centre of mass: every projectile's mean velocity along the impact `direction`,
+    and the target's bulge apex and the projectile's leading face along its normal. Rows of runs
+    analysed before the relative figures existed fall back to the target body's mean velocity
+    and the absolute apex and leading-face speeds."""
+    plate = np.asarray(row.get(f"{target}.plate_centre_of_mass_velocity")
+                       or row.get(f"{target}.final_velocity") or np.zeros(3), dtype=float)
+    forward = [float(np.dot(np.asarray(row[f"{name}.final_velocity"]) - plate, direction))
+               for name in (row.get("projectiles") or "").split(",")
+               if row.get(f"{name}.final_velocity") is not None]
+    # the mean speed of a fragment spread over the crater can be low while its leading face and
+    # the bulge ahead of it still move (docs/analysis.md: bulge_velocity_relative,
+    # penetration_velocity_relative)
+    for key in ("bulge_velocity", "penetration_velocity"):
+        value = row.get(f"{target}.{key}_relative")
+        if value is None:     # not analysed with the relative figures (or perforated: both None)
+            value = row.get(f"{target}.{key}")
+        if value is not None:
+            forward.append(float(value))
+    return forward
+
+
 def summarize(found: dict, runs: dict, target: str, args) -> dict:
     speeds = sorted(runs)
     residual = [runs[v].get(f"{target}.residual_velocity") or 0.0 if runs[v][f"{target}.perforated"]
@@ -217,15 +242,7 @@ def summarize(found: dict, runs: dict, target: str, args) -> dict:
     undecided = []
     for v in speeds:
         row = runs[v]
-        plate = np.asarray(row.get(f"{target}.final_velocity") or np.zeros(3))
-        forward = [float(np.dot(np.asarray(row[f"{name}.final_velocity"]) - plate, direction))
-                   for name in (row.get("projectiles") or "").split(",")
-                   if row.get(f"{name}.final_velocity") is not None]
-        # the mean speed of a fragment spread over the crater can be low while its leading face
-        # and the bulge ahead of it still move (docs/analysis.md: bulge_velocity,
-        # penetration_velocity)
-        forward += [float(row[f"{target}.{key}"]) for key in ("bulge_velocity", "penetration_velocity")
-                    if row.get(f"{target}.{key}") is not None]
+        forward = speeds_into_target(row, target, direction)
         if not row[f"{target}.perforated"] and forward and max(forward) > UNDECIDED_FRACTION * v:
             undecided.append(v)
     result = {"scene": str(args.scene), "vary": args.vary, "target": target,

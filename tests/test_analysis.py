@@ -159,6 +159,57 @@ def test_leading_velocity_is_that_of_the_apex_layer_only():
     assert result["penetration_velocity"] == pytest.approx(-80.0)
 
 
+def dome_plate(height=3 * DX):
+    """The plate with its middle pushed `height` out of the rear face (one piece, no hole), and
+    the mask of its apex layer (the particles within one dx of the bulge's largest s = -z)."""
+    plate = plate_points()
+    r = np.hypot(plate[:, 0], plate[:, 1])
+    plate[:, 2] -= height * np.clip(1 - r / (12 * DX), 0, 1)
+    s = -plate[:, 2]
+    return plate, s >= s.max() - DX
+
+
+def test_plate_in_rigid_drift_has_no_relative_bulge_or_penetration_speed():
+    """Every particle, the bulged plate and the fragment lodged in it, moving at 40 m/s along n
+    (-z): a plate in rigid motion, not a bulge that still grows. The absolute apex and leading-face
+    speeds are 40 m/s; relative to the plate's centre of mass (physics.md §6) they are 0."""
+    plate, _ = dome_plate()
+    drift = (0, 0, -40.0)
+    state = state_of([(0, plate, drift), (1, cube_points([0, 0, 1 * DX]), drift)])
+    result = perforation(state, geometry(), 1e-4)["plate"]
+    assert result["perforated"] is False
+    assert result["bulge_velocity"] == pytest.approx(40.0)
+    assert result["penetration_velocity"] == pytest.approx(40.0)
+    assert result["plate_centre_of_mass_velocity"] == pytest.approx([0.0, 0.0, -40.0])
+    assert result["bulge_velocity_relative"] == pytest.approx(0.0, abs=1e-9)
+    assert result["penetration_velocity_relative"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_relative_bulge_speed_of_a_drifting_plate_uses_the_plate_alone():
+    """A dome drifting at 10 m/s along n whose apex layer moves 30 m/s faster, apex particles of
+    twice the mass, and a detached chunk of plate material far behind it at 300 m/s. The plate's
+    centre of mass is the mass-weighted mean over the connected plate only (the chunk's momentum
+    is not the plate's drift): v_cm = 10 + 30 f with f the apex's share of the plate's mass, and
+    the apex moves at 30 (1 - f) m/s relative to it."""
+    plate, apex = dome_plate()
+    chunk = box_lattice([0, 0, -30 * DX], [4 * DX, 4 * DX, 4 * DX], DX)
+    state = state_of([(0, plate, (0, 0, -10.0)), (0, chunk, (0, 0, -300.0)),
+                      (1, cube_points([0, 0, 1 * DX]), (0, 0, 0.0))])
+    apex_index = np.nonzero(apex)[0]
+    state["velocity"][apex_index] = (0, 0, -40.0)
+    state["mass"][apex_index] *= 2
+    plate_mass = state["mass"][: len(plate)]
+    share = plate_mass[apex].sum() / plate_mass.sum()
+    assert 0.01 < share < 0.2
+    result = perforation(state, geometry(), 1e-4)["plate"]
+    assert result["perforated"] is False and result["plug_mass"] > 0
+    assert result["bulge_velocity"] == pytest.approx(40.0)
+    assert result["plate_centre_of_mass_velocity"] == pytest.approx([0.0, 0.0, -(10.0 + 30.0 * share)])
+    assert result["bulge_velocity_relative"] == pytest.approx(30.0 * (1 - share))
+    # the fragment at rest, seen from the plate: moving back out at the plate's speed
+    assert result["penetration_velocity_relative"] == pytest.approx(-(10.0 + 30.0 * share))
+
+
 def test_plug_held_only_by_failed_material_is_detached():
     """A plug pushed 6 dx out of the plate, joined to it only by a sleeve of failed particles
     (as in the runs: failed material flows along but carries no tension): the plug is detached,

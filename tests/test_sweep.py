@@ -148,3 +148,92 @@ def test_summary_flags_runs_that_ended_before_their_outcome(tmp_path):
     assert result["undecided"] == [450.0, 537.5]
     assert [r["residual_velocity"] for r in result["runs"]] == [0.0, 0.0, 0.0, 0.0, 140.0, 290.0]
     assert 537.5 <= result["fit"]["v_bl"] <= 600.0
+
+
+def _summarize_undecided(tmp_path, rows: dict) -> list:
+    """The speeds that ballistic.summarize calls undecided, for rows of the TINY scene
+    (impact direction -z; 5 % of the 500 m/s impact speed is 25 m/s)."""
+    import argparse
+    scene = tmp_path / "tiny.xml"
+    scene.write_text(TINY)
+    args = argparse.Namespace(scene=str(scene), vary="fragment.velocity", overrides=[],
+                              tolerance="25 m/s")
+    found = {"v50": 750.0, "low": 500.0, "high": 1000.0, "rounds": 1, "non_monotone": []}
+    return ballistic.summarize(found, rows, "plate", args)["undecided"]
+
+
+def _row_of(speed, bodies, analysis):
+    summary = {"bodies": bodies, "perforation": {"plate": analysis}}
+    case = sweep.Case(overrides=(), values={"fragment.velocity": f"{speed:g} m/s"},
+                      folder=f"f{speed:g}")
+    return sweep.flatten(case, {"status": "done", "summary": summary})
+
+
+def test_undecided_rule_judges_speeds_relative_to_the_plate(tmp_path):
+    """Rows as sweep.flatten makes them from run summaries. (a) A free plate drifting at 40 m/s
+    along the impact with the fragment lodged in it: the absolute apex and leading-face speeds
+    (40 m/s) are above 5 % of 500 m/s, the relative ones are 0: decided. (b) A plate recoiling
+    at 30 m/s whose apex moves on at +5 m/s: absolute 5 m/s, relative 35 m/s: undecided.
+    (c) The fragment moving into a plate at rest at 100 m/s, while the target body's mean
+    velocity (failed crater lining moving with the fragment included) is close to the
+    fragment's: relative to the plate, undecided."""
+    drifting = _row_of(500.0, {"fragment": {"velocity": [0, 0, -40.0], "role": "projectile"},
+                               "plate": {"velocity": [0, 0, -40.0], "role": "target"}},
+                       {"perforated": False, "bulge_velocity": 40.0, "penetration_velocity": 40.0,
+                        "bulge_velocity_relative": 0.0, "penetration_velocity_relative": 0.0,
+                        "plate_centre_of_mass_velocity": [0.0, 0.0, -40.0]})
+    recoiling = _row_of(501.0, {"fragment": {"velocity": [0, 0, 30.0], "role": "projectile"},
+                                "plate": {"velocity": [0, 0, 30.0], "role": "target"}},
+                        {"perforated": False, "bulge_velocity": 5.0, "penetration_velocity": -30.0,
+                         "bulge_velocity_relative": 35.0, "penetration_velocity_relative": 0.0,
+                         "plate_centre_of_mass_velocity": [0.0, 0.0, 30.0]})
+    pushing = _row_of(502.0, {"fragment": {"velocity": [0, 0, -100.0], "role": "projectile"},
+                              "plate": {"velocity": [0, 0, -90.0], "role": "target"}},
+                      {"perforated": False, "bulge_velocity": 0.0, "penetration_velocity": 0.0,
+                       "bulge_velocity_relative": 0.0, "penetration_velocity_relative": 0.0,
+                       "plate_centre_of_mass_velocity": [0.0, 0.0, 0.0]})
+    assert drifting["plate.bulge_velocity_relative"] == 0.0      # the column is in the row
+    assert drifting["plate.plate_centre_of_mass_velocity"] == [0.0, 0.0, -40.0]
+    rows = {500.0: drifting, 501.0: recoiling, 502.0: pushing}
+    assert _summarize_undecided(tmp_path, rows) == [501.0, 502.0]
+
+
+def test_a_plate_in_rigid_drift_analysed_and_judged_is_decided(tmp_path):
+    """From particles to the verdict: a plate and the fragment lodged in it, every particle
+    moving at 40 m/s along the impact, analysed (analysis.perforation), flattened into a sweep
+    row and judged: not undecided. The same plate at rest whose apex layer moves out at 40 m/s
+    is undecided."""
+    from conftest import box_lattice
+    from taichi_sph.analysis import ImpactGeometry, perforation
+    from taichi_sph.description import Body
+    dx = 1e-3
+    plate = box_lattice([0, 0, -3 * dx], [30 * dx, 30 * dx, 6 * dx], dx)
+    r = np.hypot(plate[:, 0], plate[:, 1])
+    fragment = box_lattice([0, 0, 1 * dx], [6 * dx, 6 * dx, 6 * dx], dx)
+    bodies = [Body("plate", "steel", np.zeros((0, 3)), dx, role="target"),
+              Body("fragment", "steel", np.zeros((0, 3)), dx, role="projectile")]
+
+    def state(plate_points, velocity):
+        n = len(plate_points) + len(fragment)
+        return {"position": np.concatenate([plate_points, fragment]), "velocity": velocity,
+                "mass": np.full(n, 7850 * dx ** 3), "failed": np.zeros(n, dtype=np.uint8),
+                "body": np.array([0] * len(plate_points) + [1] * len(fragment), dtype=np.int32)}
+
+    initial_velocity = np.zeros((len(plate) + len(fragment), 3))
+    initial_velocity[len(plate):] = (0, 0, -500.0)
+    geometry = ImpactGeometry.from_initial(state(plate, initial_velocity), bodies)
+    dome = plate.copy()
+    dome[:, 2] -= 3 * dx * np.clip(1 - r / (10 * dx), 0, 1)
+    drifting = np.tile([0, 0, -40.0], (len(plate) + len(fragment), 1))
+    bulging = np.zeros_like(drifting)
+    bulging[np.nonzero(-dome[:, 2] >= (-dome[:, 2]).max() - dx)[0]] = (0, 0, -40.0)
+    rows = {}
+    for speed, velocity in ((500.0, drifting), (501.0, bulging)):
+        analysis = perforation(state(dome, velocity), geometry, 1e-4)["plate"]
+        bodies_summary = {"fragment": {"velocity": list(velocity[len(plate):].mean(axis=0)),
+                                       "role": "projectile"},
+                          "plate": {"velocity": list(velocity[:len(plate)].mean(axis=0)),
+                                    "role": "target"}}
+        rows[speed] = _row_of(speed, bodies_summary, analysis)
+    assert rows[500.0]["plate.bulge_velocity"] == pytest.approx(40.0)   # absolute: it moves
+    assert _summarize_undecided(tmp_path, rows) == [501.0]
