@@ -13,6 +13,11 @@
   - The plate is 40 mm wide (4.2 sphere diameters): the debris cloud forms long before the
     release waves come back from its edge.
   - The sphere starts 1 mm above the plate (0.15 us of flight).
+  - End time 10 us: this scene is for the debris cloud (Piekutowski's radiographs are a few
+    us after impact), not for judging whether the plate holds: a 9.5 mm sphere at 6.7 km/s is
+    through the 2.2 mm plate within 1 us. It is the one plate scene that does not run to
+    100 us after impact (physics.md §6, revision 2); to judge a plate outcome with it, set
+    solver.end_time to at least 100.15 us (the cloud then spreads over ~0.7 m).
 -->
 <scene name="hypervelocity">
   <solver scheme="hybrid" beta="0.5" end_time="10 us" cfl="0.3" h_factor="1.3"

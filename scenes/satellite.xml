@@ -24,7 +24,9 @@
     `dx=10 mm` gives 1.7 million, `dx=20 mm` about 210 000 for a quick look);
   - materials: the seed's model (Murnaghan + von Mises, failure at a plastic strain);
   - end time 1.2 ms: the ball (slowing from 2 km/s) needs about 0.9 ms to pass the inner
-    shell (1.65 m of travel).
+    shell (1.65 m of travel). It hits the outer shell at 5 cm / 2 km/s = 25 us and the inner
+    one before 0.9 ms, so the run ends more than 100 us after both impacts (physics.md §6,
+    revision 2: a plate outcome is judged no earlier than 100 us after impact).
 -->
 <scene name="satellite">
   <solver scheme="hybrid" beta="0.5" end_time="1.2 ms" cfl="0.3" h_factor="1.3"

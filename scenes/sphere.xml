@@ -15,10 +15,12 @@
   - dx = 0.375 mm: the plate holds exactly 16 layers (6.0 mm); about 57 000 particles in the
     quarter model (`dx=0.25 mm`: 24 layers, about 190 000 particles);
   - materials: the seed's model (Murnaghan + von Mises yield = Johnson-Cook A, failure at D1);
-  - end time 70 us: the seed's figures show the perforated plate at 56 us.
+  - end time 102 us: impact at gap / speed = 1 mm / 925 m/s = 1.08 us, and physics.md §6
+    (revision 2) judges a plate outcome no earlier than 100 us after impact (the seed's
+    figures show the perforated plate at 56 us and stop at 65 us). Until issue 16: 70 us.
 -->
 <scene name="sphere">
-  <solver scheme="hybrid" beta="0.5" end_time="70 us" cfl="0.3" h_factor="1.3"
+  <solver scheme="hybrid" beta="0.5" end_time="102 us" cfl="0.3" h_factor="1.3"
           integrator="predictor-corrector" precision="f32" artificial_stress="off"/>
 
   <material name="steel20" preset="steel20" model="seed"/>

@@ -84,6 +84,9 @@ def test_table_rows_for_done_and_missing_runs(tmp_path):
     assert "| 3.30 | –" in text                       # no timeline: no apex speed
     moving = reproduce_seed.table([{**done, "final_bulge_velocity": 68.3}])
     assert "| 3.30 (+68) |" in moving                   # still bulging at the end
+    drifting = reproduce_seed.table([{**done, "final_bulge_velocity": 68.3,
+                                      "final_bulge_velocity_relative": 2.0}])
+    assert "| 3.30 (+2) |" in drifting                  # judged relative to the plate (§6)
     shell = {**done, "scene": "satellite", "final_bulge_velocity": 5.0}
     assert "(+5)" not in reproduce_seed.table([shell])  # a shell's cap is no bulge
 
@@ -93,6 +96,7 @@ def test_timeline_from_cache_and_last_figure_table(tmp_path):
     the last-figure table shows a perforated run, an arrested one with its bulge, and no
     bulge for the satellite's curved shell."""
     cached = {"first_perforated_time": 3e-5, "final_bulge_velocity": 68.0,
+              "final_bulge_velocity_relative": 66.0,
               "at_last_figure": {"time": 2e-5, "perforated": False, "penetration_depth": 0.0067,
                                  "bulge_height": 0.0048, "plug_mass": 5.5e-4}}
     cache = {str(tmp_path): {"steps": 3136, "timeline": cached}}

@@ -69,7 +69,7 @@ def test_cube_scene():
     assert mass == pytest.approx(1.5e-3, rel=0.01)
     assert len(fragment.positions) == 8 * 8 * 16 and len(plate.positions) == 56 * 56 * 17
     assert plate.positions[:, 0].min() > 0 and plate.positions[:, 1].min() > 0
-    assert scene.solver.end_time == pytest.approx(60e-6) and scene.warnings == []
+    assert scene.solver.end_time == pytest.approx(101e-6) and scene.warnings == []
 
 
 def test_tile_scene():
@@ -90,7 +90,7 @@ def test_sphere_scene():
     mass = 4 * len(fragment.positions) * fragment.dx ** 3 * 7850.0
     assert mass == pytest.approx(1.5e-3, rel=0.01)
     assert np.ptp(plate.positions[:, 2]) + plate.dx == pytest.approx(6.0e-3)
-    assert fragment.velocity[2] == -925.0 and scene.solver.end_time == pytest.approx(70e-6)
+    assert fragment.velocity[2] == -925.0 and scene.solver.end_time == pytest.approx(102e-6)
 
 
 def test_satellite_scene_fits_one_gpu():

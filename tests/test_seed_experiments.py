@@ -2,7 +2,9 @@
 tools/reproduce_seed.py: the 1.5 g steel 20 cube at 1150 m/s must perforate the 6.2 mm 09G2S
 plate, as in the experiment and LS-DYNA (the seed, section 5.1). The scene file is the bundled
 one with its frames and slices removed (they change nothing in the solution) and dx = 0.576 mm
-(10 cube layers, 13 725 particles in the quarter model); about 60 s on 2 cores.
+(10 cube layers, 13 725 particles in the quarter model); about 60 s on 2 cores. It runs to
+60 us, not to the scene's 101 us (physics.md §6 judges a plate outcome 100 us after impact):
+a perforation, once made, is decided; only "not perforated" needs the longer time.
 
 The tile (scenes/tile.xml, must not perforate) is not here: at its coarse level (0.45 mm) the
 default scheme perforates it, against the seed (docs/results.md)."""
@@ -25,7 +27,8 @@ def test_cube_perforates_the_plate_at_the_coarse_level(tmp_path):
     scene.write_text(_without_frames_and_slices((ROOT / "scenes" / "cube.xml").read_text()))
     out = tmp_path / "cube"
     result = subprocess.run([sys.executable, "-m", "taichi_sph", str(scene), "--dx", "0.576 mm",
-                             "--out", str(out), "--quiet"], capture_output=True, text=True,
+                             "--out", str(out), "--quiet", "--set", "solver.end_time=60 us"],
+                            capture_output=True, text=True,
                             timeout=900)
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())

@@ -144,11 +144,14 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     perforated dump of the target, and its state in the last dump at or before the seed's last
     figure time (what a run stopped where the seed's figures stop would conclude), and how fast
     the bulge's apex still moves in the last dump (a plate not perforated at the end but still
-    bulging has not settled). `cache` (OUT/timelines.json, by folder) keeps it for a run of the
-    same number of steps; entries without `final_bulge_velocity` (written before it was added)
-    are recomputed."""
+    bulging has not settled): `final_bulge_velocity` absolute, `final_bulge_velocity_relative`
+    relative to the plate's centre of mass (physics.md §6: the one that judges; a free plate
+    drifts). `cache` (OUT/timelines.json, by folder) keeps it for a run of the same number of
+    steps; entries without `final_bulge_velocity_relative` (written before it was added) are
+    recomputed."""
     cached = cache.get(str(folder))
-    if cached and cached.get("steps") == steps and "final_bulge_velocity" in cached["timeline"]:
+    if (cached and cached.get("steps") == steps
+            and "final_bulge_velocity_relative" in cached["timeline"]):
         return cached["timeline"]
     from taichi_sph import analysis
     experiment = EXPERIMENTS[name]
@@ -160,6 +163,7 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     final = history[-1] if history else {}
     result = {"first_perforated_time": None if first is None else first["time"],
               "final_bulge_velocity": final.get("bulge_velocity"),
+              "final_bulge_velocity_relative": final.get("bulge_velocity_relative"),
               "at_last_figure": None if at is None else
               {k: at[k] for k in ("time", "perforated", "penetration_depth", "bulge_height",
                                   "plug_mass")}}
@@ -201,9 +205,12 @@ def fmt(value, scale=1.0, digits=1, unit=""):
 
 
 def apex_speed(row: dict) -> str:
-    """" (+68)": the bulge apex's speed along the plate normal in the last dump [m/s]; empty for
+    """" (+68)": the bulge apex's speed along the plate normal in the last dump [m/s], relative
+    to the plate's centre of mass (absolute for a record made before that existed); empty for
     a curved shell (its "bulge" is the cap itself, docs/analysis.md) or when unknown."""
-    speed = row.get("final_bulge_velocity")
+    speed = row.get("final_bulge_velocity_relative")
+    if speed is None:
+        speed = row.get("final_bulge_velocity")
     if speed is None or EXPERIMENTS[row["scene"]].target != "plate":
         return ""
     return f" ({speed:+.0f})"
