@@ -48,6 +48,16 @@ MATERIAL = {
     "tillotson_a": 0.5,            # Tillotson a: 0.5 for every material of Tillotson (1962)
     "tillotson_b": 1.5,            # Tillotson b (1.63 aluminium, 1.5 iron and basalt)
     "tillotson_alpha": 5.0,        # Tillotson alpha of the expanded states (5 for metals, rock)
+    # Johnson-Cook (1985) damage, physics.md §1.1: eps_f = max(eps_f,min, [D1 + D2 exp(D3 s*)]
+    # [1 + D4 ln rate*] [1 + D5 T*]); D1 is failure_strain. 0 for D2..D5 gives eps_f = D1 (the seed)
+    "failure_d2": 0.0,             # D2 (multiplies exp(D3 sigma*))
+    "failure_d3": 0.0,             # D3 (triaxiality exponent; negative for metals)
+    "failure_d4": 0.0,             # D4 (strain-rate term)
+    "failure_d5": 0.0,             # D5 (temperature term)
+    "failure_strain_min": 0.01,    # eps_f,min: the floor of eps_f (physics.md §1.1)
+    "failure_triaxiality_cutoff": -1.0 / 3.0,  # sigma*_c: no damage where sigma* < this
+                                   # (Bao & Wierzbicki 2005); -inf reproduces LS-DYNA *MAT_015
+    "failure_length": 0.0,         # l [m]: nonlocal averaging length of the damage drive; 0 = local rule
     "tillotson_beta": 5.0,         # Tillotson beta of the expanded states
     "tillotson_sound_floor": 0.01,  # c >= this x sqrt(A/rho0) in expanded states (c^2 > 0)
 }

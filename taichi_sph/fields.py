@@ -7,7 +7,12 @@ from the particle state:
     stress_xx|yy|zz|xy|yz|xz: Cauchy stress sigma = -p I + S (tension positive; S deviatoric) [Pa],
     von_mises_stress = sqrt(3/2 S:S) [Pa], internal_energy [J/kg],
     temperature = T_room + e / c_v of the particle's material [K], plastic_strain, failed (0|1),
-    beta (hybrid coefficient), process (owner process: 0 in a single-process run), body (index).
+    beta (hybrid coefficient), process (owner process: 0 in a single-process run), body (index),
+    damage (D of physics.md §1.1: 0 intact, failure at 1).
+
+The device functions take one "strain" array: `strain_array(state, field)` gives the damage
+array for the field `damage` and the plastic strain otherwise (the renderer's kernel takes no
+further array argument).
 
 `particle_scalar` is the device version (a Taichi function over the simulation's ndarrays;
 `scalar_of` the same from one particle's values), `host_scalar` the NumPy version over
@@ -44,11 +49,17 @@ def code(field: str) -> int:
 
 # the codes as compile-time constants of the Taichi function below
 (_DENSITY, _PRESSURE, _VX, _VY, _VZ, _VMAG, _SXX, _SYY, _SZZ, _SXY, _SYZ, _SXZ, _VON_MISES,
- _ENERGY, _TEMPERATURE, _PLASTIC, _FAILED, _BETA, _PROCESS, _BODY) = [CODES[f] for f in (
+ _ENERGY, _TEMPERATURE, _PLASTIC, _FAILED, _BETA, _PROCESS, _BODY, _DAMAGE) = [CODES[f] for f in (
     "density", "pressure", "velocity_x", "velocity_y", "velocity_z", "velocity_magnitude",
     "stress_xx", "stress_yy", "stress_zz", "stress_xy", "stress_yz", "stress_xz",
     "von_mises_stress", "internal_energy", "temperature", "plastic_strain", "failed", "beta",
-    "process", "body")]
+    "process", "body", "damage")]
+
+
+def strain_array(state, field: str):
+    """The array the device functions read as `eps_p`: state.damage for `damage`, else
+    state.plastic_strain (module docstring)."""
+    return state.damage if field == "damage" else state.plastic_strain
 
 
 @ti.func
@@ -76,8 +87,8 @@ def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature, pro
         value = e
     elif code == _TEMPERATURE:
         value = temperature
-    elif code == _PLASTIC:
-        value = eps_p
+    elif code == _PLASTIC or code == _DAMAGE:
+        value = eps_p   # the damage when the caller passed strain_array(state, "damage")
     elif code == _FAILED:
         value = ti.select(failed != 0, 1.0, 0.0)
     elif code == _BETA:

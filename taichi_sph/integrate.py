@@ -96,12 +96,15 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
                  internal_energy: ti.types.ndarray(dtype=float, ndim=1),
                  deviatoric_stress: ti.types.ndarray(ndim=1),
                  plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
+                 plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                 damage: ti.types.ndarray(dtype=float, ndim=1),
                  failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
                  pressure: ti.types.ndarray(dtype=float, ndim=1),
                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
                  debris_density_ratio: float):
-    """EOS, radial return, failure (materials.constitutive_update) for every particle. The
+    """EOS, radial return, damage, failure (materials.constitutive_update) for every particle;
+    the step's plastic increment d eps_p is kept for the nonlocal damage average (damage.py). The
     pair loop's sigma = -p I + S (and the artificial stress) follow in schemes.pair_inputs.
 
     Debris floor (not in physics.md; docs/numerics.md): a failed particle carries no tension,
@@ -113,13 +116,15 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
         m = material[i]
         if failed[i] != 0:
             density[i] = ti.max(density[i], debris_density_ratio * table[m, mat.RHO0])
-        p, c, s, eps_p, is_failed = mat.constitutive_update(
+        p, c, s, eps_p, d_eps, d, is_failed = mat.constitutive_update(
             table, m, density[i], internal_energy[i], deviatoric_stress[i], plastic_strain[i],
-            failed[i], strain_rate[i], accumulate)
+            damage[i], failed[i], strain_rate[i], accumulate)
         pressure[i] = p
         sound_speed[i] = c
         deviatoric_stress[i] = s
         plastic_strain[i] = eps_p
+        plastic_strain_increment[i] = d_eps
+        damage[i] = d
         failed[i] = is_failed
 
 

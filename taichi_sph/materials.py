@@ -16,8 +16,10 @@ from .description import EOS_MODELS, STRENGTH_MODELS
 # Column indices of the material table
 RHO0, BULK, MURNAGHAN_N, GR_C0, GR_S1, GR_GAMMA0, SHEAR, EOS, STRENGTH, YIELD, \
     JC_A, JC_B, JC_N, JC_C, JC_M, JC_RATE0, T_ROOM, T_MELT, CV, FAIL_STRAIN, SPALL, \
-    TL_SMALL_A, TL_SMALL_B, TL_A, TL_B, TL_E0, TL_EIV, TL_ECV, TL_ALPHA, TL_BETA = range(30)
-N_COLUMNS = 30
+    TL_SMALL_A, TL_SMALL_B, TL_A, TL_B, TL_E0, TL_EIV, TL_ECV, TL_ALPHA, TL_BETA, \
+    FAIL_D2, FAIL_D3, FAIL_D4, FAIL_D5, FAIL_STRAIN_MIN, FAIL_TRIAXIALITY_CUTOFF, \
+    FAIL_LENGTH = range(37)
+N_COLUMNS = 37
 
 EOS_MURNAGHAN, EOS_MIE_GRUNEISEN, EOS_TILLOTSON = 0, 1, 2
 STRENGTH_NONE, STRENGTH_VON_MISES, STRENGTH_JOHNSON_COOK = 0, 1, 2
@@ -63,6 +65,14 @@ def material_table(materials) -> np.ndarray:
         table[row, TL_ECV] = m.tillotson_Ecv
         table[row, TL_ALPHA] = m.tillotson_alpha
         table[row, TL_BETA] = m.tillotson_beta
+        table[row, FAIL_D2] = m.failure_d2
+        table[row, FAIL_D3] = m.failure_d3
+        table[row, FAIL_D4] = m.failure_d4
+        table[row, FAIL_D5] = m.failure_d5
+        table[row, FAIL_STRAIN_MIN] = m.failure_strain_min
+        cutoff = m.failure_triaxiality_cutoff
+        table[row, FAIL_TRIAXIALITY_CUTOFF] = -HUGE if cutoff == -math.inf else _finite(cutoff)
+        table[row, FAIL_LENGTH] = m.failure_length
     return table
 
 
@@ -72,9 +82,12 @@ def equation_of_state(table: ti.template(), m, density, internal_energy):
 
     Murnaghan: p = (K/n)((rho/rho0)^n - 1), c^2 = (K/rho0)(rho/rho0)^(n-1).
     Mie-Grueneisen (physics.md §1), eta = rho/rho0 - 1:
-      eta > 0: p = rho0 c0^2 eta (1+eta) / [1 - (S1-1) eta]^2 + gamma0 rho0 e
+      eta > 0: p = rho0 c0^2 eta [1 + (1 - gamma0/2) eta] / [1 - (S1-1) eta]^2 + gamma0 rho0 e
+               (revision 2: p_H + gamma0 rho0 (e - e_H), the Hugoniot energy counted once)
       eta <= 0: p = rho0 c0^2 eta + gamma0 rho0 e
-      c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho, with dp/de = gamma0 rho0.
+      c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho, with dp/de = gamma0 rho0 and, for eta > 0,
+      dp/drho|_e = c0^2 {[1 + 2 a eta] D + 2 (S1-1) eta (1 + a eta)} / D^3,
+      a = 1 - gamma0/2, D = 1 - (S1-1) eta.
     """
     rho0 = table[m, RHO0]
     p = 0.0
@@ -96,9 +109,10 @@ def equation_of_state(table: ti.template(), m, density, internal_energy):
         if eta > 0.0:
             denominator = 1.0 - (s1 - 1.0) * eta
             denominator = ti.max(denominator, 1.0e-3)  # beyond the Hugoniot's asymptote
-            p = rho0 * c0 * c0 * eta * (1.0 + eta) / (denominator * denominator)
-            dpdrho = c0 * c0 * ((1.0 + 2.0 * eta) * denominator
-                                + 2.0 * (s1 - 1.0) * eta * (1.0 + eta)) / (denominator ** 3)
+            a = 1.0 - 0.5 * gamma0
+            p = rho0 * c0 * c0 * eta * (1.0 + a * eta) / (denominator * denominator)
+            dpdrho = c0 * c0 * ((1.0 + 2.0 * a * eta) * denominator
+                                + 2.0 * (s1 - 1.0) * eta * (1.0 + a * eta)) / (denominator ** 3)
         else:
             p = rho0 * c0 * c0 * eta
             dpdrho = c0 * c0
@@ -183,18 +197,30 @@ def temperature(table: ti.template(), m, internal_energy):
 
 
 @ti.func
+def log_rate_ratio(table: ti.template(), m, strain_rate):
+    """ln eps_rate* of Johnson-Cook, eps_rate* = eps_rate / eps_rate0 clamped >= 1
+    (physics.md §1; shared by the strength and the damage model, §1.1)."""
+    return ti.log(ti.max(strain_rate / table[m, JC_RATE0], 1.0))
+
+
+@ti.func
+def homologous_temperature(table: ti.template(), m, internal_energy):
+    """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1] (physics.md §1; shared by the
+    strength and the damage model, §1.1)."""
+    t_room = table[m, T_ROOM]
+    homologous = (temperature(table, m, internal_energy) - t_room) / (table[m, T_MELT] - t_room)
+    return ti.min(ti.max(homologous, 0.0), 1.0)
+
+
+@ti.func
 def yield_stress(table: ti.template(), m, plastic_strain, strain_rate, internal_energy):
     """Von Mises yield stress Y: constant, or Johnson-Cook
     Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1 (physics.md §1)."""
     y = table[m, YIELD]
     if table[m, STRENGTH] == STRENGTH_JOHNSON_COOK:
         hardening = table[m, JC_A] + table[m, JC_B] * ti.pow(ti.max(plastic_strain, 0.0), table[m, JC_N])
-        rate = ti.max(strain_rate / table[m, JC_RATE0], 1.0)
-        rate_factor = 1.0 + table[m, JC_C] * ti.log(rate)
-        t_room = table[m, T_ROOM]
-        homologous = (temperature(table, m, internal_energy) - t_room) / (table[m, T_MELT] - t_room)
-        homologous = ti.min(ti.max(homologous, 0.0), 1.0)
-        thermal = 1.0 - ti.pow(homologous, table[m, JC_M])
+        rate_factor = 1.0 + table[m, JC_C] * log_rate_ratio(table, m, strain_rate)
+        thermal = 1.0 - ti.pow(homologous_temperature(table, m, internal_energy), table[m, JC_M])
         y = hardening * rate_factor * thermal
     return y
 
@@ -206,31 +232,85 @@ def double_contraction(s):
 
 
 @ti.func
+def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain_rate,
+                    internal_energy):
+    """Johnson & Cook (1985) fracture strain and the triaxiality (physics.md §1.1):
+    eps_f = max(eps_f,min, [D1 + D2 exp(D3 sigma*)] [1 + D4 ln eps_rate*] [1 + D5 T*]),
+    sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S) (sigma* = 0 where sigma_eq = 0).
+    The exponent D3 sigma* is capped at 60 (exp stays finite in f32; eps_f is then huge anyway).
+    Returns (eps_f, sigma*)."""
+    equivalent = ti.sqrt(1.5 * double_contraction(deviatoric_stress))
+    triaxiality = 0.0
+    if equivalent > 0.0:
+        triaxiality = -pressure / equivalent
+    stress_state = table[m, FAIL_STRAIN] + table[m, FAIL_D2] * ti.exp(
+        ti.min(table[m, FAIL_D3] * triaxiality, 60.0))
+    rate_factor = 1.0 + table[m, FAIL_D4] * log_rate_ratio(table, m, strain_rate)
+    thermal = 1.0 + table[m, FAIL_D5] * homologous_temperature(table, m, internal_energy)
+    return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate_factor * thermal), triaxiality
+
+
+@ti.func
+def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plastic_increment,
+                     strain_rate, internal_energy):
+    """Delta D = Delta eps_p / eps_f (physics.md §1.1; Johnson & Cook 1985, LS-DYNA *MAT_015),
+    0 below the triaxiality cut-off (sigma* < sigma*_c, Bao & Wierzbicki 2005) and 0 when
+    failure_strain (D1) is inf (failure disabled). `plastic_increment` is the particle's own
+    Delta eps_p (local rule, failure_length = 0) or its nonlocal average (damage.py)."""
+    increment = 0.0
+    if plastic_increment > 0.0 and table[m, FAIL_STRAIN] < HUGE:
+        eps_f, triaxiality = fracture_strain(table, m, pressure, deviatoric_stress, strain_rate,
+                                             internal_energy)
+        if triaxiality >= table[m, FAIL_TRIAXIALITY_CUTOFF]:
+            increment = plastic_increment / eps_f
+    return increment
+
+
+@ti.func
+def failure_check(table: ti.template(), m, pressure, deviatoric_stress, damage, failed):
+    """A particle fails for good at D >= 1 (physics.md §1.1) or p < -p_spall; a failed particle
+    carries no deviatoric stress and no tension (S = 0, p >= 0).
+    Returns (pressure, deviatoric stress, failed)."""
+    p = pressure
+    s = deviatoric_stress
+    is_failed = failed
+    if is_failed == 0:
+        if damage >= 1.0 or p < -table[m, SPALL]:
+            is_failed = 1
+    if is_failed != 0:
+        s = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        p = ti.max(p, 0.0)
+    return p, s, is_failed
+
+
+@ti.func
 def constitutive_update(table: ti.template(), m, density, internal_energy, deviatoric_stress,
-                        plastic_strain, failed, strain_rate, accumulate: ti.template()):
-    """After a stress update (physics.md §4): EOS -> pressure, radial return (Wilkins), failure.
+                        plastic_strain, damage, failed, strain_rate, accumulate: ti.template()):
+    """After a stress update (physics.md §4): EOS -> pressure, radial return (Wilkins), damage,
+    failure.
 
     Radial return: yield when S:S > 2k^2 with k = Y/sqrt(3); S <- S sqrt(2k^2/S:S) and
     d eps_p = (sqrt(3/2 S_trial:S_trial) - Y) / (3 mu), accumulated when `accumulate`.
-    A failed particle carries no deviatoric stress and no tension (S = 0, p >= 0).
-    Returns (pressure, sound speed, deviatoric stress, plastic strain, failed).
+    Damage (physics.md §1.1): a material with failure_length 0 accumulates D += d eps_p / eps_f
+    here (the local rule); one with failure_length > 0 accumulates from the nonlocal average of
+    d eps_p (damage.py), after this update; its failure check here sees spall only.
+    Returns (pressure, sound speed, deviatoric stress, plastic strain, d eps_p, damage, failed).
     """
     p, c2 = equation_of_state(table, m, density, internal_energy)
     s = deviatoric_stress
     eps_p = plastic_strain
-    is_failed = failed
-    if is_failed == 0 and table[m, STRENGTH] != STRENGTH_NONE:
+    d_eps = 0.0
+    d = damage
+    if failed == 0 and table[m, STRENGTH] != STRENGTH_NONE:
         y = yield_stress(table, m, eps_p, strain_rate, internal_energy)
         ss = double_contraction(s)
         two_k2 = 2.0 * y * y / 3.0
         if ss > two_k2:
             s = s * ti.sqrt(two_k2 / ss)
             if ti.static(accumulate):
-                eps_p += (ti.sqrt(1.5 * ss) - y) / (3.0 * table[m, SHEAR])
-    if is_failed == 0:
-        if eps_p >= table[m, FAIL_STRAIN] or p < -table[m, SPALL]:
-            is_failed = 1
-    if is_failed != 0:
-        s = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-        p = ti.max(p, 0.0)
-    return p, ti.sqrt(c2), s, eps_p, is_failed
+                d_eps = (ti.sqrt(1.5 * ss) - y) / (3.0 * table[m, SHEAR])
+                eps_p += d_eps
+    if failed == 0 and table[m, FAIL_LENGTH] == 0.0:
+        d += damage_increment(table, m, p, s, d_eps, strain_rate, internal_energy)
+    p, s, is_failed = failure_check(table, m, p, s, d, failed)
+    return p, ti.sqrt(c2), s, eps_p, d_eps, d, is_failed

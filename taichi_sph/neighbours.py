@@ -134,7 +134,20 @@ def _gap(t, c):
 def stencil_rows(t, grid_real: ti.template(), grid_int: ti.template()):
     """Range of cell rows (y0..y1, z0..z1 of this grid, both inclusive and inside it) that can
     hold a particle within the search radius of the point of (global) cell coordinates t."""
-    radius = grid_real[4]
+    return stencil_rows_within(t, grid_real[4], grid_int)
+
+
+@ti.func
+def search_radius_cells(length, grid_real: ti.template(), grid_int: ti.template()):
+    """A search radius of `length` [m] in cells, with the round-off margin of the grid's own
+    radius (_grid_parameters): for a traversal wider than the kernel support (damage.py)."""
+    largest = ti.cast(ti.max(grid_int[7], ti.max(grid_int[8], grid_int[9])), float)
+    return length / grid_real[3] * (1.0 + 1.0e-4) + 1.0e-3 + 1.0e-6 * largest
+
+
+@ti.func
+def stencil_rows_within(t, radius, grid_int: ti.template()):
+    """`stencil_rows` for a search radius of `radius` cells."""
     offset = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
     lo = ti.cast(ti.floor(t - radius), ti.i32) - offset
     hi = ti.cast(ti.floor(t + radius), ti.i32) - offset
@@ -148,7 +161,12 @@ def row_slots(t, cy, cz, grid_real: ti.template(), grid_int: ti.template(),
     """Slot range [begin, end) of the cells of row (cy, cz) (of this grid) within the search
     radius of the point of (global) cell coordinates t (begin == end when none): one contiguous
     range, cells in x order."""
-    radius = grid_real[4]
+    return row_slots_within(t, grid_real[4], cy, cz, grid_int, cell_start)
+
+
+@ti.func
+def row_slots_within(t, radius, cy, cz, grid_int: ti.template(), cell_start: ti.template()):
+    """`row_slots` for a search radius of `radius` cells."""
     gy = _gap(t[1], ti.cast(cy + grid_int[5], float))
     gz = _gap(t[2], ti.cast(cz + grid_int[6], float))
     rest = radius * radius - gy * gy - gz * gz

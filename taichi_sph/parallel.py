@@ -39,7 +39,7 @@ import time as clock
 import numpy as np
 import taichi as ti
 
-from . import decomposition, defaults, runtime
+from . import damage, decomposition, defaults, runtime
 from .exchange_kernels import _classify, _fill_int, _pack, _select_near, _unpack
 from .errors import InputError, NumericalFailure
 from .neighbours import scatter_by_key
@@ -91,6 +91,7 @@ class DistributedSimulation(ProcessState, Simulation):
                  check_neighbours: bool = True, cpu_threads: int | None = None,
                  settings: dict | None = None):
         """`settings`: overrides of defaults.PARALLEL."""
+        damage.refuse_nonlocal_when_decomposed(scene)
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
@@ -288,9 +289,11 @@ class DistributedSimulation(ProcessState, Simulation):
 
     def halo_width(self) -> float:
         """Distance from a box within which a particle can be a neighbour of one inside it:
-        the kernel support 2 h_max (pairs accept r < h_i + h_k <= 2 h_max), with a margin for
-        the round-off of the distance test."""
-        return 2.0 * self.max_smoothing_length * (1.0 + self.settings_parallel["halo_margin"])
+        the kernel support 2 h_max (pairs accept r < h_i + h_k <= 2 h_max), or the largest
+        failure length l_max when wider (the nonlocal damage average reaches l, damage.py), with
+        a margin for the round-off of the distance test."""
+        reach = max(2.0 * self.max_smoothing_length, damage.max_failure_length(self._table_np))
+        return reach * (1.0 + self.settings_parallel["halo_margin"])
 
     # ------------------------------------------------------------- packing
     def _columns(self):

@@ -221,7 +221,8 @@ class ParticleRenderer:
         self._ensure(slots)
         behind = ti.Vector((camera * 10.0).tolist(), ti.f32)
         _gather(sim.n, fields.code(field), s.position, s.velocity, s.density, s.pressure,
-                s.deviatoric_stress, s.internal_energy, s.plastic_strain, s.failed, s.beta, s.body,
+                s.deviatoric_stress, s.internal_energy, fields.strain_array(s, field), s.failed,
+                s.beta, s.body,
                 s.process, sim.rank if sim.decomposed else -1, s.material, s.smoothing_length,
                 sim.table, s.neighbour_count,
                 interior_count(sim.settings.h_factor) if cull else 0, self.images, images,

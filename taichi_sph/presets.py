@@ -14,8 +14,11 @@ Conventions used throughout (see docs/materials.md):
   K = rho0 c0^2 and Murnaghan n = 4 S1 - 1 (the usual link between K'0 and the Hugoniot slope);
 - for iron and the low-carbon steels, whose Us-up fits span the alpha-epsilon transition, K
   comes from Young's modulus and Poisson's ratio and n = 4 * 1.58 - 1 = 5.3 (the seed's S1);
-- failure_strain of the Johnson-Cook (1985) metals is their fracture strain at the triaxiality
-  of uniaxial tension (sigma* = 1/3), reference rate, room temperature;
+- damage (physics.md §1.1): failure_strain is D1 and failure_d2..failure_d5 are D2..D5 of
+  Johnson & Cook (1985) (4340, OFHC copper, Armco iron, 2024-T351) or Lesuer et al. (2001)
+  (6061-T6); the seed's steels and the polymers have D1 only (D2..D5 = 0, eps_f = D1);
+- failure_length l = 1.6 mm for the steels (steel 20, 09G2S, 4340, Armco iron: physics.md §1.1,
+  an assumption, not a fit); 0 (the local rule) for the other presets;
 - the polymers' Johnson-Cook model is perfectly plastic (B = C = 0) with thermal softening up
   to the glass transition (amorphous) or melting (polyethylene) temperature.
 """
@@ -43,6 +46,17 @@ def _with_tillotson(preset, constants):
     return preset
 
 _GPA, _MPA = 1e9, 1e6
+_STEEL_FAILURE_LENGTH = 1.6e-3  # l [m] of every steel preset (physics.md §1.1)
+_DAMAGE_KEYS = ("failure_strain", "failure_d2", "failure_d3", "failure_d4", "failure_d5")
+
+
+def _with_damage(preset, constants, length=0.0):
+    """Preset with Johnson-Cook (1985) damage constants (D1, D2, D3, D4, D5) and failure
+    length l [m] (physics.md §1.1)."""
+    preset = dict(preset)
+    preset.update(zip(_DAMAGE_KEYS, constants))
+    preset["failure_length"] = length
+    return preset
 
 
 def _steel_like(density, young, poisson, yield_a, jc, gruneisen, melt, heat, failure, n=5.3):
@@ -69,37 +83,46 @@ def _preset(density, bulk, n, shear, yield_stress, jc, gruneisen, melt, heat, fa
         "jc_a": a, "jc_b": b, "jc_n": jc_n, "jc_c": c, "jc_m": m, "jc_strain_rate_ref": 1.0,
         "melt_temperature": melt, "room_temperature": 293.0, "specific_heat": heat,
         "failure_strain": failure, "spall_pressure": float("inf"),
+        "failure_d2": 0.0, "failure_d3": 0.0, "failure_d4": 0.0, "failure_d5": 0.0,
+        "failure_length": 0.0,
     }
 
 
 PRESETS = {
     # steel 20 (GOST 1050, ~AISI 1020): JC, D1, Tm, Grueneisen from the seed; E=210 GPa, nu=0.3
-    "steel20": _with_tillotson(_steel_like(7850.0, 210 * _GPA, 0.3, 250 * _MPA,
+    "steel20": _with_damage(_with_tillotson(_steel_like(7850.0, 210 * _GPA, 0.3, 250 * _MPA,
                            (250 * _MPA, 635 * _MPA, 0.32, 0.06, 1.0), (3800.0, 1.58, 1.7),
-                           1811.0, 452.0, 0.8), _TILLOTSON_IRON),
+                           1811.0, 452.0, 0.8), _TILLOTSON_IRON), (0.8,), _STEEL_FAILURE_LENGTH),
     # steel 09G2S (GOST 19281, low-alloy): JC, D1, Tm, Grueneisen from the seed
-    "steel09g2s": _with_tillotson(_steel_like(7850.0, 210 * _GPA, 0.3, 325 * _MPA,
+    "steel09g2s": _with_damage(_with_tillotson(_steel_like(7850.0, 210 * _GPA, 0.3, 325 * _MPA,
                               (325 * _MPA, 582 * _MPA, 0.36, 0.022, 1.0), (3800.0, 1.58, 1.7),
-                              1780.0, 452.0, 0.7), _TILLOTSON_IRON),
-    # Armco iron: JC 1983 strength, JC 1985 fracture (D1..D3), Hugoniot of iron (Meyers 1994)
-    "armco_iron": _with_tillotson(_steel_like(7890.0, 211 * _GPA, 0.29, 175 * _MPA,
+                              1780.0, 452.0, 0.7), _TILLOTSON_IRON), (0.7,), _STEEL_FAILURE_LENGTH),
+    # Armco iron: JC 1983 strength, JC 1985 fracture (D1..D5), Hugoniot of iron (Meyers 1994)
+    "armco_iron": _with_damage(_with_tillotson(_steel_like(7890.0, 211 * _GPA, 0.29, 175 * _MPA,
                               (175 * _MPA, 380 * _MPA, 0.32, 0.06, 0.55), (3574.0, 1.92, 1.69),
-                              1811.0, 452.0, 2.44), _TILLOTSON_IRON),
+                              1811.0, 452.0, -2.20), _TILLOTSON_IRON),
+                               (-2.20, 5.43, -0.47, 0.016, 0.63), _STEEL_FAILURE_LENGTH),
     # OFHC copper: JC 1983 / 1985; Hugoniot and shear modulus from Steinberg 1996
-    "copper_ofhc": _hugoniot_based(8960.0, (3940.0, 1.489, 2.02), 47.7 * _GPA, 90 * _MPA,
-                                   (90 * _MPA, 292 * _MPA, 0.31, 0.025, 1.09), 1356.0, 383.0,
-                                   2.32),
+    "copper_ofhc": _with_damage(_hugoniot_based(8960.0, (3940.0, 1.489, 2.02), 47.7 * _GPA,
+                                                90 * _MPA, (90 * _MPA, 292 * _MPA, 0.31, 0.025, 1.09),
+                                                1356.0, 383.0, 0.54),
+                                (0.54, 4.89, -3.03, 0.014, 1.12)),
     # 4340 steel: JC 1983 / 1985; Hugoniot and shear modulus from Steinberg 1996
-    "steel4340": _with_tillotson(_hugoniot_based(7830.0, (4578.0, 1.33, 1.67), 77.0 * _GPA, 792 * _MPA,
-                                 (792 * _MPA, 510 * _MPA, 0.26, 0.014, 1.03), 1793.0, 477.0,
-                                 1.75), _TILLOTSON_IRON),
-    # 6061-T6 aluminium: JC from Lesuer et al. 2001; Hugoniot, mu, rho0 from Steinberg 1996
-    "al6061_t6": _with_tillotson(_hugoniot_based(2703.0, (5240.0, 1.40, 1.97), 27.6 * _GPA, 324 * _MPA,
-                                 (324 * _MPA, 114 * _MPA, 0.42, 0.002, 1.34), 925.0, 896.0,
-                                 0.47), _TILLOTSON_ALUMINIUM),
+    "steel4340": _with_damage(_with_tillotson(_hugoniot_based(
+        7830.0, (4578.0, 1.33, 1.67), 77.0 * _GPA, 792 * _MPA,
+        (792 * _MPA, 510 * _MPA, 0.26, 0.014, 1.03), 1793.0, 477.0, 0.05), _TILLOTSON_IRON),
+        (0.05, 3.44, -2.12, 0.002, 0.61), _STEEL_FAILURE_LENGTH),
+    # 6061-T6 aluminium: JC strength and fracture from Lesuer et al. 2001; Hugoniot, mu, rho0
+    # from Steinberg 1996
+    "al6061_t6": _with_damage(_with_tillotson(_hugoniot_based(
+        2703.0, (5240.0, 1.40, 1.97), 27.6 * _GPA, 324 * _MPA,
+        (324 * _MPA, 114 * _MPA, 0.42, 0.002, 1.34), 925.0, 896.0, -0.77), _TILLOTSON_ALUMINIUM),
+        (-0.77, 1.45, -0.47, 0.0, 1.60)),
     # 2024-T351 aluminium: JC 1983 / 1985; Hugoniot and mu from Steinberg 1996 (2024)
-    "al2024": _with_tillotson(_hugoniot_based(2770.0, (5328.0, 1.338, 2.0), 28.6 * _GPA, 265 * _MPA,
-                              (265 * _MPA, 426 * _MPA, 0.34, 0.015, 1.0), 775.0, 875.0, 0.21), _TILLOTSON_ALUMINIUM),
+    "al2024": _with_damage(_with_tillotson(_hugoniot_based(
+        2770.0, (5328.0, 1.338, 2.0), 28.6 * _GPA, 265 * _MPA,
+        (265 * _MPA, 426 * _MPA, 0.34, 0.015, 1.0), 775.0, 875.0, 0.13), _TILLOTSON_ALUMINIUM),
+        (0.13, 0.13, -1.5, 0.011, 0.0)),
     # polycarbonate (Lexan): Hugoniot Carter & Marsh 1995; E=2.35 GPa, nu=0.37; yield 65 MPa
     "polycarbonate": _hugoniot_based(1193.0, (2330.0, 1.57, 0.61), 0.86 * _GPA, 65 * _MPA,
                                      (65 * _MPA, 0.0, 1.0, 0.0, 1.0), 423.0, 1200.0, 0.74),

@@ -453,19 +453,27 @@ def _simulation(scene, comm, arch, precision, check_neighbours=True):
 
 
 def _bodies(sim, initial=None):
-    """summary.json's `bodies`: mass, mass-weighted velocity and failed fraction of each body
-    (float64 sums; collective in a decomposed run, None off process 0)."""
+    """summary.json's `bodies`: mass, mass-weighted velocity, failed fraction (of the particles
+    and of the mass) and damage statistics (physics.md §1.1: mean and max of D over the body's
+    particles, the fraction of them with D > 0.5) of each body (float64 sums; collective in a
+    decomposed run, None off process 0)."""
     slots = sim._owned_slots()
     body = sim.owned_field("body", slots)
     mass = sim.owned_field("mass", slots).astype(np.float64)
     velocity = sim.owned_field("velocity", slots).astype(np.float64)
     failed = sim.owned_field("failed", slots) != 0
-    sums = np.zeros((len(sim.scene.bodies), 6))  # mass, momentum (3), count, failed count
+    damage = sim.owned_field("damage", slots).astype(np.float64)
+    # mass, momentum (3), count, failed count, failed mass, sum of D, count with D > 0.5
+    sums = np.zeros((len(sim.scene.bodies), 9))
+    largest = np.zeros(len(sim.scene.bodies))
     for index in range(len(sim.scene.bodies)):
         mask = body == index
         sums[index, 0] = mass[mask].sum()
         sums[index, 1:4] = (mass[mask, None] * velocity[mask]).sum(axis=0)
-        sums[index, 4:] = mask.sum(), failed[mask].sum()
+        sums[index, 4:6] = mask.sum(), failed[mask].sum()
+        sums[index, 6:] = mass[mask & failed].sum(), damage[mask].sum(), (damage[mask] > 0.5).sum()
+        largest[index] = damage[mask].max() if mask.any() else 0.0
+    largest = [sim.allreduce(float(value), "max") for value in largest]
     sums = sim.sum_on_root(sums)
     if sums is None:
         return None
@@ -474,5 +482,10 @@ def _bodies(sim, initial=None):
         total, count = float(sums[index, 0]), sums[index, 4]
         result[body.name] = {"role": body.role, "mass": total,
                              "velocity": (sums[index, 1:4] / total if total else np.zeros(3)).tolist(),
-                             "failed_fraction": float(sums[index, 5] / count) if count else 0.0}
+                             "failed_fraction": float(sums[index, 5] / count) if count else 0.0,
+                             "failed_mass_fraction": float(sums[index, 6] / total) if total else 0.0,
+                             "damage_mean": float(sums[index, 7] / count) if count else 0.0,
+                             "damage_max": float(largest[index]),
+                             "damage_above_half_fraction":
+                                 float(sums[index, 8] / count) if count else 0.0}
     return result

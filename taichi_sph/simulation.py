@@ -16,7 +16,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from . import boundaries, defaults, integrate, materials, runtime, schemes
+from . import boundaries, damage, defaults, integrate, materials, runtime, schemes
 from .description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES, SceneDescription
 from .errors import InputError, NumericalFailure
 from .neighbours import NeighbourGrid
@@ -65,6 +65,7 @@ class Simulation:
         self.material_names = sorted({b.material for b in scene.bodies})
         self._material_list = [scene.materials[name] for name in self.material_names]
         self._table_np = materials.material_table(self._material_list)
+        self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
 
         self.n = scene.particle_count()
         self._allocate(self.n)
@@ -173,10 +174,13 @@ class Simulation:
     def _constitutive(self, accumulate: bool):
         s = self.state
         integrate.constitutive(accumulate, self.n, self.table, s.material, s.density,
-                               s.internal_energy, s.deviatoric_stress, s.plastic_strain, s.failed,
+                               s.internal_energy, s.deviatoric_stress, s.plastic_strain,
+                               s.plastic_strain_increment, s.damage, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
 
+        if accumulate and self.nonlocal_damage:
+            damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
     def _adapt_beta(self, dt: float):
         s, cfg = self.state, self.settings
         integrate.adapt_beta(self.n, dt, cfg.beta_min, cfg.beta_max, cfg.beta_decay, cfg.beta_gain,

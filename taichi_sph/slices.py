@@ -31,7 +31,7 @@ Fields (units in SI; all scalar but `velocity`):
     interpolated failed flag: the failed fraction of the kernel weight), beta (hybrid coefficient),
     process (the interpolated owning process, parallel.py: 0 in a single-process run, fractional
     where two processes' particles meet), body (the interpolated body index:
-    fractional where two bodies meet; round it for a label).
+    fractional where two bodies meet; round it for a label), damage (D of physics.md §1.1).
 `velocity_magnitude` and `von_mises_stress` interpolate each particle's |u| and sigma_vm (the
 usual SPH choice: the interpolant of a nonnegative quantity stays nonnegative and is zero only
 where every neighbour's is) — they are not computed from the interpolated components, and so
@@ -68,7 +68,7 @@ from .runner import OutputTask, schedule
 CHANNELS = ("density", "pressure", "velocity_x", "velocity_y", "velocity_z", "velocity_magnitude",
             "stress_xx", "stress_yy", "stress_zz", "stress_xy", "stress_yz", "stress_xz",
             "von_mises_stress", "internal_energy", "temperature", "plastic_strain", "failed",
-            "beta", "body", "process")
+            "beta", "body", "process", "damage")
 N_CHANNELS = len(CHANNELS)
 WEIGHT = N_CHANNELS                   # last column of the result: sum_k V_k W (0: no particle)
 CHANNEL = {name: index for index, name in enumerate(CHANNELS)}
@@ -77,7 +77,7 @@ VELOCITY = (CHANNEL["velocity_x"], CHANNEL["velocity_y"], CHANNEL["velocity_z"])
 # one compiled kernel per combination in use); density and pressure are always computed
 KINEMATIC, STRESS, THERMAL, STATE = 1, 2, 4, 8
 GROUPS = {KINEMATIC: CHANNELS[2:6], STRESS: CHANNELS[6:13], THERMAL: CHANNELS[13:15],
-          STATE: CHANNELS[15:20]}
+          STATE: CHANNELS[15:21]}
 GROUP_OF = {name: bit for bit, names in GROUPS.items() for name in names}
 GROUP_OF["velocity"] = KINEMATIC
 ALL_GROUPS = KINEMATIC | STRESS | THERMAL | STATE
@@ -168,6 +168,7 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                        beta: ti.types.ndarray(dtype=float, ndim=1),
                        internal_energy: ti.types.ndarray(dtype=float, ndim=1),
                        plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
+                       damage: ti.types.ndarray(dtype=float, ndim=1),
                        body: ti.types.ndarray(dtype=ti.i32, ndim=1),
                        process: ti.types.ndarray(dtype=ti.i32, ndim=1), owner: ti.i32,
                        table: ti.types.ndarray(dtype=float, ndim=2),
@@ -199,7 +200,7 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
         kinematic = ti.Vector.zero(float, 4)
         stress = ti.Vector.zero(float, 7)
         thermal = ti.Vector.zero(float, 2)
-        state = ti.Vector.zero(float, 5)
+        state = ti.Vector.zero(float, 6)
         for g in range(-1, n_images):        # g = -1: the real particles; g >= 0: mirror images
             query = x
             reflection = ti.Matrix.identity(float, 3)
@@ -264,11 +265,12 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                                 if ti.static(groups & STATE):
                                     state += w * ti.Vector(
                                         [plastic_strain[k], ti.cast(failed[k], float), beta[k],
-                                         ti.cast(body[k], float), ti.cast(process[k], float)])
+                                         ti.cast(body[k], float), ti.cast(process[k], float),
+                                         damage[k]])
         total = ti.Vector([base[0], base[1], kinematic[0], kinematic[1], kinematic[2],
                            kinematic[3], stress[0], stress[1], stress[2], stress[3], stress[4],
                            stress[5], stress[6], thermal[0], thermal[1], state[0], state[1],
-                           state[2], state[3], state[4]])
+                           state[2], state[3], state[4], state[5]])
         for c in ti.static(range(N_CHANNELS)):
             values[p, c] = total[c]
         values[p, WEIGHT] = weight
@@ -298,7 +300,7 @@ class Sampler:
         interpolate_kernel(int(groups), self.count, self.probes, s.position, s.velocity,
                            s.density, s.mass, s.pressure, s.deviatoric_stress,
                            s.smoothing_length, s.material, s.failed, s.beta, s.internal_energy,
-                           s.plastic_strain, s.body, s.process, sim.rank if sim.decomposed else -1,
+                           s.plastic_strain, s.damage, s.body, s.process, sim.rank if sim.decomposed else -1,
                            sim.table, sim.images, sim.n_images, self.reach, g.grid_real,
                            g.grid_int, g.cell_start, g.cell_count, self.values)
         result = sim.sum_on_root(self.values.to_numpy().astype(np.float64))

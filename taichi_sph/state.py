@@ -38,6 +38,11 @@ LAYOUT = {
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
     "plastic_strain": ("f", "cold"),
+    # damage D of physics.md §1.1 (0 at the start, never decreasing; failure at D >= 1)
+    "damage": ("f", "cold"),
+    # the plastic increment d eps_p of the step's last constitutive update: the nonlocal damage
+    # average reads it for neighbours, halo copies included, so it travels with the particles
+    "plastic_strain_increment": ("f", "cold"),
     "body": ("i", "cold"),
     "particle_id": ("i", "cold"),
     "process": ("i", "cold"),             # owner process (parallel.py); 0 in a single-process run
@@ -56,6 +61,8 @@ LAYOUT = {
     "acceleration": ("v3", "rate"),
     "internal_energy_rate": ("f", "rate"),
     "deviatoric_stress_rate": ("v6", "rate"),
+    # nonlocal average of plastic_strain_increment (damage.py), written and read in one step
+    "plastic_strain_increment_average": ("f", "rate"),
     "neighbour_count": ("i", "rate"),
     "velocity_gradient_new_x": ("v3", "rate"),   # L of this evaluation, copied to velocity_gradient_*
     "velocity_gradient_new_y": ("v3", "rate"),   # once every particle's pairs are done

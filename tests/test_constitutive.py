@@ -6,8 +6,10 @@ taichi_sph/materials.py, against the formulas written out by hand:
 - Johnson-Cook flow stress Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m) with
   eps_rate* = eps_rate / eps_rate0 clamped >= 1, T* = (T - T_room)/(T_melt - T_room) clamped to
   [0, 1] and T = T_room + e / c_v;
-- failure: eps_p >= D1 (failure_strain) or p < -p_spall fails a particle for good; a failed
-  particle has S = 0 and p >= 0 (physics.md §1.1, "A failed particle (permanent)").
+- failure: damage D >= 1 (D += d eps_p / eps_f, eps_f = D1 = failure_strain for a material
+  with D2..D5 = 0, physics.md §1.1 revision 2; revision 1 failed at eps_p >= D1) or
+  p < -p_spall fails a particle for good; a failed particle has S = 0 and p >= 0 (physics.md
+  §1.1, "A failed particle (permanent)"). The damage model itself: tests/test_damage.py.
 
 Stresses are in Voigt order (xx, yy, zz, xy, yz, xz); S:S counts each shear component twice.
 """
@@ -40,15 +42,20 @@ def _constitutive(table: ti.types.ndarray(ndim=2), density: ti.types.ndarray(ndi
                   energy: ti.types.ndarray(ndim=1), stress: ti.types.ndarray(ndim=2),
                   plastic: ti.types.ndarray(ndim=1), failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   rate: ti.types.ndarray(ndim=1), pressure: ti.types.ndarray(ndim=1),
-                  sound: ti.types.ndarray(ndim=1), accumulate: ti.template()):
-    """In place: stress, plastic and failed become the updated values."""
+                  sound: ti.types.ndarray(ndim=1), damage: ti.types.ndarray(ndim=1),
+                  increment: ti.types.ndarray(ndim=1), accumulate: ti.template()):
+    """In place: stress, plastic, damage and failed become the updated values; increment the
+    step's d eps_p."""
     for i in range(density.shape[0]):
         s = ti.Vector([stress[i, c] for c in ti.static(range(6))])
-        p, c, s_new, eps_p, is_failed = materials.constitutive_update(
-            table, 0, density[i], energy[i], s, plastic[i], failed[i], rate[i], accumulate)
+        p, c, s_new, eps_p, d_eps, d, is_failed = materials.constitutive_update(
+            table, 0, density[i], energy[i], s, plastic[i], damage[i], failed[i], rate[i],
+            accumulate)
         for c6 in ti.static(range(6)):
             stress[i, c6] = s_new[c6]
         plastic[i] = eps_p
+        increment[i] = d_eps
+        damage[i] = d
         failed[i] = is_failed
         pressure[i] = p
         sound[i] = c
@@ -78,7 +85,7 @@ def _arrays(values, dtype=ti.f64):
 
 
 def constitutive(material, stress, plastic=0.0, density=RHO0, energy=0.0, failed=0, rate=0.0,
-                 accumulate=True):
+                 accumulate=True, damage=0.0):
     """Run the production constitutive_update on n states; scalars broadcast over n."""
     stress = np.atleast_2d(np.asarray(stress, dtype=np.float64))
     n = len(stress)
@@ -90,7 +97,8 @@ def constitutive(material, stress, plastic=0.0, density=RHO0, energy=0.0, failed
     arrays = dict(density=_arrays(column(density)), energy=_arrays(column(energy)),
                   stress=_arrays(stress), plastic=_arrays(column(plastic)),
                   failed=_arrays(column(failed, np.int32), ti.i32), rate=_arrays(column(rate)),
-                  pressure=_arrays(np.zeros(n)), sound=_arrays(np.zeros(n)))
+                  pressure=_arrays(np.zeros(n)), sound=_arrays(np.zeros(n)),
+                  damage=_arrays(column(damage)), increment=_arrays(np.zeros(n)))
     _constitutive(table, *arrays.values(), accumulate)
     return {k: a.to_numpy() for k, a in arrays.items()}
 
@@ -239,18 +247,26 @@ def failing_steel():
 
 
 def test_plastic_strain_reaching_the_failure_strain_fails_the_particle():
-    """eps_p >= D1 after the return fails the particle: S = 0, p (compressive here) kept.
-    Just short of D1, or without accumulation, it stays intact with S on the yield surface."""
+    """Revision 2 (physics.md §1.1) with D2..D5 = 0: D += d eps_p / D1, failure at D >= 1 (S = 0,
+    p, compressive here, kept). A particle that has already accumulated eps_p = 0.29 as
+    D = 0.29 / D1 fails when its increment brings D to 1 (revision 1's eps_p >= D1); just short
+    of it, or without accumulation, it stays intact with S on the yield surface. (Revision 1's
+    test failed a particle on its stored eps_p alone; revision 2 accumulates D instead.)
+    The compression here (sigma* = -p/Y = -0.53) is below the default cut-off -1/3, so the
+    cut-off is switched off (-inf) as in revision 1."""
     # d eps_p = (sigma_trial - Y)/(3 mu): 3 GPa over yield adds 0.0125, 1 GPa adds 0.00417
     trial = deviators_of_equivalent_stress([YIELD + 3e9, YIELD + 1e9, 0.5 * YIELD], seed=11)
-    out = constitutive(failing_steel(), trial, plastic=[0.29, 0.29, FAIL_STRAIN],
-                       density=1.01 * RHO0)
-    assert out["failed"].tolist() == [1, 0, 1]             # 0.3025 >= D1, 0.2942 < D1, = D1
+    steel = von_mises_steel(failure_strain=FAIL_STRAIN, spall_pressure=SPALL,
+                            failure_triaxiality_cutoff=-math.inf)
+    out = constitutive(steel, trial, plastic=[0.29, 0.29, FAIL_STRAIN], density=1.01 * RHO0,
+                       damage=[0.29 / FAIL_STRAIN, 0.29 / FAIL_STRAIN, 1.0])
+    assert out["failed"].tolist() == [1, 0, 1]             # 0.3025 >= D1, 0.2942 < D1, D = 1
+    assert out["damage"][1] == pytest.approx((0.29 + 1e9 / (3 * MU)) / FAIL_STRAIN, rel=1e-9)
     assert np.all(out["stress"][[0, 2]] == 0.0)
     assert np.sqrt(1.5 * contraction(out["stress"][1])) == pytest.approx(YIELD, rel=1e-12)
     assert np.allclose(out["pressure"], BULK * 0.01, rtol=1e-12)
-    kept = constitutive(failing_steel(), trial[:1], plastic=0.29, density=1.01 * RHO0,
-                        accumulate=False)
+    kept = constitutive(steel, trial[:1], plastic=0.29, density=1.01 * RHO0,
+                        accumulate=False, damage=0.29 / FAIL_STRAIN)
     assert kept["failed"][0] == 0 and kept["plastic"][0] == 0.29
 
 

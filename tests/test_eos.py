@@ -148,7 +148,6 @@ def test_mie_gruneisen_tension_branch_against_the_formula():
     assert np.allclose(c2, MG_C0 ** 2 + expected * MG_GAMMA0 * MG_RHO0 / rho ** 2, rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="physics.md rev 2 Mie–Grüneisen not yet implemented (issue 16)")
 def test_mie_gruneisen_compression_branch_is_that_of_revision_2():
     """eta > 0: p = rho0 c0^2 eta [1 + (1 - gamma0/2) eta] / [1 - (S1-1) eta]^2 + gamma0 rho0 e
     (physics.md revision 2 §1; revision 1's numerator (1 + eta) counted the Hugoniot energy
@@ -158,7 +157,6 @@ def test_mie_gruneisen_compression_branch_is_that_of_revision_2():
                        rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason="physics.md rev 2 Mie–Grüneisen not yet implemented (issue 16)")
 def test_mie_gruneisen_on_its_hugoniot_gives_the_hugoniot_pressure():
     """Rankine-Hugoniot with the linear fit U_s = c0 + S1 u_p (the meaning of c0, S1): behind a
     shock of particle speed u_p, rho = rho0 U_s/(U_s - u_p), e = u_p^2/2, p = rho0 U_s u_p. The

@@ -1,0 +1,163 @@
+"""Nonlocal damage (physics.md §1.1; Pijaudier-Cabot & Bazant 1987, J. Eng. Mech. 113(10)).
+
+The plastic strain increment that drives damage is averaged over the failure length l within
+the particle's own body, over intact particles (i included):
+
+    d eps_bar_i = sum_k V_k d eps_k W(r_ik, l/2) / sum_k V_k W(r_ik, l/2),
+    D_i += d eps_bar_i / eps_f,i,   failure at D_i >= 1,
+
+W the cubic spline of physics.md §2 with smoothing length l/2 (support l), eps_f,i from i's own
+stress state (materials.damage_increment). Order in a step: the last constitutive update (radial
+return gives d eps_p and, for materials with l = 0, the local damage) -> the average (its own
+kernel, over the dense grid with a search radius of l) -> damage -> failure (S = 0, p >= 0).
+Failed particles neither contribute nor accumulate.
+
+The grid of the step's rate evaluation was built at the mid-step positions; the average needs
+the end-of-step ones, so the cell lists are built again, without moving the particles (the
+predictor of the next step reads the rates in their slots): the traversal gathers through the
+grid's `order`, cells then particle id, which does not depend on the slot order, so a resumed
+run sums in the same order.
+
+Not yet in a domain-decomposed run: its halo copies do not hold their end-of-step state (their
+rates are not computed), so a refreshed halo would be needed after the last constitutive update.
+Until then a decomposed run refuses a material with l > 0 (refuse_nonlocal_when_decomposed).
+"""
+import warnings
+
+import taichi as ti
+
+from . import kernel, materials as mat
+from .errors import InputError
+from .neighbours import NeighbourGrid, continuous_cell_coordinates, row_slots_within, search_radius_cells, \
+    stencil_rows_within
+
+
+def check_failure_lengths(scene) -> bool:
+    """Whether any body's material has failure_length l > 0 (the nonlocal average runs then).
+    Warns for each body whose l is positive but below its kernel support 2h: the average only
+    controls the failing band when l >= 2h (physics.md §1.1)."""
+    nonlocal_any = False
+    for body in scene.bodies:
+        material = scene.materials[body.material]
+        length = material.failure_length
+        if length <= 0.0:
+            continue
+        nonlocal_any = True
+        support = 2.0 * scene.solver.h_factor * body.dx
+        if length < support:
+            warnings.warn(f"body '{body.name}', material '{material.name}': failure_length "
+                          f"{length:.4g} m is below the kernel support 2h = {support:.4g} m; "
+                          "the average only controls the band when l >= 2h", stacklevel=3)
+    return nonlocal_any
+
+
+def refuse_nonlocal_when_decomposed(scene):
+    """InputError naming each material with failure_length > 0 (module docstring: the nonlocal
+    average does not run over MPI yet)."""
+    names = sorted({b.material for b in scene.bodies
+                    if scene.materials[b.material].failure_length > 0.0})
+    if names:
+        raise InputError([f"material '{name}': failure_length > 0 (nonlocal damage, physics.md "
+                          "§1.1) is not supported in a domain-decomposed (mpirun) run yet; run "
+                          f"one process, or set failure_length=\"0 mm\" (local damage)"
+                          for name in names])
+
+
+def max_failure_length(table_np) -> float:
+    """The largest failure length l [m] of a material table (0 if none is nonlocal)."""
+    return float(table_np[:, mat.FAIL_LENGTH].max()) if len(table_np) else 0.0
+
+
+@ti.kernel
+def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
+                              material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              body: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              position: ti.types.ndarray(ndim=1),
+                              mass: ti.types.ndarray(dtype=float, ndim=1),
+                              density: ti.types.ndarray(dtype=float, ndim=1),
+                              plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                              grid_real: ti.types.ndarray(dtype=float, ndim=1),
+                              grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              order: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              average: ti.types.ndarray(dtype=float, ndim=1),
+                              process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
+    """average[i] = the Shepard-normalised kernel average of d eps_p over the intact particles
+    of i's body within l_i (module docstring), for intact owned particles of a material with
+    l > 0 (0 elsewhere). `cell_start` and `order` are the cell lists of the current positions
+    (slot j of the cell order holds particle order[j]). Only particles
+    with a neighbour that flowed plastically in the step get a nonzero average; the traversal
+    is skipped where l = 0, for failed particles and for halo copies."""
+    for i in range(n):
+        m = material[i]
+        length = table[m, mat.FAIL_LENGTH]
+        result = 0.0
+        if length > 0.0 and failed[i] == 0 and process[i] == rank:
+            h = 0.5 * length
+            x = position[i]
+            own_body = body[i]
+            radius = search_radius_cells(length, grid_real, grid_int)
+            t = continuous_cell_coordinates(x, grid_real)
+            y0, y1, z0, z1 = stencil_rows_within(t, radius, grid_int)
+            weighted = 0.0
+            weights = 0.0
+            for cz in range(z0, z1 + 1):
+                for cy in range(y0, y1 + 1):
+                    begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                    for j in range(begin, end):
+                        k = order[j]
+                        if body[k] == own_body and failed[k] == 0:
+                            r = (position[k] - x).norm()
+                            if r < length:
+                                w = mass[k] / density[k] * kernel.kernel_value(r, h)
+                                weighted += w * plastic_strain_increment[k]
+                                weights += w
+            if weights > 0.0:
+                result = weighted / weights
+        average[i] = result
+
+
+@ti.kernel
+def accumulate_damage(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
+                      material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                      failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                      pressure: ti.types.ndarray(dtype=float, ndim=1),
+                      deviatoric_stress: ti.types.ndarray(ndim=1),
+                      strain_rate: ti.types.ndarray(dtype=float, ndim=1),
+                      internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                      average: ti.types.ndarray(dtype=float, ndim=1),
+                      damage: ti.types.ndarray(dtype=float, ndim=1)):
+    """D += d eps_bar / eps_f (materials.damage_increment), then the failure check
+    (materials.failure_check), for the intact particles of materials with l > 0."""
+    for i in range(n):
+        m = material[i]
+        if table[m, mat.FAIL_LENGTH] > 0.0 and failed[i] == 0:
+            p = pressure[i]
+            s = deviatoric_stress[i]
+            d = damage[i] + mat.damage_increment(table, m, p, s, average[i], strain_rate[i],
+                                                 internal_energy[i])
+            p, s, is_failed = mat.failure_check(table, m, p, s, d, 0)
+            damage[i] = d
+            pressure[i] = p
+            deviatoric_stress[i] = s
+            failed[i] = is_failed
+
+
+def nonlocal_damage(sim):
+    """Average, damage and failure of the step (module docstring), after the last constitutive
+    update of `sim` (a Simulation or a parallel.DistributedSimulation)."""
+    g = getattr(sim, "damage_grid", None)
+    if g is None or g.n != sim.state.n:
+        # its own cell lists: the rate evaluation's grid stays that of the sorted slots, which
+        # slices and frames read between steps
+        g = sim.damage_grid = NeighbourGrid(sim.state.n)
+    g.build(sim.state, sim.max_smoothing_length, reorder=False, n=sim.n)
+    s = sim.state
+    average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position, s.mass,
+                              s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
+                              g.cell_start, g.order, s.plastic_strain_increment_average,
+                              s.process, sim.rank)
+    accumulate_damage(sim.n, sim.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
+                      s.strain_rate, s.internal_energy, s.plastic_strain_increment_average,
+                      s.damage)
