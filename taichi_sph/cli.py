@@ -192,16 +192,23 @@ def cmd_export(args):
 
 
 def _analysis_line(name, r) -> str:
-    """One line of `analyze` output for target `name` and result `r`."""
+    """One line of `analyze` output for target `name` and result `r`; the apex and leading-face
+    speeds relative to the plate's centre of mass (docs/analysis.md), absolute in results made
+    before those existed."""
     mm = 1e3
+
+    def speed(key):
+        relative = r.get(f"{key}_relative")
+        return (f"{r[key]:+.1f} m/s" if relative is None
+                else f"{relative:+.1f} m/s relative to the plate")
     depth = "-" if r["penetration_depth"] is None else (
-        f"{r['penetration_depth'] * mm:.2f} mm (leading face at {r['penetration_velocity']:+.1f} m/s)")
+        f"{r['penetration_depth'] * mm:.2f} mm (leading face at {speed('penetration_velocity')})")
     outcome = (f"PERFORATED, residual velocity {r['residual_velocity']:.1f} m/s of "
                f"{r['residual_mass'] * 1e3:.4g} g" if r["perforated"]
                else f"not perforated, penetration {depth}")
     return (f"{name} at t = {r['time'] * 1e6:.3f} us: {outcome}; hole "
             f"{r['hole_diameter'] * mm:.2f} mm; bulge {r['bulge_height'] * mm:.2f} mm "
-            f"(apex at {r['bulge_velocity']:+.1f} m/s); plug {r['plug_mass'] * 1e3:.4g} g")
+            f"(apex at {speed('bulge_velocity')}); plug {r['plug_mass'] * 1e3:.4g} g")
 
 
 def cmd_analyze(args):
