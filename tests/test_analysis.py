@@ -362,3 +362,18 @@ def test_first_perforated_is_the_earliest_perforated_entry():
     assert first_perforated(history)["time"] == 2e-5
     assert first_perforated(history[:2]) is None
     assert first_perforated([]) is None
+
+
+def test_analyze_line_shows_the_apex_and_leading_face_speeds_relative_to_the_plate():
+    """`analyze` prints the speeds that judge (relative, physics.md §6), not the absolute ones;
+    a result made before the relative figures existed still prints its absolute ones."""
+    from taichi_sph.cli import _analysis_line
+    plate, _ = dome_plate()
+    drift = (0, 0, -40.0)
+    state = state_of([(0, plate, drift), (1, cube_points([0, 0, 1 * DX]), drift)])
+    result = perforation(state, geometry(), 1e-4)["plate"]
+    line = _analysis_line("plate", result)
+    assert "leading face at +0.0 m/s relative to the plate" in line
+    assert "apex at +0.0 m/s relative to the plate" in line
+    old = {k: v for k, v in result.items() if not k.endswith("_relative")}
+    assert "apex at +40.0 m/s)" in _analysis_line("plate", old)
