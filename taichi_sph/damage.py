@@ -146,7 +146,17 @@ def accumulate_damage(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
 
 def nonlocal_damage(sim):
     """Average, damage and failure of the step (module docstring), after the last constitutive
-    update of `sim` (a Simulation or a parallel.DistributedSimulation)."""
+    update of `sim` (a single-process Simulation)."""
+    average(sim)
+    s = sim.state
+    accumulate_damage(sim.n, sim.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
+                      s.strain_rate, s.internal_energy, s.plastic_strain_increment_average,
+                      s.damage)
+
+
+def average(sim):
+    """state.plastic_strain_increment_average <- the nonlocal average of the current
+    plastic_strain_increment over the current positions (average_plastic_increment)."""
     g = getattr(sim, "damage_grid", None)
     if g is None or g.n != sim.state.n:
         # its own cell lists: the rate evaluation's grid stays that of the sorted slots, which
@@ -158,6 +168,3 @@ def nonlocal_damage(sim):
                               s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
                               g.cell_start, g.order, s.plastic_strain_increment_average,
                               s.process, sim.rank)
-    accumulate_damage(sim.n, sim.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
-                      s.strain_rate, s.internal_energy, s.plastic_strain_increment_average,
-                      s.damage)
