@@ -45,9 +45,6 @@ MATERIAL = {
     "specific_heat": float("inf"), # c_v [J/kg/K]; inf keeps T = T_room
     "failure_strain": float("inf"),  # D1: fail when plastic strain >= D1; inf disables
     "spall_pressure": float("inf"),  # fail when p < -spall_pressure; inf disables
-    "tillotson_a": 0.5,            # Tillotson a: 0.5 for every material of Tillotson (1962)
-    "tillotson_b": 1.5,            # Tillotson b (1.63 aluminium, 1.5 iron and basalt)
-    "tillotson_alpha": 5.0,        # Tillotson alpha of the expanded states (5 for metals, rock)
     # Johnson-Cook (1985) damage, physics.md §1.1: eps_f = max(eps_f,min, [D1 + D2 exp(D3 s*)]
     # [1 + D4 ln rate*] [1 + D5 T*]); D1 is failure_strain. 0 for D2..D5 gives eps_f = D1 (the seed)
     "failure_d2": 0.0,             # D2 (multiplies exp(D3 sigma*))
@@ -58,6 +55,9 @@ MATERIAL = {
     "failure_triaxiality_cutoff": -1.0 / 3.0,  # sigma*_c: no damage where sigma* < this
                                    # (Bao & Wierzbicki 2005); -inf reproduces LS-DYNA *MAT_015
     "failure_length": 0.0,         # l [m]: nonlocal averaging length of the damage drive; 0 = local rule
+    "tillotson_a": 0.5,            # Tillotson a: 0.5 for every material of Tillotson (1962)
+    "tillotson_b": 1.5,            # Tillotson b (1.63 aluminium, 1.5 iron and basalt)
+    "tillotson_alpha": 5.0,        # Tillotson alpha of the expanded states (5 for metals, rock)
     "tillotson_beta": 5.0,         # Tillotson beta of the expanded states
     "tillotson_sound_floor": 0.01,  # c >= this x sqrt(A/rho0) in expanded states (c^2 > 0)
 }

@@ -170,10 +170,10 @@ FIELD_DIMENSIONS = {
     "stress_xy": "pressure", "stress_yz": "pressure", "stress_xz": "pressure",
     "von_mises_stress": "pressure", "internal_energy": "specific_energy",
     "temperature": "temperature", "plastic_strain": "dimensionless", "failed": "dimensionless",
+    "damage": "dimensionless",
     "beta": "dimensionless", "process": "dimensionless", "body": "dimensionless",
 }
 SLICE_FIELDS = tuple(FIELD_DIMENSIONS)
-    "damage": "dimensionless",
 SCALAR_FIELDS = tuple(f for f in FIELD_DIMENSIONS if f != "velocity")
 
 

@@ -90,11 +90,11 @@ MATERIAL_FIELDS = {
     "specific_heat": Q("specific_heat", "positive", infinite_ok=True),
     "failure_strain": Q(infinite_ok=True),    # D1; negative for some metals (Johnson & Cook 1985)
     "spall_pressure": Q("pressure", "positive", infinite_ok=True),
-}
     "failure_d2": Q(), "failure_d3": Q(), "failure_d4": Q(), "failure_d5": Q(),
     "failure_strain_min": Q(check="positive"),
     "failure_triaxiality_cutoff": Q(infinite_ok=True),
     "failure_length": Q("length", "nonnegative"),
+}
 MATERIAL = {"name": REQUIRED_TEXT, "preset": C(presets.PRESETS), "model": C(presets.MODELS),
             **MATERIAL_FIELDS}
 

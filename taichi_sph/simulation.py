@@ -178,9 +178,9 @@ class Simulation:
                                s.plastic_strain_increment, s.damage, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
-
         if accumulate and self.nonlocal_damage:
             damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+
     def _adapt_beta(self, dt: float):
         s, cfg = self.state, self.settings
         integrate.adapt_beta(self.n, dt, cfg.beta_min, cfg.beta_max, cfg.beta_decay, cfg.beta_gain,
