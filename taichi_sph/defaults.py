@@ -30,6 +30,9 @@ SOLVER = {
                                    # linear: MUSCL-type, slopes from the last velocity gradient (docs/numerics.md)
     "contact_shear_limit": True,   # Riemann contact: |shear traction t*_t| <= min(k_i, k_k), k = Y/sqrt(3)
                                    # (docs/numerics.md); False gives the plain acoustic solution
+    "contact": "sliding",          # bodies meet through a contact: no tension, shear <= friction (physics.md §1.2);
+                                   # welded: bonded, every pair an ordinary pair (revision 1)
+    "contact_friction": 0.0,       # Coulomb coefficient mu_f of contacts between bodies (physics.md §1.2 default 0)
 }
 
 # Johnson-Cook and thermal defaults applied when a material does not set them

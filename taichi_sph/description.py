@@ -19,6 +19,7 @@ SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")
 RECONSTRUCTIONS = ("linear", "none")
 BETA_MODES = ("constant", "adaptive")
+CONTACTS = ("sliding", "welded")
 PRECISIONS = ("f32", "f64")
 EOS_MODELS = ("murnaghan", "mie-gruneisen", "tillotson")
 STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
@@ -127,6 +128,8 @@ class SolverSettings:
     artificial_stress_epsilon: float = defaults.SOLVER["artificial_stress_epsilon"]
     contact_shear_limit: bool = defaults.SOLVER["contact_shear_limit"]
     reconstruction: str = defaults.SOLVER["reconstruction"]
+    contact: str = defaults.SOLVER["contact"]
+    contact_friction: float = defaults.SOLVER["contact_friction"]
     artificial_stress_exponent: float = defaults.SOLVER["artificial_stress_exponent"]
     av_alpha: float = defaults.SOLVER["av_alpha"]
     av_beta: float = defaults.SOLVER["av_beta"]

@@ -1,7 +1,9 @@
 """The inter-particle contact of the Riemann and hybrid schemes (physics.md §3.2): impedances,
 the acoustic contact solution of Parshikov & Medin (2002) with the plastic limit on its shear
 traction, and the linear reconstruction of the contact's velocities (docs/numerics.md).
-Pure ti.funcs of one pair; the pair loop that calls them is in schemes.py."""
+The no-tension and Coulomb rules of failed pairs and of contacts between bodies (physics.md
+§1.1, §1.2) act on the acoustic solution here. Pure ti.funcs of one pair; the pair loop that
+calls them is in schemes.py."""
 
 import taichi as ti
 
@@ -17,17 +19,25 @@ def impedances(density, sound_speed, shear_modulus):
 
 
 @ti.func
-def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_failed, shear_limit):
+def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_failed, contact,
+                     friction, shear_limit):
     """Acoustic solution of the contact problem between i (left) and k (right) along e = e_R
     (Parshikov & Medin 2002; physics.md §3.2). `t_i = sigma_i e` is particle i's traction.
 
         u^R*    = (Z_l,i u_i^R + Z_l,k u_k^R + s_k^RR - s_i^RR) / (Z_l,i + Z_l,k)
         s^RR*   = (Z_l,k s_i^RR + Z_l,i s_k^RR + Z_l,i Z_l,k (u_k^R - u_i^R)) / (Z_l,i + Z_l,k)
     and the same across e_R with Z_t; Z_t,i + Z_t,k = 0 gives averaged transverse velocity and
-    no shear traction; a pair with a failed particle carries no tension (s^RR* <= 0).
+    no shear traction.
+    A pair with a failed particle (`either_failed`) carries pressure only: s^RR* <- min(s^RR*, 0)
+    and no shear traction (physics.md §1.1, last paragraph).
+    A pair of particles of different bodies (`contact`, physics.md §1.2) carries no tension,
+    s^RR* <- min(s^RR*, 0), and a shear traction of at most friction * |s^RR*| (Coulomb with
+    mu_f = `friction`, the shear vector (S and T together) scaled back, its direction kept).
     Plastic limit (not in physics.md; docs/numerics.md): the shear traction is scaled back to
     |t*_t| <= shear_limit = min(k_i, k_k), k = Y/sqrt(3) the shear yield stress, the largest shear
-    traction a von Mises material transmits on any plane.
+    traction a von Mises material transmits on any plane. The limits combine: the smallest acts.
+    The contact velocity u* stays the acoustic one in every case (a limited traction changes
+    how the pair's heat is shared between i and k, not the pair's total energy).
     Returns (contact velocity u*, contact traction t*)."""
     u_i_r = u_i.dot(e)
     u_k_r = u_k.dot(e)
@@ -36,8 +46,13 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_f
     inv_sum = 1.0 / (z_l_i + z_l_k)          # one division, several products (no arcp in Taichi)
     u_star_r = (z_l_i * u_i_r + z_l_k * u_k_r + t_k_r - t_i_r) * inv_sum
     t_star_r = (z_l_k * t_i_r + z_l_i * t_k_r + z_l_i * z_l_k * (u_k_r - u_i_r)) * inv_sum
-    if either_failed:
+    if either_failed or contact:
         t_star_r = ti.min(t_star_r, 0.0)
+    limit = shear_limit
+    if contact:
+        limit = ti.min(limit, friction * (-t_star_r))     # Coulomb: |t*_t| <= mu_f |s^RR*|
+    if either_failed:
+        limit = 0.0
     u_i_t = u_i - u_i_r * e
     u_k_t = u_k - u_k_r * e
     t_i_t = t_i - t_i_r * e
@@ -50,8 +65,8 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_f
         u_star_t = (z_t_i * u_i_t + z_t_k * u_k_t + t_k_t - t_i_t) * inv_t
         t_star_t = (z_t_k * t_i_t + z_t_i * t_k_t + z_t_i * z_t_k * (u_k_t - u_i_t)) * inv_t
         shear2 = t_star_t.dot(t_star_t)
-        if shear2 > shear_limit * shear_limit:
-            t_star_t *= shear_limit / ti.sqrt(shear2)
+        if shear2 > limit * limit:
+            t_star_t *= limit / ti.sqrt(shear2)
     return u_star_r * e + u_star_t, t_star_r * e + t_star_t
 
 

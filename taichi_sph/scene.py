@@ -313,6 +313,11 @@ def resolved_xml(scene: SceneDescription, root: Node, values: dict, built: dict)
     # (and a constant-beta scene resolves as it did before the adaptive mode existed)
     unused = ({"beta"} if scene.solver.beta_mode == "adaptive"
               else {"beta_mode", "beta_min", "beta_max", "beta_decay", "beta_gain"})
+    # contact is always listed (a scene resolved before it existed bonded its bodies: its
+    # checkpoint's hash no longer matches, so it is not resumed under sliding contact by
+    # mistake); contact_friction only where it acts
+    if scene.solver.contact == "welded":
+        unused = unused | {"contact_friction"}
     out.add(Node("solver", _attributes(schema["solver"].attributes, [
         (f.name, getattr(scene.solver, f.name)) for f in dataclasses.fields(scene.solver)
         if f.name in schema["solver"].attributes and f.name not in unused])))

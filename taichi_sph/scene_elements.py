@@ -40,7 +40,8 @@ def check_node(node: Node, problems: Problems) -> dict:
 # ---------------------------------------------------------------- solver and materials
 
 def build_solver(node: Node, values: dict, problems: Problems) -> SolverSettings:
-    """The <solver> settings; the adaptive-beta attributes are checked against each other."""
+    """The <solver> settings; the adaptive-beta attributes are checked against each other, and
+    contact_friction against contact."""
     solver = SolverSettings(**values)
     adaptive_only = [name for name in ("beta_min", "beta_max", "beta_decay", "beta_gain")
                      if name in values]
@@ -57,6 +58,9 @@ def build_solver(node: Node, values: dict, problems: Problems) -> SolverSettings
     elif adaptive_only:
         problems.error(node, f"has no effect unless beta_mode='adaptive' (it is "
                        f"'{solver.beta_mode}')", adaptive_only[0])
+    if solver.contact == "welded" and "contact_friction" in values:
+        problems.error(node, "has no effect unless contact='sliding' (it is 'welded': welded "
+                       "bodies are bonded, physics.md §1.2)", "contact_friction")
     return solver
 
 

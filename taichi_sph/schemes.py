@@ -12,6 +12,16 @@ All four share the kernel, neighbour grid, EOS and strength; they differ only in
   field and the pair uses beta_ik = (beta_i + beta_k)/2 so that the pair terms stay antisymmetric.
 Optionally Monaghan-Gray artificial stress (Gray, Monaghan & Swift 2001, eq. 24-30).
 
+Pairs that carry pressure only (physics.md revision 2): a pair with a failed particle (§1.1, last
+paragraph) and a contact pair, two particles of different bodies (§1.2, solver contact="sliding";
+"welded" makes every pair an ordinary one). In the classic and viscosity terms both stresses of
+such a pair are -max(p, 0) I; in the Riemann term riemann.acoustic_contact drops the tension and
+the shear (failed pair) or limits the shear to Coulomb friction (contact pair); a contact pair's
+velocity gradient L keeps only the normal part of its velocity difference. In hybrid these rules
+act on both halves (docs/numerics.md). The body of each particle reaches the pair loop packed
+with its failed flag in one int, pair_tag = failed + 2 body (see `pair_inputs`): compute_rates
+takes no extra array for it (lavapipe/Vulkan breaks at ~32 array arguments per kernel).
+
 Pairs use h_ik = (h_i + h_k)/2. Every pair term is antisymmetric, so linear momentum is conserved
 to round-off and total energy sum m (u^2/2 + e) up to time-integration error.
 """
@@ -26,9 +36,10 @@ from .riemann import NO_SHEAR_LIMIT, acoustic_contact, impedances, reconstructed
 
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
-# params array: av_alpha, av_beta, artificial-stress exponent, W(dx)/W(0) argument q0 = 1/h_factor, h_max
-P_AV_ALPHA, P_AV_BETA, P_AS_EXPONENT, P_AS_Q0, P_H_MAX = range(5)
-N_PARAMS = 5
+# params array: av_alpha, av_beta, artificial-stress exponent, W(dx)/W(0) argument q0 = 1/h_factor, h_max,
+# Coulomb friction coefficient mu_f of contacts between bodies (physics.md §1.2)
+P_AV_ALPHA, P_AV_BETA, P_AS_EXPONENT, P_AS_Q0, P_H_MAX, P_CONTACT_FRICTION = range(6)
+N_PARAMS = 6
 
 
 @ti.func
@@ -40,14 +51,21 @@ def symmetric_matrix(s):
 @ti.func
 def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
-               u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, h, beta,
-               shear_limit, grad_i, grad_k, weight):
+               u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, contact, h,
+               beta, shear_limit, grad_i, grad_k, weight):
     """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
     dx = x_k - x_i, r2 = |dx|^2 > 0; a = sigma / rho^2; volume_k = m_k / rho_k. Every term is
     proportional to |W'|, which `weight` multiplies; shear_limit bounds the contact shear traction;
-    grad_i, grad_k are the velocity gradients of the contact's reconstruction (`reconstruct`)."""
+    grad_i, grad_k are the velocity gradients of the contact's reconstruction (`reconstruct`).
+    failed_i, failed_k, contact: 0 or 1; contact = 1 for particles of different bodies in contact
+    (physics.md §1.2), whose Coulomb coefficient is params[P_CONTACT_FRICTION]. A pair with a
+    failed particle or a contact pair carries pressure only (module docstring):
+    -max(p, 0) I / rho^2 = min(tr(a)/3, 0) I, and no artificial stress (it counters tension,
+    which such a pair does not carry)."""
     r = ti.sqrt(r2)
     e = dx * (1.0 / r)
+    either_failed = failed_i != 0 or failed_k != 0
+    pressure_only = either_failed or contact != 0
     abs_dw = -kernel_derivative(r, h) * weight
     grad_w = abs_dw * e                       # nabla_i W_ik = |W'| e_R
     d_rho = 0.0
@@ -57,6 +75,9 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     relative = u_i - u_k
     if ti.static(scheme != RIEMANN):
         a = a_i + a_k                         # sigma_i / rho_i^2 + sigma_k / rho_k^2
+        if pressure_only:                     # -(max(p_i, 0)/rho_i^2 + max(p_k, 0)/rho_k^2) I
+            a = (ti.min(a_i.trace(), 0.0) + ti.min(a_k.trace(), 0.0)) * (1.0 / 3.0) * \
+                ti.Matrix.identity(float, 3)
         if ti.static(scheme == VISCOSITY):
             approach = relative.dot(-dx)      # (u_i - u_k).(x_i - x_k)
             if approach < 0.0:
@@ -68,7 +89,10 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         d_rho = m_k * relative.dot(grad_w)
         d_u = m_k * force
         d_e = -0.5 * m_k * relative.dot(force)
-        grad_u = volume_k * (-relative).outer_product(grad_w)
+        difference = -relative                # u_k - u_i; a contact pair: its normal part only
+        if contact != 0:
+            difference = difference.dot(e) * e
+        grad_u = volume_k * difference.outer_product(grad_w)
     if ti.static(scheme == RIEMANN or scheme == HYBRID):
         u_left = u_i
         u_right = u_k
@@ -76,13 +100,17 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
             u_left, u_right = reconstructed_velocities(dx, u_i, grad_i, u_k, grad_k)
         u_star, t_star = acoustic_contact(e, u_left, sigma_i @ e, z_l_i, z_t_i,
                                           u_right, sigma_k @ e, z_l_k, z_t_k,
-                                          failed_i != 0 or failed_k != 0, shear_limit)
+                                          either_failed, contact != 0,
+                                          params[P_CONTACT_FRICTION], shear_limit)
         scale = 2.0 * abs_dw * volume_k * inv_rho_i   # 2 m_k |W'| / (rho_i rho_k)
         slip = u_i - u_star
         rho_r = 2.0 * m_k * slip.dot(grad_w)
         u_r = scale * t_star
         e_r = -scale * slip.dot(t_star)
-        grad_u_r = 2.0 * volume_k * (-slip).outer_product(grad_w)
+        difference_r = -slip                  # u*_ik - u_i; a contact pair: its normal part only
+        if contact != 0:
+            difference_r = difference_r.dot(e) * e
+        grad_u_r = 2.0 * volume_k * difference_r.outer_product(grad_w)
         if ti.static(scheme == HYBRID):
             d_rho = (1.0 - beta) * d_rho + beta * rho_r
             d_u = (1.0 - beta) * d_u + beta * u_r
@@ -97,6 +125,8 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
         f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
         force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
+        if pressure_only:
+            force_as = ti.Vector([0.0, 0.0, 0.0])
         d_u += m_k * force_as
         d_e += -0.5 * m_k * relative.dot(force_as)
     return d_rho, d_u, d_e, grad_u
@@ -114,18 +144,23 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
                 plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
                 strain_rate: ti.types.ndarray(dtype=float, ndim=1),
                 internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                body: ti.types.ndarray(dtype=ti.i32, ndim=1), separate_bodies: ti.i32,
                 table: ti.types.ndarray(dtype=float, ndim=2), artificial_stress_epsilon: float,
                 stress: ti.types.ndarray(ndim=1), impedance_volume: ti.types.ndarray(ndim=1),
                 inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
                 shear_strength: ti.types.ndarray(dtype=float, ndim=1),
-                artificial_stress_tensor: ti.types.ndarray(ndim=1)):
+                artificial_stress_tensor: ti.types.ndarray(ndim=1),
+                pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1)):
     """Per-particle values every pair needs, computed once per rate evaluation (after the sort):
     sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of physics.md §1 (mu = 0 for a
     failed particle), 1/rho^2, the shear yield stress k = Y/sqrt(3) that bounds the contact shear
     traction when `shear_limited` (else, and for a material without yield, NO_SHEAR_LIMIT),
     and, when enabled, the artificial stress R of Gray, Monaghan &
     Swift (2001), eq. 28-29: in the principal frame of sigma, R'_aa = -epsilon sigma'_aa / rho^2
-    where sigma'_aa > 0 (tension), else 0."""
+    where sigma'_aa > 0 (tension), else 0; and pair_tag = failed + 2 body (body 0 for every
+    particle unless `separate_bodies`, i.e. solver contact="welded" has no contact pairs), which
+    compute_rates reads in place of the failed flags: two particles are a contact pair of
+    physics.md §1.2 when their tags differ beyond the lowest bit."""
     for i in range(n):
         rho = density[i]
         mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
@@ -142,6 +177,7 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
                 y = mat.yield_stress(table, m, plastic_strain[i], strain_rate[i], internal_energy[i])
                 k = ti.min(y * (1.0 / ti.sqrt(3.0)), NO_SHEAR_LIMIT)
         shear_strength[i] = k
+        pair_tag[i] = failed[i] + 2 * body[i] * separate_bodies
         if ti.static(artificial_stress):
             sigma = symmetric_matrix(s) - p * ti.Matrix.identity(float, 3)
             values, vectors = symmetric_eigen(sigma)
@@ -167,12 +203,12 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                mirrored: ti.template(), params: ti.template(), gradient_x: ti.template(),
                gradient_y: ti.template(), gradient_z: ti.template(), position: ti.template(), velocity: ti.template(),
                density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
-               smoothing_length: ti.template(), failed: ti.template(), beta: ti.template(),
+               smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
                artificial_stress_tensor: ti.template(), stress: ti.template(),
                impedance_volume: ti.template(), inverse_density_squared: ti.template(),
                shear_strength: ti.template(),
                k, weight, query, reflection, shift, is_wall, wall_normal,
-               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i,
+               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
                k_i, grad_i):
     """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
     times `weight` (1; 0 gives exact zeros, for padding)."""
@@ -198,11 +234,13 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         if ti.static(reconstruct):
             grad_k = reflection @ grad_k @ reflection.transpose()
     iv_k = impedance_volume[k]
+    tag_k = pair_tag[k]                               # failed + 2 body (pair_inputs)
+    contact = ti.cast((tag_k >> 1) != (tag_i >> 1), ti.i32)   # different bodies: physics.md §1.2
     p_rho, p_u, p_e, p_grad = pair_rates(
         scheme, artificial_stress, reconstruct, params,
-        dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
+        dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
         u_k, density[k], mass[k], iv_k[2], sigma_k * inverse_density_squared[k], sigma_k,
-        sound_speed[k], iv_k[0], iv_k[1], failed[k], r_k, 0.5 * support,
+        sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
         0.5 * (beta_i + beta[k]), ti.min(k_i, shear_strength[k]), grad_i, grad_k, weight)
     if ti.static(mirrored):
         if is_wall:
@@ -225,12 +263,12 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                gradient_y: ti.template(), gradient_z: ti.template(), grid_real: ti.template(), grid_int: ti.template(),
            cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
            density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
-           smoothing_length: ti.template(), failed: ti.template(), beta: ti.template(),
+           smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
            artificial_stress_tensor: ti.template(), stress: ti.template(),
            impedance_volume: ti.template(), inverse_density_squared: ti.template(),
            shear_strength: ti.template(),
            query, reflection, shift, is_wall, wall_normal,
-           x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i,
+           x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
            k_i, grad_i, d_rho, d_u, d_e, grad_u, count):
     """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
     image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
@@ -253,11 +291,11 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                             scheme, artificial_stress, reconstruct, mirrored, params, gradient_x, gradient_y,
                             gradient_z,
                             position, velocity,
-                            density, mass, sound_speed, smoothing_length, failed, beta,
+                            density, mass, sound_speed, smoothing_length, pair_tag, beta,
                             artificial_stress_tensor, stress, impedance_volume,
                             inverse_density_squared, shear_strength, k, 1.0, query, reflection,
                             shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
-                            c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i, k_i, grad_i)
+                            c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
                         d_rho += p_rho
                         d_u += p_u
                         d_e += p_e
@@ -295,11 +333,11 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 p_rho, p_u, p_e, p_grad = _neighbour(
                     scheme, artificial_stress, reconstruct, mirrored, params, gradient_x, gradient_y, gradient_z,
                     position, velocity,
-                    density, mass, sound_speed, smoothing_length, failed, beta,
+                    density, mass, sound_speed, smoothing_length, pair_tag, beta,
                     artificial_stress_tensor, stress, impedance_volume,
                     inverse_density_squared, shear_strength, found[j], ti.cast(j < accepted, float),
                     query, reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i,
-                    a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i, h_i, beta_i, k_i, grad_i)
+                    a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
                 d_rho += p_rho
                 d_u += p_u
                 d_e += p_e
@@ -318,7 +356,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                   sound_speed: ti.types.ndarray(dtype=float, ndim=1),
                   smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
                   material: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                  failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   beta: ti.types.ndarray(dtype=float, ndim=1),
                   artificial_stress_tensor: ti.types.ndarray(ndim=1),
                   stress: ti.types.ndarray(ndim=1),
@@ -345,8 +383,9 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     a decomposed run's halo copies only serve as neighbours) (one thread each, gather only): its pairs with the real particles
     near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
     Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
-    Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared
-    and shear_strength. With `reconstruct`, the pairs read the velocity gradients of the last
+    Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared,
+    shear_strength and pair_tag (failed + 2 body: the failed flags and, for contact, the
+    bodies). With `reconstruct`, the pairs read the velocity gradients of the last
     evaluation from the rows `gradient_*` and this evaluation's go to `gradient_new_*`, which
     `store_velocity_gradient` copies over once all pairs are done."""
     h_max = params[P_H_MAX]
@@ -357,7 +396,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         u_i = velocity[i]
         rho_i = density[i]
         h_i = smoothing_length[i]
-        failed_i = failed[i]
+        tag_i = pair_tag[i]
+        failed_i = tag_i & 1
         mu_i = table[material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
         s_i = symmetric_matrix(deviatoric_stress[i])
         sigma_i = symmetric_matrix(stress[i])
@@ -379,10 +419,10 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
             scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient_x, gradient_y,
             gradient_z, grid_real,
             grid_int, cell_start, position,
-            velocity, density, mass, sound_speed, smoothing_length, failed, beta,
+            velocity, density, mass, sound_speed, smoothing_length, pair_tag, beta,
             artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
             shear_strength, x_i, identity, zero3, False, zero3,
-            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], failed_i, r_i, h_i, beta_i,
+            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
             k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
         if ti.static(has_images):
             for g in range(n_images):         # mirror images, in table order
@@ -396,11 +436,11 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                         scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient_x,
                         gradient_y, gradient_z,
                         grid_real, grid_int, cell_start,
-                        position, velocity, density, mass, sound_speed, smoothing_length, failed,
+                        position, velocity, density, mass, sound_speed, smoothing_length, pair_tag,
                         beta, artificial_stress_tensor, stress, impedance_volume,
                         inverse_density_squared, shear_strength, query, reflection, shift,
                         images[g, 15] > 0.5, ti.Vector([images[g, 12], images[g, 13], images[g, 14]]),
-                        x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], failed_i,
+                        x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
                         r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
         density_rate[i] = d_rho
         acceleration[i] = d_u

@@ -102,6 +102,7 @@ class Simulation:
         p[schemes.P_AS_EXPONENT] = self.settings.artificial_stress_exponent
         p[schemes.P_AS_Q0] = 1.0 / self.settings.h_factor
         p[schemes.P_H_MAX] = self.max_smoothing_length
+        p[schemes.P_CONTACT_FRICTION] = self.settings.contact_friction
         return p
 
     def _upload_initial_state(self):
@@ -193,20 +194,25 @@ class Simulation:
         self._build_grid(reorder)
         g = self.grid
         stress, impedance_volume, inverse_density_squared = s.pair_inputs()
+        # failed + 2 body, for the contact rules of physics.md §1.1-1.2, in the int scratch array
+        # (free between a sort and the next): compute_rates reads it in place of the failed flags,
+        # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
+        pair_tag = s.scratch_i
         gradient = (s.velocity_gradient_x, s.velocity_gradient_y, s.velocity_gradient_z)
         gradient_new = (s.velocity_gradient_new_x, s.velocity_gradient_new_y, s.velocity_gradient_new_z)
         schemes.pair_inputs(self.artificial_stress_on, bool(self.settings.contact_shear_limit),
                             self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
                             s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
-                            s.internal_energy, self.table, self.settings.artificial_stress_epsilon,
+                            s.internal_energy, s.body, int(self.settings.contact == "sliding"),
+                            self.table, self.settings.artificial_stress_epsilon,
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
-                            s.artificial_stress)
+                            s.artificial_stress, pair_tag)
         reconstruct = self.settings.reconstruction == "linear" and self.scheme_id in (
             schemes.RIEMANN, schemes.HYBRID)
         schemes.compute_rates(self.scheme_id, self.artificial_stress_on, reconstruct, self.n_images > 0,
                               *self._pair_batch, self.n,
                               s.position, s.velocity, s.density, s.mass, s.deviatoric_stress,
-                              s.sound_speed, s.smoothing_length, s.material, s.failed, s.beta,
+                              s.sound_speed, s.smoothing_length, s.material, pair_tag, s.beta,
                               s.artificial_stress, stress, impedance_volume, inverse_density_squared,
                               s.shear_strength,
                               self.table, self.params, g.grid_real, g.grid_int, g.cell_start,

@@ -9,7 +9,10 @@ and deviatoric stresses, beside a tilted symmetry plane (mirror ghosts, boundari
   same candidates in the same order (measured: ~5e-16 of each field's largest value).
 - The unbatched loop's neighbour counts and classic rates (physics.md §3.1: dρ/dt, du/dt,
   de/dt) must equal a brute-force sum over every pair within 2 h_ik, ghosts included
-  (ghost of k: x -> M x + t, u -> M u, sigma -> M sigma M^T, M = I - 2 n n^T, t = 2 (p.n) n).
+  (ghost of k: x -> M x + t, u -> M u, sigma -> M sigma M^T, M = I - 2 n n^T, t = 2 (p.n) n);
+  a pair of the two bodies is a contact (physics.md §1.2, solver contact="sliding", the
+  default): both its stresses are -max(p, 0) I. The body ids reach both loops packed with the
+  failed flags (schemes.pair_inputs), so the comparison of the loops covers them too.
 - The start check (a particle with no neighbour within 2h is an input error) must work on it.
 """
 import numpy as np
@@ -93,19 +96,23 @@ def _stress_matrices(state):
     return sigma - state["pressure"][:, None, None] * np.eye(3)
 
 
-def brute_force_classic(state):
+def brute_force_classic(state, body):
     """Neighbour counts and physics.md §3.1 rates over all pairs within 2 h_ik (h_ik the mean),
-    real neighbours and the ghosts of the symmetry plane."""
+    real neighbours and the ghosts of the symmetry plane; pairs of different bodies (`body`:
+    each particle's body) with both stresses -max(p, 0) I (physics.md §1.2)."""
     x, u, m, rho, h = (state[k] for k in ("position", "velocity", "mass", "density",
                                           "smoothing_length"))
     sigma = _stress_matrices(state)
     a = sigma / rho[:, None, None] ** 2
+    a_contact = -np.maximum(state["pressure"], 0.0)[:, None, None] * np.eye(3) \
+        / rho[:, None, None] ** 2
+    contact = body[:, None] != body[None, :]
     n = len(x)
     counts, d_rho, d_u, d_e = np.zeros(n, int), np.zeros(n), np.zeros((n, 3)), np.zeros(n)
     mirror, shift = _mirror()
     for M, t, real in ((np.eye(3), np.zeros(3), True), (mirror, shift, False)):
         x_k, u_k = x @ M.T + t, u @ M.T
-        a_k = np.einsum("ab,kbc,dc->kad", M, a, M)
+        a_k = np.einsum("ab,kbc,dc->kad", M, a, M)     # (M (-p I) M^T = -p I: a_contact as is)
         d = x[:, None, :] - x_k[None, :, :]                     # x_i - x_k
         r = np.linalg.norm(d, axis=2)
         h_ik = 0.5 * (h[:, None] + h[None, :])
@@ -116,7 +123,9 @@ def brute_force_classic(state):
             grad = kernel_derivative_np(r, h_ik)[..., None] * d / r[..., None]   # nabla_i W_ik
         grad[~inside] = 0.0
         rel = u[:, None, :] - u_k[None, :, :]
-        force = np.einsum("ikab,ikb->ika", a[:, None] + a_k[None, :], grad)
+        a_pair = np.where(contact[:, :, None, None], a_contact[:, None] + a_contact[None, :],
+                          a[:, None] + a_k[None, :])
+        force = np.einsum("ikab,ikb->ika", a_pair, grad)
         counts += inside.sum(axis=1)
         d_rho += np.einsum("k,ikc,ikc->i", m, rel, grad)
         d_u += np.einsum("k,ika->ia", m, force)
@@ -129,7 +138,9 @@ def test_unbatched_loop_equals_brute_force(monkeypatch):
     neighbour differently) and the classic acceleration and energy rate of the unbatched loop
     against the O(N^2) sum."""
     state = _simulation("classic", 0, monkeypatch).read_state()
-    counts, d_rho, d_u, d_e = brute_force_classic(state)
+    body = state["body"]
+    assert body.min() == 0 and body.max() == 1                # contact pairs took part
+    counts, d_rho, d_u, d_e = brute_force_classic(state, body)
     assert np.array_equal(state["neighbour_count"], counts)
     ghosts = counts - real_neighbour_counts(state)
     assert ghosts.max() > 0                                   # the plane's ghosts took part

@@ -11,6 +11,8 @@ against hand formulas of §3 written here in NumPy (an independent computation).
   away from k) and heats them (adds m_k Pi |W'| (u_i - u_k).e_R / 2 > 0 to de_i); it adds
   nothing to a receding pair.
 Artificial stress and the contact reconstruction are off here (they have their own tests).
+Every pair here is an ordinary one (both intact, one body); `production` also takes the failed
+flags and the contact flag of physics.md §1.1-1.2, which tests/test_contact.py uses.
 """
 import numpy as np
 import taichi as ti
@@ -22,6 +24,8 @@ from taichi_sph.riemann import NO_SHEAR_LIMIT
 # columns of the per-pair scalar table
 RHO_I, RHO_K, M_K, C_I, C_K, ZL_I, ZT_I, ZL_K, ZT_K, H, BETA = range(11)
 N_SCALARS = 11
+# columns of the per-pair flag table: failed_i, failed_k, contact (different bodies)
+FAILED_I, FAILED_K, CONTACT = range(3)
 AV_ALPHA, AV_BETA = 1.0, 2.0      # physics.md §3.3 defaults a = 1, b = 2
 
 
@@ -30,6 +34,7 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
                  dx: ti.types.ndarray(ndim=1), u_i: ti.types.ndarray(ndim=1),
                  u_k: ti.types.ndarray(ndim=1), sigma_i: ti.types.ndarray(ndim=1),
                  sigma_k: ti.types.ndarray(ndim=1), scalars: ti.types.ndarray(dtype=float, ndim=2),
+                 flags: ti.types.ndarray(dtype=ti.i32, ndim=2),
                  d_rho: ti.types.ndarray(dtype=float, ndim=1), d_u: ti.types.ndarray(ndim=1),
                  d_e: ti.types.ndarray(dtype=float, ndim=1), grad_u: ti.types.ndarray(ndim=1)):
     for c in range(n):
@@ -42,9 +47,10 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
         p_rho, p_u, p_e, p_grad = schemes.pair_rates(
             scheme, False, False, params, dx[c], dx[c].dot(dx[c]),
             u_i[c], rho_i, 1.0 / rho_i, s / (rho_i * rho_i), s, scalars[c, C_I],
-            scalars[c, ZL_I], scalars[c, ZT_I], 0, zero,
+            scalars[c, ZL_I], scalars[c, ZT_I], flags[c, FAILED_I], zero,
             u_k[c], rho_k, m_k, m_k / rho_k, t / (rho_k * rho_k), t, scalars[c, C_K],
-            scalars[c, ZL_K], scalars[c, ZT_K], 0, zero, scalars[c, H], scalars[c, BETA],
+            scalars[c, ZL_K], scalars[c, ZT_K], flags[c, FAILED_K], zero, flags[c, CONTACT],
+            scalars[c, H], scalars[c, BETA],
             NO_SHEAR_LIMIT, zero, zero, 1.0)
         d_rho[c] = p_rho
         d_u[c] = p_u
@@ -52,8 +58,10 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
         grad_u[c] = p_grad
 
 
-def production(scheme, pairs):
-    """schemes.pair_rates for every pair of `pairs` (dict of arrays): (d_rho, d_u, d_e, L)."""
+def production(scheme, pairs, flags=None, friction=0.0):
+    """schemes.pair_rates for every pair of `pairs` (dict of arrays): (d_rho, d_u, d_e, L).
+    flags: (n, 3) ints failed_i, failed_k, contact (default all 0: ordinary pairs); friction:
+    the contact's Coulomb coefficient mu_f."""
     runtime.init("cpu", "f64")
     n = len(pairs["dx"])
     vec, mat = ti.types.vector(3, ti.f64), ti.types.matrix(3, 3, ti.f64)
@@ -66,11 +74,15 @@ def production(scheme, pairs):
     params = runtime.ndarray(ti.f64, schemes.N_PARAMS)
     p = np.zeros(schemes.N_PARAMS)
     p[schemes.P_AV_ALPHA], p[schemes.P_AV_BETA] = AV_ALPHA, AV_BETA
+    p[schemes.P_CONTACT_FRICTION] = friction
     params.from_numpy(p)
+    flag_table = runtime.ndarray(ti.i32, (n, 3))
+    flag_table.from_numpy(np.zeros((n, 3), np.int32) if flags is None
+                          else np.ascontiguousarray(flags, dtype=np.int32))
     d_rho, d_e = runtime.ndarray(ti.f64, n), runtime.ndarray(ti.f64, n)
     d_u, grad_u = runtime.ndarray(vec, n), runtime.ndarray(mat, n)
     _pair_kernel(schemes.SCHEME_IDS[scheme], n, params, arrays["dx"], arrays["u_i"], arrays["u_k"],
-                 arrays["sigma_i"], arrays["sigma_k"], scalars, d_rho, d_u, d_e, grad_u)
+                 arrays["sigma_i"], arrays["sigma_k"], scalars, flag_table, d_rho, d_u, d_e, grad_u)
     return d_rho.to_numpy(), d_u.to_numpy(), d_e.to_numpy(), grad_u.to_numpy()
 
 

@@ -1,5 +1,8 @@
 """The acoustic contact (Riemann) solver of Parshikov & Medin (2002), physics.md §3.2, against a
-NumPy reference written in the explicit pair frame (e_R, e_S, e_T), and its analytic limits."""
+NumPy reference written in the explicit pair frame (e_R, e_S, e_T), and its analytic limits.
+Revision 2 (physics.md §1.1, last paragraph): a pair with a failed particle carries no shear
+either (the reference here encoded revision 1's tension cut only, until the contact work);
+the contact rules of §1.2 are tested in tests/test_contact.py on this reference and `_run`."""
 import numpy as np
 import taichi as ti
 
@@ -7,9 +10,12 @@ from taichi_sph import runtime
 from taichi_sph.riemann import NO_SHEAR_LIMIT, acoustic_contact
 
 
-def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SHEAR_LIMIT):
+def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SHEAR_LIMIT,
+              contact=False, friction=0.0):
     """physics.md §3.2 component by component in the frame (e_R, e_S, e_T); then the shear
-    traction (S and T components together) scaled back to at most `limit` (docs/numerics.md)."""
+    traction (S and T components together) scaled back to at most `limit` (docs/numerics.md).
+    A failed pair: sigma^{RR*} <= 0 and no shear (§1.1); a contact pair (§1.2): sigma^{RR*} <= 0
+    and the shear scaled back to at most friction |sigma^{RR*}| too."""
     helper = np.array([1.0, 0, 0]) if abs(e[0]) < 0.9 else np.array([0, 1.0, 0])
     e_s = np.cross(e, helper)
     e_s /= np.linalg.norm(e_s)
@@ -24,11 +30,15 @@ def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SH
             ss = (zk * si + zi * sk + zi * zk * (uk - ui)) / (zi + zk)
         else:
             us, ss = 0.5 * (ui + uk), 0.0
-        if axis == 0 and failed:
+        if axis == 0 and (failed or contact):
             ss = min(ss, 0.0)
         u_star += us * basis
         t_star += ss * basis
     shear = t_star - (t_star @ e) * e
+    if contact:
+        limit = min(limit, friction * abs(t_star @ e))
+    if failed:
+        limit = 0.0
     if np.linalg.norm(shear) > limit:
         t_star = (t_star @ e) * e + shear * (limit / np.linalg.norm(shear))
     return u_star, t_star
@@ -39,11 +49,12 @@ def _solve(e: ti.types.ndarray(ndim=1), u_i: ti.types.ndarray(ndim=1), s_i: ti.t
            z_i: ti.types.ndarray(ndim=2), u_k: ti.types.ndarray(ndim=1),
            s_k: ti.types.ndarray(ndim=1), z_k: ti.types.ndarray(ndim=2),
            failed: ti.types.ndarray(dtype=ti.i32, ndim=1), limit: ti.types.ndarray(ndim=1),
+           contact: ti.types.ndarray(dtype=ti.i32, ndim=1), friction: ti.types.ndarray(ndim=1),
            u_out: ti.types.ndarray(ndim=1), t_out: ti.types.ndarray(ndim=1)):
     for c in range(e.shape[0]):
         u_star, t_star = acoustic_contact(e[c], u_i[c], s_i[c] @ e[c], z_i[c, 0], z_i[c, 1],
                                           u_k[c], s_k[c] @ e[c], z_k[c, 0], z_k[c, 1], failed[c] != 0,
-                                          limit[c])
+                                          contact[c] != 0, friction[c], limit[c])
         u_out[c] = u_star
         t_out[c] = t_star
 
@@ -65,9 +76,13 @@ def _run(cases):
     failed.from_numpy(np.array([c["failed"] for c in cases], dtype=np.int32))
     limit = runtime.ndarray(ti.f64, n)
     limit.from_numpy(np.array([c.get("limit", NO_SHEAR_LIMIT) for c in cases]))
+    contact = runtime.ndarray(ti.i32, n)
+    contact.from_numpy(np.array([c.get("contact", False) for c in cases], dtype=np.int32))
+    friction = runtime.ndarray(ti.f64, n)
+    friction.from_numpy(np.array([c.get("friction", 0.0) for c in cases], dtype=np.float64))
     u_out, t_out = runtime.ndarray(vec, n), runtime.ndarray(vec, n)
     _solve(arrays["e"], arrays["u_i"], arrays["s_i"], z_i, arrays["u_k"], arrays["s_k"], z_k, failed,
-           limit, u_out, t_out)
+           limit, contact, friction, u_out, t_out)
     return u_out.to_numpy(), t_out.to_numpy()
 
 

@@ -1,0 +1,311 @@
+"""Contact between bodies and pairs with a failed particle (physics.md revision 2, §1.1 last
+paragraph, §1.2, §3).
+
+- A failed layer between two intact blocks under tension (and pulled apart) transmits no force,
+  in every scheme: physics.md §1.1 makes such pairs pressure-only, and the failed particles'
+  pressure is 0 in tension. The same layer intact transmits the tension (the check has teeth).
+- Two elastic blocks that collide head-on (touching lattices, equal and opposite velocities)
+  separate again under contact="sliding", since the interface can carry no tension once the
+  compression wave has come back (about 2 L / C_l after impact, 93 us here); welded, the
+  interface holds the tension and the blocks stay one (revision 1's behaviour).
+- Coulomb friction of the Riemann contact traction (§1.2): sigma^RR* <= 0 and
+  |shear| <= mu_f |sigma^RR*| for random pairs, 0 for mu_f = 0, equal to the pair-frame
+  reference of tests/test_riemann_solver.py with the rule applied.
+- A contact pair's velocity gradient L has no tangential slip part (§1.2): classic
+  L = V_k ((u_k - u_i).e_R) e_R (x) grad W, Riemann 2 V_k ((u* - u_i).e_R) e_R (x) grad W; and
+  its classic/viscosity forces use -max(p, 0) I for both stresses; hybrid blends the two.
+- Conservation (§3): the oblique collision of unequal bodies with sliding, frictional contact
+  keeps momentum to round-off and energy within 1 %.
+- Scene input: contact is one of two words, contact_friction a finite number >= 0, friction
+  without sliding is an error; the resolved scene lists them.
+"""
+import numpy as np
+import pytest
+
+from taichi_sph.description import Body
+from taichi_sph.errors import InputError
+from taichi_sph.kernel import kernel_derivative_np
+from taichi_sph.scene import load_scene_string
+from taichi_sph.simulation import Simulation
+
+from conftest import box_lattice, elastic_material, oblique_unequal_collision, scene
+from test_conservation import _assert_conserved_in_a_real_collision, _run_oblique
+from test_pair_terms import (BETA, CONTACT, FAILED_I, FAILED_K, H, M_K, RHO_I, RHO_K, ZL_I,
+                             ZL_K, ZT_I, ZT_K, _frame, _geometry, production, random_pairs)
+from test_riemann_solver import _random_case, _run, reference
+
+SCHEMES = ["classic", "riemann", "viscosity", "hybrid"]
+DX = 0.01
+
+
+# ----------------------------------------------------------------- failed layer (§1.1)
+def _failed_layer_simulation(scheme, failed_layer):
+    """One elastic body 6 x 6 x 9 dx: block A (z < -1.5 dx), a layer of 3 particle rows
+    (|z| < 1.5 dx, failed when `failed_layer`), block B (z > 1.5 dx). The layer is wider than
+    the support 2h = 2.6 dx, so A and B have no pair. Every particle is stretched (density
+    0.99 rho0: tension 10 MPa in the intact ones, 0 in the failed), the intact ones carry a
+    shear stress too, and A and B move apart at 5 m/s each."""
+    m = elastic_material(bulk=1.0e9, shear=5.0e8)
+    x = box_lattice([0, 0, 0], [6 * DX, 6 * DX, 9 * DX], DX)
+    sim = Simulation(scene([Body("bar", m.name, x, DX)], [m], scheme=scheme))
+    state = sim.read_state()
+    z = state["position"][:, 2]
+    layer = np.abs(z) < 1.5 * DX
+    velocity = np.zeros_like(state["velocity"])
+    velocity[z < -1.5 * DX, 2] = -5.0
+    velocity[z > 1.5 * DX, 2] = 5.0
+    stress = np.zeros_like(state["deviatoric_stress"])
+    stress[:, 5] = 3.0e6                                  # S_xz
+    if failed_layer:
+        stress[layer] = 0.0
+    sim.write_state({"density": 0.99 * state["density"], "velocity": velocity,
+                     "deviatoric_stress": stress, "failed": (layer & failed_layer).astype(np.int32)})
+    sim.refresh()
+    return sim, z > 1.5 * DX
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_a_failed_layer_transmits_no_tension(scheme):
+    """Total force on block B = the force across the layer (B's own pairs cancel): exactly zero
+    when the layer has failed (pressure-only pairs, p = 0 in the failed particles, physics.md
+    §1.1), while the intact layer pulls B towards A with the bar's tension."""
+    forces = {}
+    for failed in (False, True):
+        sim, block_b = _failed_layer_simulation(scheme, failed)
+        state = sim.read_state()
+        forces[failed] = (state["mass"][:, None] * state["acceleration"])[block_b].sum(axis=0)
+    area = (6 * DX) ** 2
+    assert forces[False][2] < -0.3 * 1.0e7 * area        # intact: tension pulls B back
+    assert np.all(np.abs(forces[True]) <= 1e-9 * abs(forces[False][2])), forces[True]
+
+
+# ----------------------------------------------------------------- rebound (§1.2)
+def _colliding_touching_blocks(**solver):
+    """Two elastic blocks 6 x 6 x 6 dx whose lattices touch (layers dx apart across the
+    interface, as inside one body), approaching at 10 m/s each along z."""
+    m = elastic_material()
+    size = np.array([6, 6, 6]) * DX
+    lower = Body("lower", m.name, box_lattice([0, 0, -3 * DX], size, DX), DX, velocity=(0, 0, 10.0))
+    upper = Body("upper", m.name, box_lattice([0, 0, 3 * DX], size, DX), DX, velocity=(0, 0, -10.0))
+    return scene([lower, upper], [m], **solver)
+
+
+def _gaps_and_velocity(contact, scheme, times=(3.0e-4, 3.5e-4, 4.0e-4)):
+    """Gap between the blocks' facing layers at `times`, and the upper block's mean velocity at
+    the last one."""
+    sim = Simulation(_colliding_touching_blocks(scheme=scheme, contact=contact))
+    gaps = []
+    for t in times:
+        sim.advance_to(t)
+        s = sim.read_state()
+        upper = s["body"] == 1
+        gaps.append(s["position"][upper, 2].min() - s["position"][~upper, 2].max())
+    velocity = np.average(s["velocity"][upper, 2], weights=s["mass"][upper])
+    return np.array(gaps), velocity
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_sliding_bodies_separate_after_an_elastic_collision(scheme):
+    """Contact (physics.md §1.2): no tension across the interface, so after the compression wave
+    has returned (~93 us) the blocks rebound: 300-400 us after impact the gap has opened beyond
+    the lattice spacing and grows, and the upper block moves up (measured 4.6-8.8 m/s of the
+    10 m/s it came with; the schemes' dissipation differs)."""
+    gaps, velocity = _gaps_and_velocity("sliding", scheme)
+    assert gaps[-1] > 1.1 * DX and np.all(np.diff(gaps) > 0.0), gaps
+    assert velocity > 3.0, velocity
+
+
+@pytest.mark.parametrize("scheme", ["classic", "hybrid"])
+def test_welded_bodies_stick_together(scheme):
+    """contact="welded" (revision 1): the interface carries tension, the blocks stay one body
+    that vibrates: the gap stays at the lattice spacing (within 5 %)."""
+    gaps, _ = _gaps_and_velocity("welded", scheme)
+    assert np.all(np.abs(gaps - DX) < 0.05 * DX), gaps
+
+
+# ----------------------------------------------------------------- Coulomb friction (§1.2)
+@pytest.mark.parametrize("friction", [0.0, 0.3])
+def test_riemann_contact_traction_obeys_coulomb(friction):
+    """Random pairs as contact pairs: sigma^RR* <= 0, |t*_t| <= mu_f |sigma^RR*| (0 for
+    mu_f = 0), the contact velocity that of the acoustic solution, and the whole traction equal
+    to the pair-frame reference with the rule of physics.md §1.2 (the limit acted in most pairs,
+    and in at least one pair sigma^RR* was tension that the contact cut)."""
+    rng = np.random.default_rng(21)
+    cases = [_random_case(rng) for _ in range(30)]
+    for c in cases:
+        c.update(contact=True, friction=friction)
+    u_star, t_star = _run(cases)
+    cut = limited = 0
+    for c, us, ts in zip(cases, u_star, t_star):
+        e = c["e"]
+        normal = ts @ e
+        shear = np.linalg.norm(ts - normal * e)
+        free_u, free_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
+                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], False)
+        assert normal <= 0.0
+        # (the shear is split off t* here: round-off of 1e-15 |t*|, where it is exactly 0)
+        assert shear <= friction * abs(normal) * (1 + 1e-12) + 1e-15 * np.linalg.norm(ts)
+        assert np.allclose(us, free_u, rtol=1e-12, atol=1e-9)
+        want_u, want_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
+                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], False,
+                                   contact=True, friction=friction)
+        assert np.allclose(ts, want_t, rtol=1e-12, atol=1e-3)
+        cut += free_t @ e > 0.0
+        limited += np.linalg.norm(free_t - (free_t @ e) * e) > friction * abs(normal)
+    assert cut > 0 and limited > 15
+
+
+def test_failed_pair_in_riemann_carries_no_shear():
+    """physics.md §1.1: across a pair with a failed particle, sigma^RR* <= 0 and no shear."""
+    rng = np.random.default_rng(22)
+    cases = [_random_case(rng, failed=True) for _ in range(20)]
+    _, t_star = _run(cases)
+    for c, ts in zip(cases, t_star):
+        e = c["e"]
+        assert ts @ e <= 0.0
+        assert np.linalg.norm(ts - (ts @ e) * e) <= 1e-15 * np.linalg.norm(ts)   # split-off round-off
+
+
+# ----------------------------------------------------------------- pair rates (§1.2, §3)
+def _contact_pairs(n, seed, kind="contact"):
+    rng = np.random.default_rng(seed)
+    pairs = random_pairs(rng, n)
+    flags = np.zeros((n, 3), np.int32)
+    if kind == "contact":
+        flags[:, CONTACT] = 1
+    else:
+        flags[:, FAILED_K] = 1
+    return pairs, flags
+
+
+def _pressure_only_classic(pairs, c):
+    """physics.md §1.2 (and §1.1): classic rates of a pair whose stresses are both
+    -max(p, 0) I, p = -tr(sigma)/3; L with the normal part of u_k - u_i for a contact pair."""
+    dx, u_i, u_k = pairs["dx"][c], pairs["u_i"][c], pairs["u_k"][c]
+    s = pairs["scalars"][c]
+    e, abs_dw, _ = _geometry(dx, s[H])
+    grad_w = abs_dw * e
+    p_i = -np.trace(pairs["sigma_i"][c]) / 3.0
+    p_k = -np.trace(pairs["sigma_k"][c]) / 3.0
+    a = -(max(p_i, 0.0) / s[RHO_I] ** 2 + max(p_k, 0.0) / s[RHO_K] ** 2) * np.eye(3)
+    rel = u_i - u_k
+    force = s[M_K] * a @ grad_w
+    normal = ((u_k - u_i) @ e) * e
+    return (s[M_K] * rel @ grad_w, force, -0.5 * rel @ force,
+            s[M_K] / s[RHO_K] * np.outer(normal, grad_w))
+
+
+def _scale(pairs, c):
+    s = pairs["scalars"][c]
+    _, abs_dw, _ = _geometry(pairs["dx"][c], s[H])
+    stress = max(np.abs(pairs["sigma_i"][c]).max(), np.abs(pairs["sigma_k"][c]).max())
+    speed = np.abs(pairs["u_i"][c]).max() + np.abs(pairs["u_k"][c]).max()
+    force = s[M_K] * abs_dw * (stress + max(s[ZL_I], s[ZL_K]) * speed) / min(s[RHO_I], s[RHO_K]) ** 2
+    return (s[M_K] * abs_dw * speed, force, force * speed, s[M_K] / s[RHO_K] * abs_dw * speed)
+
+
+def _close(got, want, scales, rtol=1e-12):
+    for g, w, scale in zip(got, want, scales):
+        assert np.allclose(g, w, rtol=0.0, atol=rtol * scale), (g, w)
+
+
+def test_classic_contact_and_failed_pairs_carry_pressure_only():
+    """Classic rates of contact pairs (random states, tension and shear on both sides) against
+    the hand formula with -max(p, 0) I for both stresses; a failed pair the same, with its full
+    L (only contact pairs drop the slip)."""
+    for kind, seed in (("contact", 31), ("failed", 32)):
+        pairs, flags = _contact_pairs(30, seed, kind)
+        got = production("classic", pairs, flags)
+        for c in range(30):
+            want = list(_pressure_only_classic(pairs, c))
+            if kind == "failed":
+                s = pairs["scalars"][c]
+                e, abs_dw, _ = _geometry(pairs["dx"][c], s[H])
+                want[3] = s[M_K] / s[RHO_K] * np.outer(pairs["u_k"][c] - pairs["u_i"][c], abs_dw * e)
+            _close([g[c] for g in got], want, _scale(pairs, c))
+
+
+def test_contact_pair_velocity_gradient_has_no_slip_part():
+    """physics.md §1.2: in every scheme a contact pair's L is e_R-normal: (I - e e^T) L = 0
+    (its rows' directions: only e_R (x) grad W remains), and in Riemann it is
+    2 V_k ((u* - u_i).e_R) e_R (x) grad W with u* of the pair-frame reference; the same pairs as
+    ordinary pairs do have a slip part (the check has teeth)."""
+    pairs, flags = _contact_pairs(30, 33)
+    for scheme in SCHEMES:
+        contact = production(scheme, pairs, flags, friction=0.2)[3]
+        ordinary = production(scheme, pairs)[3]
+        for c in range(30):
+            e, _, _ = _geometry(pairs["dx"][c], pairs["scalars"][c, H])
+            across = np.eye(3) - np.outer(e, e)
+            scale = _scale(pairs, c)[3]
+            assert np.abs(across @ contact[c]).max() <= 1e-12 * scale
+            assert np.abs(across @ ordinary[c]).max() > 1e-3 * scale
+    riemann = production("riemann", pairs, flags, friction=0.2)[3]
+    for c in range(30):
+        s = pairs["scalars"][c]
+        e, abs_dw, _ = _geometry(pairs["dx"][c], s[H])
+        u_star, _ = reference(e, pairs["u_i"][c], pairs["sigma_i"][c], s[ZL_I], s[ZT_I],
+                              pairs["u_k"][c], pairs["sigma_k"][c], s[ZL_K], s[ZT_K], False,
+                              contact=True, friction=0.2)
+        want = 2.0 * s[M_K] / s[RHO_K] * np.outer(((u_star - pairs["u_i"][c]) @ e) * e, abs_dw * e)
+        assert np.allclose(riemann[c], want, rtol=0.0, atol=1e-12 * _scale(pairs, c)[3])
+
+
+def test_hybrid_contact_pair_blends_the_two_contact_terms():
+    """In hybrid both halves follow the contact rules (docs/numerics.md): (1 - beta) classic
+    contact + beta Riemann contact, each computed on its own through pair_rates."""
+    pairs, flags = _contact_pairs(30, 34)
+    hybrid = production("hybrid", pairs, flags, friction=0.4)
+    classic = production("classic", pairs, flags, friction=0.4)
+    riemann = production("riemann", pairs, flags, friction=0.4)
+    for c in range(30):
+        beta = pairs["scalars"][c, BETA]
+        want = [(1 - beta) * a[c] + beta * b[c] for a, b in zip(classic, riemann)]
+        _close([h[c] for h in hybrid], want, _scale(pairs, c))
+
+
+# ----------------------------------------------------------------- conservation (§3)
+def test_oblique_collision_conserves_with_frictional_sliding_contact():
+    """Momentum to round-off and energy within 1 % (physics.md §3) with the contact rules and
+    Coulomb friction mu_f = 0.3 acting between the two unequal bodies (hybrid: both halves)."""
+    sim, record = _run_oblique(scheme="hybrid", contact="sliding", contact_friction=0.3)
+    _assert_conserved_in_a_real_collision(record)
+
+
+# ----------------------------------------------------------------- scene input
+SOLVER_SCENE = """<scene name="c">
+  <solver {solver}/>
+  <material name="m" density="1000 kg/m3" bulk_modulus="1 GPa"/>
+  <body name="a" material="m" dx="1 mm"><box center="0 0 0" size="4 4 4 mm"/></body>
+</scene>"""
+
+
+@pytest.mark.parametrize("solver, message", [
+    ('contact="glued"', "attribute 'contact': unknown value 'glued'"),
+    ('contact_friction="-0.1"', "attribute 'contact_friction': must not be negative"),
+    ('contact_friction="inf"', "attribute 'contact_friction': must be finite"),
+    ('contact_friction="nan"', "attribute 'contact_friction'"),
+    ('contact="welded" contact_friction="0.2"',
+     "attribute 'contact_friction': has no effect unless contact='sliding'"),
+])
+def test_bad_contact_settings_name_file_line_and_attribute(solver, message):
+    with pytest.raises(InputError) as error:
+        load_scene_string(SOLVER_SCENE.format(solver=solver), "c.xml")
+    text = str(error.value)
+    assert "c.xml:2:" in text and "<solver>" in text and message in text, text
+
+
+def test_resolved_scene_lists_the_contact_settings():
+    """sliding: contact and its friction; welded: contact only (the friction has no effect);
+    each resolved scene reads back to the same settings."""
+    for solver, want, absent in (('contact_friction="0.25"', ('contact="sliding"', 'contact_friction="0.25"'), ()),
+                                 ('contact="welded"', ('contact="welded"',), ("contact_friction",))):
+        resolved = load_scene_string(SOLVER_SCENE.format(solver=solver), "c.xml").resolved_xml
+        for word in want:
+            assert word in resolved, resolved
+        for word in absent:
+            assert word not in resolved
+        again = load_scene_string(resolved, "scene.xml")
+        first = load_scene_string(SOLVER_SCENE.format(solver=solver), "c.xml")
+        assert again.solver.contact == first.solver.contact
+        assert again.solver.contact_friction == first.solver.contact_friction
