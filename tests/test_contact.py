@@ -22,13 +22,14 @@ paragraph, §1.2, §3).
 import numpy as np
 import pytest
 
+from taichi_sph import schemes
 from taichi_sph.description import Body
 from taichi_sph.errors import InputError
 from taichi_sph.kernel import kernel_derivative_np
 from taichi_sph.scene import load_scene_string
 from taichi_sph.simulation import Simulation
 
-from conftest import box_lattice, elastic_material, oblique_unequal_collision, scene
+from conftest import box_lattice, elastic_material, scene
 from test_conservation import _assert_conserved_in_a_real_collision, _run_oblique
 from test_pair_terms import (BETA, CONTACT, FAILED_I, FAILED_K, H, M_K, RHO_I, RHO_K, ZL_I,
                              ZL_K, ZT_I, ZT_K, _frame, _geometry, production, random_pairs)
@@ -269,6 +270,7 @@ def test_oblique_collision_conserves_with_frictional_sliding_contact():
     """Momentum to round-off and energy within 1 % (physics.md §3) with the contact rules and
     Coulomb friction mu_f = 0.3 acting between the two unequal bodies (hybrid: both halves)."""
     sim, record = _run_oblique(scheme="hybrid", contact="sliding", contact_friction=0.3)
+    assert sim.params.to_numpy()[schemes.P_CONTACT_FRICTION] == 0.3   # the setting reached the pairs
     _assert_conserved_in_a_real_collision(record)
 
 
