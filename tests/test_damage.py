@@ -112,9 +112,11 @@ def band_simulation(dx=DX, cells=(16, 12, 12)):
                         failure_length=LENGTH)
     body = Body("block", "m", box_lattice([0, 0, 0], np.asarray(cells) * dx, dx), dx)
     sim = Simulation(scene([body], [material], h_factor=1.3), arch="cpu")  # l >= 2h: no warning
-    x = sim.read_state()["position"]
+    # mirrored (x -> -x: the same lattice, every particle elsewhere), so that the slots' cell
+    # order is not that of the current positions, as after a step (damage.average's own grid)
+    x = sim.read_state()["position"] * np.array([-1.0, 1.0, 1.0])
     band = np.abs(x[:, 0]) < WIDTH / 2
-    sim.write_state({"plastic_strain_increment": band.astype(np.float64)})
+    sim.write_state({"position": x, "plastic_strain_increment": band.astype(np.float64)})
     return sim, x, band
 
 
@@ -191,6 +193,22 @@ def test_narrow_band_reaches_a_larger_strain_before_it_fails_and_failed_ones_sto
     for _ in range(3):
         damage.nonlocal_damage(sim)
     assert np.array_equal(sim.read_state()["damage"], frozen)
+
+
+def test_average_is_over_the_particles_own_body():
+    """Two blocks in contact, plastic increment 1 in one, 0 in the other: the average of every
+    particle is that of its own body (1 and 0 exactly, physics.md §1.1), the interface too."""
+    material = Material(name="m", density=7850.0, bulk_modulus=160e9, failure_strain=D1,
+                        failure_length=LENGTH)
+    cells = np.array([6, 8, 8])
+    left = Body("left", "m", box_lattice([-3 * DX, 0, 0], cells * DX, DX), DX)
+    right = Body("right", "m", box_lattice([3 * DX, 0, 0], cells * DX, DX), DX)
+    sim = Simulation(scene([left, right], [material], h_factor=1.3), arch="cpu")
+    body = sim.read_state()["body"]
+    sim.write_state({"plastic_strain_increment": (body == 0).astype(np.float64)})
+    damage.average(sim)
+    got = sim.read_state()["plastic_strain_increment_average"]
+    assert np.allclose(got[body == 0], 1.0, rtol=1e-12) and np.all(got[body == 1] == 0.0)
 
 
 # --- revision 1 as a special case, warnings, MPI --------------------------------------------
