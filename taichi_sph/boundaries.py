@@ -13,7 +13,11 @@ their combined image, a translation by twice the gap, matters only for bodies th
   which is exactly the missing half of a symmetric problem.
 - wall (frictionless, rigid, can only push): the ghost pair's acceleration is projected on the wall
   normal and kept only when it pushes into the domain; its energy term is -u_i . a so that the wall
-  does no work; a pulling pair contributes nothing (the body may separate from the wall).
+  does no work; a pulling pair contributes nothing (the body may separate from the wall). This is
+  the wall contact of physics.md §1.2 with the wall's friction 0: no tension across the wall and
+  no shear. The ghost pair is otherwise an ordinary pair of the particle's body (full stresses and
+  L: the mirror problem is exact for a body pressed on a frictionless wall); a ghost of another
+  body is a contact pair like the real one (schemes.py). docs/numerics.md.
 A particle that nevertheless ends a step behind a plane is reflected back (position and normal
 velocity), so it can never leave the simulated side.
 """
