@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from taichi_sph import schemes
-from taichi_sph.description import Body
+from taichi_sph.description import Body, Boundary
 from taichi_sph.errors import InputError
 from taichi_sph.kernel import kernel_derivative_np
 from taichi_sph.scene import load_scene_string
@@ -122,6 +122,29 @@ def test_welded_bodies_stick_together(scheme):
     that vibrates: the gap stays at the lattice spacing (within 5 %)."""
     gaps, _ = _gaps_and_velocity("welded", scheme)
     assert np.all(np.abs(gaps - DX) < 0.05 * DX), gaps
+
+
+def test_an_elastic_block_rebounds_from_a_rigid_wall_and_leaves_it():
+    """physics.md §1.2: a rigid wall is a contact (no tension, friction 0): an elastic block
+    thrown at a wall (its nearest layer dx/2 from it) at 10 m/s rebounds and leaves it: 350-400 us
+    later it moves away (mean velocity up, most of the 10 m/s: the wall does no work) and its
+    nearest layer, beyond where it started, moves off the wall; the tangential 3 m/s is kept to
+    round-off (no friction; note that the mirror ghosts move with the body along the wall, so
+    there is no slip across the mirror to resist even without the normal projection)."""
+    m = elastic_material()
+    x = box_lattice([0, 0, 3 * DX], [6 * DX, 6 * DX, 6 * DX], DX)
+    wall = Boundary("wall", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    sim = Simulation(scene([Body("block", m.name, x, DX, velocity=(3.0, 0.0, -10.0))], [m], [wall],
+                           scheme="hybrid"))
+    nearest = []
+    for t in (3.5e-4, 4.0e-4):
+        sim.advance_to(t)
+        s = sim.read_state()
+        nearest.append(s["position"][:, 2].min())
+    velocity = np.average(s["velocity"], axis=0, weights=s["mass"])
+    assert velocity[2] > 5.0, velocity                   # measured 6.7 m/s
+    assert nearest[1] > nearest[0] > 0.5 * DX, nearest   # leaving the wall
+    assert abs(velocity[0] - 3.0) < 1e-9 * 3.0
 
 
 # ----------------------------------------------------------------- Coulomb friction (§1.2)
