@@ -62,7 +62,6 @@ class Material:
     specific_heat: float = defaults.MATERIAL["specific_heat"]
     failure_strain: float = defaults.MATERIAL["failure_strain"]
     spall_pressure: float = defaults.MATERIAL["spall_pressure"]
-
     # Johnson-Cook (1985) damage of physics.md §1.1 (failure_strain is D1)
     failure_d2: float = defaults.MATERIAL["failure_d2"]
     failure_d3: float = defaults.MATERIAL["failure_d3"]
@@ -71,6 +70,7 @@ class Material:
     failure_strain_min: float = defaults.MATERIAL["failure_strain_min"]
     failure_triaxiality_cutoff: float = defaults.MATERIAL["failure_triaxiality_cutoff"]
     failure_length: float = defaults.MATERIAL["failure_length"]   # l [m]; 0: local damage
+
     def reference_sound_speed(self) -> float:
         """Bulk sound speed at rho0 [m/s]: sqrt(K/rho0) (Murnaghan), c0 (Mie-Grueneisen),
         sqrt(A/rho0) (Tillotson, at e = 0)."""
