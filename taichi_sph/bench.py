@@ -155,7 +155,10 @@ def run_one(config: dict) -> dict:
     from .errors import BackendError, TaichiSphError
     from .simulation import Simulation
 
-    row = {"scheme": config["scheme"], "h_factor": config["h_factor"],
+    if config.get("case") == "impact":
+        from .bench_impact import run_impact
+        return run_impact(config)
+    row = {"case": "shells", "scheme": config["scheme"], "h_factor": config["h_factor"],
            "precision": config["precision"], "arch_requested": config["arch"],
            "integrator": config["integrator"], "dx": config["dx"], "steps": config["steps"],
            "warmup": config["warmup"]}
@@ -241,13 +244,14 @@ def _run_isolated(config: dict) -> dict:
         tail = "\n".join(done.stdout.strip().splitlines()[-15:])
         row = {key: config[key] for key in ("scheme", "h_factor", "precision", "integrator", "dx",
                                             "steps", "warmup")}
-        row["arch_requested"] = config["arch"]
+        row["arch_requested"], row["case"] = config["arch"], config.get("case", "shells")
         row["error"] = f"child process exited with status {done.returncode}:\n{tail}"
         return row
 
 
 # ---------------------------------------------------------------- report
 COLUMNS = [  # (title, width, formatter)
+    ("case", 6, lambda r: r.get("case", "shells")),
     ("scheme", 9, lambda r: r["scheme"]),
     ("h/dx", 4, lambda r: f"{r['h_factor']:g}"),
     ("prec", 4, lambda r: r["precision"]),
@@ -274,8 +278,8 @@ def format_table(rows) -> str:
     lines = ["  ".join(title.rjust(width) for title, width, _ in COLUMNS)]
     for row in rows:
         if "error" in row:
-            lines.append(f"{row['scheme']:>9}  {row['h_factor']:>4g}  {row['precision']:>4}  "
-                         f"FAILED: {row['error']}")
+            lines.append(f"{row.get('case', 'shells'):>6}  {row['scheme']:>9}  "
+                         f"{row['h_factor']:>4g}  {row['precision']:>4}  FAILED: {row['error']}")
             continue
         lines.append("  ".join(fmt(row).rjust(width) for _, width, fmt in COLUMNS))
     return "\n".join(lines)
@@ -348,10 +352,14 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
                     "particle-steps per second (compile time excluded), mean neighbours, device "
                     "and peak-RSS bytes per particle, and a check against the targets.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    parser.add_argument("--schemes", type=_list(str, SCHEMES), default=list(SCHEMES),
-                        help="comma-separated schemes to run")
-    parser.add_argument("--h-factors", type=_list(float), default=[1.5, 1.3],
-                        help="comma-separated smoothing-length factors h/dx")
+    from . import bench_impact
+    bench_impact.add_case_arguments(parser)
+    parser.add_argument("--schemes", type=_list(str, SCHEMES), default=None,
+                        help="comma-separated schemes to run (default: all for shells, the "
+                             "scene's for impact)")
+    parser.add_argument("--h-factors", type=_list(float), default=None,
+                        help="comma-separated smoothing-length factors h/dx (default: 1.5,1.3 "
+                             "for shells, the scene's for impact)")
     parser.add_argument("--steps", type=int, default=50, help="timed steps per run")
     parser.add_argument("--warmup", type=int, default=5,
                         help="untimed steps before timing (they absorb the compile time)")
@@ -359,8 +367,9 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
                         help="Taichi arch: cpu, gpu, cuda, vulkan or metal (a request the machine "
                              "cannot satisfy is an error, not a silent fallback)")
     parser.add_argument("--precision", choices=PRECISIONS, default="f32", help="floating point")
-    parser.add_argument("--dx", type=float, default=0.002,
-                        help="lattice spacing [m]; 0.0005 gives ~2.5M particles (GPU)")
+    parser.add_argument("--dx", type=bench_impact.length_argument, default=None,
+                        help="lattice spacing, in m or with a unit ('1 mm'); default 0.002 for "
+                             "shells (0.0005 gives ~2.5M particles), 0.5 mm for impact")
     parser.add_argument("--integrator", choices=INTEGRATORS, default="predictor-corrector",
                         help="time integrator")
     parser.add_argument("--profile-calls", type=int, default=3,
@@ -389,37 +398,43 @@ def machine_description() -> dict:
 
 def main(argv=None, prog=None) -> int:
     args = build_parser(prog).parse_args(argv)
+    from . import bench_impact
+    impact = args.case == "impact"
+    if not bench_impact.resolve_case_defaults(args, list(SCHEMES), [1.5, 1.3], 0.002):
+        return 2
     if args.steps < 1 or args.warmup < 0 or args.dx <= 0 or args.profile_calls < 0:
         print("error: --steps must be >= 1, --warmup and --profile-calls >= 0, --dx > 0",
               file=sys.stderr)
         return 2
     machine = machine_description()
-    print(HEADER)
+    print(bench_impact.HEADER if impact else HEADER)
     print(f"machine: {machine['cpu_model']}, {machine['cpus']} logical CPUs, {machine['platform']}; "
           f"--arch {args.arch} --precision {args.precision} --dx {args.dx:g} --integrator "
           f"{args.integrator} --steps {args.steps} --warmup {args.warmup}")
     print(flush=True)
     rows = []
     print("  ".join(title.rjust(width) for title, width, _ in COLUMNS), flush=True)
-    for scheme in args.schemes:
-        for h_factor in args.h_factors:
-            config = {"scheme": scheme, "h_factor": h_factor, "precision": args.precision,
-                      "arch": args.arch, "integrator": args.integrator, "dx": args.dx,
-                      "steps": args.steps, "warmup": args.warmup,
-                      "profile_calls": args.profile_calls}
-            row = run_one(config) if args.no_isolate else _run_isolated(config)
-            rows.append(row)
-            print("\n".join(format_table([row]).splitlines()[1:]), flush=True)
-            if row.get("backend_error"):
-                break
-        if rows and rows[-1].get("backend_error"):
+    configs = bench_impact.impact_configs(args) if impact else [
+        {"scheme": scheme, "h_factor": h_factor, "precision": args.precision, "arch": args.arch,
+         "integrator": args.integrator, "dx": args.dx, "steps": args.steps,
+         "warmup": args.warmup, "profile_calls": args.profile_calls}
+        for scheme in args.schemes for h_factor in args.h_factors]
+    for config in configs:
+        row = run_one(config) if args.no_isolate else _run_isolated(config)
+        rows.append(row)
+        print("\n".join(format_table([row]).splitlines()[1:]), flush=True)
+        if row.get("backend_error"):
             print("stopping: the requested arch is not available", file=sys.stderr)
             break
+    if impact and bench_impact.format_activity(rows):
+        print()
+        print(bench_impact.format_activity(rows))
     profile = format_profile(rows)
     if profile:
         print()
         print(profile)
-    checks = target_check(rows)
+    checks = target_check(rows) if not impact else [  # the speed targets are the shells'
+        line for line in target_check(rows) if "device B/particle" in line]
     if checks:
         print()
         print("targets:")
