@@ -152,7 +152,8 @@ def test_a_bulk_modulus_rho_c0_squared_that_overflows_is_an_input_error():
     text = _tile_with('<material name="steel20" preset="steel20" model="seed"/>',
                       '<material name="steel20" density="7850 kg/m3" eos="mie-gruneisen" '
                       'gruneisen_c0="1e200 m/s" gruneisen_s1="1.5"/>')
-    with pytest.raises(InputError, match=r"^x\.xml:36: element <material name=\"steel20\">: "
+    line = text[:text.index('<material name="steel20"')].count("\n") + 1
+    with pytest.raises(InputError, match=rf"^x\.xml:{line}: element <material name=\"steel20\">: "
                                          r"attribute 'gruneisen_c0': the bulk modulus"):
         load_scene_string(text, "x.xml", generate=False)
 
