@@ -37,7 +37,9 @@ from . import output
 from .errors import InputError
 from .state import LAYOUT
 
-FORMAT = 1
+# 2: physics.md revision 2 (damage, plastic increment and its average in LAYOUT; contact in the
+# resolved scene). A format-1 checkpoint holds a revision-1 state: it cannot continue as revision 2.
+FORMAT = 2
 FOLDER = "checkpoint"
 MANIFEST = "manifest.json"
 EXTRA_ARRAYS = ("artificial_stress",)  # per-particle device arrays outside LAYOUT (when allocated)
@@ -212,8 +214,11 @@ def _read_manifest(folder: Path, missing_ok: bool = False):
     if not isinstance(manifest, dict) or manifest.get("format") != FORMAT:
         if missing_ok:
             return None
-        raise InputError([f"{path}: unknown checkpoint format {manifest.get('format')!r} "
-                          f"(this version reads format {FORMAT})"])
+        found = manifest.get("format") if isinstance(manifest, dict) else None
+        why = (": it was written before physics.md revision 2 (no damage state, bodies welded); "
+               "rerun the scene from t = 0" if found == 1 else "")
+        raise InputError([f"{path}: unknown checkpoint format {found!r} "
+                          f"(this version reads format {FORMAT}){why}"])
     return manifest
 
 

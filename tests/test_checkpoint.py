@@ -291,6 +291,12 @@ def test_resume_refuses_what_it_cannot_trust(tmp_path, capsys):
     data.write_bytes(bytes(raw))
     assert cli.main(["resume", str(out), "--quiet"]) == 2
     assert "damaged" in capsys.readouterr().err
+    # a checkpoint of revision 1 (format 1: no damage state, bodies welded)
+    manifest_path = out / "checkpoint" / checkpoint.MANIFEST
+    manifest = json.loads(manifest_path.read_text())
+    manifest_path.write_text(json.dumps(dict(manifest, format=1)))
+    assert cli.main(["resume", str(out), "--quiet"]) == 2
+    assert "before physics.md revision 2" in capsys.readouterr().err
     # a damaged manifest
     (out / "checkpoint" / checkpoint.MANIFEST).write_text("{not json")
     assert cli.main(["resume", str(out), "--quiet"]) == 2
