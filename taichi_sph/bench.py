@@ -176,38 +176,9 @@ def run_one(config: dict) -> dict:
             sim.step()
         ti.sync()
         row["setup_s"] = time.perf_counter() - start
-        start = time.perf_counter()
-        cpu_start = time.process_time()
-        for _ in range(config["steps"]):
-            sim.step()
-        ti.sync()
-        seconds = time.perf_counter() - start
-        cpu_seconds = time.process_time() - cpu_start
-        after = sim.diagnostics()
-        state = sim.read_state(order_by_id=False)
-        n = sim.n
-        row.update({
-            "particles": n, "seconds": seconds, "cpu_seconds": cpu_seconds,
-            "cores_busy": cpu_seconds / seconds if seconds > 0 else float("nan"),
-            "particle_steps_per_s": n * config["steps"] / seconds if seconds > 0 else float("nan"),
-            "mean_neighbours": float(np.mean(state["neighbour_count"])),
-            "min_neighbours": int(np.min(state["neighbour_count"])),
-            "device_bytes_per_particle": sim.memory_bytes() / n,
-            "peak_rss_bytes_per_particle": _rss_kib() * 1024.0 / n,
-            "base_rss_mib": base_kib / 1024.0,
-            "peak_rss_mib": _rss_kib() / 1024.0,
-            "simulated_time_s": sim.time, "last_dt_s": sim.dt,
-            "energy_start_J": before["energy"], "energy_end_J": after["energy"],
-            "relative_energy_change": (after["energy"] - before["energy"]) / before["energy"],
-            "internal_energy_end_J": after["internal_energy"],
-            "momentum_end": after["momentum"],
-            "non_finite_values": int(sum(int(np.count_nonzero(~np.isfinite(v)))
-                                         for v in state.values() if v.dtype.kind == "f")),
-        })
-        if config.get("profile_calls", 0) > 0:
-            row["profile"] = _profile(sim, config["profile_calls"])
-        row["peak_rss_bytes_per_particle"] = _rss_kib() * 1024.0 / n
-        row["peak_rss_mib"] = _rss_kib() / 1024.0
+        measured, _ = time_steps(sim, config["steps"], config.get("profile_calls", 0), base_kib,
+                                 before=before)
+        row.update(measured)
     except BackendError as error:
         row["error"] = str(error)
         row["backend_error"] = True
@@ -215,6 +186,47 @@ def run_one(config: dict) -> dict:
         row["error"] = f"{type(error).__name__}: {error}"
     return row
 
+
+
+def time_steps(sim, steps: int, profile_calls: int, base_kib: float, before: dict | None = None,
+               time_origin: float = 0.0):
+    """Time `steps` steps of `sim` between two syncs (then profile `profile_calls` calls when
+    > 0): (the measured columns of a row, for every case; the final state, ordered by slot). `before` is the diagnostics the energy
+    change is measured from (default: taken now); simulated time counts from `time_origin`."""
+    import taichi as ti
+
+    before = sim.diagnostics() if before is None else before
+    start = time.perf_counter()
+    cpu_start = time.process_time()
+    for _ in range(steps):
+        sim.step()
+    ti.sync()
+    seconds = time.perf_counter() - start
+    cpu_seconds = time.process_time() - cpu_start
+    after = sim.diagnostics()
+    state = sim.read_state(order_by_id=False)
+    n = sim.n
+    row = {
+        "particles": n, "seconds": seconds, "cpu_seconds": cpu_seconds,
+        "cores_busy": cpu_seconds / seconds if seconds > 0 else float("nan"),
+        "particle_steps_per_s": n * steps / seconds if seconds > 0 else float("nan"),
+        "mean_neighbours": float(np.mean(state["neighbour_count"])),
+        "min_neighbours": int(np.min(state["neighbour_count"])),
+        "device_bytes_per_particle": sim.memory_bytes() / n,
+        "base_rss_mib": base_kib / 1024.0,
+        "simulated_time_s": sim.time - time_origin, "last_dt_s": sim.dt,
+        "energy_start_J": before["energy"], "energy_end_J": after["energy"],
+        "relative_energy_change": (after["energy"] - before["energy"]) / before["energy"],
+        "internal_energy_end_J": after["internal_energy"],
+        "momentum_end": after["momentum"],
+        "non_finite_values": int(sum(int(np.count_nonzero(~np.isfinite(v)))
+                                     for v in state.values() if v.dtype.kind == "f")),
+    }
+    if profile_calls > 0:
+        row["profile"] = _profile(sim, profile_calls)
+    row["peak_rss_bytes_per_particle"] = _rss_kib() * 1024.0 / n
+    row["peak_rss_mib"] = _rss_kib() / 1024.0
+    return row, state
 
 def _child_main():
     """Entry of the child process: `python -c ... config.json result.json`."""

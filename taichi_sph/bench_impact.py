@@ -113,7 +113,7 @@ def run_impact(config: dict) -> dict:
     import taichi as ti
 
     from . import runtime
-    from .bench import _profile, _rss_kib
+    from .bench import _rss_kib, time_steps
     from .errors import BackendError, TaichiSphError
 
     row = {"case": "impact", "scheme": config["scheme"], "h_factor": config["h_factor"],
@@ -142,36 +142,10 @@ def run_impact(config: dict) -> dict:
         state = sim.read_state(order_by_id=False)
         row.update(physics_activity(state))
         row["start_time_s"], row["start_step"] = sim.time, sim.step_count
-        before = sim.diagnostics()
-        start = time.perf_counter()
-        cpu_start = time.process_time()
-        for _ in range(config["steps"]):
-            sim.step()
-        ti.sync()
-        seconds = time.perf_counter() - start
-        cpu_seconds = time.process_time() - cpu_start
-        after = sim.diagnostics()
-        state = sim.read_state(order_by_id=False)
-        n = sim.n
-        row.update({
-            "particles": n, "seconds": seconds, "cpu_seconds": cpu_seconds,
-            "cores_busy": cpu_seconds / seconds if seconds > 0 else float("nan"),
-            "particle_steps_per_s": n * config["steps"] / seconds if seconds > 0 else float("nan"),
-            "mean_neighbours": float(np.mean(state["neighbour_count"])),
-            "min_neighbours": int(np.min(state["neighbour_count"])),
-            "device_bytes_per_particle": sim.memory_bytes() / n,
-            "base_rss_mib": base_kib / 1024.0,
-            "simulated_time_s": sim.time - row["start_time_s"], "last_dt_s": sim.dt,
-            "energy_start_J": before["energy"], "energy_end_J": after["energy"],
-            "relative_energy_change": (after["energy"] - before["energy"]) / before["energy"],
-            "failed_fraction_end": physics_activity(state)["failed_fraction"],
-            "non_finite_values": int(sum(int(np.count_nonzero(~np.isfinite(v)))
-                                         for v in state.values() if v.dtype.kind == "f")),
-        })
-        if config.get("profile_calls", 0) > 0:
-            row["profile"] = _profile(sim, config["profile_calls"])
-        row["peak_rss_bytes_per_particle"] = _rss_kib() * 1024.0 / n
-        row["peak_rss_mib"] = _rss_kib() / 1024.0
+        measured, state = time_steps(sim, config["steps"], config.get("profile_calls", 0), base_kib,
+                                     time_origin=row["start_time_s"])
+        row.update(measured)
+        row["failed_fraction_end"] = physics_activity(state)["failed_fraction"]
     except BackendError as error:
         row["error"] = str(error)
         row["backend_error"] = True
