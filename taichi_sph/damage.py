@@ -12,6 +12,16 @@ return gives d eps_p and, for materials with l = 0, the local damage) -> the ave
 kernel, over the dense grid with a search radius of l) -> damage -> failure (S = 0, p >= 0).
 Failed particles neither contribute nor accumulate.
 
+Only particles within l of a particle that flowed plastically in the step need the traversal
+(physics.md §1.1): elsewhere every term of the numerator is 0, so the average is 0 exactly. A
+pass marks the cells of the damage grid that hold an intact particle with a nonzero increment,
+and an exclusive prefix sum over the cells counts the marked cells before each (`plastic_cells`);
+a particle then runs the traversal only if one of the rows of its stencil holds a marked cell
+(two reads per row, over the same cells as the traversal: neighbours.row_cells_within), and no
+particle runs it when no cell is marked (before impact, elastic phases). A particle that runs it
+sums in the unchanged order; one that does not gets 0, which the traversal would give too
+(0 / weights, or 0 without weights): the result is bitwise that of the full traversal.
+
 The grid of the step's rate evaluation was built at the mid-step positions; the average needs
 the end-of-step ones, so the cell lists are built again, without moving the particles (the
 predictor of the next step reads the rates in their slots): the traversal gathers through the
@@ -26,10 +36,10 @@ import warnings
 
 import taichi as ti
 
-from . import kernel, materials as mat
+from . import kernel, materials as mat, runtime
 from .errors import InputError
-from .neighbours import NeighbourGrid, continuous_cell_coordinates, row_slots_within, search_radius_cells, \
-    stencil_rows_within
+from .neighbours import NeighbourGrid, _scan_blocks, continuous_cell_coordinates, row_cells_within, \
+    row_slots_within, search_radius_cells, stencil_rows_within
 
 
 def check_failure_lengths(scene) -> bool:
@@ -69,6 +79,22 @@ def max_failure_length(table_np) -> float:
 
 
 @ti.kernel
+def mark_plastic_cells(n: ti.i32, failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                       particle_cell: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       marked: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """marked[c] = 1 for the cells c (of the grid of `particle_cell`) that hold an intact
+    particle with a nonzero plastic increment (of any material: a superset of the contributors),
+    0 for the others."""
+    for c in range(grid_int[3]):
+        marked[c] = 0
+    for i in range(n):
+        if failed[i] == 0 and plastic_strain_increment[i] != 0.0:
+            marked[particle_cell[i]] = 1
+
+
+@ti.kernel
 def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
                               material: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               body: ti.types.ndarray(dtype=ti.i32, ndim=1),
@@ -81,40 +107,51 @@ def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, nd
                               grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               order: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              plastic_cells: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               average: ti.types.ndarray(dtype=float, ndim=1),
                               process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
     """average[i] = the Shepard-normalised kernel average of d eps_p over the intact particles
     of i's body within l_i (module docstring), for intact owned particles of a material with
     l > 0 (0 elsewhere). `cell_start` and `order` are the cell lists of the current positions
-    (slot j of the cell order holds particle order[j]). Only particles
-    with a neighbour that flowed plastically in the step get a nonzero average; the traversal
-    is skipped where l = 0, for failed particles and for halo copies."""
+    (slot j of the cell order holds particle order[j]); `plastic_cells[c]` the number of marked
+    cells before cell c (mark_plastic_cells, then an exclusive scan; [cells] = all of them).
+    Only particles with a neighbour that flowed plastically in the step get a nonzero average;
+    the traversal is skipped where l = 0, for failed particles, for halo copies, and where no
+    cell of the stencil is marked (the average is 0 there exactly: module docstring)."""
+    any_marked = plastic_cells[grid_int[3]] > 0
     for i in range(n):
         m = material[i]
         length = table[m, mat.FAIL_LENGTH]
         result = 0.0
-        if length > 0.0 and failed[i] == 0 and process[i] == rank:
-            h = 0.5 * length
+        if any_marked and length > 0.0 and failed[i] == 0 and process[i] == rank:
             x = position[i]
-            own_body = body[i]
             radius = search_radius_cells(length, grid_real, grid_int)
             t = continuous_cell_coordinates(x, grid_real)
             y0, y1, z0, z1 = stencil_rows_within(t, radius, grid_int)
-            weighted = 0.0
-            weights = 0.0
+            marked = 0
             for cz in range(z0, z1 + 1):
                 for cy in range(y0, y1 + 1):
-                    begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
-                    for j in range(begin, end):
-                        k = order[j]
-                        if body[k] == own_body and failed[k] == 0:
-                            r = (position[k] - x).norm()
-                            if r < length:
-                                w = mass[k] / density[k] * kernel.kernel_value(r, h)
-                                weighted += w * plastic_strain_increment[k]
-                                weights += w
-            if weights > 0.0:
-                result = weighted / weights
+                    first, last = row_cells_within(t, radius, cy, cz, grid_int)
+                    if first < last:
+                        marked += plastic_cells[last] - plastic_cells[first]
+            if marked > 0:
+                h = 0.5 * length
+                own_body = body[i]
+                weighted = 0.0
+                weights = 0.0
+                for cz in range(z0, z1 + 1):
+                    for cy in range(y0, y1 + 1):
+                        begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                        for j in range(begin, end):
+                            k = order[j]
+                            if body[k] == own_body and failed[k] == 0:
+                                r = (position[k] - x).norm()
+                                if r < length:
+                                    w = mass[k] / density[k] * kernel.kernel_value(r, h)
+                                    weighted += w * plastic_strain_increment[k]
+                                    weights += w
+                if weights > 0.0:
+                    result = weighted / weights
         average[i] = result
 
 
@@ -164,7 +201,14 @@ def average(sim):
         g = sim.damage_grid = NeighbourGrid(sim.state.n)
     g.build(sim.state, sim.max_smoothing_length, reorder=False, n=sim.n)
     s = sim.state
+    plastic_cells = getattr(sim, "damage_plastic_cells", None)
+    if plastic_cells is None or plastic_cells.shape[0] != g.capacity + 1:
+        plastic_cells = sim.damage_plastic_cells = runtime.ndarray(ti.i32, g.capacity + 1)
+    # the grid's cell_count is scratch once it is built (rebuilt by the next build): the marks
+    mark_plastic_cells(sim.n, s.failed, s.plastic_strain_increment, g.particle_cell, g.grid_int,
+                       g.cell_count)
+    _scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
     average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position, s.mass,
                               s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
-                              g.cell_start, g.order, s.plastic_strain_increment_average,
-                              s.process, sim.rank)
+                              g.cell_start, g.order, plastic_cells,
+                              s.plastic_strain_increment_average, s.process, sim.rank)

@@ -165,21 +165,35 @@ def row_slots(t, cy, cz, grid_real: ti.template(), grid_int: ti.template(),
 
 
 @ti.func
-def row_slots_within(t, radius, cy, cz, grid_int: ti.template(), cell_start: ti.template()):
-    """`row_slots` for a search radius of `radius` cells."""
+def row_cells_within(t, radius, cy, cz, grid_int: ti.template()):
+    """Flat cell range [first, last) of the cells of row (cy, cz) (of this grid) within `radius`
+    cells of the point of (global) cell coordinates t (first == last when none): the cells
+    whose slots `row_slots_within` visits (damage.py reads per-cell flags over the same range)."""
     gy = _gap(t[1], ti.cast(cy + grid_int[5], float))
     gz = _gap(t[2], ti.cast(cz + grid_int[6], float))
     rest = radius * radius - gy * gy - gz * gz
-    begin = 0
-    end = 0
+    first = 0
+    last = 0
     if rest > 0.0:
         half = ti.sqrt(rest)
         x0 = ti.max(ti.cast(ti.floor(t[0] - half), ti.i32) - grid_int[4], 0)
         x1 = ti.min(ti.cast(ti.floor(t[0] + half), ti.i32) - grid_int[4], grid_int[0] - 1)
         if x0 <= x1:
             row = (cz * grid_int[1] + cy) * grid_int[0]
-            begin = cell_start[row + x0]
-            end = cell_start[row + x1 + 1]
+            first = row + x0
+            last = row + x1 + 1
+    return first, last
+
+
+@ti.func
+def row_slots_within(t, radius, cy, cz, grid_int: ti.template(), cell_start: ti.template()):
+    """`row_slots` for a search radius of `radius` cells."""
+    first, last = row_cells_within(t, radius, cy, cz, grid_int)
+    begin = 0
+    end = 0
+    if first < last:
+        begin = cell_start[first]
+        end = cell_start[last]
     return begin, end
 
 

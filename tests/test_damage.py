@@ -211,6 +211,83 @@ def test_average_is_over_the_particles_own_body():
     assert np.allclose(got[body == 0], 1.0, rtol=1e-12) and np.all(got[body == 1] == 0.0)
 
 
+def brute_force_average(state):
+    """The average of physics.md §1.1 over all pairs, on the host: intact particles of a
+    particle's own body within l (every particle of these tests has l = LENGTH)."""
+    x, body, intact = state["position"], state["body"], state["failed"] == 0
+    volume = state["mass"] / state["density"]
+    increment = state["plastic_strain_increment"]
+    out = np.zeros(len(x))
+    for i in np.flatnonzero(intact):
+        r = np.linalg.norm(x - x[i], axis=1)
+        k = intact & (body == body[i]) & (r < LENGTH)
+        w = volume[k] * kernel.kernel_value_np(r[k], LENGTH / 2)
+        out[i] = np.sum(w * increment[k]) / np.sum(w)
+    return out
+
+
+def full_traversal(sim):
+    """damage.average with every cell marked: the traversal runs for every intact particle (the
+    average as it was before the cell marks), on the grid damage.average just built."""
+    g = sim.damage_grid
+    everything = _array(np.arange(g.capacity + 1, dtype=np.int32), ti.i32)
+    s = sim.state
+    out = _array(np.full(s.n, np.nan))
+    damage.average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position,
+                                     s.mass, s.density, s.plastic_strain_increment, g.grid_real,
+                                     g.grid_int, g.cell_start, g.order, everything, out,
+                                     s.process, sim.rank)
+    return out.to_numpy()[np.argsort(s.particle_id.to_numpy(), kind="stable")]   # by id
+
+
+def test_average_skips_only_particles_without_plastic_flow_within_l():
+    """The traversal runs only where a marked cell (an intact particle with a nonzero increment)
+    lies in the stencil (damage module docstring): on a lattice with a localised plastic spot
+    (random increments, a few of its particles failed, and failed particles with increments
+    far from it), the average equals the brute-force one over all pairs (round-off), is exactly
+    0 for every particle with no plastic intact particle within l, and is bitwise that of the
+    traversal run for every particle."""
+    sim, x, _ = band_simulation()
+    rng = np.random.default_rng(7)
+    spot = (np.abs(x[:, 0]) < WIDTH / 2) & (x[:, 1] < -0.8e-3) & (np.abs(x[:, 2]) < 0.8e-3)
+    increment = np.where(spot, rng.uniform(0.5, 1.5, len(x)), 0.0)
+    failed = np.zeros(len(x), dtype=np.int32)
+    failed[np.flatnonzero(spot)[::5]] = 1
+    far = np.linalg.norm(x - [2.4e-3, 2.0e-3, 2.0e-3], axis=1) < 0.5e-3   # failed, plastic
+    failed[far] = 1
+    increment[far] = 2.0
+    sim.write_state({"plastic_strain_increment": increment, "failed": failed})
+    damage.average(sim)
+    state = sim.read_state()
+    got = state["plastic_strain_increment_average"]
+    expected = brute_force_average(state)
+    plastic = (increment != 0.0) & (failed == 0)
+    distance = np.array([np.linalg.norm(x[plastic] - p, axis=1).min() for p in x])
+    quiet = distance > LENGTH * (1.0 + 1e-9)              # (margins: lattice round-off)
+    near = (distance < LENGTH * (1.0 - 1e-9)) & (failed == 0)
+    assert 0.3 * len(x) < np.count_nonzero(quiet) < 0.9 * len(x)     # many skipped, many not
+    assert np.all(got[quiet] == 0.0) and np.all(expected[quiet] == 0.0)
+    assert np.all(got[near] > 0.0)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
+    assert np.array_equal(got, full_traversal(sim))
+
+
+def test_average_without_plastic_flow_is_zero_everywhere():
+    """No intact particle with a nonzero increment (before impact, elastic phases: the early
+    out, no traversal at all): every average is 0, also over a previous step's nonzero ones,
+    and failed particles' increments mark nothing."""
+    sim, x, band = band_simulation()
+    damage.average(sim)
+    assert sim.read_state()["plastic_strain_increment_average"].max() > 0.5
+    sim.write_state({"plastic_strain_increment": np.zeros(len(x))})
+    damage.average(sim)
+    assert np.all(sim.read_state()["plastic_strain_increment_average"] == 0.0)
+    sim.write_state({"plastic_strain_increment": band.astype(np.float64),
+                     "failed": band.astype(np.int32)})
+    damage.average(sim)
+    assert np.all(sim.read_state()["plastic_strain_increment_average"] == 0.0)
+
+
 # --- revision 1 as a special case, warnings, MPI --------------------------------------------
 
 def impact(failure_length=0.0, cutoff=-math.inf, failure=0.05):
