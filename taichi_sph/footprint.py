@@ -169,7 +169,7 @@ def host_bytes(particles: float, stage: str) -> float:
 
 def largest_index(particles: float) -> float:
     """The largest int32 index space a run of `particles` particles allocates: the scalars of
-    its widest per-particle array (a vector of 6: the stress arrays; a vector ndarray is
+    its widest per-particle array (a 3x3 matrix: the velocity gradients; a vector ndarray is
     indexed per scalar, and past 2^31 Taichi 1.7.4 warns and crashes, measured)."""
     from .state import COMPONENTS, LAYOUT
     widest = max(COMPONENTS[kind] for kind, _ in LAYOUT.values())

@@ -300,7 +300,7 @@ class DistributedSimulation(ProcessState, Simulation):
         """(name, array, width (0: scalar), message part, first column) of each moving array:
         a message is two 2-D arrays, "float" (every float array, vectors spread over columns)
         and "int", so that a message costs two device-to-host copies, not one per array."""
-        widths = {"f": 0, "i": 0, "v3": 3, "v6": 6}
+        widths = {"f": 0, "i": 0, "v3": 3, "v6": 6, "m3": 9}   # m3: row after row
         used = {"float": 0, "int": 0}
         for name, array in self._moving_arrays():
             kind = LAYOUT[name][0]

@@ -200,8 +200,8 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 
 @ti.func
 def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-               mirrored: ti.template(), params: ti.template(), gradient_x: ti.template(),
-               gradient_y: ti.template(), gradient_z: ti.template(), position: ti.template(), velocity: ti.template(),
+               mirrored: ti.template(), params: ti.template(), gradient: ti.template(),
+               position: ti.template(), velocity: ti.template(),
                density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
                smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
                artificial_stress_tensor: ti.template(), stress: ti.template(),
@@ -223,7 +223,7 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         r_k = symmetric_matrix(artificial_stress_tensor[k])
     grad_k = ti.Matrix.zero(float, 3, 3)
     if ti.static(reconstruct):
-        grad_k = gradient_matrix(gradient_x, gradient_y, gradient_z, k)
+        grad_k = gradient[k]
     if ti.static(mirrored):                           # neighbour seen through the mirror
         dx = reflection @ x_k + shift - x_i
         r2 = dx.dot(dx)
@@ -259,8 +259,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
 @ti.func
 def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
            mirrored: ti.template(), batch: ti.template(), pad: ti.template(),
-           params: ti.template(), gradient_x: ti.template(),
-               gradient_y: ti.template(), gradient_z: ti.template(), grid_real: ti.template(), grid_int: ti.template(),
+           params: ti.template(), gradient: ti.template(), grid_real: ti.template(),
+           grid_int: ti.template(),
            cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
            density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
            smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
@@ -288,8 +288,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 for k in range(begin, end):
                     if _accepted(k, query, h_i, position, smoothing_length) != 0:
                         p_rho, p_u, p_e, p_grad = _neighbour(
-                            scheme, artificial_stress, reconstruct, mirrored, params, gradient_x, gradient_y,
-                            gradient_z,
+                            scheme, artificial_stress, reconstruct, mirrored, params, gradient,
                             position, velocity,
                             density, mass, sound_speed, smoothing_length, pair_tag, beta,
                             artificial_stress_tensor, stress, impedance_volume,
@@ -331,7 +330,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                     m += 1
             for j in range(m):
                 p_rho, p_u, p_e, p_grad = _neighbour(
-                    scheme, artificial_stress, reconstruct, mirrored, params, gradient_x, gradient_y, gradient_z,
+                    scheme, artificial_stress, reconstruct, mirrored, params, gradient,
                     position, velocity,
                     density, mass, sound_speed, smoothing_length, pair_tag, beta,
                     artificial_stress_tensor, stress, impedance_volume,
@@ -375,9 +374,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                   deviatoric_stress_rate: ti.types.ndarray(ndim=1),
                   strain_rate: ti.types.ndarray(dtype=float, ndim=1),
                   neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                  gradient_x: ti.types.ndarray(ndim=1), gradient_y: ti.types.ndarray(ndim=1),
-                  gradient_z: ti.types.ndarray(ndim=1), gradient_new_x: ti.types.ndarray(ndim=1),
-                  gradient_new_y: ti.types.ndarray(ndim=1), gradient_new_z: ti.types.ndarray(ndim=1),
+                  gradient: ti.types.ndarray(ndim=1), gradient_new: ti.types.ndarray(ndim=1),
                   process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
     """Rates of every particle owned by process `rank` (all of them in a single-process run;
     a decomposed run's halo copies only serve as neighbours) (one thread each, gather only): its pairs with the real particles
@@ -386,8 +383,9 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared,
     shear_strength and pair_tag (failed + 2 body: the failed flags and, for contact, the
     bodies). With `reconstruct`, the pairs read the velocity gradients of the last
-    evaluation from the rows `gradient_*` and this evaluation's go to `gradient_new_*`, which
-    `store_velocity_gradient` copies over once all pairs are done."""
+    evaluation from `gradient` (3x3 matrices) and this evaluation's go to `gradient_new`, which
+    `store_velocity_gradient` copies over once all pairs are done. Keep this kernel's array
+    arguments under lavapipe's limit (tests/test_kernel_arguments.py)."""
     h_max = params[P_H_MAX]
     for i in range(n):
         if process[i] != rank:
@@ -411,13 +409,12 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         k_i = shear_strength[i]
         grad_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(reconstruct):
-            grad_i = gradient_matrix(gradient_x, gradient_y, gradient_z, i)
+            grad_i = gradient[i]
         inv_rho_i = 1.0 / rho_i
         identity = ti.Matrix.identity(float, 3)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
         d_rho, d_u, d_e, grad_u, count = _visit(
-            scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient_x, gradient_y,
-            gradient_z, grid_real,
+            scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient, grid_real,
             grid_int, cell_start, position,
             velocity, density, mass, sound_speed, smoothing_length, pair_tag, beta,
             artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
@@ -433,8 +430,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                 query = reflection @ x_i + shift
                 if (query - x_i).norm() < 4.0 * h_max:
                     d_rho, d_u, d_e, grad_u, count = _visit(
-                        scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient_x,
-                        gradient_y, gradient_z,
+                        scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient,
                         grid_real, grid_int, cell_start,
                         position, velocity, density, mass, sound_speed, smoothing_length, pair_tag,
                         beta, artificial_stress_tensor, stress, impedance_volume,
@@ -447,9 +443,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         internal_energy_rate[i] = d_e
         neighbour_count[i] = count
         if ti.static(reconstruct):
-            gradient_new_x[i] = ti.Vector([grad_u[0, 0], grad_u[0, 1], grad_u[0, 2]])
-            gradient_new_y[i] = ti.Vector([grad_u[1, 0], grad_u[1, 1], grad_u[1, 2]])
-            gradient_new_z[i] = ti.Vector([grad_u[2, 0], grad_u[2, 1], grad_u[2, 2]])
+            gradient_new[i] = grad_u
         strain = 0.5 * (grad_u + grad_u.transpose())
         spin = 0.5 * (grad_u - grad_u.transpose())
         deviatoric_strain = strain - strain.trace() / 3.0 * ti.Matrix.identity(float, 3)
@@ -464,20 +458,11 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         strain_rate[i] = ti.sqrt(2.0 / 3.0 * dd)
 
 
-@ti.func
-def gradient_matrix(gradient_x: ti.template(), gradient_y: ti.template(), gradient_z: ti.template(), k):
-    """Velocity gradient L of particle k from its three rows."""
-    return ti.Matrix.rows([gradient_x[k], gradient_y[k], gradient_z[k]])
 
 
 @ti.kernel
-def store_velocity_gradient(n: ti.i32, gradient_x: ti.types.ndarray(ndim=1),
-                            gradient_y: ti.types.ndarray(ndim=1), gradient_z: ti.types.ndarray(ndim=1),
-                            gradient_new_x: ti.types.ndarray(ndim=1),
-                            gradient_new_y: ti.types.ndarray(ndim=1),
-                            gradient_new_z: ti.types.ndarray(ndim=1)):
-    """velocity_gradient_* <- velocity_gradient_new_* (the slopes of the next evaluation)."""
+def store_velocity_gradient(n: ti.i32, gradient: ti.types.ndarray(ndim=1),
+                            gradient_new: ti.types.ndarray(ndim=1)):
+    """velocity_gradient <- velocity_gradient_new (the slopes of the next evaluation)."""
     for i in range(n):
-        gradient_x[i] = gradient_new_x[i]
-        gradient_y[i] = gradient_new_y[i]
-        gradient_z[i] = gradient_new_z[i]
+        gradient[i] = gradient_new[i]

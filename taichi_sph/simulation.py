@@ -20,7 +20,7 @@ from . import boundaries, damage, defaults, integrate, materials, runtime, schem
 from .description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES, SceneDescription
 from .errors import InputError, NumericalFailure
 from .neighbours import NeighbourGrid
-from .state import LAYOUT, ParticleState
+from .state import LAYOUT, SHAPES, ParticleState
 
 
 class Simulation:
@@ -149,8 +149,8 @@ class Simulation:
                                  else settings.beta)
         for name, (kind, _) in LAYOUT.items():
             if name not in values:
-                shape = {"f": (total,), "i": (total,), "v3": (total, 3), "v6": (total, 6)}[kind]
-                values[name] = np.zeros(shape, dtype=np.int32 if kind == "i" else np.float64)
+                values[name] = np.zeros((total,) + SHAPES[kind],
+                                        dtype=np.int32 if kind == "i" else np.float64)
         return values
 
     def _check_initial_neighbours(self):
@@ -198,8 +198,6 @@ class Simulation:
         # (free between a sort and the next): compute_rates reads it in place of the failed flags,
         # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
         pair_tag = s.scratch_i
-        gradient = (s.velocity_gradient_x, s.velocity_gradient_y, s.velocity_gradient_z)
-        gradient_new = (s.velocity_gradient_new_x, s.velocity_gradient_new_y, s.velocity_gradient_new_z)
         schemes.pair_inputs(self.artificial_stress_on, bool(self.settings.contact_shear_limit),
                             self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
                             s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
@@ -218,9 +216,10 @@ class Simulation:
                               self.table, self.params, g.grid_real, g.grid_int, g.cell_start,
                               self.images, self.n_images, s.density_rate, s.acceleration,
                               s.internal_energy_rate, s.deviatoric_stress_rate, s.strain_rate,
-                              s.neighbour_count, *gradient, *gradient_new, s.process, self.rank)
+                              s.neighbour_count, s.velocity_gradient, s.velocity_gradient_new,
+                              s.process, self.rank)
         if reconstruct:
-            schemes.store_velocity_gradient(self.n, *gradient, *gradient_new)
+            schemes.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
 
     def _build_grid(self, reorder: bool):
         self.grid.build(self.state, self.max_smoothing_length, reorder=reorder)

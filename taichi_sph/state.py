@@ -16,7 +16,7 @@ from . import runtime
 # Vector element types are made at allocation time: a type made at import would keep the
 # precision Taichi had then. Kernels annotate vector arrays without dtype for the same reason.
 
-# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6'
+# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6' vectors, 'm3' 3x3 matrix
 LAYOUT = {
     # hot: read by the pair loop for neighbours
     "position": ("v3", "hot"),
@@ -30,11 +30,11 @@ LAYOUT = {
     "material": ("i", "hot"),
     "failed": ("i", "hot"),
     "beta": ("f", "hot"),                 # hybrid blending coefficient (per particle)
-    # velocity gradient L (rows dU_x/dx_b, dU_y/dx_b, dU_z/dx_b) of the last rate evaluation:
-    # the slopes of the Riemann contact's linear reconstruction (schemes.reconstructed_velocities)
-    "velocity_gradient_x": ("v3", "hot"),
-    "velocity_gradient_y": ("v3", "hot"),
-    "velocity_gradient_z": ("v3", "hot"),
+    # velocity gradient L (L[a, b] = dU_a/dx_b) of the last rate evaluation: the slopes of the
+    # Riemann contact's linear reconstruction (schemes.reconstructed_velocities). One array of
+    # matrices, not three of rows: compute_rates must stay under lavapipe's limit on array
+    # arguments (tests/test_kernel_arguments.py)
+    "velocity_gradient": ("m3", "hot"),
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
     "plastic_strain": ("f", "cold"),
@@ -64,17 +64,21 @@ LAYOUT = {
     # nonlocal average of plastic_strain_increment (damage.py), written and read in one step
     "plastic_strain_increment_average": ("f", "rate"),
     "neighbour_count": ("i", "rate"),
-    "velocity_gradient_new_x": ("v3", "rate"),   # L of this evaluation, copied to velocity_gradient_*
-    "velocity_gradient_new_y": ("v3", "rate"),   # once every particle's pairs are done
-    "velocity_gradient_new_z": ("v3", "rate"),
+    # L of this evaluation, copied to velocity_gradient once every particle's pairs are done
+    "velocity_gradient_new": ("m3", "rate"),
 }
-SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratch_v6"}
+# the array each kind is gathered into by a sort. The one 'm3' array that is sorted uses the
+# 'm3' rate array: rates are recomputed after a sort, so it is free then (and no scratch array
+# of 9 floats per particle is allocated for it)
+SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratch_v6",
+           "m3": "velocity_gradient_new"}
 
 
 def _dtype(kind):
     """Element type of an array kind under the current Taichi precision."""
     fp = ti.lang.impl.get_runtime().default_fp
-    return {"f": fp, "i": ti.i32, "v3": ti.types.vector(3, fp), "v6": ti.types.vector(6, fp)}[kind]
+    return {"f": fp, "i": ti.i32, "v3": ti.types.vector(3, fp), "v6": ti.types.vector(6, fp),
+            "m3": ti.types.matrix(3, 3, fp)}[kind]
 
 
 class ParticleState:
@@ -87,7 +91,8 @@ class ParticleState:
         for name, (kind, _) in LAYOUT.items():
             setattr(self, name, runtime.ndarray(_dtype(kind), n))
         for kind, name in SCRATCH.items():
-            setattr(self, name, runtime.ndarray(_dtype(kind), n))
+            if name not in LAYOUT:
+                setattr(self, name, runtime.ndarray(_dtype(kind), n))
         # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
         self.shear_strength = runtime.ndarray(_dtype("f"), n)
         # artificial stress tensor R_i (Gray, Monaghan & Swift 2001): only allocated when used
@@ -118,7 +123,8 @@ class ParticleState:
                            bool(self.artificial_stress.shape[0] == self.n))
 
 
-COMPONENTS = {"f": 1, "i": 1, "v3": 3, "v6": 6}   # scalars per particle of each array kind
+SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "m3": (3, 3)}   # per particle, as NumPy has it
+COMPONENTS = {kind: int(np.prod(shape)) for kind, shape in SHAPES.items()}   # scalars per particle
 
 
 def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
@@ -126,7 +132,7 @@ def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
     stress: n or 1 elements) with floats of `float_bytes` (4 for f32, 8 for f64)."""
     size = {kind: count * (4 if kind == "i" else float_bytes) for kind, count in COMPONENTS.items()}
     total = sum(size[kind] for kind, _ in LAYOUT.values())
-    total += sum(size[kind] for kind in SCRATCH)
+    total += sum(size[kind] for kind, name in SCRATCH.items() if name not in LAYOUT)
     total += size["f"]                                    # shear_strength
     return total * n + size["v6"] * (n if artificial_stress else 1)
 

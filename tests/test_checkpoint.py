@@ -222,7 +222,7 @@ KILLER = """
 import sys, time
 import numpy as np
 from taichi_sph import checkpoint
-from taichi_sph.state import LAYOUT
+from taichi_sph.state import LAYOUT, SHAPES
 
 class Array:
     def __init__(self, a): self.a, self.shape = a, a.shape
@@ -236,10 +236,9 @@ class Sim:
     class state: pass
 
 sim = Sim()
-shapes = {"f": (), "i": (), "v3": (3,), "v6": (6,)}
 for name, (kind, _) in LAYOUT.items():
     dtype = np.int32 if kind == "i" else np.float64
-    setattr(sim.state, name, Array(np.zeros((sim.n,) + shapes[kind], dtype)))
+    setattr(sim.state, name, Array(np.zeros((sim.n,) + SHAPES[kind], dtype)))
 for step in range(1, 10 ** 6):
     sim.time, sim.step_count = step * 1e-9, step
     sim.state.position.a[:] = step

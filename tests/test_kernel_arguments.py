@@ -1,0 +1,81 @@
+"""Every Taichi kernel of the package takes at most MAX_ARRAY_ARGUMENTS ndarray arguments.
+
+Why: on `--arch vulkan` each ndarray argument of a kernel is one storage buffer of its compute
+shader, and Vulkan bounds those per shader stage: maxPerStageDescriptorStorageBuffers = 32 on
+Mesa's lavapipe (`vulkaninfo`, Mesa 22.3.6), the Vulkan driver of CPU-only machines and of the
+CI, and Taichi adds buffers of its own. There a probe kernel with 30-31 array arguments ran
+and one with 32 hung, and
+`schemes.compute_rates` with 34 (the Riemann reconstruction's velocity gradients as six
+arrays of rows, mirror images on) crashed or returned no neighbours for any particle
+(2026-12-17). The gradients are now two arrays of 3x3 matrices (state.LAYOUT kind 'm3').
+This test pins the limit on the CPU, where the suite runs, so the GPU path keeps working: a
+kernel that needs more arrays must pack them (a matrix or a 2-D array) instead.
+
+It reads the kernels' signatures (the annotations of the decorated Python functions), so it
+compiles nothing. Arrays reaching a kernel through ti.template() parameters are not counted:
+the package passes none that way.
+"""
+import importlib
+import inspect
+import pkgutil
+
+import taichi as ti
+from taichi.types.ndarray_type import NdarrayType
+
+import taichi_sph
+
+MAX_ARRAY_ARGUMENTS = 30
+
+
+def is_kernel(obj) -> bool:
+    """A function decorated with @ti.kernel (Taichi 1.7.4 marks the wrapper)."""
+    return callable(obj) and getattr(obj, "_is_wrapped_kernel", False)
+
+
+def array_arguments(kernel) -> list:
+    """Names of a kernel's parameters annotated as ti.types.ndarray (called or bare)."""
+    function = getattr(kernel, "__wrapped__", kernel)      # a kernel's Python function
+    return [name for name, parameter in inspect.signature(function).parameters.items()
+            if isinstance(parameter.annotation, NdarrayType) or parameter.annotation is NdarrayType]
+
+
+def package_kernels(package=taichi_sph) -> dict:
+    """'module.name' -> kernel for every kernel defined at module level in `package`, and in
+    classes of its modules."""
+    found = {}
+    for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+        if info.name.endswith(".__main__"):          # the command line: runs when imported
+            continue
+        module = importlib.import_module(info.name)
+        for name, obj in vars(module).items():
+            holders = [(name, obj)]
+            if inspect.isclass(obj) and obj.__module__ == module.__name__:
+                holders = [(f"{name}.{attr}", value) for attr, value in vars(obj).items()]
+            for label, value in holders:
+                if is_kernel(value) and value.__module__ == module.__name__:
+                    found[f"{module.__name__}.{label}"] = value
+    return found
+
+
+def test_the_kernels_are_found():
+    kernels = package_kernels()
+    assert "taichi_sph.schemes.compute_rates" in kernels
+    assert len(kernels) >= 20, sorted(kernels)
+    assert len(array_arguments(kernels["taichi_sph.schemes.compute_rates"])) > 20
+
+
+def test_no_kernel_takes_more_array_arguments_than_lavapipe_runs():
+    over = {name: len(array_arguments(kernel)) for name, kernel in package_kernels().items()
+            if len(array_arguments(kernel)) > MAX_ARRAY_ARGUMENTS}
+    assert not over, (f"kernels with more than {MAX_ARRAY_ARGUMENTS} ndarray arguments (Vulkan on "
+                      f"lavapipe fails past ~31; pack arrays into matrices or 2-D arrays): {over}")
+
+
+def test_the_count_sees_a_kernel_over_the_limit():
+    """The counter itself: a kernel of 33 ndarray parameters is counted as 33 (not compiled)."""
+    names = [f"a{j}" for j in range(33)]
+    source = "def probe(" + ", ".join(f"{n}: ti.types.ndarray(ndim=1)" for n in names) + \
+        ", n: ti.i32):\n    pass\n"
+    namespace = {"ti": ti}
+    exec(source, namespace)  # only its signature is read: Taichi never sees its source
+    assert len(array_arguments(namespace["probe"])) == 33
