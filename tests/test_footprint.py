@@ -230,19 +230,20 @@ def test_device_bytes_is_what_a_simulation_holds(artificial_stress):
 
 
 def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch):
-    """The stress arrays hold 6 scalars per particle: (2^31 - 1) // 6 = 357 913 941 particles
-    at most (a vector ndarray past 2^31 scalars crashed Taichi 1.7.4)."""
+    """The widest per-particle arrays, the velocity gradients (3x3 matrices), hold 9 scalars per
+    particle: (2^31 - 1) // 9 = 238 609 294 particles at most (a vector ndarray past 2^31 scalars
+    crashed Taichi 1.7.4)."""
     scene = colliding_blocks()
     other = len(scene.bodies[1].positions)
 
     def never(*args, **kwargs):
         raise AssertionError("the simulation was set up")
     monkeypatch.setattr(runner, "_simulation", never)
-    for total in (357_913_942, 400_000_000):   # under 2^31 particles, over it in stress scalars
+    for total in (238_609_295, 300_000_000):   # under 2^31 particles, over it in gradient scalars
         scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (total - other, 3))  # no memory
-        with pytest.raises(InputError, match="more than a run can index.* at most 3.6e8"):
+        with pytest.raises(InputError, match="more than a run can index.* at most 2.4e8"):
             runner.run(scene, tmp_path / "out")
-    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (357_913_941 - other, 3))
+    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (238_609_294 - other, 3))
     footprint.admit_indices(scene)   # exactly the most: accepted
 
 
