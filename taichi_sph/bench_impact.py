@@ -76,11 +76,8 @@ def write_impact_checkpoint(scene, out_dir, start_time: float, arch: str = "cpu"
     initial = sim.diagnostics()
     sim.advance_to(start_time)
     output.write_text(out_dir / "scene.xml", scene.resolved_xml)
-    checkpoint.write(out_dir, sim, {
-        "scene": scene.name, "scene_hash": checkpoint.scene_hash(scene.resolved_xml),
-        "scene_hash_any_end_time": checkpoint.scene_hash(scene.resolved_xml, any_end_time=True),
-        "initial": initial, "initial_bodies": None,
-        "wall_seconds": time.perf_counter() - start, "arch_request": arch})
+    checkpoint.write(out_dir, sim, checkpoint.run_meta(scene, initial, None,
+                                                       time.perf_counter() - start, arch))
     return {"particles": sim.n, "steps": sim.step_count, "seconds": time.perf_counter() - start}
 
 

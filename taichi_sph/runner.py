@@ -191,8 +191,6 @@ class Run:
         self.initial_bodies = initial_bodies
         self.wall_before, self.arch_request = wall_before, arch_request
         self.tasks = output_tasks(scene, sim, self.out_dir)
-        self.scene_hash = checkpoint.scene_hash(scene.resolved_xml)
-        self.scene_hash_any_end_time = checkpoint.scene_hash(scene.resolved_xml, any_end_time=True)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
         self.on_step = None  # on_step(sim, stop) after every step (the interactive window)
@@ -235,11 +233,8 @@ class Run:
         sim = self.sim
         if self.checkpoint_step == sim.step_count:
             return
-        checkpoint.write(self.out_dir, sim, {  # collective in a decomposed run
-                "scene": self.scene.name, "scene_hash": self.scene_hash,
-                "scene_hash_any_end_time": self.scene_hash_any_end_time, "initial": self.initial,
-                "initial_bodies": self.initial_bodies, "wall_seconds": self.wall_seconds(),
-                "arch_request": self.arch_request})
+        checkpoint.write(self.out_dir, sim, checkpoint.run_meta(  # collective when decomposed
+            self.scene, self.initial, self.initial_bodies, self.wall_seconds(), self.arch_request))
         self.checkpoint_step = sim.step_count
         summary = self.summary(  # collective in a decomposed run; None off process 0
             "interrupted", f"running: summary as of the checkpoint at step {sim.step_count}, "
