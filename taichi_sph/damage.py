@@ -28,16 +28,18 @@ predictor of the next step reads the rates in their slots): the traversal gather
 grid's `order`, cells then particle id, which does not depend on the slot order, so a resumed
 run sums in the same order.
 
-Not yet in a domain-decomposed run: its halo copies do not hold their end-of-step state (their
-rates are not computed), so a refreshed halo would be needed after the last constitutive update.
-Until then a decomposed run refuses a material with l > 0 (refuse_nonlocal_when_decomposed).
+In a domain-decomposed run (parallel.py) the halo copies of the rate evaluation hold mid-step
+values, so the process drops them and exchanges a halo of width l_max (plus how far its particles
+moved out of their boxes since the migration) first (DistributedSimulation.
+refresh_halo_for_average), and bins its particles as the block of the single-process grid: each
+owned particle sums the same terms in the same order as in one process, so the run stays bitwise
+equal to a single-process one (tests/mpi/check_parallel.py, mode "nonlocal").
 """
 import warnings
 
 import taichi as ti
 
 from . import kernel, materials as mat, runtime
-from .errors import InputError
 from .neighbours import NeighbourGrid, _scan_blocks, continuous_cell_coordinates, row_cells_within, \
     row_slots_within, search_radius_cells, stencil_rows_within
 
@@ -59,18 +61,6 @@ def check_failure_lengths(scene) -> bool:
                           f"{length:.4g} m is below the kernel support 2h = {support:.4g} m; "
                           "the average only controls the band when l >= 2h", stacklevel=3)
     return nonlocal_any
-
-
-def refuse_nonlocal_when_decomposed(scene):
-    """InputError naming each material with failure_length > 0 (module docstring: the nonlocal
-    average does not run over MPI yet)."""
-    names = sorted({b.material for b in scene.bodies
-                    if scene.materials[b.material].failure_length > 0.0})
-    if names:
-        raise InputError([f"material '{name}': failure_length > 0 (nonlocal damage, physics.md "
-                          "§1.1) is not supported in a domain-decomposed (mpirun) run yet; run "
-                          f"one process, or set failure_length=\"0 mm\" (local damage)"
-                          for name in names])
 
 
 def max_failure_length(table_np) -> float:
@@ -194,14 +184,17 @@ def nonlocal_damage(sim):
 def average(sim):
     """state.plastic_strain_increment_average <- the nonlocal average of the current
     plastic_strain_increment over the current positions (average_plastic_increment)."""
-    g = getattr(sim, "damage_grid", None)
+    if not sim.refresh_halo_for_average():   # may grow (reallocate) the state
+        sim.state.plastic_strain_increment_average.fill(0.0)
+        return
+    s = sim.state
+    g = sim.damage_grid
     if g is None or g.n != sim.state.n:
         # its own cell lists: the rate evaluation's grid stays that of the sorted slots, which
         # slices and frames read between steps
         g = sim.damage_grid = NeighbourGrid(sim.state.n)
-    g.build(sim.state, sim.max_smoothing_length, reorder=False, n=sim.n)
-    s = sim.state
-    plastic_cells = getattr(sim, "damage_plastic_cells", None)
+    sim.bin(g, reorder=False)
+    plastic_cells = sim.damage_plastic_cells
     if plastic_cells is None or plastic_cells.shape[0] != g.capacity + 1:
         plastic_cells = sim.damage_plastic_cells = runtime.ndarray(ti.i32, g.capacity + 1)
     # the grid's cell_count is scratch once it is built (rebuilt by the next build): the marks

@@ -91,3 +91,38 @@ def _fill_int(target: ti.types.ndarray(dtype=ti.i32, ndim=1), start: ti.i32, cou
         target[start + j] = value
 
 
+
+
+@ti.kernel
+def _owned_first_key(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                     group: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """group[i] = 0 for an owned particle, 1 for a halo copy (neighbours.scatter_by_key then
+    places the owned ones first)."""
+    for i in range(n):
+        group[i] = 0 if process[i] == rank else 1
+
+
+@ti.kernel
+def _count_plastic(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1)) -> ti.i32:
+    """The number of intact owned particles (of slots 0 .. n) with a nonzero plastic increment."""
+    count = 0
+    for i in range(n):
+        if process[i] == rank and failed[i] == 0 and plastic_strain_increment[i] != 0.0:
+            count += 1
+    return count
+
+
+@ti.kernel
+def _farthest_outside(n: ti.i32, position: ti.types.ndarray(ndim=1),
+                      box: ti.types.ndarray(dtype=float, ndim=1),
+                      result: ti.types.ndarray(dtype=float, ndim=1)):
+    """result[0] = the largest distance of a particle (of slots 0 .. n) from the box (0 inside)."""
+    result[0] = 0.0
+    for i in range(n):
+        x = position[i]
+        gap = ti.Vector([0.0, 0.0, 0.0])
+        for d in ti.static(range(3)):
+            gap[d] = ti.max(0.0, ti.max(box[d] - x[d], x[d] - box[3 + d]))
+        ti.atomic_max(result[0], gap.norm())

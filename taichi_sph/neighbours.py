@@ -272,8 +272,9 @@ def _sort_cells(grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
 
 
 @ti.kernel
-def _gather(source: ti.types.ndarray(), order: ti.types.ndarray(dtype=ti.i32, ndim=1),
-            target: ti.types.ndarray(), n: ti.i32):
+def gather(source: ti.types.ndarray(), order: ti.types.ndarray(dtype=ti.i32, ndim=1),
+           target: ti.types.ndarray(), n: ti.i32):
+    """target[slot] = source[order[slot]] for the first n slots (any array kind)."""
     for slot in range(n):
         target[slot] = source[order[slot]]
 
@@ -354,7 +355,7 @@ class NeighbourGrid:
         n = self.n if n is None else n
         for name, scratch_name in state.reordered():
             scratch = getattr(state, scratch_name)
-            _gather(getattr(state, name), order, scratch, n)
+            gather(getattr(state, name), order, scratch, n)
             state.swap(name, scratch_name)
 
 

@@ -33,52 +33,21 @@ bounding box, the local cell count and a few particle counts.
 """
 
 import os
-import sys
 import time as clock
 
 import numpy as np
 import taichi as ti
 
 from . import damage, decomposition, defaults, runtime
-from .exchange_kernels import _classify, _fill_int, _pack, _select_near, _unpack
+from .exchange_kernels import (_classify, _count_plastic, _farthest_outside, _fill_int,
+                               _owned_first_key, _select_near)
 from .errors import InputError, NumericalFailure
-from .neighbours import scatter_by_key
+from .messages import Messages, count as _count
+from .mpi_world import mpi, processes_on_this_node
+from .neighbours import gather, scatter_by_key
 from .parallel_state import ProcessState
 from .simulation import Simulation
-from .state import LAYOUT
-
-# environment variables that MPI launchers set in each process they start
-_LAUNCHER_VARIABLES = ("OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK", "MPI_LOCALNRANKS",
-                       "PMI_RANK", "HYDRA_CONTROL_FD", "MPIEXEC_HOSTNAME")
-
-
-def launched_by_mpi() -> bool:
-    """True when this process was started by mpirun/mpiexec (then mpi4py is needed)."""
-    return any(name in os.environ for name in _LAUNCHER_VARIABLES)
-
-
-def world():
-    """MPI.COMM_WORLD when this process is one of several started by an MPI launcher, else
-    None (a single process needs no MPI installed)."""
-    if not launched_by_mpi():
-        return None
-    try:
-        from mpi4py import MPI
-    except ImportError as error:
-        raise InputError([f"started by an MPI launcher, but mpi4py cannot be imported ({error}): "
-                          "pip install mpi4py (with MPICH or Open MPI installed), or run a "
-                          "single process without mpirun"]) from None
-    comm = MPI.COMM_WORLD
-    if comm.Get_size() == 1:
-        return None
-    previous = sys.excepthook
-
-    def abort_all(kind, value, traceback):  # an error on one process must not hang the others
-        previous(kind, value, traceback)
-        sys.stderr.flush()
-        comm.Abort(1)
-    sys.excepthook = abort_all
-    return comm
+from .state import LAYOUT, SCRATCH, element_type
 
 
 # ----------------------------------------------------------------------------- the simulation
@@ -91,12 +60,11 @@ class DistributedSimulation(ProcessState, Simulation):
                  check_neighbours: bool = True, cpu_threads: int | None = None,
                  settings: dict | None = None):
         """`settings`: overrides of defaults.PARALLEL."""
-        damage.refuse_nonlocal_when_decomposed(scene)
         self.comm = comm
         self.rank = comm.Get_rank()
         self.size = comm.Get_size()
         if cpu_threads is None and arch == "cpu":
-            cpu_threads = max(1, (os.cpu_count() or 1) // _processes_on_this_node(comm))
+            cpu_threads = max(1, (os.cpu_count() or 1) // processes_on_this_node(comm))
         self.cpu_threads = cpu_threads
         unknown = set(settings or {}) - set(defaults.PARALLEL)
         if unknown:
@@ -114,6 +82,8 @@ class DistributedSimulation(ProcessState, Simulation):
         self.exchange_seconds = 0.0   # wall time in migration + halo exchange (all steps)
         self.exchanges = 0
         self.rebalances = 0
+        self.average_halo_particles = 0   # halo copies of the last nonlocal damage average
+        self._spare_m3 = None             # the permutation target of velocity_gradient_new
         super().__init__(scene, arch=arch, precision=precision, check_neighbours=check_neighbours)
 
     # ------------------------------------------------------------- set-up (hooks of Simulation)
@@ -134,7 +104,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self.counter = runtime.ndarray(ti.i32, 1)
         self.boxes = runtime.ndarray(float, (self.size, 6))
         self._upload_boxes()
-        self._buffers = {}
+        self.messages = Messages()
 
     def _upload_boxes(self):
         boxes = np.ascontiguousarray(self.decomposition.boxes, dtype=self._float())
@@ -184,7 +154,7 @@ class DistributedSimulation(ProcessState, Simulation):
 
     def _max_smoothing_length(self) -> float:
         local = float(self.state.smoothing_length.to_numpy()[:self.n].max()) if self.n else 0.0
-        return float(self.comm.allreduce(local, op=_mpi().MAX))
+        return float(self.comm.allreduce(local, op=mpi().MAX))
 
     def _check_initial_neighbours(self):
         message = None
@@ -201,17 +171,73 @@ class DistributedSimulation(ProcessState, Simulation):
         self._exchange()
         super()._evaluate_rates(reorder)
 
-    def _build_grid(self, reorder: bool):
-        comm, mpi = self.comm, _mpi()
+    def bin(self, grid, reorder: bool):
+        """Build `grid` over this process's particles (owned and halo) as the block of the
+        single-process grid (neighbours.NeighbourGrid.build with the global box)."""
+        comm, ops = self.comm, mpi()
 
         def global_box(local):
             local = np.ascontiguousarray(local, dtype=np.float64)
             lows, highs = np.empty(3), np.empty(3)
-            comm.Allreduce(np.ascontiguousarray(local[:3]), lows, op=mpi.MIN)
-            comm.Allreduce(np.ascontiguousarray(local[3:]), highs, op=mpi.MAX)
+            comm.Allreduce(np.ascontiguousarray(local[:3]), lows, op=ops.MIN)
+            comm.Allreduce(np.ascontiguousarray(local[3:]), highs, op=ops.MAX)
             return np.concatenate([lows, highs])
-        self.grid.build(self.state, self.max_smoothing_length, reorder=reorder, n=self.n,
-                        global_box=global_box, global_count=self.global_count)
+        grid.build(self.state, self.max_smoothing_length, reorder=reorder, n=self.n,
+                   global_box=global_box, global_count=self.global_count)
+
+    def refresh_halo_for_average(self) -> bool:
+        """Halo copies in their end-of-step state for the nonlocal damage average (damage.py),
+        or False when no intact particle of any process flowed plastically in the step (every
+        average is 0 then, damage.average writes it without a traversal).
+
+        The copies of the rate evaluation hold mid-step values (their rates are not computed),
+        so they are dropped, the owned particles moved first; copies of the owned particles
+        within l_max + e of a neighbouring box come again, e the farthest any owned particle
+        has moved out of its own box since the migration (then every intact particle within l
+        of an owned one has a copy here); and all particles are sorted into the cell order of
+        `grid` binned at their end-of-step positions, so that the slices between steps read a
+        grid that matches the slots. Every array of state.LAYOUT moves with its particle in
+        both permutations (the rates too: the next step's predictor reads them)."""
+        s = self.state
+        plastic = int(_count_plastic(self.n, self.rank, s.process, s.failed,
+                                     s.plastic_strain_increment))
+        if not self.comm.allreduce(plastic, op=mpi().MAX):
+            return False
+        started = clock.perf_counter()
+        _owned_first_key(self.n, self.rank, s.process, self.group)
+        self.start.from_numpy(np.array([0, self.n_owned] + [self.n] * (self.size - 1),
+                                       dtype=np.int32))
+        self.fill.fill(0)
+        scatter_by_key(self.n, self.group, self.start, self.fill, self.order)
+        self._permute_every_array(self.order)
+        self.n = self.n_owned
+        farthest = runtime.ndarray(float, 1)
+        _farthest_outside(self.n_owned, s.position, self._box_arrays[self.rank], farthest)
+        moved = self.comm.allreduce(float(farthest[0]), op=mpi().MAX)
+        length = damage.max_failure_length(self._table_np)
+        self._exchange_halo(length * (1.0 + self.settings_parallel["halo_margin"]) + moved)
+        self.average_halo_particles = self.n - self.n_owned
+        self.bin(self.grid, reorder=False)
+        self._permute_every_array(self.grid.order)
+        self.exchange_seconds += clock.perf_counter() - started
+        return True
+
+    def _permute_every_array(self, order):
+        """Slot s of every array of state.LAYOUT receives the particle of slot order[s] (first
+        n slots): the non-rate arrays as a sort moves them, then the rates, the 'm3' rate
+        velocity_gradient_new through an array of its own (the sort's 'm3' scratch is
+        velocity_gradient_new itself)."""
+        s = self.state
+        if self._spare_m3 is None or self._spare_m3.shape[0] != self.capacity:
+            self._spare_m3 = runtime.ndarray(element_type("m3"), self.capacity)
+        gather(s.velocity_gradient_new, order, self._spare_m3, self.n)
+        self.grid.apply_order(s, order, self.n)   # overwrites velocity_gradient_new (scratch)
+        s.velocity_gradient_new, self._spare_m3 = self._spare_m3, s.velocity_gradient_new
+        for name, (kind, group) in LAYOUT.items():
+            if group == "rate" and kind != "m3":
+                scratch_name = SCRATCH[kind]
+                gather(getattr(s, name), order, getattr(s, scratch_name), self.n)
+                s.swap(name, scratch_name)
 
     def _exchange(self):
         started = clock.perf_counter()
@@ -220,11 +246,6 @@ class DistributedSimulation(ProcessState, Simulation):
         self._exchange_halo()
         self.exchange_seconds += clock.perf_counter() - started
         self.exchanges += 1
-
-    def _moving_arrays(self):
-        """(name, array) of the arrays that follow a particle: every non-rate LAYOUT array."""
-        for name, _ in self.state.reordered():
-            yield name, getattr(self.state, name)
 
     def _migrate(self):
         """Send the owned particles that left this box to their new owners, drop the halo."""
@@ -250,7 +271,7 @@ class DistributedSimulation(ProcessState, Simulation):
             if q == self.rank or counts[q + 1] == 0:
                 outgoing.append(None)
             else:
-                outgoing.append(self._pack_message(int(counts[q + 1]), start=int(start[q + 1])))
+                outgoing.append(self.messages.pack(self.state, int(counts[q + 1]), start=int(start[q + 1])))
         incoming = self.comm.alltoall(outgoing)
         arriving = sum(_count(message) for message in incoming if message is not None)
         self._ensure_capacity(staying + arriving, keep=staying)
@@ -258,14 +279,15 @@ class DistributedSimulation(ProcessState, Simulation):
         for message in incoming:
             if message is not None:
                 count = _count(message)
-                self._unpack(message, self.n_owned)
+                self.messages.unpack(self.state, message, self.n_owned)
                 _fill_int(self.state.process, self.n_owned, count, self.rank)
                 self.n_owned += count
         self.n = self.n_owned
 
-    def _exchange_halo(self):
-        """Copy this process's particles within 2 h_max of a neighbouring box to its owner."""
-        width = self.halo_width()
+    def _exchange_halo(self, width: float | None = None):
+        """Copy this process's particles (slots 0 .. n_owned) within `width` (default:
+        halo_width()) of a neighbouring box to its owner."""
+        width = self.halo_width() if width is None else width
         neighbours = set(self.decomposition.neighbours(self.rank, width))
         outgoing = []
         for q in range(self.size):
@@ -276,67 +298,23 @@ class DistributedSimulation(ProcessState, Simulation):
             _select_near(self.n_owned, self.state.position, box, width, self.send_index,
                          self.counter)
             count = int(self.counter[0])
-            outgoing.append(self._pack_message(count, indexed=True) if count else None)
+            outgoing.append(self.messages.pack(self.state, count, index=self.send_index) if count else None)
         incoming = self.comm.alltoall(outgoing)
         total = self.n_owned + sum(_count(m) for m in incoming if m is not None)
         self._ensure_capacity(total, keep=self.n_owned)
         filled = self.n_owned
         for message in incoming:
             if message is not None:
-                self._unpack(message, filled)
+                self.messages.unpack(self.state, message, filled)
                 filled += _count(message)
         self.n = filled
 
     def halo_width(self) -> float:
         """Distance from a box within which a particle can be a neighbour of one inside it:
-        the kernel support 2 h_max (pairs accept r < h_i + h_k <= 2 h_max), or the largest
-        failure length l_max when wider (the nonlocal damage average reaches l, damage.py), with
-        a margin for the round-off of the distance test."""
-        reach = max(2.0 * self.max_smoothing_length, damage.max_failure_length(self._table_np))
-        return reach * (1.0 + self.settings_parallel["halo_margin"])
-
-    # ------------------------------------------------------------- packing
-    def _columns(self):
-        """(name, array, width (0: scalar), message part, first column) of each moving array:
-        a message is two 2-D arrays, "float" (every float array, vectors spread over columns)
-        and "int", so that a message costs two device-to-host copies, not one per array."""
-        widths = {"f": 0, "i": 0, "v3": 3, "v6": 6, "m3": 9}   # m3: row after row
-        used = {"float": 0, "int": 0}
-        for name, array in self._moving_arrays():
-            kind = LAYOUT[name][0]
-            part = "int" if kind == "i" else "float"
-            yield name, array, widths[kind], part, used[part]
-            used[part] += max(widths[kind], 1)
-
-    def _buffer(self, part: str, count: int):
-        """The device buffer of a message part with room for `count` particles (grown when
-        short)."""
-        existing = self._buffers.get(part)
-        if existing is None or existing.shape[0] < count:
-            width = sum(max(w, 1) for _, _, w, p, _ in self._columns() if p == part)
-            dtype = ti.i32 if part == "int" else float
-            existing = runtime.ndarray(dtype, (max(count, int(1.25 * count) + 64), width))
-            self._buffers[part] = existing
-        return existing
-
-    def _pack_message(self, count: int, start: int = 0, indexed: bool = False) -> dict:
-        """The particles of slots start .. start + count, or (`indexed`) of send_index[:count]."""
-        buffers = {part: self._buffer(part, count) for part in ("float", "int")}
-        for _, array, width, part, column in self._columns():
-            _pack(array, width, self.send_index, int(indexed), start, count, buffers[part], column)
-        return {part: buffer.to_numpy()[:count].copy() for part, buffer in buffers.items()}
-
-    def _unpack(self, message: dict, start: int):
-        count = _count(message)
-        buffers = {}
-        for part in ("float", "int"):
-            buffer = self._buffer(part, count)
-            host = np.zeros(buffer.shape, message[part].dtype)
-            host[:count] = message[part]
-            buffer.from_numpy(host)
-            buffers[part] = buffer
-        for _, array, width, part, column in self._columns():
-            _unpack(buffers[part], column, count, array, width, start)
+        the kernel support 2 h_max (pairs accept r < h_i + h_k <= 2 h_max), with a margin for
+        the round-off of the distance test (the nonlocal damage average has its own:
+        refresh_halo_for_average)."""
+        return 2.0 * self.max_smoothing_length * (1.0 + self.settings_parallel["halo_margin"])
 
     def _ensure_capacity(self, needed: int, keep: int | None = None):
         """Grow every per-particle array (keeping the first `keep` slots) to hold `needed`."""
@@ -401,18 +379,3 @@ class DistributedSimulation(ProcessState, Simulation):
             message = f"process {self.rank}: {failure}"
         messages = [m for m in self.comm.allgather(message) if m]
         raise NumericalFailure(messages[0] if messages else "time step collapsed")
-
-def _count(message: dict) -> int:
-    return len(message["int"])
-
-
-def _mpi():
-    from mpi4py import MPI
-    return MPI
-
-
-def _processes_on_this_node(comm) -> int:
-    node = comm.Split_type(_mpi().COMM_TYPE_SHARED)
-    count = node.Get_size()
-    node.Free()
-    return count

@@ -20,6 +20,7 @@ order), or the visible particles of a frame; device memory: its own part and the
 """
 import numpy as np
 
+from .mpi_world import mpi
 from .state import LAYOUT
 
 
@@ -78,7 +79,7 @@ class ProcessState:
         local = np.concatenate([(m[:, None] * u).sum(axis=0),
                                 [0.5 * float(np.sum(m * np.sum(u * u, axis=1))), float(np.sum(m * e))]])
         total = np.empty_like(local)
-        self.comm.Allreduce(np.ascontiguousarray(local), total, op=_mpi().SUM)
+        self.comm.Allreduce(np.ascontiguousarray(local), total, op=mpi().SUM)
         return {"momentum": total[:3].tolist(), "kinetic_energy": float(total[3]),
                 "internal_energy": float(total[4]), "energy": float(total[3] + total[4])}
 
@@ -92,7 +93,7 @@ class ProcessState:
 
     def agree(self, flag: bool) -> bool:
         """True on every process when `flag` is true on any (collective)."""
-        return bool(self.comm.allreduce(bool(flag), op=_mpi().LOR))
+        return bool(self.comm.allreduce(bool(flag), op=mpi().LOR))
 
     # ------------------------------------------------------------- collective operations
     def concatenate_on_root(self, array: np.ndarray):
@@ -111,7 +112,7 @@ class ProcessState:
     def sum_on_root(self, array: np.ndarray):
         array = np.ascontiguousarray(array, dtype=np.float64)
         total = np.empty_like(array) if self.rank == 0 else None
-        self.comm.Reduce(array, total, op=_mpi().SUM, root=0)
+        self.comm.Reduce(array, total, op=mpi().SUM, root=0)
         return total
 
     def gather_on_root(self, value):
@@ -121,10 +122,5 @@ class ProcessState:
         return self.comm.bcast(value, root=0)
 
     def allreduce(self, value, op: str):
-        mpi = _mpi()
-        return self.comm.allreduce(value, op={"sum": mpi.SUM, "min": mpi.MIN, "max": mpi.MAX}[op])
-
-
-def _mpi():
-    from mpi4py import MPI
-    return MPI
+        ops = mpi()
+        return self.comm.allreduce(value, op={"sum": ops.SUM, "min": ops.MIN, "max": ops.MAX}[op])

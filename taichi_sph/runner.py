@@ -338,9 +338,9 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
     """Run `scene` to its end time writing into `out_dir`; returns the process exit code.
     `on_step(sim, stop)` is called after every step (gui.py: draws, waits while paused, and
     asks the run to stop through `stop.request(reason)`)."""
-    from . import parallel
+    from . import mpi_world
     out_dir = Path(out_dir)
-    comm = parallel.world()  # None: a single process (no MPI needed)
+    comm = mpi_world.world()  # None: a single process (no MPI needed)
     root = comm is None or comm.Get_rank() == 0
     if root:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -375,11 +375,11 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
     more steps. `end_time` [s]: run to this time instead of the scene's end time (it must be
     after the checkpoint; OUT/scene.xml is rewritten with it, so that the outputs, summary.json
     and a later resume follow it). Returns the process exit code."""
-    from . import parallel
+    from . import mpi_world
     from .scene import load_scene_string
     from .units import format_quantity
     out_dir = Path(out_dir)
-    comm = parallel.world()  # a checkpoint holds every particle: any number of processes
+    comm = mpi_world.world()  # a checkpoint holds every particle: any number of processes
     saved = checkpoint.load(out_dir)
     scene_file = out_dir / "scene.xml"
     if not scene_file.is_file():

@@ -66,6 +66,8 @@ class Simulation:
         self._material_list = [scene.materials[name] for name in self.material_names]
         self._table_np = materials.material_table(self._material_list)
         self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
+        self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
+        self.damage_plastic_cells = None   # its marked-cell prefix sums
 
         self.n = scene.particle_count()
         self._allocate(self.n)
@@ -222,7 +224,18 @@ class Simulation:
             schemes.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
 
     def _build_grid(self, reorder: bool):
-        self.grid.build(self.state, self.max_smoothing_length, reorder=reorder)
+        self.bin(self.grid, reorder)
+
+    def bin(self, grid, reorder: bool):
+        """Build `grid` (a neighbours.NeighbourGrid) over the current positions of the n
+        particles, permuting them into its cell order when `reorder`."""
+        grid.build(self.state, self.max_smoothing_length, reorder=reorder, n=self.n)
+
+    def refresh_halo_for_average(self) -> bool:
+        """Make every neighbour the nonlocal damage average reads current (damage.average): a
+        single process holds them all; a decomposed run exchanges its halo again, or returns
+        False when no particle of any process flowed plastically (every average is 0 then)."""
+        return True
 
     def _health_check(self) -> float:
         """Run the time-step/health kernel; raise NumericalFailure on a non-finite particle."""

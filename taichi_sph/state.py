@@ -74,7 +74,7 @@ SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratc
            "m3": "velocity_gradient_new"}
 
 
-def _dtype(kind):
+def element_type(kind):
     """Element type of an array kind under the current Taichi precision."""
     fp = ti.lang.impl.get_runtime().default_fp
     return {"f": fp, "i": ti.i32, "v3": ti.types.vector(3, fp), "v6": ti.types.vector(6, fp),
@@ -89,14 +89,14 @@ class ParticleState:
             raise ValueError("a simulation needs at least one particle")
         self.n = n
         for name, (kind, _) in LAYOUT.items():
-            setattr(self, name, runtime.ndarray(_dtype(kind), n))
+            setattr(self, name, runtime.ndarray(element_type(kind), n))
         for kind, name in SCRATCH.items():
             if name not in LAYOUT:
-                setattr(self, name, runtime.ndarray(_dtype(kind), n))
+                setattr(self, name, runtime.ndarray(element_type(kind), n))
         # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
-        self.shear_strength = runtime.ndarray(_dtype("f"), n)
+        self.shear_strength = runtime.ndarray(element_type("f"), n)
         # artificial stress tensor R_i (Gray, Monaghan & Swift 2001): only allocated when used
-        self.artificial_stress = runtime.ndarray(_dtype("v6"), n if artificial_stress else 1)
+        self.artificial_stress = runtime.ndarray(element_type("v6"), n if artificial_stress else 1)
 
     def reordered(self):
         """(name, scratch name) of the arrays that follow the particles when they are sorted by

@@ -23,7 +23,6 @@ import taichi as ti
 from conftest import box_lattice, scene
 from taichi_sph import checkpoint, damage, kernel, materials, presets, runner, runtime
 from taichi_sph.description import Body, Material
-from taichi_sph.errors import InputError
 from taichi_sph.output import PARTICLE_FIELDS
 from taichi_sph.scene import load_scene
 from taichi_sph.simulation import Simulation
@@ -314,13 +313,11 @@ def test_seed_constants_with_local_rule_reproduce_revision_1_step_by_step():
     assert 0 < np.count_nonzero(state["failed"]) < len(state["failed"])
 
 
-def test_warning_below_the_kernel_support_and_refusal_under_mpi():
-    """l < 2h warns, naming body and material; a decomposed run refuses l > 0 (not MPI-ready)."""
+def test_warning_below_the_kernel_support():
+    """l < 2h warns, naming body and material."""
     with pytest.warns(UserWarning, match=r"body 'plate', material 'steel'.*l >= 2h"):
         assert damage.check_failure_lengths(impact(failure_length=1.6e-3))
     assert not damage.check_failure_lengths(impact())
-    with pytest.raises(InputError, match="material 'steel': failure_length > 0"):
-        damage.refuse_nonlocal_when_decomposed(impact(failure_length=3e-3))
 
 
 RESUME_SCENE = """<scene name="dm">

@@ -85,10 +85,10 @@ def test_owner_refuses_a_point_without_coordinates():
 
 
 @needs_mpi
-@pytest.mark.parametrize("precision, beta_mode", [("f64", "constant"), ("f32", "constant"),
-                                                   ("f64", "adaptive")])
-def test_two_processes_step_bitwise_like_one(precision, beta_mode):
-    result = _mpirun(2, ROOT / "tests" / "mpi" / "check_parallel.py", precision, beta_mode)
+@pytest.mark.parametrize("precision, mode", [("f64", "constant"), ("f32", "constant"),
+                                              ("f64", "adaptive"), ("f64", "nonlocal")])
+def test_two_processes_step_bitwise_like_one(precision, mode):
+    result = _mpirun(2, ROOT / "tests" / "mpi" / "check_parallel.py", precision, mode)
     assert result.returncode == 0, result.stdout + result.stderr
     assert "parallel checks passed" in result.stdout
 
@@ -222,11 +222,16 @@ def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):
 @needs_mpi
 def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
     """Stopped at --max-steps (a checkpoint of every particle), resumed under mpirun -n 2 and,
-    from a copy, in a single process: both end bitwise equal to an uninterrupted run."""
+    from a copy, in a single process: both end bitwise equal to an uninterrupted run. With
+    nonlocal damage (l = 3 mm > 2h = 2.6 mm, physics.md §1.1), which accumulates."""
     xml = tmp_path / "tiny.xml"
+    nonlocal_impact = TINY_IMPACT.replace(
+        'yield_stress="1 GPa"/>', 'yield_stress="1 GPa" failure_strain="0.05"\n'
+        '            failure_length="3 mm"/>')
+    assert nonlocal_impact != TINY_IMPACT
     xml.write_text(f"""<scene name="tiny">
   <solver scheme="hybrid" end_time="3 us" precision="f64"/>
-{TINY_IMPACT}  <output><particles every="1 us"/></output>
+{nonlocal_impact}  <output><particles every="1 us"/></output>
 </scene>""")
     run = [sys.executable, "-m", "taichi_sph"]
     whole = subprocess.run(run + [str(xml), "--out", str(tmp_path / "whole"), "--quiet"],
@@ -246,6 +251,7 @@ def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
     for folder in ("two", "one"):
         final = tmp_path / folder / "particles" / reference.name
         with h5py.File(reference) as a, h5py.File(final) as b:
+            assert a["damage"][()].max() > 0.0   # the average ran
             for name in a:
                 if name != "process":
                     assert np.array_equal(a[name][()], b[name][()]), (folder, name)

@@ -11,7 +11,7 @@ import argparse
 import json
 import time
 
-from taichi_sph import parallel, units
+from taichi_sph import mpi_world, parallel, units
 from taichi_sph.scene import load_scene
 from taichi_sph.simulation import Simulation
 
@@ -26,7 +26,7 @@ def main():
     parser.add_argument("--precision", default=None)
     args = parser.parse_args()
     scene = load_scene(args.scene, dx=units.parse_quantity(args.dx, "length") if args.dx else None)
-    comm = parallel.world()
+    comm = mpi_world.world()
     if comm is None:
         sim = Simulation(scene, arch=args.arch, precision=args.precision)
     else:
@@ -46,8 +46,8 @@ def main():
     processes = 1
     if comm is not None:
         processes = comm.Get_size()
-        elapsed = comm.allreduce(elapsed, op=parallel._mpi().MAX)
-        exchange = comm.allreduce(exchange, op=parallel._mpi().MAX)
+        elapsed = comm.allreduce(elapsed, op=mpi_world.mpi().MAX)
+        exchange = comm.allreduce(exchange, op=mpi_world.mpi().MAX)
         owned = sim.owned_counts()
         if comm.Get_rank() != 0:
             return

@@ -1,7 +1,11 @@
 """Checks of a decomposed run, run under MPI by tests/test_parallel.py:
 
-    mpirun -n 2 python tests/mpi/check_parallel.py f64
+    mpirun -n 2 python tests/mpi/check_parallel.py f64 [constant|adaptive|nonlocal]
     mpirun -n 2 python tests/mpi/check_parallel.py f32
+
+(adaptive: the hybrid's adaptive beta, which is state and travels in the halo; nonlocal: damage
+with a failure length of 3 mm, wider than the kernel support, averaged over a halo exchanged
+again after each step's last constitutive update.)
 
 Every process steps a DistributedSimulation and, beside it, a single-process Simulation of
 the same scene, and asserts after every step that its own particles are bitwise equal to the
@@ -32,7 +36,9 @@ from taichi_sph.state import LAYOUT  # noqa: E402
 
 comm = MPI.COMM_WORLD
 precision = sys.argv[1] if len(sys.argv) > 1 else "f64"
-beta_mode = sys.argv[2] if len(sys.argv) > 2 else "constant"   # adaptive: beta is state, in the halo
+mode = sys.argv[2] if len(sys.argv) > 2 else "constant"
+beta_mode = "adaptive" if mode == "adaptive" else "constant"
+failure_length = 3.0e-3 if mode == "nonlocal" else 0.0   # l > 2h = 2.6 mm: its own halo
 STEPS = 60
 
 
@@ -42,7 +48,8 @@ def impact_scene():
     dx = 1.0e-3
     steel = Material(name="steel", density=7850.0, eos="murnaghan", bulk_modulus=160e9,
                      murnaghan_n=4.0, shear_modulus=80e9, strength="von-mises",
-                     yield_stress=1.0e9, failure_strain=0.3)
+                     yield_stress=1.0e9, failure_strain=0.05 if failure_length else 0.3,
+                     failure_length=failure_length)
     plate = Body("plate", "steel", box_lattice([3e-3, 0, -3e-3], [6e-3, 10e-3, 6e-3], dx), dx,
                  role="target")
     fragment = Body("fragment", "steel", box_lattice([1.5e-3, 0, 2.1e-3], [3e-3, 4e-3, 4e-3], dx),
@@ -89,6 +96,14 @@ check(moved > 0, "no particle migrated: the check does not exercise migration")
 check(distributed.rebalances > 0, "the boxes were never re-cut")
 if beta_mode == "adaptive":
     check(max(comm.allgather(float(mine["beta"].max()))) > 0.2, "adaptive beta never rose")
+if failure_length:
+    # damage on both processes (the plate and fragment are cut across the impact zone), and
+    # the averages needed other processes' particles (the refreshed halo was not empty)
+    damaged = comm.allgather(int(np.count_nonzero(mine["damage"] > 0)))
+    check(min(damaged) > 0, f"damaged particles per process {damaged}: the average is not tested "
+          "across the process boundary")
+    check(distributed.average_halo_particles > 0, "the halo of the nonlocal average was empty")
+    check(max(comm.allgather(int(np.count_nonzero(mine["failed"])))) > 0, "nothing failed")
 # the arrays started with exactly the initially owned particles; the halo needed more
 check(distributed.capacity > len(first_owner), "the particle arrays never grew")
 total, single = distributed.diagnostics(), reference.diagnostics()
@@ -170,5 +185,5 @@ if comm.Get_rank() == 0:
         for meta, arrays in files.values():
             check(meta["particles"] == len(arrays["id"]), "metadata count")
             check(np.array_equal(arrays["position"], positions[arrays["id"]]), "positions")
-    print(f"parallel checks passed ({precision}, {comm.Get_size()} processes, {STEPS} steps, "
+    print(f"parallel checks passed ({precision}, {mode}, {comm.Get_size()} processes, {STEPS} steps, "
           f"{moved} migrated, {distributed.rebalances} re-cuts, owned {counts})", flush=True)
