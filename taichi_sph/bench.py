@@ -35,7 +35,7 @@ import time
 
 import numpy as np
 
-from .description import INTEGRATORS, PRECISIONS, SCHEMES, Body, Material, SceneDescription, \
+from taichi_sph.scene.description import INTEGRATORS, PRECISIONS, SCHEMES, Body, Material, SceneDescription, \
     SolverSettings
 
 # ---------------------------------------------------------------- the problem
@@ -151,12 +151,12 @@ def run_one(config: dict) -> dict:
     """Set up, warm up, time and (optionally) profile one run; returns its row."""
     import taichi as ti
 
-    from . import runtime
-    from .errors import BackendError, TaichiSphError
-    from .simulation import Simulation
+    from taichi_sph.solver import runtime
+    from taichi_sph.errors import BackendError, TaichiSphError
+    from taichi_sph.solver.simulation import Simulation
 
     if config.get("case") == "impact":
-        from .bench_impact import run_impact
+        from taichi_sph.bench_impact import run_impact
         return run_impact(config)
     row = {"case": "shells", "scheme": config["scheme"], "h_factor": config["h_factor"],
            "precision": config["precision"], "arch_requested": config["arch"],
@@ -364,7 +364,7 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
                     "particle-steps per second (compile time excluded), mean neighbours, device "
                     "and peak-RSS bytes per particle, and a check against the targets.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    from . import bench_impact
+    from taichi_sph import bench_impact
     bench_impact.add_case_arguments(parser)
     parser.add_argument("--schemes", type=_list(str, SCHEMES), default=None,
                         help="comma-separated schemes to run (default: all for shells, the "
@@ -410,7 +410,7 @@ def machine_description() -> dict:
 
 def main(argv=None, prog=None) -> int:
     args = build_parser(prog).parse_args(argv)
-    from . import bench_impact
+    from taichi_sph import bench_impact
     impact = args.case == "impact"
     if not bench_impact.resolve_case_defaults(args, list(SCHEMES), [1.5, 1.3], 0.002):
         return 2

@@ -57,7 +57,7 @@ IMPACT_COLUMNS = [  # (title, width, formatter): the lines under the common tabl
 
 def load_impact_scene(scene_path: str, dx: float, overrides=()):
     """The scene at spacing dx with the overrides applied (InputError on a bad one)."""
-    from .scene import load_scene
+    from taichi_sph.scene.reader import load_scene
     return load_scene(scene_path, list(overrides), dx=dx)
 
 
@@ -66,8 +66,8 @@ def write_impact_checkpoint(scene, out_dir, start_time: float, arch: str = "cpu"
     """Run `scene` from t = 0 to `start_time` and write OUT/scene.xml and OUT/checkpoint there
     (the folder `resume_impact_checkpoint` and `python -m taichi_sph resume` read).
     Returns {particles, steps, seconds} of that run."""
-    from . import checkpoint, output
-    from .simulation import Simulation
+    from taichi_sph.output.files import checkpoint, files as output
+    from taichi_sph.solver.simulation import Simulation
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -83,9 +83,9 @@ def write_impact_checkpoint(scene, out_dir, start_time: float, arch: str = "cpu"
 
 def resume_impact_checkpoint(out_dir, arch: str = "cpu"):
     """A Simulation holding the checkpoint in OUT (as `runner.resume` builds it)."""
-    from . import checkpoint
-    from .scene import load_scene_string
-    from .simulation import Simulation
+    from taichi_sph.output.files import checkpoint
+    from taichi_sph.scene.reader import load_scene_string
+    from taichi_sph.solver.simulation import Simulation
 
     saved = checkpoint.load(out_dir)
     scene_file = Path(out_dir) / "scene.xml"
@@ -109,9 +109,9 @@ def run_impact(config: dict) -> dict:
     """One impact run (in the child process): checkpoint, resume, warm up, time; its row."""
     import taichi as ti
 
-    from . import runtime
-    from .bench import _rss_kib, time_steps
-    from .errors import BackendError, TaichiSphError
+    from taichi_sph.solver import runtime
+    from taichi_sph.bench import _rss_kib, time_steps
+    from taichi_sph.errors import BackendError, TaichiSphError
 
     row = {"case": "impact", "scheme": config["scheme"], "h_factor": config["h_factor"],
            "precision": config["precision"], "arch_requested": config["arch"],
@@ -153,7 +153,7 @@ def run_impact(config: dict) -> dict:
 
 def impact_configs(args) -> list:
     """One config per (scheme, h factor) of the command line; the scene's own when not given."""
-    from .scene import load_scene
+    from taichi_sph.scene.reader import load_scene
     described = load_scene(args.scene or DEFAULT_SCENE, list(args.set), generate=False).solver
     schemes = args.schemes or [described.scheme]
     h_factors = args.h_factors or [described.h_factor]
@@ -209,7 +209,7 @@ def resolve_case_defaults(args, shell_schemes, shell_h_factors, shell_dx) -> boo
 def _quantity(text: str, dimension: str) -> float:
     import argparse
 
-    from .units import parse_quantity
+    from taichi_sph.scene.units import parse_quantity
     try:
         return float(text)                       # a bare number: SI units
     except ValueError:

@@ -9,7 +9,7 @@ import signal
 import sys
 from pathlib import Path
 
-from .errors import EXIT_BAD_INPUT, InputError, TaichiSphError
+from taichi_sph.errors import EXIT_BAD_INPUT, InputError, TaichiSphError
 
 COMMANDS = ("generate", "run", "resume", "export", "analyze", "preview", "bench")
 
@@ -42,7 +42,7 @@ def _runtime(parser):
 def _check_gui(args):
     """--gui without a usable display is bad input, found before any work is done."""
     if getattr(args, "gui", False):
-        from . import gui
+        from taichi_sph.output.files import gui
         problem = gui.display_problem()
         if problem:
             raise InputError([problem])
@@ -51,16 +51,16 @@ def _check_gui(args):
 def _runner(args):
     """runner.run, or gui.run with --gui (same arguments)."""
     if getattr(args, "gui", False):
-        from . import gui
+        from taichi_sph.output.files import gui
         return gui.run
-    from . import runner
+    from taichi_sph import runner
     return runner.run
 
 
 def _parse_dx(text):
     if text is None:
         return None
-    from . import units
+    from taichi_sph.scene.reader import units
     try:
         return units.parse_quantity(text, "length")
     except Exception as error:  # the units module raises with a readable message
@@ -70,7 +70,7 @@ def _parse_dx(text):
 def _check_footprint(args, scene, stage, arch="cpu", counts=None):
     """Estimate the particles and memory of `scene` (read without particles, or with the exact
     `counts` of a generated case); refuse (exit 2) when it does not fit; say it unless quiet."""
-    from . import footprint
+    from taichi_sph.solver import footprint
     estimate = footprint.scene_footprint(scene, stage, arch, getattr(args, "precision", None),
                                          counts)
     footprint.admit(estimate, allow_large=args.allow_large)
@@ -84,7 +84,7 @@ def _check_footprint(args, scene, stage, arch="cpu", counts=None):
 
 def _load(args, stage="run", arch="cpu"):
     """The scene of `args`: checked and sized (_check_footprint) before its particles are made."""
-    from .scene import load_scene
+    from taichi_sph.scene.reader import load_scene
     dx = _parse_dx(args.dx)
     sized = load_scene(args.scene, overrides=args.overrides, dx=dx, out_dir=args.out,
                        generate=False)
@@ -112,13 +112,13 @@ def cmd_scene(args):
 
 
 def cmd_generate(args):
-    from . import output
+    from taichi_sph.output.files import files as output
     if not args.out:
         raise InputError(["generate: --out DIR is required"])
     scene = _load(args, "generate")
     output.write_case(args.out, scene)
     if args.processes is not None:
-        from .parallel_output import write_process_files
+        from taichi_sph.parallel.process_output import write_process_files
         if not 1 <= args.processes <= scene.particle_count():
             raise InputError([f"generate --processes: expected 1 to {scene.particle_count()} "
                               f"(the scene's particles), got {args.processes}"])
@@ -133,8 +133,9 @@ def cmd_generate(args):
 
 
 def cmd_preview(args):
-    from . import render, runtime
-    from .simulation import Simulation
+    from taichi_sph.output.files import render
+    from taichi_sph.solver import runtime
+    from taichi_sph.solver.simulation import Simulation
     scene = _load(args, "preview")
     out = Path(args.out or "preview.png")
     runtime.init("cpu", scene.solver.precision)
@@ -150,8 +151,9 @@ def cmd_preview(args):
 
 
 def cmd_run(args):
-    from . import footprint, output
-    from .scene import load_scene
+    from taichi_sph.solver import footprint
+    from taichi_sph.output.files import files as output
+    from taichi_sph.scene.reader import load_scene
     _check_gui(args)
     case = Path(args.case)
     if not (case / "scene.xml").is_file() or not (case / "particles.h5").is_file():
@@ -171,10 +173,10 @@ def cmd_run(args):
 
 
 def cmd_resume(args):
-    from . import runner
+    from taichi_sph import runner
     end_time = None
     if args.end_time is not None:
-        from .units import parse_quantity
+        from taichi_sph.scene.units import parse_quantity
         try:
             end_time = parse_quantity(args.end_time, "time")
         except ValueError as error:
@@ -184,7 +186,7 @@ def cmd_resume(args):
 
 
 def cmd_export(args):
-    from . import export
+    from taichi_sph.output.files import export
     written = export.export(args.out_dir, args.format, args.out)
     if not args.quiet:
         print(f"wrote {written}")
@@ -216,7 +218,8 @@ def cmd_analyze(args):
     With --history: every dump in time order, and when each target was first perforated."""
     import json
 
-    from . import analysis, output
+    from taichi_sph.jobs import analysis
+    from taichi_sph.output.files import files as output
     if args.history:
         history = analysis.analyze_history(args.out_dir)
         if args.json:
@@ -251,13 +254,13 @@ def main(argv=None):
     as_program = argv is None  # python -m taichi_sph / taichi-sph: the process ends with the run
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "bench":
-        from . import bench
+        from taichi_sph import bench
         return bench.main(argv[1:], prog="python -m taichi_sph bench")
     if argv and argv[0] == "sweep":
-        from . import sweep
+        from taichi_sph.jobs import sweep
         return sweep.main(argv[1:])
     if argv and argv[0] == "ballistic-limit":
-        from . import ballistic
+        from taichi_sph.jobs import ballistic
         return ballistic.main(argv[1:])
     parser = argparse.ArgumentParser(
         prog="python -m taichi_sph",
@@ -314,7 +317,7 @@ def main(argv=None):
     command = getattr(args, "command", None)
     try:
         if as_program and command in (None, "run", "resume"):
-            from . import runner
+            from taichi_sph import runner
             runner.StopRequest.keep_after_run = True  # late signals: a note, not a kill
         if command == "generate":
             return cmd_generate(args)

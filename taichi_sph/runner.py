@@ -11,9 +11,11 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from . import analysis, checkpoint, footprint, output
-from .errors import EXIT_DONE, EXIT_NUMERICAL_FAILURE, InputError, NumericalFailure
-from .simulation import Simulation
+from taichi_sph.jobs import analysis
+from taichi_sph.output.files import checkpoint, files as output
+from taichi_sph.solver import footprint
+from taichi_sph.errors import EXIT_DONE, EXIT_NUMERICAL_FAILURE, InputError, NumericalFailure
+from taichi_sph.solver.simulation import Simulation
 
 EXIT_INTERRUPTED = 130
 
@@ -67,7 +69,7 @@ class OutputTask:
     """One kind of scheduled output. The runner calls `write` at each of `times()` (also at
     t = 0 when `at_start`), `finish` once at the end, and `resume(time)` before continuing a run
     from a checkpoint taken at `time` (drop whatever was written after it). In a decomposed run
-    (parallel.py) every process holds the same tasks and calls `write` at the same stops: the
+    (parallel/distributed.py) every process holds the same tasks and calls `write` at the same stops: the
     merged outputs are collective (Simulation.collect, sum_on_root, ...) and written by process 0."""
 
     name = "output"
@@ -120,11 +122,11 @@ class ParticleDumps(OutputTask):
 
 def output_tasks(scene, sim, out_dir) -> list:
     """Every scheduled output of `scene`, in the order they are written at a stop."""
-    from . import frames, slices  # here, not at the top: they subclass OutputTask of this module
+    from taichi_sph.output.files import frames, slices  # here, not at the top: they subclass OutputTask of this module
     tasks = [ParticleDumps(scene.output, out_dir, sim.is_root), *slices.tasks(scene, sim, out_dir),
              *frames.tasks(scene, sim, out_dir)]
     if sim.decomposed:
-        from .parallel_output import ProcessDumps
+        from taichi_sph.parallel.process_output import ProcessDumps
         tasks.append(ProcessDumps(scene.output, out_dir, sim))
     return tasks
 
@@ -179,7 +181,7 @@ class Run:
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
                  initial_bodies=None, wall_before=0.0, arch_request="cpu"):
         """`sim`: a Simulation, or in a decomposed run this process's DistributedSimulation
-        (parallel.py): then every process makes the same Run, the collective steps (outputs,
+        (parallel/distributed.py): then every process makes the same Run, the collective steps (outputs,
         checkpoints, summary) run on all of them and process 0 writes the merged files."""
         self.scene, self.out_dir, self.sim, self.stop = scene, Path(out_dir), sim, stop
         self.distributed = sim.decomposed
@@ -205,7 +207,7 @@ class Run:
         bodies = _bodies(sim, self.initial_bodies)  # collective, as the next two
         parallel = None
         if self.distributed:
-            from .parallel_output import parallel_summary
+            from taichi_sph.parallel.process_output import parallel_summary
             parallel = parallel_summary(sim)
         if not self.root:
             return None
@@ -338,7 +340,7 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
     """Run `scene` to its end time writing into `out_dir`; returns the process exit code.
     `on_step(sim, stop)` is called after every step (gui.py: draws, waits while paused, and
     asks the run to stop through `stop.request(reason)`)."""
-    from . import mpi_world
+    from taichi_sph.parallel.distributed import mpi_world
     out_dir = Path(out_dir)
     comm = mpi_world.world()  # None: a single process (no MPI needed)
     root = comm is None or comm.Get_rank() == 0
@@ -375,9 +377,9 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
     more steps. `end_time` [s]: run to this time instead of the scene's end time (it must be
     after the checkpoint; OUT/scene.xml is rewritten with it, so that the outputs, summary.json
     and a later resume follow it). Returns the process exit code."""
-    from . import mpi_world
-    from .scene import load_scene_string
-    from .units import format_quantity
+    from taichi_sph.parallel.distributed import mpi_world
+    from taichi_sph.scene.reader import load_scene_string
+    from taichi_sph.scene.units import format_quantity
     out_dir = Path(out_dir)
     comm = mpi_world.world()  # a checkpoint holds every particle: any number of processes
     saved = checkpoint.load(out_dir)
@@ -439,10 +441,10 @@ def _belongs(scene, saved) -> bool:
 
 
 def _simulation(scene, comm, arch, precision, check_neighbours=True):
-    """A single process's Simulation, or this process's part of a decomposed run (parallel.py)."""
+    """A single process's Simulation, or this process's part of a decomposed run (parallel/distributed.py)."""
     if comm is None:
         return Simulation(scene, arch=arch, precision=precision, check_neighbours=check_neighbours)
-    from . import parallel
+    from taichi_sph.parallel.distributed import distributed as parallel
     return parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision,
                                           check_neighbours=check_neighbours)
 

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from taichi_sph.description import Body, Boundary, Material, SceneDescription, SolverSettings
+from taichi_sph.scene.description import Body, Boundary, Material, SceneDescription, SolverSettings
 
 
 # a 4 mm steel fragment at 500 m/s on an 8 mm plate (1 mm lattice, 320 particles): the body of

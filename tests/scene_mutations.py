@@ -27,13 +27,13 @@ from pathlib import Path
 import numpy as np
 from hypothesis import strategies as st
 
-from taichi_sph import geometry
+from taichi_sph.scene.reader import geometry
 from taichi_sph.errors import InputError
-from taichi_sph.scene import load_scene_string
-from taichi_sph.scene_elements import build_primitive, check_node
-from taichi_sph.scene_schema import ELEMENTS
-from taichi_sph.scene_xml import Problems, parse_xml
-from taichi_sph.units import UNITS
+from taichi_sph.scene.reader import load_scene_string
+from taichi_sph.scene.elements import build_primitive, check_node
+from taichi_sph.scene.schema import ELEMENTS
+from taichi_sph.scene.xml_tree import Problems, parse_xml
+from taichi_sph.scene.units import UNITS
 
 SCENES_DIR = Path(__file__).resolve().parents[1] / "scenes"
 SCENE_TEXTS = {path.stem: path.read_text(encoding="utf-8")

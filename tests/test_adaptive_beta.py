@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_sph import integrate, materials, runtime
+from taichi_sph.solver import integrate, materials, runtime
 from taichi_sph.errors import InputError
-from taichi_sph.description import Body
-from taichi_sph.scene import load_scene_string
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.description import Body
+from taichi_sph.scene.reader import load_scene_string
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, colliding_blocks, elastic_material, scene
 

@@ -6,10 +6,10 @@ where R = 0, a run with it equals the run without it."""
 import numpy as np
 import taichi as ti
 
-from taichi_sph import runtime
-from taichi_sph.description import Body
-from taichi_sph.linalg import symmetric_eigen
-from taichi_sph.simulation import Simulation
+from taichi_sph.solver import runtime
+from taichi_sph.scene.description import Body
+from taichi_sph.solver.linalg import symmetric_eigen
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 

@@ -14,9 +14,10 @@ import h5py
 import numpy as np
 import pytest
 
-from taichi_sph import checkpoint, cli, runner
-from taichi_sph.output import PARTICLE_FIELDS
-from taichi_sph.scene import load_scene
+from taichi_sph.output.files import checkpoint
+from taichi_sph import cli, runner
+from taichi_sph.output.files import PARTICLE_FIELDS
+from taichi_sph.scene.reader import load_scene
 
 from conftest import TINY_IMPACT
 
@@ -221,8 +222,8 @@ def test_failed_write_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
 KILLER = """
 import sys, time
 import numpy as np
-from taichi_sph import checkpoint
-from taichi_sph.state import LAYOUT, SHAPES
+from taichi_sph.output.files import checkpoint
+from taichi_sph.solver.state import LAYOUT, SHAPES
 
 class Array:
     def __init__(self, a): self.a, self.shape = a, a.shape

@@ -7,7 +7,7 @@ import sys
 import h5py
 import numpy as np
 
-from taichi_sph.output import PARTICLE_FIELDS
+from taichi_sph.output.files import PARTICLE_FIELDS
 
 from conftest import TINY_IMPACT
 

@@ -18,7 +18,7 @@ Two collisions:
 import numpy as np
 import pytest
 
-from taichi_sph.simulation import Simulation
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import colliding_blocks, oblique_unequal_collision
 

@@ -1,5 +1,5 @@
 """The constitutive update of physics.md §1 and §4, through the production Taichi functions of
-taichi_sph/materials.py, against the formulas written out by hand:
+taichi_sph/solver/materials.py, against the formulas written out by hand:
 
 - radial return (Wilkins): yield when S:S > 2k^2, k = Y/sqrt(3); S <- S sqrt(2k^2 / S:S);
   d eps_p = (sqrt(3/2 S_trial:S_trial) - Y) / (3 mu), accumulated only when asked;
@@ -19,8 +19,9 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_sph import materials, presets, runtime
-from taichi_sph.description import Material
+from taichi_sph.solver import materials, runtime
+from taichi_sph.scene.reader import presets
+from taichi_sph.scene.description import Material
 
 MU = 80.0e9            # shear modulus of the von Mises test steel [Pa]
 YIELD = 300.0e6        # its yield stress Y [Pa]

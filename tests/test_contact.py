@@ -22,12 +22,12 @@ paragraph, §1.2, §3).
 import numpy as np
 import pytest
 
-from taichi_sph import schemes
-from taichi_sph.description import Body, Boundary
+from taichi_sph.solver import schemes
+from taichi_sph.scene.description import Body, Boundary
 from taichi_sph.errors import InputError
-from taichi_sph.kernel import kernel_derivative_np
-from taichi_sph.scene import load_scene_string
-from taichi_sph.simulation import Simulation
+from taichi_sph.solver.kernel import kernel_derivative_np
+from taichi_sph.scene.reader import load_scene_string
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 from test_conservation import _assert_conserved_in_a_real_collision, _run_oblique

@@ -21,11 +21,14 @@ import pytest
 import taichi as ti
 
 from conftest import box_lattice, scene
-from taichi_sph import checkpoint, damage, kernel, materials, presets, runner, runtime
-from taichi_sph.description import Body, Material
-from taichi_sph.output import PARTICLE_FIELDS
-from taichi_sph.scene import load_scene
-from taichi_sph.simulation import Simulation
+from taichi_sph.output.files import checkpoint
+from taichi_sph.solver import damage, kernel, materials, runtime
+from taichi_sph.scene.reader import presets
+from taichi_sph import runner
+from taichi_sph.scene.description import Body, Material
+from taichi_sph.output.files import PARTICLE_FIELDS
+from taichi_sph.scene.reader import load_scene
+from taichi_sph.solver.simulation import Simulation
 
 
 # --- the increment ---------------------------------------------------------------------------

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_sph import materials, runtime
-from taichi_sph.description import Material
+from taichi_sph.solver import materials, runtime
+from taichi_sph.scene.description import Material
 
 ALUMINIUM = dict(density=2700.0, tillotson_a=0.5, tillotson_b=1.63, tillotson_A=75.2e9,
                  tillotson_B=65.0e9, tillotson_E0=5.0e6, tillotson_Eiv=3.0e6,

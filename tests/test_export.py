@@ -10,9 +10,10 @@ import meshio
 import numpy as np
 import pytest
 
-from taichi_sph import cli, export, runner
-from taichi_sph.output import PARTICLE_FIELDS
-from taichi_sph.scene import load_scene_string
+from taichi_sph.output.files import export
+from taichi_sph import cli, runner
+from taichi_sph.output.files import PARTICLE_FIELDS
+from taichi_sph.scene.reader import load_scene_string
 
 SCENE = """<scene name="exported">
   <solver scheme="hybrid" end_time="0.3 us" precision="f32"/>

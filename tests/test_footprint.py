@@ -13,9 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_sph import cli, footprint, geometry, runner
+from taichi_sph.solver import footprint
+from taichi_sph.scene.reader import geometry
+from taichi_sph import cli, runner
 from taichi_sph.errors import InputError
-from taichi_sph.scene import load_scene
+from taichi_sph.scene.reader import load_scene
 
 from conftest import TINY_IMPACT, colliding_blocks
 
@@ -219,7 +221,7 @@ def test_free_gpu_memory_is_read_from_nvidia_smi(monkeypatch):
 def test_device_bytes_is_what_a_simulation_holds(artificial_stress):
     import taichi as ti
 
-    from taichi_sph.simulation import Simulation
+    from taichi_sph.solver.simulation import Simulation
     scene = colliding_blocks(artificial_stress=artificial_stress)
     sim = Simulation(scene, arch="cpu")
     assert footprint.device_bytes(sim.n, "f64", artificial_stress) == sim.memory_bytes()

@@ -11,8 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_sph import fields, frames, render, runner
-from taichi_sph.description import Body, FrameSpec
+from taichi_sph.output.files import fields, frames, render
+from taichi_sph import runner
+from taichi_sph.scene.description import Body, FrameSpec
 
 from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice,
                       elastic_material, importable, needs_tool, scene, vulkan_available)
@@ -39,7 +40,7 @@ def _three_blocks():
 
 
 def _sim(sc):
-    from taichi_sph.simulation import Simulation
+    from taichi_sph.solver.simulation import Simulation
     sim = Simulation(sc, arch="cpu")
     state = sim.read_state()
     failed = (state["body"] == 2).astype(np.int32)
@@ -175,7 +176,7 @@ def _tiny_run_scene(tmp_path):
 
 @pytest.fixture(scope="module")
 def tiny_output(tmp_path_factory):
-    from taichi_sph.scene import load_scene
+    from taichi_sph.scene.reader import load_scene
     tmp = tmp_path_factory.mktemp("frames_run")
     out = tmp / "out"
     code = runner.run(load_scene(_tiny_run_scene(tmp)), out, quiet=True)
@@ -231,7 +232,7 @@ def test_run_writes_frames_at_the_scheduled_steps(tiny_output):
 @needs_vulkan
 def test_resume_drops_frames_after_the_checkpoint(tiny_output, tmp_path):
     import shutil
-    from taichi_sph.scene import load_scene
+    from taichi_sph.scene.reader import load_scene
     out = tmp_path / "copy"
     shutil.copytree(tiny_output, out)
     sc = load_scene(out / "scene.xml")
@@ -299,8 +300,8 @@ def test_colour_helpers():
 @needs_vulkan
 def test_quarter_model_is_drawn_whole_with_mirrored_velocity():
     """A block in x > 0 moving +x with a symmetry plane x = 0: its image fills x < 0, moving -x."""
-    from taichi_sph.description import Boundary
-    from taichi_sph.simulation import Simulation
+    from taichi_sph.scene.description import Boundary
+    from taichi_sph.solver.simulation import Simulation
     m = elastic_material()
     dx = 1e-3
     block = Body("half", m.name, box_lattice([0.004, 0, 0], [0.008] * 3, dx), dx,

@@ -1,4 +1,4 @@
-"""Geometry primitives and the particle lattice (taichi_sph/geometry.py).
+"""Geometry primitives and the particle lattice (taichi_sph/scene/geometry.py).
 
 Proves: for every primitive, particle count x dx^3 matches the analytic volume within 2 % at
 a fine spacing, placed both unrotated and rotated; the lattice rule (a box of L dx holds
@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from taichi_sph import geometry as g
+from taichi_sph.scene.reader import geometry as g
 
 ROTATION = g.rotation_from_axis_angle((1.0, 2.0, 3.0), 0.7)
 SHAPES = [

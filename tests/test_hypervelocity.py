@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_sph.scene import load_scene
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.reader import load_scene
+from taichi_sph.solver.simulation import Simulation
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "hypervelocity.xml"
 

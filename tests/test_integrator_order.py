@@ -5,8 +5,8 @@ divide the error at a fixed time by ~4 for the default predictor-corrector (seco
 import numpy as np
 import pytest
 
-from taichi_sph.description import Body, Boundary
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.description import Body, Boundary
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 

@@ -5,8 +5,8 @@ import math
 import numpy as np
 import taichi as ti
 
-from taichi_sph import runtime
-from taichi_sph.kernel import (kernel_derivative, kernel_derivative_np, kernel_value,
+from taichi_sph.solver import runtime
+from taichi_sph.solver.kernel import (kernel_derivative, kernel_derivative_np, kernel_value,
                                kernel_value_np)
 
 

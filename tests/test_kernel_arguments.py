@@ -59,9 +59,9 @@ def package_kernels(package=taichi_sph) -> dict:
 
 def test_the_kernels_are_found():
     kernels = package_kernels()
-    assert "taichi_sph.schemes.compute_rates" in kernels
+    assert "taichi_sph.solver.schemes.compute_rates" in kernels
     assert len(kernels) >= 20, sorted(kernels)
-    assert len(array_arguments(kernels["taichi_sph.schemes.compute_rates"])) > 20
+    assert len(array_arguments(kernels["taichi_sph.solver.schemes.compute_rates"])) > 20
 
 
 def test_no_kernel_takes_more_array_arguments_than_lavapipe_runs():

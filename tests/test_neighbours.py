@@ -9,9 +9,9 @@ outlier particle.
 import numpy as np
 import pytest
 
-from taichi_sph.description import Body, Boundary
-from taichi_sph.kernel import kernel_derivative_np
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.description import Body, Boundary
+from taichi_sph.solver.kernel import kernel_derivative_np
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 

@@ -3,8 +3,8 @@ keeps its stress fixed in the body frame, S(t) = Q(t) S0 Q(t)^T. This decides th
 spin terms: with the seed's sign the stress would turn the other way."""
 import numpy as np
 
-from taichi_sph.description import Body
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.description import Body
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 

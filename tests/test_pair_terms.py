@@ -17,9 +17,9 @@ flags and the contact flag of physics.md §1.1-1.2, which tests/test_contact.py 
 import numpy as np
 import taichi as ti
 
-from taichi_sph import runtime, schemes
-from taichi_sph.kernel import kernel_derivative_np
-from taichi_sph.riemann import NO_SHEAR_LIMIT
+from taichi_sph.solver import runtime, schemes
+from taichi_sph.solver.kernel import kernel_derivative_np
+from taichi_sph.solver.riemann import NO_SHEAR_LIMIT
 
 # columns of the per-pair scalar table
 RHO_I, RHO_K, M_K, C_I, C_K, ZL_I, ZT_I, ZL_K, ZT_K, H, BETA = range(11)

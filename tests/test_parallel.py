@@ -1,9 +1,9 @@
-"""Domain decomposition (decomposition.py) and decomposed runs over MPI (parallel.py).
+"""Domain decomposition (decomposition.py) and decomposed runs over MPI (parallel/distributed.py).
 
 The decomposition and halo criteria are checked here against brute force; the runs are checked
 under `mpirun -n 2` (tests/mpi/check_parallel.py, and the CLI end to end): a 2-process run is
 bitwise equal to a single-process one (f32 and f64), which is what the exchange is built to
-give (parallel.py's docstring says why), so the comparison of the particle state has no
+give (parallel/distributed.py's docstring says why), so the comparison of the particle state has no
 tolerance. Slices are sums over the particles that each process forms over its own, so they
 agree to the round-off of a reordered sum (the tolerance is argued where it is used)."""
 import json
@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 import pytest
 
-from taichi_sph import decomposition
+from taichi_sph.parallel.distributed import decomposition
 
 from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice, importable,
                       needs_tool, tool_missing, vulkan_available)
@@ -184,7 +184,7 @@ def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
     """Each process marks its own visible particles, process 0 draws them all: the same
     particles with the same values and range, so the same pixels (draw order does not matter
     for opaque spheres that do not coincide)."""
-    from taichi_sph import render
+    from taichi_sph.output.files import render
     import matplotlib.image as image
     one = sorted((one_and_two / "one" / "frames").rglob("*.png"))
     two = sorted((one_and_two / "two" / "frames").rglob("*.png"))
@@ -196,7 +196,7 @@ def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
 
 
 def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):
-    from taichi_sph import parallel_output
+    from taichi_sph.parallel.distributed import process_output as parallel_output
     xml = tmp_path / "tiny.xml"
     xml.write_text(f'<scene name="tiny"><solver end_time="1 us"/>{TINY_IMPACT}</scene>')
     result = subprocess.run([sys.executable, "-m", "taichi_sph", "generate", str(xml), "--out",

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_sph.scene import load_scene
+from taichi_sph.scene.reader import load_scene
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 JUDGED_AFTER_IMPACT = 100e-6   # [s]

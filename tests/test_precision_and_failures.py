@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from taichi_sph.errors import EXIT_NUMERICAL_FAILURE, NumericalFailure
-from taichi_sph.simulation import Simulation
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import colliding_blocks
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import taichi as ti
 
-from taichi_sph import runtime
-from taichi_sph.description import Body
-from taichi_sph.riemann import reconstructed_velocities
-from taichi_sph.simulation import Simulation
+from taichi_sph.solver import runtime
+from taichi_sph.scene.description import Body
+from taichi_sph.solver.riemann import reconstructed_velocities
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 

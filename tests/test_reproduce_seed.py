@@ -12,8 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
 import reproduce_seed  # noqa: E402
-from taichi_sph.scene import load_scene  # noqa: E402
-from taichi_sph.units import parse_quantity  # noqa: E402
+from taichi_sph.scene.reader import load_scene  # noqa: E402
+from taichi_sph.scene.units import parse_quantity  # noqa: E402
 
 
 @pytest.mark.parametrize("name", sorted(reproduce_seed.EXPERIMENTS))

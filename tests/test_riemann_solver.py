@@ -6,8 +6,8 @@ the contact rules of §1.2 are tested in tests/test_contact.py on this reference
 import numpy as np
 import taichi as ti
 
-from taichi_sph import runtime
-from taichi_sph.riemann import NO_SHEAR_LIMIT, acoustic_contact
+from taichi_sph.solver import runtime
+from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact
 
 
 def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SHEAR_LIMIT,

@@ -1,4 +1,4 @@
-"""The scene file format (taichi_sph/scene.py and friends, docs/scene-format.md).
+"""The scene file format (taichi_sph/scene/reader.py and friends, docs/scene-format.md).
 
 Proves: the four seed scenes load with the parameters of physics.md §6 (masses, plate
 thicknesses, speeds, quarter models, output with an axis slice, a section view and particle
@@ -16,9 +16,9 @@ import numpy as np
 import pytest
 
 from taichi_sph.errors import InputError
-from taichi_sph.scene import load_scene, load_scene_string
-from taichi_sph.scene_schema import ELEMENTS
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.reader import load_scene, load_scene_string
+from taichi_sph.scene.schema import ELEMENTS
+from taichi_sph.solver.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"

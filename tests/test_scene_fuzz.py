@@ -15,9 +15,9 @@ from hypothesis import HealthCheck, given, settings
 
 import scene_mutations
 from scene_mutations import DOCTYPES, SCENE_TEXTS, Case, outcome
-from taichi_sph import geometry
+from taichi_sph.scene.reader import geometry
 from taichi_sph.errors import InputError
-from taichi_sph.scene import load_scene_string
+from taichi_sph.scene.reader import load_scene_string
 
 FUZZ_SETTINGS = dict(derandomize=True, deadline=timedelta(seconds=5), database=None,
                      suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from conftest import TINY_IMPACT, box_lattice, colliding_blocks, elastic_material, scene
-from taichi_sph import output, runner, slices
-from taichi_sph.description import SLICE_FIELDS, Body, Boundary, SliceSpec
-from taichi_sph.kernel import kernel_value_np
-from taichi_sph.simulation import Simulation
+from taichi_sph.output.files import files as output, slices
+from taichi_sph import runner
+from taichi_sph.scene.description import SLICE_FIELDS, Body, Boundary, SliceSpec
+from taichi_sph.solver.kernel import kernel_value_np
+from taichi_sph.solver.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
 DX = 0.01
@@ -240,7 +241,7 @@ RUN_SCENE = """<scene name="tiny">
 @pytest.fixture(scope="module")
 def run_output(tmp_path_factory):
     """A short run through runner.run (the CLI's path) with a line, a plane and a box slice."""
-    from taichi_sph.scene import load_scene_string
+    from taichi_sph.scene.reader import load_scene_string
     out = tmp_path_factory.mktemp("run")
     scene_description = load_scene_string(RUN_SCENE, "tiny.xml")
     assert runner.run(scene_description, out, quiet=True) == 0

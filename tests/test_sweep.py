@@ -1,5 +1,5 @@
-"""Parameter sweeps on Dask (taichi_sph/sweep.py) and the ballistic-limit search and fit
-(taichi_sph/ballistic.py): the case expansion, a real sweep of tiny cases on a LocalCluster of 2
+"""Parameter sweeps on Dask (taichi_sph/jobs/sweep.py) and the ballistic-limit search and fit
+(taichi_sph/jobs/ballistic.py): the case expansion, a real sweep of tiny cases on a LocalCluster of 2
 workers (rows, a bad case failing alone, resuming), the Lambert-Jonas fit on synthetic data with
 known constants, and the bracketing search on a synthetic monotone outcome."""
 import json
@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from taichi_sph import ballistic, sweep
+from taichi_sph.jobs import ballistic, sweep
 from taichi_sph.errors import InputError
 
 from conftest import TINY_IMPACT
@@ -204,8 +204,8 @@ def test_a_plate_in_rigid_drift_analysed_and_judged_is_decided(tmp_path):
     row and judged: not undecided. The same plate at rest whose apex layer moves out at 40 m/s
     is undecided."""
     from conftest import box_lattice
-    from taichi_sph.analysis import ImpactGeometry, perforation
-    from taichi_sph.description import Body
+    from taichi_sph.jobs.analysis import ImpactGeometry, perforation
+    from taichi_sph.scene.description import Body
     dx = 1e-3
     plate = box_lattice([0, 0, -3 * dx], [30 * dx, 30 * dx, 6 * dx], dx)
     r = np.hypot(plate[:, 0], plate[:, 1])

@@ -1,4 +1,4 @@
-"""Numbers with units (taichi_sph/units.py).
+"""Numbers with units (taichi_sph/scene/units.py).
 
 Proves: every unit of the scene format converts to SI exactly as documented; a unit after a
 vector applies to every component; bare numbers are SI; a unit of the wrong dimension, an
@@ -9,7 +9,7 @@ import math
 
 import pytest
 
-from taichi_sph.units import (UNITS, UnitError, format_quantity, parse_numbers,
+from taichi_sph.scene.units import (UNITS, UnitError, format_quantity, parse_numbers,
                               parse_quantity, parse_vector)
 
 

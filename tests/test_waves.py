@@ -10,8 +10,8 @@ uniaxial strain everywhere (a slice of an infinite plate impact).
 """
 import numpy as np
 
-from taichi_sph.description import Body, Boundary
-from taichi_sph.simulation import Simulation
+from taichi_sph.scene.description import Body, Boundary
+from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 

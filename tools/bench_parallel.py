@@ -11,9 +11,10 @@ import argparse
 import json
 import time
 
-from taichi_sph import mpi_world, parallel, units
-from taichi_sph.scene import load_scene
-from taichi_sph.simulation import Simulation
+from taichi_sph.parallel.distributed import mpi_world, distributed as parallel
+from taichi_sph.scene.reader import units
+from taichi_sph.scene.reader import load_scene
+from taichi_sph.solver.simulation import Simulation
 
 
 def main():

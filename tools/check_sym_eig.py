@@ -9,8 +9,8 @@ import argparse
 import numpy as np
 import taichi as ti
 
-from taichi_sph import runtime
-from taichi_sph.linalg import symmetric_eigen
+from taichi_sph.solver import runtime
+from taichi_sph.solver.linalg import symmetric_eigen
 
 
 @ti.kernel

@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from taichi_sph.ballistic import RESULT, lambert_jonas  # noqa: E402
+from taichi_sph.jobs.ballistic import RESULT, lambert_jonas  # noqa: E402
 
 
 def main(argv=None):

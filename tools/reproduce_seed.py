@@ -35,7 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-from taichi_sph import output  # noqa: E402  (atomic JSON writes, as for the run outputs)
+from taichi_sph.output.files import files as output  # noqa: E402  (atomic JSON writes, as for the run outputs)
 from validation.run import machine  # noqa: E402  (the machine record of the validation files)
 TOOLS = ROOT / "tools"
 SCHEMES = ("hybrid", "riemann", "viscosity")
@@ -153,7 +153,7 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     if (cached and cached.get("steps") == steps
             and "final_bulge_velocity_relative" in cached["timeline"]):
         return cached["timeline"]
-    from taichi_sph import analysis
+    from taichi_sph.jobs import analysis
     experiment = EXPERIMENTS[name]
     history = analysis.analyze_history(folder).get(experiment.target, [])
     first = analysis.first_perforated(history)

@@ -4,7 +4,7 @@ import os
 
 import numpy as np
 
-from taichi_sph.output import read_slice  # h5py and NumPy only: the tools never start Taichi
+from taichi_sph.output.files import read_slice  # h5py and NumPy only: the tools never start Taichi
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9}
 DERIVED = {"velocity_x": 0, "velocity_y": 1, "velocity_z": 2}

@@ -29,10 +29,12 @@ from mpi4py import MPI
 sys.path.insert(0, __file__.rsplit("/", 2)[0])  # tests/ for conftest's helpers
 from conftest import box_lattice, elastic_material, scene  # noqa: E402
 
-from taichi_sph import frames, output, parallel, parallel_output, runner, slices  # noqa: E402
-from taichi_sph.description import Body, Boundary, Material  # noqa: E402
-from taichi_sph.simulation import Simulation  # noqa: E402
-from taichi_sph.state import LAYOUT  # noqa: E402
+from taichi_sph.output.files import frames, files as output, slices  # noqa: E402
+from taichi_sph.parallel.distributed import distributed as parallel, process_output as parallel_output
+from taichi_sph import runner
+from taichi_sph.scene.description import Body, Boundary, Material  # noqa: E402
+from taichi_sph.solver.simulation import Simulation  # noqa: E402
+from taichi_sph.solver.state import LAYOUT  # noqa: E402
 
 comm = MPI.COMM_WORLD
 precision = sys.argv[1] if len(sys.argv) > 1 else "f64"

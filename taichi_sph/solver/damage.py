@@ -1,0 +1,207 @@
+"""Nonlocal damage (physics.md §1.1; Pijaudier-Cabot & Bazant 1987, J. Eng. Mech. 113(10)).
+
+The plastic strain increment that drives damage is averaged over the failure length l within
+the particle's own body, over intact particles (i included):
+
+    d eps_bar_i = sum_k V_k d eps_k W(r_ik, l/2) / sum_k V_k W(r_ik, l/2),
+    D_i += d eps_bar_i / eps_f,i,   failure at D_i >= 1,
+
+W the cubic spline of physics.md §2 with smoothing length l/2 (support l), eps_f,i from i's own
+stress state (materials.damage_increment). Order in a step: the last constitutive update (radial
+return gives d eps_p and, for materials with l = 0, the local damage) -> the average (its own
+kernel, over the dense grid with a search radius of l) -> damage -> failure (S = 0, p >= 0).
+Failed particles neither contribute nor accumulate.
+
+Only particles within l of a particle that flowed plastically in the step need the traversal
+(physics.md §1.1): elsewhere every term of the numerator is 0, so the average is 0 exactly. A
+pass marks the cells of the damage grid that hold an intact particle with a nonzero increment,
+and an exclusive prefix sum over the cells counts the marked cells before each (`plastic_cells`);
+a particle then runs the traversal only if one of the rows of its stencil holds a marked cell
+(two reads per row, over the same cells as the traversal: neighbours.row_cells_within), and no
+particle runs it when no cell is marked (before impact, elastic phases). A particle that runs it
+sums in the unchanged order; one that does not gets 0, which the traversal would give too
+(0 / weights, or 0 without weights): the result is bitwise that of the full traversal.
+
+The grid of the step's rate evaluation was built at the mid-step positions; the average needs
+the end-of-step ones, so the cell lists are built again, without moving the particles (the
+predictor of the next step reads the rates in their slots): the traversal gathers through the
+grid's `order`, cells then particle id, which does not depend on the slot order, so a resumed
+run sums in the same order.
+
+In a domain-decomposed run (parallel/distributed.py) the halo copies of the rate evaluation hold mid-step
+values, so the process drops them and exchanges a halo of width l_max (plus how far its particles
+moved out of their boxes since the migration) first (DistributedSimulation.
+refresh_halo_for_average), and bins its particles as the block of the single-process grid: each
+owned particle sums the same terms in the same order as in one process, so the run stays bitwise
+equal to a single-process one (tests/mpi/check_parallel.py, mode "nonlocal").
+"""
+import warnings
+
+import taichi as ti
+
+from taichi_sph.solver import kernel, materials as mat, runtime
+from taichi_sph.solver.neighbours import NeighbourGrid, _scan_blocks, continuous_cell_coordinates, row_cells_within, \
+    row_slots_within, search_radius_cells, stencil_rows_within
+
+
+def check_failure_lengths(scene) -> bool:
+    """Whether any body's material has failure_length l > 0 (the nonlocal average runs then).
+    Warns for each body whose l is positive but below its kernel support 2h: the average only
+    controls the failing band when l >= 2h (physics.md §1.1)."""
+    nonlocal_any = False
+    for body in scene.bodies:
+        material = scene.materials[body.material]
+        length = material.failure_length
+        if length <= 0.0:
+            continue
+        nonlocal_any = True
+        support = 2.0 * scene.solver.h_factor * body.dx
+        if length < support:
+            warnings.warn(f"body '{body.name}', material '{material.name}': failure_length "
+                          f"{length:.4g} m is below the kernel support 2h = {support:.4g} m; "
+                          "the average only controls the band when l >= 2h", stacklevel=3)
+    return nonlocal_any
+
+
+def max_failure_length(table_np) -> float:
+    """The largest failure length l [m] of a material table (0 if none is nonlocal)."""
+    return float(table_np[:, mat.FAIL_LENGTH].max()) if len(table_np) else 0.0
+
+
+@ti.kernel
+def mark_plastic_cells(n: ti.i32, failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                       particle_cell: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       marked: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """marked[c] = 1 for the cells c (of the grid of `particle_cell`) that hold an intact
+    particle with a nonzero plastic increment (of any material: a superset of the contributors),
+    0 for the others."""
+    for c in range(grid_int[3]):
+        marked[c] = 0
+    for i in range(n):
+        if failed[i] == 0 and plastic_strain_increment[i] != 0.0:
+            marked[particle_cell[i]] = 1
+
+
+@ti.kernel
+def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
+                              material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              body: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              position: ti.types.ndarray(ndim=1),
+                              mass: ti.types.ndarray(dtype=float, ndim=1),
+                              density: ti.types.ndarray(dtype=float, ndim=1),
+                              plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                              grid_real: ti.types.ndarray(dtype=float, ndim=1),
+                              grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              order: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              plastic_cells: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                              average: ti.types.ndarray(dtype=float, ndim=1),
+                              process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
+    """average[i] = the Shepard-normalised kernel average of d eps_p over the intact particles
+    of i's body within l_i (module docstring), for intact owned particles of a material with
+    l > 0 (0 elsewhere). `cell_start` and `order` are the cell lists of the current positions
+    (slot j of the cell order holds particle order[j]); `plastic_cells[c]` the number of marked
+    cells before cell c (mark_plastic_cells, then an exclusive scan; [cells] = all of them).
+    Only particles with a neighbour that flowed plastically in the step get a nonzero average;
+    the traversal is skipped where l = 0, for failed particles, for halo copies, and where no
+    cell of the stencil is marked (the average is 0 there exactly: module docstring)."""
+    any_marked = plastic_cells[grid_int[3]] > 0
+    for i in range(n):
+        m = material[i]
+        length = table[m, mat.FAIL_LENGTH]
+        result = 0.0
+        if any_marked and length > 0.0 and failed[i] == 0 and process[i] == rank:
+            x = position[i]
+            radius = search_radius_cells(length, grid_real, grid_int)
+            t = continuous_cell_coordinates(x, grid_real)
+            y0, y1, z0, z1 = stencil_rows_within(t, radius, grid_int)
+            marked = 0
+            for cz in range(z0, z1 + 1):
+                for cy in range(y0, y1 + 1):
+                    first, last = row_cells_within(t, radius, cy, cz, grid_int)
+                    if first < last:
+                        marked += plastic_cells[last] - plastic_cells[first]
+            if marked > 0:
+                h = 0.5 * length
+                own_body = body[i]
+                weighted = 0.0
+                weights = 0.0
+                for cz in range(z0, z1 + 1):
+                    for cy in range(y0, y1 + 1):
+                        begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                        for j in range(begin, end):
+                            k = order[j]
+                            if body[k] == own_body and failed[k] == 0:
+                                r = (position[k] - x).norm()
+                                if r < length:
+                                    w = mass[k] / density[k] * kernel.kernel_value(r, h)
+                                    weighted += w * plastic_strain_increment[k]
+                                    weights += w
+                if weights > 0.0:
+                    result = weighted / weights
+        average[i] = result
+
+
+@ti.kernel
+def accumulate_damage(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
+                      material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                      failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                      pressure: ti.types.ndarray(dtype=float, ndim=1),
+                      deviatoric_stress: ti.types.ndarray(ndim=1),
+                      strain_rate: ti.types.ndarray(dtype=float, ndim=1),
+                      internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                      average: ti.types.ndarray(dtype=float, ndim=1),
+                      damage: ti.types.ndarray(dtype=float, ndim=1)):
+    """D += d eps_bar / eps_f (materials.damage_increment), then the failure check
+    (materials.failure_check), for the intact particles of materials with l > 0."""
+    for i in range(n):
+        m = material[i]
+        if table[m, mat.FAIL_LENGTH] > 0.0 and failed[i] == 0:
+            p = pressure[i]
+            s = deviatoric_stress[i]
+            d = damage[i] + mat.damage_increment(table, m, p, s, average[i], strain_rate[i],
+                                                 internal_energy[i])
+            p, s, is_failed = mat.failure_check(table, m, p, s, d, 0)
+            damage[i] = d
+            pressure[i] = p
+            deviatoric_stress[i] = s
+            failed[i] = is_failed
+
+
+def nonlocal_damage(sim):
+    """Average, damage and failure of the step (module docstring), after the last constitutive
+    update of `sim` (a single-process Simulation)."""
+    average(sim)
+    s = sim.state
+    accumulate_damage(sim.n, sim.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
+                      s.strain_rate, s.internal_energy, s.plastic_strain_increment_average,
+                      s.damage)
+
+
+def average(sim):
+    """state.plastic_strain_increment_average <- the nonlocal average of the current
+    plastic_strain_increment over the current positions (average_plastic_increment)."""
+    if not sim.refresh_halo_for_average():   # may grow (reallocate) the state
+        sim.state.plastic_strain_increment_average.fill(0.0)
+        return
+    s = sim.state
+    g = sim.damage_grid
+    if g is None or g.n != sim.state.n:
+        # its own cell lists: the rate evaluation's grid stays that of the sorted slots, which
+        # slices and frames read between steps
+        g = sim.damage_grid = NeighbourGrid(sim.state.n)
+    sim.bin(g, reorder=False)
+    plastic_cells = sim.damage_plastic_cells
+    if plastic_cells is None or plastic_cells.shape[0] != g.capacity + 1:
+        plastic_cells = sim.damage_plastic_cells = runtime.ndarray(ti.i32, g.capacity + 1)
+    # the grid's cell_count is scratch once it is built (rebuilt by the next build): the marks
+    mark_plastic_cells(sim.n, s.failed, s.plastic_strain_increment, g.particle_cell, g.grid_int,
+                       g.cell_count)
+    _scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
+    average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position, s.mass,
+                              s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
+                              g.cell_start, g.order, plastic_cells,
+                              s.plastic_strain_increment_average, s.process, sim.rank)

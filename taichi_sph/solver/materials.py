@@ -1,0 +1,316 @@
+"""Material model (physics.md §1): equations of state, strength, radial return, failure.
+
+The host packs every `description.Material` into one row of a float table (`material_table`);
+Taichi functions read constants by the column indices below. All functions are pure: they take
+the particle's state and return the updated quantities.
+"""
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from taichi_sph.scene.reader import defaults
+from taichi_sph.scene.description import EOS_MODELS, STRENGTH_MODELS
+
+# Column indices of the material table
+RHO0, BULK, MURNAGHAN_N, GR_C0, GR_S1, GR_GAMMA0, SHEAR, EOS, STRENGTH, YIELD, \
+    JC_A, JC_B, JC_N, JC_C, JC_M, JC_RATE0, T_ROOM, T_MELT, CV, FAIL_STRAIN, SPALL, \
+    TL_SMALL_A, TL_SMALL_B, TL_A, TL_B, TL_E0, TL_EIV, TL_ECV, TL_ALPHA, TL_BETA, \
+    FAIL_D2, FAIL_D3, FAIL_D4, FAIL_D5, FAIL_STRAIN_MIN, FAIL_TRIAXIALITY_CUTOFF, \
+    FAIL_LENGTH = range(37)
+N_COLUMNS = 37
+
+EOS_MURNAGHAN, EOS_MIE_GRUNEISEN, EOS_TILLOTSON = 0, 1, 2
+STRENGTH_NONE, STRENGTH_VON_MISES, STRENGTH_JOHNSON_COOK = 0, 1, 2
+TILLOTSON_SOUND_FLOOR = defaults.MATERIAL["tillotson_sound_floor"]
+HUGE = 1.0e30  # stands in for "infinite" (no yield, no failure) so that f32 never sees inf
+
+
+def _finite(value: float) -> float:
+    return HUGE if not math.isfinite(value) else float(value)
+
+
+def material_table(materials) -> np.ndarray:
+    """Pack a list of `description.Material` into an (n_materials, N_COLUMNS) float64 table."""
+    table = np.zeros((len(materials), N_COLUMNS), dtype=np.float64)
+    for row, m in enumerate(materials):
+        table[row, RHO0] = m.density
+        table[row, BULK] = m.bulk_modulus
+        table[row, MURNAGHAN_N] = m.murnaghan_n
+        table[row, GR_C0] = m.gruneisen_c0
+        table[row, GR_S1] = m.gruneisen_s1
+        table[row, GR_GAMMA0] = m.gruneisen_gamma0
+        table[row, SHEAR] = m.shear_modulus
+        table[row, EOS] = EOS_MODELS.index(m.eos)
+        table[row, STRENGTH] = STRENGTH_MODELS.index(m.strength)
+        table[row, YIELD] = _finite(m.yield_stress)
+        table[row, JC_A] = m.jc_a
+        table[row, JC_B] = m.jc_b
+        table[row, JC_N] = m.jc_n
+        table[row, JC_C] = m.jc_c
+        table[row, JC_M] = m.jc_m
+        table[row, JC_RATE0] = m.jc_strain_rate_ref
+        table[row, T_ROOM] = m.room_temperature
+        table[row, T_MELT] = _finite(m.melt_temperature)
+        table[row, CV] = _finite(m.specific_heat)
+        table[row, FAIL_STRAIN] = _finite(m.failure_strain)
+        table[row, SPALL] = _finite(m.spall_pressure)
+        table[row, TL_SMALL_A] = m.tillotson_a
+        table[row, TL_SMALL_B] = m.tillotson_b
+        table[row, TL_A] = m.tillotson_A
+        table[row, TL_B] = m.tillotson_B
+        table[row, TL_E0] = m.tillotson_E0 if m.tillotson_E0 > 0 else 1.0
+        table[row, TL_EIV] = m.tillotson_Eiv
+        table[row, TL_ECV] = m.tillotson_Ecv
+        table[row, TL_ALPHA] = m.tillotson_alpha
+        table[row, TL_BETA] = m.tillotson_beta
+        table[row, FAIL_D2] = m.failure_d2
+        table[row, FAIL_D3] = m.failure_d3
+        table[row, FAIL_D4] = m.failure_d4
+        table[row, FAIL_D5] = m.failure_d5
+        table[row, FAIL_STRAIN_MIN] = m.failure_strain_min
+        cutoff = m.failure_triaxiality_cutoff
+        table[row, FAIL_TRIAXIALITY_CUTOFF] = -HUGE if cutoff == -math.inf else _finite(cutoff)
+        table[row, FAIL_LENGTH] = m.failure_length
+    return table
+
+
+@ti.func
+def equation_of_state(table: ti.template(), m, density, internal_energy):
+    """Pressure p and squared bulk sound speed c^2 from (rho, e).
+
+    Murnaghan: p = (K/n)((rho/rho0)^n - 1), c^2 = (K/rho0)(rho/rho0)^(n-1).
+    Mie-Grueneisen (physics.md §1), eta = rho/rho0 - 1:
+      eta > 0: p = rho0 c0^2 eta [1 + (1 - gamma0/2) eta] / [1 - (S1-1) eta]^2 + gamma0 rho0 e
+               (revision 2: p_H + gamma0 rho0 (e - e_H), the Hugoniot energy counted once)
+      eta <= 0: p = rho0 c0^2 eta + gamma0 rho0 e
+      c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho, with dp/de = gamma0 rho0 and, for eta > 0,
+      dp/drho|_e = c0^2 {[1 + 2 a eta] D + 2 (S1-1) eta (1 + a eta)} / D^3,
+      a = 1 - gamma0/2, D = 1 - (S1-1) eta.
+    """
+    rho0 = table[m, RHO0]
+    p = 0.0
+    c2 = 0.0
+    if table[m, EOS] == EOS_MURNAGHAN:
+        n = table[m, MURNAGHAN_N]
+        ratio = density / rho0
+        k = table[m, BULK]
+        p = k / n * (ti.pow(ratio, n) - 1.0)
+        c2 = k / rho0 * ti.pow(ratio, n - 1.0)
+    elif table[m, EOS] == EOS_TILLOTSON:
+        p, c2 = tillotson(table, m, density, internal_energy)
+    else:
+        c0 = table[m, GR_C0]
+        s1 = table[m, GR_S1]
+        gamma0 = table[m, GR_GAMMA0]
+        eta = density / rho0 - 1.0
+        dpdrho = 0.0
+        if eta > 0.0:
+            denominator = 1.0 - (s1 - 1.0) * eta
+            denominator = ti.max(denominator, 1.0e-3)  # beyond the Hugoniot's asymptote
+            a = 1.0 - 0.5 * gamma0
+            p = rho0 * c0 * c0 * eta * (1.0 + a * eta) / (denominator * denominator)
+            dpdrho = c0 * c0 * ((1.0 + 2.0 * a * eta) * denominator
+                                + 2.0 * (s1 - 1.0) * eta * (1.0 + a * eta)) / (denominator ** 3)
+        else:
+            p = rho0 * c0 * c0 * eta
+            dpdrho = c0 * c0
+        p += gamma0 * rho0 * internal_energy
+        c2 = dpdrho + p * gamma0 * rho0 / (density * density)
+    c2 = ti.max(c2, 1.0e-4 * table[m, BULK] / rho0)  # keep a sound speed in deep tension
+    return p, c2
+
+
+@ti.func
+def _tillotson_compressed(a, b, big_a, big_b, e0, rho0, density, e):
+    """p_c of the compressed (and cold expanded) states and its partial derivatives:
+    p_c = (a + b/w) rho e + A mu + B mu^2, w = 1 + e/(e0 eta^2), eta = rho/rho0, mu = eta - 1.
+    Returns (p, dp/drho at e, dp/de at rho)."""
+    eta = density / rho0
+    mu = eta - 1.0
+    w = 1.0 + e / (e0 * eta * eta)
+    p = (a + b / w) * density * e + big_a * mu + big_b * mu * mu
+    dp_drho = (a + b / w) * e + 2.0 * b * e * e / (w * w * e0 * eta * eta) \
+        + (big_a + 2.0 * big_b * mu) / rho0
+    dp_de = density * (a + b / (w * w))
+    return p, dp_drho, dp_de
+
+
+@ti.func
+def _tillotson_expanded(a, b, big_a, e0, alpha, beta, rho0, density, e):
+    """p_e of the hot expanded states and its partial derivatives, z = rho0/rho - 1:
+    p_e = a rho e + [b rho e / w + A mu exp(-beta z)] exp(-alpha z^2)."""
+    eta = density / rho0
+    mu = eta - 1.0
+    z = 1.0 / eta - 1.0
+    w = 1.0 + e / (e0 * eta * eta)
+    decay = ti.exp(-alpha * z * z)
+    cold = big_a * mu * ti.exp(-beta * z)
+    bracket = b * density * e / w + cold
+    p = a * density * e + bracket * decay
+    dz_drho = -rho0 / (density * density)
+    dbracket_drho = b * e / w + 2.0 * b * e * e / (w * w * e0 * eta * eta) \
+        + big_a / rho0 * ti.exp(-beta * z) - beta * cold * dz_drho
+    dp_drho = a * e + decay * dbracket_drho - 2.0 * alpha * z * dz_drho * bracket * decay
+    dp_de = a * density + decay * density * b / (w * w)
+    return p, dp_drho, dp_de
+
+
+@ti.func
+def tillotson(table: ti.template(), m, density, internal_energy):
+    """Tillotson (1962) EOS, in the form used by Melosh (1989, appendix II) and Benz & Asphaug (1999):
+    compressed (rho >= rho0) or cold (e <= E_iv): p_c; expanded and hot (rho < rho0,
+    e >= E_cv): p_e; in between, p = [(e - E_iv) p_e + (E_cv - e) p_c] / (E_cv - E_iv).
+    c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho, the derivative of the blend included, floored at
+    (tillotson_sound_floor sqrt(A/rho0))^2. Returns (p, c^2)."""
+    rho0 = table[m, RHO0]
+    a = table[m, TL_SMALL_A]
+    b = table[m, TL_SMALL_B]
+    big_a = table[m, TL_A]
+    big_b = table[m, TL_B]
+    e0 = table[m, TL_E0]
+    e_iv = table[m, TL_EIV]
+    e_cv = table[m, TL_ECV]
+    e = internal_energy
+    p, dp_drho, dp_de = _tillotson_compressed(a, b, big_a, big_b, e0, rho0, density, e)
+    if density < rho0 and e > e_iv:
+        p_e, dpe_drho, dpe_de = _tillotson_expanded(a, b, big_a, e0, table[m, TL_ALPHA],
+                                                    table[m, TL_BETA], rho0, density, e)
+        if e >= e_cv:
+            p, dp_drho, dp_de = p_e, dpe_drho, dpe_de
+        else:
+            weight = (e - e_iv) / (e_cv - e_iv)
+            blend_de = (p_e - p) / (e_cv - e_iv)
+            p, dp_drho, dp_de = (weight * p_e + (1.0 - weight) * p,
+                                 weight * dpe_drho + (1.0 - weight) * dp_drho,
+                                 weight * dpe_de + (1.0 - weight) * dp_de + blend_de)
+    c2 = dp_drho + p / (density * density) * dp_de
+    floor = TILLOTSON_SOUND_FLOOR * TILLOTSON_SOUND_FLOOR * big_a / rho0
+    return p, ti.max(c2, floor)
+
+
+@ti.func
+def temperature(table: ti.template(), m, internal_energy):
+    """T = T_room + e / c_v (e measured from the room-temperature state, physics.md §1)."""
+    return table[m, T_ROOM] + internal_energy / table[m, CV]
+
+
+@ti.func
+def log_rate_ratio(table: ti.template(), m, strain_rate):
+    """ln eps_rate* of Johnson-Cook, eps_rate* = eps_rate / eps_rate0 clamped >= 1
+    (physics.md §1; shared by the strength and the damage model, §1.1)."""
+    return ti.log(ti.max(strain_rate / table[m, JC_RATE0], 1.0))
+
+
+@ti.func
+def homologous_temperature(table: ti.template(), m, internal_energy):
+    """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1] (physics.md §1; shared by the
+    strength and the damage model, §1.1)."""
+    t_room = table[m, T_ROOM]
+    homologous = (temperature(table, m, internal_energy) - t_room) / (table[m, T_MELT] - t_room)
+    return ti.min(ti.max(homologous, 0.0), 1.0)
+
+
+@ti.func
+def yield_stress(table: ti.template(), m, plastic_strain, strain_rate, internal_energy):
+    """Von Mises yield stress Y: constant, or Johnson-Cook
+    Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1 (physics.md §1)."""
+    y = table[m, YIELD]
+    if table[m, STRENGTH] == STRENGTH_JOHNSON_COOK:
+        hardening = table[m, JC_A] + table[m, JC_B] * ti.pow(ti.max(plastic_strain, 0.0), table[m, JC_N])
+        rate_factor = 1.0 + table[m, JC_C] * log_rate_ratio(table, m, strain_rate)
+        thermal = 1.0 - ti.pow(homologous_temperature(table, m, internal_energy), table[m, JC_M])
+        y = hardening * rate_factor * thermal
+    return y
+
+
+@ti.func
+def double_contraction(s):
+    """S:S of a symmetric tensor stored as (xx, yy, zz, xy, yz, xz)."""
+    return s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + 2.0 * (s[3] * s[3] + s[4] * s[4] + s[5] * s[5])
+
+
+@ti.func
+def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain_rate,
+                    internal_energy):
+    """Johnson & Cook (1985) fracture strain and the triaxiality (physics.md §1.1):
+    eps_f = max(eps_f,min, [D1 + D2 exp(D3 sigma*)] [1 + D4 ln eps_rate*] [1 + D5 T*]),
+    sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S) (sigma* = 0 where sigma_eq = 0).
+    The exponent D3 sigma* is capped at 60 (exp stays finite in f32; eps_f is then huge anyway).
+    Returns (eps_f, sigma*)."""
+    equivalent = ti.sqrt(1.5 * double_contraction(deviatoric_stress))
+    triaxiality = 0.0
+    if equivalent > 0.0:
+        triaxiality = -pressure / equivalent
+    stress_state = table[m, FAIL_STRAIN] + table[m, FAIL_D2] * ti.exp(
+        ti.min(table[m, FAIL_D3] * triaxiality, 60.0))
+    rate_factor = 1.0 + table[m, FAIL_D4] * log_rate_ratio(table, m, strain_rate)
+    thermal = 1.0 + table[m, FAIL_D5] * homologous_temperature(table, m, internal_energy)
+    return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate_factor * thermal), triaxiality
+
+
+@ti.func
+def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plastic_increment,
+                     strain_rate, internal_energy):
+    """Delta D = Delta eps_p / eps_f (physics.md §1.1; Johnson & Cook 1985, LS-DYNA *MAT_015),
+    0 below the triaxiality cut-off (sigma* < sigma*_c, Bao & Wierzbicki 2005) and 0 when
+    failure_strain (D1) is inf (failure disabled). `plastic_increment` is the particle's own
+    Delta eps_p (local rule, failure_length = 0) or its nonlocal average (damage.py)."""
+    increment = 0.0
+    if plastic_increment > 0.0 and table[m, FAIL_STRAIN] < HUGE:
+        eps_f, triaxiality = fracture_strain(table, m, pressure, deviatoric_stress, strain_rate,
+                                             internal_energy)
+        if triaxiality >= table[m, FAIL_TRIAXIALITY_CUTOFF]:
+            increment = plastic_increment / eps_f
+    return increment
+
+
+@ti.func
+def failure_check(table: ti.template(), m, pressure, deviatoric_stress, damage, failed):
+    """A particle fails for good at D >= 1 (physics.md §1.1) or p < -p_spall; a failed particle
+    carries no deviatoric stress and no tension (S = 0, p >= 0).
+    Returns (pressure, deviatoric stress, failed)."""
+    p = pressure
+    s = deviatoric_stress
+    is_failed = failed
+    if is_failed == 0:
+        if damage >= 1.0 or p < -table[m, SPALL]:
+            is_failed = 1
+    if is_failed != 0:
+        s = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+        p = ti.max(p, 0.0)
+    return p, s, is_failed
+
+
+@ti.func
+def constitutive_update(table: ti.template(), m, density, internal_energy, deviatoric_stress,
+                        plastic_strain, damage, failed, strain_rate, accumulate: ti.template()):
+    """After a stress update (physics.md §4): EOS -> pressure, radial return (Wilkins), damage,
+    failure.
+
+    Radial return: yield when S:S > 2k^2 with k = Y/sqrt(3); S <- S sqrt(2k^2/S:S) and
+    d eps_p = (sqrt(3/2 S_trial:S_trial) - Y) / (3 mu), accumulated when `accumulate`.
+    Damage (physics.md §1.1): a material with failure_length 0 accumulates D += d eps_p / eps_f
+    here (the local rule); one with failure_length > 0 accumulates from the nonlocal average of
+    d eps_p (damage.py), after this update; its failure check here sees spall only.
+    Returns (pressure, sound speed, deviatoric stress, plastic strain, d eps_p, damage, failed).
+    """
+    p, c2 = equation_of_state(table, m, density, internal_energy)
+    s = deviatoric_stress
+    eps_p = plastic_strain
+    d_eps = 0.0
+    d = damage
+    if failed == 0 and table[m, STRENGTH] != STRENGTH_NONE:
+        y = yield_stress(table, m, eps_p, strain_rate, internal_energy)
+        ss = double_contraction(s)
+        two_k2 = 2.0 * y * y / 3.0
+        if ss > two_k2:
+            s = s * ti.sqrt(two_k2 / ss)
+            if ti.static(accumulate):
+                d_eps = (ti.sqrt(1.5 * ss) - y) / (3.0 * table[m, SHEAR])
+                eps_p += d_eps
+    if failed == 0 and table[m, FAIL_LENGTH] == 0.0:
+        d += damage_increment(table, m, p, s, d_eps, strain_rate, internal_energy)
+    p, s, is_failed = failure_check(table, m, p, s, d, failed)
+    return p, ti.sqrt(c2), s, eps_p, d_eps, d, is_failed

@@ -1,0 +1,468 @@
+"""The four SPH schemes of physics.md §3 and the pair loop that evaluates their rates.
+
+All four share the kernel, neighbour grid, EOS and strength; they differ only in the pair terms:
+- classic (Libersky & Petschek 1991; physics.md §3.1, with the energy equation's -1/2 that makes
+  energy conserve pairwise);
+- riemann: Parshikov & Medin (2002) inter-particle contact — the acoustic Riemann solution in the
+  pair frame (e_R, e_S, e_T) with longitudinal impedances along e_R and transverse ones across it
+  (physics.md §3.2; riemann.py), with the plastic limit on its shear traction and the linear
+  reconstruction of its velocities (docs/numerics.md; solver `contact_shear_limit`, `reconstruction`);
+- viscosity: classic plus Monaghan's (1992) artificial viscosity Pi_ik (physics.md §3.3);
+- hybrid: (1 - beta) classic + beta Riemann for every rate (physics.md §3.4); beta is a per-particle
+  field and the pair uses beta_ik = (beta_i + beta_k)/2 so that the pair terms stay antisymmetric.
+Optionally Monaghan-Gray artificial stress (Gray, Monaghan & Swift 2001, eq. 24-30).
+
+Pairs that carry pressure only (physics.md revision 2): a pair with a failed particle (§1.1, last
+paragraph) and a contact pair, two particles of different bodies (§1.2, solver contact="sliding";
+"welded" makes every pair an ordinary one). In the classic and viscosity terms both stresses of
+such a pair are -max(p, 0) I; in the Riemann term riemann.acoustic_contact drops the tension and
+the shear (failed pair) or limits the shear to Coulomb friction (contact pair); a contact pair's
+velocity gradient L keeps only the normal part of its velocity difference. In hybrid these rules
+act on both halves (docs/numerics.md). The body of each particle reaches the pair loop packed
+with its failed flag in one int, pair_tag = failed + 2 body (see `pair_inputs`): compute_rates
+takes no extra array for it (lavapipe/Vulkan breaks at ~32 array arguments per kernel).
+
+Pairs use h_ik = (h_i + h_k)/2. Every pair term is antisymmetric, so linear momentum is conserved
+to round-off and total energy sum m (u^2/2 + e) up to time-integration error.
+"""
+
+import taichi as ti
+
+from taichi_sph.solver import materials as mat
+from taichi_sph.solver.kernel import kernel_derivative, kernel_value
+from taichi_sph.solver.linalg import symmetric_eigen
+from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
+from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact, impedances, reconstructed_velocities
+
+CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
+SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
+# params array: av_alpha, av_beta, artificial-stress exponent, W(dx)/W(0) argument q0 = 1/h_factor, h_max,
+# Coulomb friction coefficient mu_f of contacts between bodies (physics.md §1.2)
+P_AV_ALPHA, P_AV_BETA, P_AS_EXPONENT, P_AS_Q0, P_H_MAX, P_CONTACT_FRICTION = range(6)
+N_PARAMS = 6
+
+
+@ti.func
+def symmetric_matrix(s):
+    """3x3 matrix of a symmetric tensor stored as (xx, yy, zz, xy, yz, xz)."""
+    return ti.Matrix([[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]])
+
+
+@ti.func
+def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+               params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
+               u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, contact, h,
+               beta, shear_limit, grad_i, grad_k, weight):
+    """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
+    dx = x_k - x_i, r2 = |dx|^2 > 0; a = sigma / rho^2; volume_k = m_k / rho_k. Every term is
+    proportional to |W'|, which `weight` multiplies; shear_limit bounds the contact shear traction;
+    grad_i, grad_k are the velocity gradients of the contact's reconstruction (`reconstruct`).
+    failed_i, failed_k, contact: 0 or 1; contact = 1 for particles of different bodies in contact
+    (physics.md §1.2), whose Coulomb coefficient is params[P_CONTACT_FRICTION]. A pair with a
+    failed particle or a contact pair carries pressure only (module docstring):
+    -max(p, 0) I / rho^2 = min(tr(a)/3, 0) I, and no artificial stress (it counters tension,
+    which such a pair does not carry)."""
+    r = ti.sqrt(r2)
+    e = dx * (1.0 / r)
+    either_failed = failed_i != 0 or failed_k != 0
+    pressure_only = either_failed or contact != 0
+    abs_dw = -kernel_derivative(r, h) * weight
+    grad_w = abs_dw * e                       # nabla_i W_ik = |W'| e_R
+    d_rho = 0.0
+    d_u = ti.Vector([0.0, 0.0, 0.0])
+    d_e = 0.0
+    grad_u = ti.Matrix.zero(float, 3, 3)
+    relative = u_i - u_k
+    if ti.static(scheme != RIEMANN):
+        a = a_i + a_k                         # sigma_i / rho_i^2 + sigma_k / rho_k^2
+        if pressure_only:                     # -(max(p_i, 0)/rho_i^2 + max(p_k, 0)/rho_k^2) I
+            a = (ti.min(a_i.trace(), 0.0) + ti.min(a_k.trace(), 0.0)) * (1.0 / 3.0) * \
+                ti.Matrix.identity(float, 3)
+        if ti.static(scheme == VISCOSITY):
+            approach = relative.dot(-dx)      # (u_i - u_k).(x_i - x_k)
+            if approach < 0.0:
+                mu_ik = h * approach / (r2 + 0.01 * h * h)
+                pi_ik = (-params[P_AV_ALPHA] * 0.5 * (c_i + c_k) * mu_ik
+                         + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (rho_i + rho_k))
+                a -= pi_ik * ti.Matrix.identity(float, 3)
+        force = a @ grad_w
+        d_rho = m_k * relative.dot(grad_w)
+        d_u = m_k * force
+        d_e = -0.5 * m_k * relative.dot(force)
+        difference = -relative                # u_k - u_i; a contact pair: its normal part only
+        if contact != 0:
+            difference = difference.dot(e) * e
+        grad_u = volume_k * difference.outer_product(grad_w)
+    if ti.static(scheme == RIEMANN or scheme == HYBRID):
+        u_left = u_i
+        u_right = u_k
+        if ti.static(reconstruct):
+            u_left, u_right = reconstructed_velocities(dx, u_i, grad_i, u_k, grad_k)
+        u_star, t_star = acoustic_contact(e, u_left, sigma_i @ e, z_l_i, z_t_i,
+                                          u_right, sigma_k @ e, z_l_k, z_t_k,
+                                          either_failed, contact != 0,
+                                          params[P_CONTACT_FRICTION], shear_limit)
+        scale = 2.0 * abs_dw * volume_k * inv_rho_i   # 2 m_k |W'| / (rho_i rho_k)
+        slip = u_i - u_star
+        rho_r = 2.0 * m_k * slip.dot(grad_w)
+        u_r = scale * t_star
+        e_r = -scale * slip.dot(t_star)
+        difference_r = -slip                  # u*_ik - u_i; a contact pair: its normal part only
+        if contact != 0:
+            difference_r = difference_r.dot(e) * e
+        grad_u_r = 2.0 * volume_k * difference_r.outer_product(grad_w)
+        if ti.static(scheme == HYBRID):
+            d_rho = (1.0 - beta) * d_rho + beta * rho_r
+            d_u = (1.0 - beta) * d_u + beta * u_r
+            d_e = (1.0 - beta) * d_e + beta * e_r
+            grad_u = (1.0 - beta) * grad_u + beta * grad_u_r
+        else:
+            d_rho = rho_r
+            d_u = u_r
+            d_e = e_r
+            grad_u = grad_u_r
+    if ti.static(artificial_stress):
+        # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
+        f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
+        force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
+        if pressure_only:
+            force_as = ti.Vector([0.0, 0.0, 0.0])
+        d_u += m_k * force_as
+        d_e += -0.5 * m_k * relative.dot(force_as)
+    return d_rho, d_u, d_e, grad_u
+
+
+@ti.kernel
+def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), n: ti.i32,
+                density: ti.types.ndarray(dtype=float, ndim=1),
+                mass: ti.types.ndarray(dtype=float, ndim=1),
+                pressure: ti.types.ndarray(dtype=float, ndim=1),
+                deviatoric_stress: ti.types.ndarray(ndim=1),
+                sound_speed: ti.types.ndarray(dtype=float, ndim=1),
+                material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
+                strain_rate: ti.types.ndarray(dtype=float, ndim=1),
+                internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                body: ti.types.ndarray(dtype=ti.i32, ndim=1), separate_bodies: ti.i32,
+                table: ti.types.ndarray(dtype=float, ndim=2), artificial_stress_epsilon: float,
+                stress: ti.types.ndarray(ndim=1), impedance_volume: ti.types.ndarray(ndim=1),
+                inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
+                shear_strength: ti.types.ndarray(dtype=float, ndim=1),
+                artificial_stress_tensor: ti.types.ndarray(ndim=1),
+                pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    """Per-particle values every pair needs, computed once per rate evaluation (after the sort):
+    sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of physics.md §1 (mu = 0 for a
+    failed particle), 1/rho^2, the shear yield stress k = Y/sqrt(3) that bounds the contact shear
+    traction when `shear_limited` (else, and for a material without yield, NO_SHEAR_LIMIT),
+    and, when enabled, the artificial stress R of Gray, Monaghan &
+    Swift (2001), eq. 28-29: in the principal frame of sigma, R'_aa = -epsilon sigma'_aa / rho^2
+    where sigma'_aa > 0 (tension), else 0; and pair_tag = failed + 2 body (body 0 for every
+    particle unless `separate_bodies`, i.e. solver contact="welded" has no contact pairs), which
+    compute_rates reads in place of the failed flags: two particles are a contact pair of
+    physics.md §1.2 when their tags differ beyond the lowest bit."""
+    for i in range(n):
+        rho = density[i]
+        mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
+        z_l, z_t = impedances(rho, sound_speed[i], mu)
+        p = pressure[i]
+        s = deviatoric_stress[i]
+        stress[i] = ti.Vector([s[0] - p, s[1] - p, s[2] - p, s[3], s[4], s[5]])
+        impedance_volume[i] = ti.Vector([z_l, z_t, mass[i] / rho])
+        inverse_density_squared[i] = 1.0 / (rho * rho)
+        k = NO_SHEAR_LIMIT
+        if ti.static(shear_limited):
+            m = material[i]
+            if table[m, mat.STRENGTH] != mat.STRENGTH_NONE:
+                y = mat.yield_stress(table, m, plastic_strain[i], strain_rate[i], internal_energy[i])
+                k = ti.min(y * (1.0 / ti.sqrt(3.0)), NO_SHEAR_LIMIT)
+        shear_strength[i] = k
+        pair_tag[i] = failed[i] + 2 * body[i] * separate_bodies
+        if ti.static(artificial_stress):
+            sigma = symmetric_matrix(s) - p * ti.Matrix.identity(float, 3)
+            values, vectors = symmetric_eigen(sigma)
+            principal = ti.Matrix.zero(float, 3, 3)
+            for a in ti.static(range(3)):
+                if values[a] > 0.0:
+                    principal[a, a] = -artificial_stress_epsilon * values[a] / (rho * rho)
+            r = vectors @ principal @ vectors.transpose()
+            artificial_stress_tensor[i] = ti.Vector([r[0, 0], r[1, 1], r[2, 2], r[0, 1], r[1, 2], r[0, 2]])
+
+
+@ti.func
+def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.template()):
+    """1 when particle k lies within the support 2 h_ik of `query` (and not on it), else 0."""
+    offset = position[k] - query
+    r2 = offset.dot(offset)
+    support = h_i + smoothing_length[k]               # 2 h_ik
+    return ti.cast(r2 > 0.0, ti.i32) & ti.cast(r2 < support * support, ti.i32)
+
+
+@ti.func
+def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+               mirrored: ti.template(), params: ti.template(), gradient: ti.template(),
+               position: ti.template(), velocity: ti.template(),
+               density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
+               smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
+               artificial_stress_tensor: ti.template(), stress: ti.template(),
+               impedance_volume: ti.template(), inverse_density_squared: ti.template(),
+               shear_strength: ti.template(),
+               k, weight, query, reflection, shift, is_wall, wall_normal,
+               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
+               k_i, grad_i):
+    """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
+    times `weight` (1; 0 gives exact zeros, for padding)."""
+    x_k = position[k]
+    dx = x_k - query                                  # = x_k - x_i for a real neighbour
+    r2 = dx.dot(dx)
+    support = h_i + smoothing_length[k]               # 2 h_ik
+    u_k = velocity[k]
+    sigma_k = symmetric_matrix(stress[k])
+    r_k = ti.Matrix.zero(float, 3, 3)
+    if ti.static(artificial_stress):
+        r_k = symmetric_matrix(artificial_stress_tensor[k])
+    grad_k = ti.Matrix.zero(float, 3, 3)
+    if ti.static(reconstruct):
+        grad_k = gradient[k]
+    if ti.static(mirrored):                           # neighbour seen through the mirror
+        dx = reflection @ x_k + shift - x_i
+        r2 = dx.dot(dx)
+        u_k = reflection @ u_k
+        sigma_k = reflection @ sigma_k @ reflection.transpose()
+        if ti.static(artificial_stress):
+            r_k = reflection @ r_k @ reflection.transpose()
+        if ti.static(reconstruct):
+            grad_k = reflection @ grad_k @ reflection.transpose()
+    iv_k = impedance_volume[k]
+    tag_k = pair_tag[k]                               # failed + 2 body (pair_inputs)
+    contact = ti.cast((tag_k >> 1) != (tag_i >> 1), ti.i32)   # different bodies: physics.md §1.2
+    p_rho, p_u, p_e, p_grad = pair_rates(
+        scheme, artificial_stress, reconstruct, params,
+        dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
+        u_k, density[k], mass[k], iv_k[2], sigma_k * inverse_density_squared[k], sigma_k,
+        sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
+        0.5 * (beta_i + beta[k]), ti.min(k_i, shear_strength[k]), grad_i, grad_k, weight)
+    if ti.static(mirrored):
+        if is_wall:
+            push = p_u.dot(wall_normal)
+            if push > 0.0:        # a wall only pushes, without friction or work
+                p_u = push * wall_normal
+                p_e = -u_i.dot(p_u)
+            else:
+                p_rho = 0.0
+                p_u = ti.Vector([0.0, 0.0, 0.0])
+                p_e = 0.0
+                p_grad = ti.Matrix.zero(float, 3, 3)
+    return p_rho, p_u, p_e, p_grad
+
+
+@ti.func
+def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+           mirrored: ti.template(), batch: ti.template(), pad: ti.template(),
+           params: ti.template(), gradient: ti.template(), grid_real: ti.template(),
+           grid_int: ti.template(),
+           cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
+           density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
+           smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
+           artificial_stress_tensor: ti.template(), stress: ti.template(),
+           impedance_volume: ti.template(), inverse_density_squared: ti.template(),
+           shear_strength: ti.template(),
+           query, reflection, shift, is_wall, wall_normal,
+           x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
+           k_i, grad_i, d_rho, d_u, d_e, grad_u, count):
+    """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
+    image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
+    are visited row by row (z, then y), each row in slot order: x, then particle id.
+
+    batch == 0 (GPU): each accepted candidate is evaluated at once. batch > 0 (CPU): the indices
+    of accepted candidates are first collected (branch-free) into a local list of `batch`, which
+    is then evaluated in one loop that LLVM vectorises; the list is padded to a multiple of `pad`
+    with zero-weight copies of its first entry, so that no pair falls to a scalar remainder loop.
+    Either way the neighbours are summed in the same fixed order for every run."""
+    t = continuous_cell_coordinates(query, grid_real)
+    y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
+    if ti.static(batch == 0):
+        for cz in range(z0, z1 + 1):
+            for cy in range(y0, y1 + 1):
+                begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
+                for k in range(begin, end):
+                    if _accepted(k, query, h_i, position, smoothing_length) != 0:
+                        p_rho, p_u, p_e, p_grad = _neighbour(
+                            scheme, artificial_stress, reconstruct, mirrored, params, gradient,
+                            position, velocity,
+                            density, mass, sound_speed, smoothing_length, pair_tag, beta,
+                            artificial_stress_tensor, stress, impedance_volume,
+                            inverse_density_squared, shear_strength, k, 1.0, query, reflection,
+                            shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
+                            c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
+                        d_rho += p_rho
+                        d_u += p_u
+                        d_e += p_e
+                        grad_u += p_grad
+                        count += 1
+    else:
+        found = ti.Vector([0] * batch, ti.i32)
+        ny = y1 - y0 + 1
+        rows = ti.max(ny, 0) * ti.max(z1 - z0 + 1, 0)
+        row = 0
+        k = 0
+        end = 0
+        done = False
+        while not done:
+            m = 0
+            while m < batch:                  # collect up to `batch` accepted candidates
+                if k >= end:
+                    if row >= rows:
+                        done = True
+                        break
+                    k, end = row_slots(t, y0 + row % ny, z0 + row // ny, grid_real, grid_int,
+                                       cell_start)
+                    row += 1
+                else:
+                    found[m] = k
+                    m += _accepted(k, query, h_i, position, smoothing_length)
+                    k += 1
+            accepted = m
+            count += accepted
+            if m > 0:
+                while m % pad != 0:
+                    found[m] = found[0]
+                    m += 1
+            for j in range(m):
+                p_rho, p_u, p_e, p_grad = _neighbour(
+                    scheme, artificial_stress, reconstruct, mirrored, params, gradient,
+                    position, velocity,
+                    density, mass, sound_speed, smoothing_length, pair_tag, beta,
+                    artificial_stress_tensor, stress, impedance_volume,
+                    inverse_density_squared, shear_strength, found[j], ti.cast(j < accepted, float),
+                    query, reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i,
+                    a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
+                d_rho += p_rho
+                d_u += p_u
+                d_e += p_e
+                grad_u += p_grad
+    return d_rho, d_u, d_e, grad_u, count
+
+
+@ti.kernel
+def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+                  has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
+                  position: ti.types.ndarray(ndim=1),
+                  velocity: ti.types.ndarray(ndim=1),
+                  density: ti.types.ndarray(dtype=float, ndim=1),
+                  mass: ti.types.ndarray(dtype=float, ndim=1),
+                  deviatoric_stress: ti.types.ndarray(ndim=1),
+                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
+                  smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
+                  material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  beta: ti.types.ndarray(dtype=float, ndim=1),
+                  artificial_stress_tensor: ti.types.ndarray(ndim=1),
+                  stress: ti.types.ndarray(ndim=1),
+                  impedance_volume: ti.types.ndarray(ndim=1),
+                  inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
+                  shear_strength: ti.types.ndarray(dtype=float, ndim=1),
+                  table: ti.types.ndarray(dtype=float, ndim=2),
+                  params: ti.types.ndarray(dtype=float, ndim=1),
+                  grid_real: ti.types.ndarray(dtype=float, ndim=1),
+                  grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
+                  density_rate: ti.types.ndarray(dtype=float, ndim=1),
+                  acceleration: ti.types.ndarray(ndim=1),
+                  internal_energy_rate: ti.types.ndarray(dtype=float, ndim=1),
+                  deviatoric_stress_rate: ti.types.ndarray(ndim=1),
+                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
+                  neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  gradient: ti.types.ndarray(ndim=1), gradient_new: ti.types.ndarray(ndim=1),
+                  process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
+    """Rates of every particle owned by process `rank` (all of them in a single-process run;
+    a decomposed run's halo copies only serve as neighbours) (one thread each, gather only): its pairs with the real particles
+    near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
+    Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
+    Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared,
+    shear_strength and pair_tag (failed + 2 body: the failed flags and, for contact, the
+    bodies). With `reconstruct`, the pairs read the velocity gradients of the last
+    evaluation from `gradient` (3x3 matrices) and this evaluation's go to `gradient_new`, which
+    `store_velocity_gradient` copies over once all pairs are done. Keep this kernel's array
+    arguments under lavapipe's limit (tests/test_kernel_arguments.py)."""
+    h_max = params[P_H_MAX]
+    for i in range(n):
+        if process[i] != rank:
+            continue
+        x_i = position[i]
+        u_i = velocity[i]
+        rho_i = density[i]
+        h_i = smoothing_length[i]
+        tag_i = pair_tag[i]
+        failed_i = tag_i & 1
+        mu_i = table[material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
+        s_i = symmetric_matrix(deviatoric_stress[i])
+        sigma_i = symmetric_matrix(stress[i])
+        a_i = sigma_i * inverse_density_squared[i]
+        iv_i = impedance_volume[i]
+        c_i = sound_speed[i]
+        r_i = ti.Matrix.zero(float, 3, 3)
+        if ti.static(artificial_stress):
+            r_i = symmetric_matrix(artificial_stress_tensor[i])
+        beta_i = beta[i]
+        k_i = shear_strength[i]
+        grad_i = ti.Matrix.zero(float, 3, 3)
+        if ti.static(reconstruct):
+            grad_i = gradient[i]
+        inv_rho_i = 1.0 / rho_i
+        identity = ti.Matrix.identity(float, 3)
+        zero3 = ti.Vector([0.0, 0.0, 0.0])
+        d_rho, d_u, d_e, grad_u, count = _visit(
+            scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient, grid_real,
+            grid_int, cell_start, position,
+            velocity, density, mass, sound_speed, smoothing_length, pair_tag, beta,
+            artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
+            shear_strength, x_i, identity, zero3, False, zero3,
+            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
+            k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
+        if ti.static(has_images):
+            for g in range(n_images):         # mirror images, in table order
+                reflection = ti.Matrix([[images[g, 0], images[g, 1], images[g, 2]],
+                                        [images[g, 3], images[g, 4], images[g, 5]],
+                                        [images[g, 6], images[g, 7], images[g, 8]]])
+                shift = ti.Vector([images[g, 9], images[g, 10], images[g, 11]])
+                query = reflection @ x_i + shift
+                if (query - x_i).norm() < 4.0 * h_max:
+                    d_rho, d_u, d_e, grad_u, count = _visit(
+                        scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient,
+                        grid_real, grid_int, cell_start,
+                        position, velocity, density, mass, sound_speed, smoothing_length, pair_tag,
+                        beta, artificial_stress_tensor, stress, impedance_volume,
+                        inverse_density_squared, shear_strength, query, reflection, shift,
+                        images[g, 15] > 0.5, ti.Vector([images[g, 12], images[g, 13], images[g, 14]]),
+                        x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
+                        r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
+        density_rate[i] = d_rho
+        acceleration[i] = d_u
+        internal_energy_rate[i] = d_e
+        neighbour_count[i] = count
+        if ti.static(reconstruct):
+            gradient_new[i] = grad_u
+        strain = 0.5 * (grad_u + grad_u.transpose())
+        spin = 0.5 * (grad_u - grad_u.transpose())
+        deviatoric_strain = strain - strain.trace() / 3.0 * ti.Matrix.identity(float, 3)
+        rate = 2.0 * mu_i * deviatoric_strain + spin @ s_i - s_i @ spin
+        if failed_i != 0:
+            rate = ti.Matrix.zero(float, 3, 3)
+        deviatoric_stress_rate[i] = ti.Vector([rate[0, 0], rate[1, 1], rate[2, 2],
+                                               rate[0, 1], rate[1, 2], rate[0, 2]])
+        dd = 0.0
+        for a, b in ti.static(ti.ndrange(3, 3)):
+            dd += deviatoric_strain[a, b] * deviatoric_strain[a, b]
+        strain_rate[i] = ti.sqrt(2.0 / 3.0 * dd)
+
+
+
+
+@ti.kernel
+def store_velocity_gradient(n: ti.i32, gradient: ti.types.ndarray(ndim=1),
+                            gradient_new: ti.types.ndarray(ndim=1)):
+    """velocity_gradient <- velocity_gradient_new (the slopes of the next evaluation)."""
+    for i in range(n):
+        gradient[i] = gradient_new[i]

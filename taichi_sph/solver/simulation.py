@@ -1,0 +1,507 @@
+"""The Python API: build a simulation from a scene description, step it, read the state back.
+
+    from taichi_sph.solver import runtime
+    from taichi_sph import Simulation
+    sim = Simulation(scene, arch="cpu")       # initialises Taichi, uploads the particles
+    sim.advance_to(1e-6)                      # steps, the last one clipped to land on t
+    state = sim.read_state()                  # dict of NumPy arrays, ordered by particle id
+
+Host side only: every per-particle computation happens in the kernels of `schemes`,
+`integrate`, `neighbours` and `boundaries`. Inside the time loop the host reads back two scalars
+per step (the next time step and the health flag).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import taichi as ti
+
+from taichi_sph.solver import boundaries, damage, integrate, materials, runtime, schemes
+from taichi_sph.scene.reader import defaults
+from taichi_sph.scene.description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES, SceneDescription
+from taichi_sph.errors import InputError, NumericalFailure
+from taichi_sph.solver.neighbours import NeighbourGrid
+from taichi_sph.solver.state import LAYOUT, SHAPES, ParticleState
+
+
+class Simulation:
+    """One run: model (constant tables) + state (Taichi arrays) + clock."""
+
+    # Host-side values the next step depends on besides the particle arrays: a checkpoint saves
+    # and restores them (taichi_sph/output/checkpoint.py; add any new one here, plain bool/int/float).
+    RESUME_ATTRIBUTES = ("time", "step_count", "dt", "initial_dt", "_rates_current",
+                         "max_smoothing_length")
+
+    def __init__(self, scene: SceneDescription, arch: str = "cpu", precision: str | None = None,
+                 check_neighbours: bool = True):
+        settings = scene.solver
+        problems = []
+        if settings.scheme not in SCHEMES:
+            problems.append(f"solver scheme: expected one of {', '.join(SCHEMES)}, got '{settings.scheme}'")
+        if settings.integrator not in INTEGRATORS:
+            problems.append(f"solver integrator: expected one of {', '.join(INTEGRATORS)}, "
+                            f"got '{settings.integrator}'")
+        if settings.reconstruction not in RECONSTRUCTIONS:
+            problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
+                            f"got '{settings.reconstruction}'")
+        if not scene.bodies or scene.particle_count() == 0:
+            problems.append("the scene has no particles")
+        for body in scene.bodies:
+            if body.material not in scene.materials:
+                problems.append(f"body '{body.name}': unknown material '{body.material}'")
+        problems += boundaries.validate(scene.boundaries)
+        if problems:
+            raise InputError(problems)
+        self.scene = scene
+        self.settings = settings
+        self.precision = precision or settings.precision
+        self.rank = getattr(self, "rank", 0)  # this process (parallel.DistributedSimulation)
+        self.arch = runtime.init(arch, self.precision, cpu_threads=getattr(self, "cpu_threads", None))
+        self.scheme_id = schemes.SCHEME_IDS[settings.scheme]
+        if settings.beta_mode == "adaptive" and settings.scheme != "hybrid":
+            raise ValueError(f"beta_mode 'adaptive' needs scheme 'hybrid', not '{settings.scheme}'")
+        self.adaptive_beta = settings.beta_mode == "adaptive"
+        self.artificial_stress_on = bool(settings.artificial_stress)
+        self.body_names = [b.name for b in scene.bodies]
+        self.material_names = sorted({b.material for b in scene.bodies})
+        self._material_list = [scene.materials[name] for name in self.material_names]
+        self._table_np = materials.material_table(self._material_list)
+        self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
+        self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
+        self.damage_plastic_cells = None   # its marked-cell prefix sums
+
+        self.n = scene.particle_count()
+        self._allocate(self.n)
+        batch = defaults.NEIGHBOURS["cpu_pair_batch"] if self.arch in ("x64", "arm64") else 0
+        pad = max(1, min(defaults.NEIGHBOURS["cpu_pair_pad"], batch))
+        if batch % pad:
+            raise ValueError("defaults.NEIGHBOURS: cpu_pair_batch must be a multiple of cpu_pair_pad")
+        self._pair_batch = (batch, pad)
+        self.table = _upload(self._table_np)
+        self.planes = _upload(boundaries.plane_table(scene.boundaries))
+        self.n_planes = len(scene.boundaries)
+        images, self.n_images = boundaries.image_table(scene.boundaries)
+        self.images = _upload(images)
+        self.status_real = runtime.ndarray(float, 1)
+        self.status_int = runtime.ndarray(ti.i32, 1)
+        self.time = 0.0
+        self.step_count = 0
+        self._upload_initial_state()
+        self.max_smoothing_length = self._max_smoothing_length()
+        self.params = _upload(self._params())
+        self._constitutive(accumulate=False)
+        self._evaluate_rates()
+        if check_neighbours:
+            self._check_initial_neighbours()
+        self.dt = self._health_check()
+        self.initial_dt = self.dt
+        self._rates_current = True  # rates belong to the current state (the seed's scheme needs it)
+
+    # ----------------------------------------------------------------- set-up
+    def _params(self) -> np.ndarray:
+        p = np.zeros(schemes.N_PARAMS)
+        p[schemes.P_AV_ALPHA] = self.settings.av_alpha
+        p[schemes.P_AV_BETA] = self.settings.av_beta
+        p[schemes.P_AS_EXPONENT] = self.settings.artificial_stress_exponent
+        p[schemes.P_AS_Q0] = 1.0 / self.settings.h_factor
+        p[schemes.P_H_MAX] = self.max_smoothing_length
+        p[schemes.P_CONTACT_FRICTION] = self.settings.contact_friction
+        return p
+
+    def _upload_initial_state(self):
+        self._write_arrays(self._initial_arrays())
+
+    def _initial_arrays(self, keep: np.ndarray | None = None) -> dict:
+        """Every per-particle array of the initial state: all the scene's particles, in body
+        order (slot == particle id), or only those where the boolean mask `keep` (over particle
+        ids) is true (a decomposed run's process: it never builds the arrays of the others)."""
+        scene, settings = self.scene, self.settings
+        arrays = {name: [] for name in ("position", "velocity", "mass", "density", "smoothing_length",
+                                        "material", "body", "internal_energy", "deviatoric_stress")}
+        first = 0
+        for index, body in enumerate(scene.bodies):
+            total_b = len(body.positions)
+            mine = slice(None) if keep is None else keep[first:first + total_b]
+            first += total_b
+            count = total_b if keep is None else int(np.count_nonzero(mine))
+            m = scene.materials[body.material]
+            arrays["position"].append(
+                np.asarray(body.positions, dtype=np.float64).reshape(total_b, 3)[mine])
+            if body.velocities is not None:
+                arrays["velocity"].append(
+                    np.asarray(body.velocities, dtype=np.float64).reshape(total_b, 3)[mine])
+            else:
+                arrays["velocity"].append(np.tile(np.asarray(body.velocity, dtype=np.float64), (count, 1)))
+            arrays["mass"].append(np.full(count, m.density * body.dx ** 3))
+            arrays["density"].append(np.full(count, m.density))
+            arrays["smoothing_length"].append(np.full(count, settings.h_factor * body.dx))
+            arrays["material"].append(np.full(count, self.material_names.index(body.material), np.int32))
+            arrays["body"].append(np.full(count, index, np.int32))
+            energy = 0.0
+            if body.temperature is not None and math.isfinite(m.specific_heat):
+                energy = m.specific_heat * (body.temperature - m.room_temperature)
+            arrays["internal_energy"].append(np.full(count, energy))
+            stress = np.zeros((count, 6)) if body.deviatoric_stress is None else \
+                np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(total_b, 6)[mine]
+            arrays["deviatoric_stress"].append(stress)
+        values = {name: np.concatenate(parts) for name, parts in arrays.items()}
+        ids = np.arange(scene.particle_count(), dtype=np.int32)
+        values["particle_id"] = ids if keep is None else ids[keep]
+        total = len(values["particle_id"])
+        values["beta"] = np.full(total, settings.beta_min if settings.beta_mode == "adaptive"
+                                 else settings.beta)
+        for name, (kind, _) in LAYOUT.items():
+            if name not in values:
+                values[name] = np.zeros((total,) + SHAPES[kind],
+                                        dtype=np.int32 if kind == "i" else np.float64)
+        return values
+
+    def _check_initial_neighbours(self):
+        counts = self.state.neighbour_count.to_numpy()[:self.n]
+        owned = self.state.process.to_numpy()[:self.n] == self.rank
+        lonely = np.flatnonzero((counts == 0) & owned)
+        if len(lonely):
+            body = self.state.body.to_numpy()
+            names = sorted({self.body_names[b] for b in body[lonely]})
+            raise InputError(f"{len(lonely)} particle(s) of body {', '.join(names)} have no neighbour "
+                             f"within 2h at the start: h_factor {self.settings.h_factor} is too small "
+                             "or the body is thinner than its dx")
+
+    def _allocate(self, capacity: int):
+        self.state = ParticleState(capacity, self.artificial_stress_on)
+        self.grid = NeighbourGrid(capacity)
+
+    def _max_smoothing_length(self) -> float:
+        return float(self.state.smoothing_length.to_numpy().max())
+
+    # ----------------------------------------------------------------- kernels
+    def _constitutive(self, accumulate: bool):
+        s = self.state
+        integrate.constitutive(accumulate, self.n, self.table, s.material, s.density,
+                               s.internal_energy, s.deviatoric_stress, s.plastic_strain,
+                               s.plastic_strain_increment, s.damage, s.failed,
+                               s.strain_rate, s.pressure, s.sound_speed,
+                               self.settings.debris_density_ratio)
+        if accumulate and self.nonlocal_damage:
+            damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+
+    def _adapt_beta(self, dt: float):
+        s, cfg = self.state, self.settings
+        integrate.adapt_beta(self.n, dt, cfg.beta_min, cfg.beta_max, cfg.beta_decay, cfg.beta_gain,
+                             self.table, s.material, s.failed, s.density, s.density_rate,
+                             s.sound_speed, s.smoothing_length, s.beta)
+
+    def _evaluate_rates(self, reorder: bool = True):
+        """Sort into cell order, then the pair loop's per-particle inputs, then the pair loop."""
+        s = self.state
+        self._build_grid(reorder)
+        g = self.grid
+        stress, impedance_volume, inverse_density_squared = s.pair_inputs()
+        # failed + 2 body, for the contact rules of physics.md §1.1-1.2, in the int scratch array
+        # (free between a sort and the next): compute_rates reads it in place of the failed flags,
+        # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
+        pair_tag = s.scratch_i
+        schemes.pair_inputs(self.artificial_stress_on, bool(self.settings.contact_shear_limit),
+                            self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
+                            s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
+                            s.internal_energy, s.body, int(self.settings.contact == "sliding"),
+                            self.table, self.settings.artificial_stress_epsilon,
+                            stress, impedance_volume, inverse_density_squared, s.shear_strength,
+                            s.artificial_stress, pair_tag)
+        reconstruct = self.settings.reconstruction == "linear" and self.scheme_id in (
+            schemes.RIEMANN, schemes.HYBRID)
+        schemes.compute_rates(self.scheme_id, self.artificial_stress_on, reconstruct, self.n_images > 0,
+                              *self._pair_batch, self.n,
+                              s.position, s.velocity, s.density, s.mass, s.deviatoric_stress,
+                              s.sound_speed, s.smoothing_length, s.material, pair_tag, s.beta,
+                              s.artificial_stress, stress, impedance_volume, inverse_density_squared,
+                              s.shear_strength,
+                              self.table, self.params, g.grid_real, g.grid_int, g.cell_start,
+                              self.images, self.n_images, s.density_rate, s.acceleration,
+                              s.internal_energy_rate, s.deviatoric_stress_rate, s.strain_rate,
+                              s.neighbour_count, s.velocity_gradient, s.velocity_gradient_new,
+                              s.process, self.rank)
+        if reconstruct:
+            schemes.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
+
+    def _build_grid(self, reorder: bool):
+        self.bin(self.grid, reorder)
+
+    def bin(self, grid, reorder: bool):
+        """Build `grid` (a neighbours.NeighbourGrid) over the current positions of the n
+        particles, permuting them into its cell order when `reorder`."""
+        grid.build(self.state, self.max_smoothing_length, reorder=reorder, n=self.n)
+
+    def refresh_halo_for_average(self) -> bool:
+        """Make every neighbour the nonlocal damage average reads current (damage.average): a
+        single process holds them all; a decomposed run exchanges its halo again, or returns
+        False when no particle of any process flowed plastically (every average is 0 then)."""
+        return True
+
+    def _health_check(self) -> float:
+        """Run the time-step/health kernel; raise NumericalFailure on a non-finite particle."""
+        s = self.state
+        integrate.time_step_and_health(self.n, self.settings.cfl, self.table, s.material, s.failed,
+                                       s.position, s.velocity, s.density, s.internal_energy,
+                                       s.pressure, s.deviatoric_stress, s.sound_speed,
+                                       s.smoothing_length, s.density_rate, self.status_real,
+                                       self.status_int, self.settings.debris_density_ratio,
+                                       s.process, self.rank)
+        flag = int(self.status_int[0])
+        if flag != integrate.NO_PROBLEM:
+            slot, code = divmod(flag, 8)
+            raise NumericalFailure(self._where(slot) + f": {integrate.QUANTITY_NAMES[code]} is not "
+                                   "finite (NaN or inf)")
+        if self.settings.fixed_dt:
+            return float(self.settings.fixed_dt)
+        return float(self.status_real[0])
+
+    def _where(self, slot: int) -> str:
+        pid = int(self.state.particle_id[slot])
+        body = self.body_names[int(self.state.body[slot])]
+        return (f"step {self.step_count}, t = {self.time:.6e} s: particle {pid} of body '{body}'")
+
+    def _advance(self, step):
+        s = self.state
+        integrate.advance_from_start(self.n, step, s.position_start, s.velocity_start, s.density_start,
+                                     s.internal_energy_start, s.deviatoric_stress_start, s.position,
+                                     s.velocity, s.density, s.internal_energy, s.deviatoric_stress,
+                                     s.acceleration, s.density_rate, s.internal_energy_rate,
+                                     s.deviatoric_stress_rate)
+
+    def _keep_inside(self):
+        if self.n_planes:
+            boundaries.keep_inside(self.n, self.state.position, self.state.velocity, self.planes,
+                                   self.n_planes)
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, max_dt: float | None = None) -> float:
+        """Advance one step (the CFL step, or `max_dt` if smaller) and return the step taken."""
+        s = self.state
+        if self.settings.integrator == "euler":
+            if not self._rates_current:
+                self._evaluate_rates()
+                self.dt = self._health_check()
+            dt = self.dt if max_dt is None else min(self.dt, max_dt)
+            integrate.euler_step(self.n, dt, s.position, s.velocity, s.density, s.internal_energy,
+                                 s.deviatoric_stress, s.acceleration, s.density_rate,
+                                 s.internal_energy_rate, s.deviatoric_stress_rate)
+            self._keep_inside()
+            self._constitutive(accumulate=True)
+        else:
+            dt = self.dt if max_dt is None else min(self.dt, max_dt)
+            integrate.save_start(self.n, s.position, s.velocity, s.density, s.internal_energy,
+                                 s.deviatoric_stress, s.position_start, s.velocity_start,
+                                 s.density_start, s.internal_energy_start, s.deviatoric_stress_start)
+            self._advance(0.5 * dt)
+            self._keep_inside()
+            self._constitutive(accumulate=False)
+            self._evaluate_rates()
+            self._advance(dt)
+            self._keep_inside()
+            self._constitutive(accumulate=True)
+        if self.adaptive_beta:
+            self._adapt_beta(dt)
+        self.time += dt
+        self.step_count += 1
+        self._rates_current = False
+        if self.settings.integrator != "euler":
+            self.dt = self._health_check()
+        self._check_time_step()
+        return dt
+
+    def _check_time_step(self):
+        if self.dt < self.settings.dt_collapse_ratio * self.initial_dt:
+            data = self.read_state(order_by_id=False)
+            mu = self._table_np[data["material"], materials.SHEAR] * (data["failed"] == 0)
+            c_l = np.sqrt(data["sound_speed"] ** 2 + 4 * mu / (3 * data["density"]))
+            signal = np.maximum(c_l, np.linalg.norm(data["velocity"], axis=1))
+            h = data["smoothing_length"]
+            compression = h * data["density_rate"] / data["density"]
+            floor = self.settings.debris_density_ratio * self._table_np[data["material"], materials.RHO0]
+            at_floor = (data["failed"] != 0) & (data["density_rate"] < 0) & \
+                (data["density"] <= floor * (1 + 1e-6))
+            compression[at_floor] = 0.0  # as integrate.time_step_and_health
+            local = h / np.sqrt(signal ** 2 + compression ** 2)
+            slot = int(np.argmin(local))
+            where = (f"step {self.step_count}, t = {self.time:.6e} s: particle "
+                     f"{int(data['particle_id'][slot])} of body '{self.body_names[int(data['body'][slot])]}'")
+            raise NumericalFailure(
+                where + f": time step collapsed to {self.dt:.3e} s (< "
+                f"{self.settings.dt_collapse_ratio:g} x initial {self.initial_dt:.3e} s); this particle "
+                f"limits it (density {data['density'][slot]:.4g} kg/m3, speed {signal[slot]:.4g} m/s)")
+
+    def advance_to(self, target_time: float, max_steps: int | None = None, callback=None) -> int:
+        """Step until `target_time` (the last step clipped to land on it). Returns steps taken."""
+        taken = 0
+        while self.time < target_time * (1.0 - 1e-12):
+            if max_steps is not None and taken >= max_steps:
+                break
+            self.step(max_dt=target_time - self.time)
+            taken += 1
+            if callback is not None:
+                callback(self)
+        return taken
+
+    # ----------------------------------------------------------------- state I/O
+    def _write_arrays(self, values: dict):
+        for name, array in values.items():
+            target = getattr(self.state, name)
+            kind = LAYOUT[name][0]
+            dtype = np.int32 if kind == "i" else _float_dtype(self.precision)
+            target.from_numpy(np.ascontiguousarray(array, dtype=dtype))
+
+    def restore_arrays(self, values):
+        """Write every per-particle array of a checkpoint (`values`: a mapping with every
+        state.LAYOUT name; all particles, slot order; one written by a decomposed run too: this
+        process owns them all)."""
+        values = {name: values[name] for name in LAYOUT if name != "process"}
+        values["process"] = np.zeros(len(values["particle_id"]), dtype=np.int32)
+        self._write_arrays(values)
+
+    def read_state(self, order_by_id: bool = True) -> dict:
+        """Every per-particle array as NumPy (ordered by original particle id), plus temperature."""
+        data = {name: getattr(self.state, name).to_numpy() for name in LAYOUT}
+        return self._finish_state(data, order_by_id)
+
+    def _finish_state(self, data: dict, order_by_id: bool) -> dict:
+        """Order per-particle arrays by id (when asked) and add temperature and id."""
+        if order_by_id:
+            order = np.argsort(data["particle_id"], kind="stable")
+            data = {name: array[order] for name, array in data.items()}
+        table = self._table_np
+        m = data["material"]
+        data["temperature"] = table[m, materials.T_ROOM] + data["internal_energy"] / table[m, materials.CV]
+        data["id"] = data["particle_id"]
+        return data
+
+    def write_state(self, values: dict, time: float | None = None, step: int | None = None,
+                    dt: float | None = None):
+        """Overwrite per-particle arrays (ordered by particle id, as `read_state` gives them).
+        Rates are part of the state (the predictor uses them)."""
+        current = self.state.particle_id.to_numpy()
+        order = np.argsort(current, kind="stable")
+        slot_of_id = np.empty_like(order)
+        slot_of_id[current[order]] = order  # slot of each id
+        for name, array in values.items():
+            if name not in LAYOUT:
+                continue
+            full = getattr(self.state, name).to_numpy()
+            full[slot_of_id[np.arange(len(array))]] = array
+            self._write_arrays({name: full})
+        self._set_clock(time, step, dt)
+
+    def _set_clock(self, time=None, step=None, dt=None):
+        if time is not None:
+            self.time = float(time)
+        if step is not None:
+            self.step_count = int(step)
+        if dt is not None:
+            self.dt = float(dt)
+
+    def refresh(self):
+        """Recompute pressures and rates after `write_state` changed the primary state."""
+        self._constitutive(accumulate=False)
+        self._evaluate_rates()
+        self.dt = self._health_check()
+        self._rates_current = True
+
+    def diagnostics(self) -> dict:
+        """Total momentum and energies (float64 sums on the host; for scheduled output only)."""
+        m = self.state.mass.to_numpy().astype(np.float64)
+        u = self.state.velocity.to_numpy().astype(np.float64)
+        e = self.state.internal_energy.to_numpy().astype(np.float64)
+        kinetic = 0.5 * float(np.sum(m * np.sum(u * u, axis=1)))
+        internal = float(np.sum(m * e))
+        return {"momentum": (m[:, None] * u).sum(axis=0).tolist(), "kinetic_energy": kinetic,
+                "internal_energy": internal, "energy": kinetic + internal}
+
+    @property
+    def total_particles(self) -> int:
+        """Particles of the whole run (a decomposed run's processes hold parts of them)."""
+        return self.n
+
+    # ----------------------------------------------------------------- merged outputs
+    # The output tasks call these on every process of a decomposed run, where they are
+    # collective (parallel/process_state.py); in a single process they reduce to reading the arrays.
+    decomposed = False  # True for parallel.DistributedSimulation
+
+    @property
+    def is_root(self) -> bool:
+        """Whether this process writes the merged outputs (process 0)."""
+        return self.rank == 0
+
+    def _owned_slots(self):
+        """Slots of the particles this process owns (None: all of its first n)."""
+        return None
+
+    def owned_field(self, name: str, slots=None) -> np.ndarray:
+        """Host copy of one per-particle array (a state.LAYOUT name, `id` or `temperature`)
+        of this process's own particles (`slots`, from `_owned_slots`), in slot order."""
+        if name == "id":
+            name = "particle_id"
+        if name == "temperature":
+            material = self.owned_field("material", slots)
+            energy = self.owned_field("internal_energy", slots)
+            table = self._table_np
+            return table[material, materials.T_ROOM] + energy / table[material, materials.CV]
+        data = getattr(self.state, name).to_numpy()[:self.n]
+        return data if slots is None else data[slots]
+
+    def collect(self, names):
+        """Yield (name, array of every particle of the run, ordered by id) for each of `names`
+        in turn, on process 0 ((name, None) on the others), so that a merged output holds one
+        array of all particles at a time, never the whole state. Collective: every process
+        iterates over the same names."""
+        slots = self._owned_slots()
+        ids = self.concatenate_on_root(self.owned_field("particle_id", slots))
+        order = None if ids is None else np.argsort(ids, kind="stable")
+        for name in names:
+            part = self.concatenate_on_root(self.owned_field(name, slots))
+            yield name, None if part is None else part[order]
+
+    def collect_on_root(self, names):
+        """`collect(names)` on process 0; elsewhere the collective is run through and None
+        returned (the caller writes only on process 0)."""
+        fields = self.collect(names)
+        if self.is_root:
+            return fields
+        for _ in fields:
+            pass
+        return None
+
+    def concatenate_on_root(self, array: np.ndarray):
+        """Every process's `array` concatenated in rank order on process 0 (None elsewhere)."""
+        return array
+
+    def sum_on_root(self, array: np.ndarray):
+        """The element-wise sum of every process's float64 `array` on process 0 (None elsewhere)."""
+        return array
+
+    def gather_on_root(self, value) -> list | None:
+        """[value of process 0, of process 1, ...] on process 0 (None elsewhere)."""
+        return [value]
+
+    def broadcast(self, value):
+        """Process 0's `value`, on every process."""
+        return value
+
+    def allreduce(self, value, op: str):
+        """`op` ("sum", "min" or "max") of a number over every process, on every process."""
+        return value
+
+    def memory_bytes(self) -> int:
+        """Bytes of device memory held by particle and grid arrays."""
+        return self.state.nbytes() + self.grid.nbytes()
+
+
+def _float_dtype(precision: str):
+    return np.float64 if precision == "f64" else np.float32
+
+
+def _upload(array: np.ndarray):
+    dtype = _float_dtype(runtime.current_precision())
+    nd = runtime.ndarray(float, array.shape)
+    nd.from_numpy(np.ascontiguousarray(array, dtype=dtype))
+    return nd

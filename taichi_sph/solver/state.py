@@ -1,0 +1,142 @@
+"""Particle state: Taichi ndarrays sized from the scene at set-up.
+
+Ndarrays (not fields) are passed to kernels as arguments, so a scene of another size reuses the
+compiled kernels. Arrays are grouped as in SWIFT: the hot set read by the pair loop, the rest of
+the per-particle state, the start-of-step copy used by the integrator, the rates the pair loop
+writes, and scratch space for reordering particles into cell order. A sort gathers each array
+into the scratch array of its kind and swaps the two, so the attribute names always give the
+current arrays (look them up at use; do not keep a reference across steps). Between a sort and
+the next one the scratch arrays hold the pair loop's per-particle inputs (`pair_inputs`).
+"""
+
+import numpy as np
+import taichi as ti
+from taichi_sph.solver import runtime
+
+# Vector element types are made at allocation time: a type made at import would keep the
+# precision Taichi had then. Kernels annotate vector arrays without dtype for the same reason.
+
+# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6' vectors, 'm3' 3x3 matrix
+LAYOUT = {
+    # hot: read by the pair loop for neighbours
+    "position": ("v3", "hot"),
+    "velocity": ("v3", "hot"),
+    "density": ("f", "hot"),
+    "mass": ("f", "hot"),
+    "pressure": ("f", "hot"),
+    "deviatoric_stress": ("v6", "hot"),
+    "sound_speed": ("f", "hot"),          # bulk sound speed c
+    "smoothing_length": ("f", "hot"),
+    "material": ("i", "hot"),
+    "failed": ("i", "hot"),
+    "beta": ("f", "hot"),                 # hybrid blending coefficient (per particle)
+    # velocity gradient L (L[a, b] = dU_a/dx_b) of the last rate evaluation: the slopes of the
+    # Riemann contact's linear reconstruction (schemes.reconstructed_velocities). One array of
+    # matrices, not three of rows: compute_rates must stay under lavapipe's limit on array
+    # arguments (tests/test_kernel_arguments.py)
+    "velocity_gradient": ("m3", "hot"),
+    # cold: the rest of the state
+    "internal_energy": ("f", "cold"),
+    "plastic_strain": ("f", "cold"),
+    # damage D of physics.md §1.1 (0 at the start, never decreasing; failure at D >= 1)
+    "damage": ("f", "cold"),
+    # the plastic increment d eps_p of the step's last constitutive update: the nonlocal damage
+    # average reads it for neighbours, halo copies included, so it travels with the particles
+    "plastic_strain_increment": ("f", "cold"),
+    "body": ("i", "cold"),
+    "particle_id": ("i", "cold"),
+    "process": ("i", "cold"),             # owner process (parallel/distributed.py); 0 in a single-process run
+    # equivalent strain rate sqrt(2/3 e':e') for Johnson-Cook, written by the pair loop and read
+    # by the constitutive update and by the next evaluation's pair_inputs (after the sort): so
+    # it follows the particles when they are sorted
+    "strain_rate": ("f", "cold"),
+    # start of step (predictor-corrector)
+    "position_start": ("v3", "start"),
+    "velocity_start": ("v3", "start"),
+    "density_start": ("f", "start"),
+    "internal_energy_start": ("f", "start"),
+    "deviatoric_stress_start": ("v6", "start"),
+    # rates written by the pair loop
+    "density_rate": ("f", "rate"),
+    "acceleration": ("v3", "rate"),
+    "internal_energy_rate": ("f", "rate"),
+    "deviatoric_stress_rate": ("v6", "rate"),
+    # nonlocal average of plastic_strain_increment (damage.py), written and read in one step
+    "plastic_strain_increment_average": ("f", "rate"),
+    "neighbour_count": ("i", "rate"),
+    # L of this evaluation, copied to velocity_gradient once every particle's pairs are done
+    "velocity_gradient_new": ("m3", "rate"),
+}
+# the array each kind is gathered into by a sort. The one 'm3' array that is sorted uses the
+# 'm3' rate array: rates are recomputed after a sort, so it is free then (and no scratch array
+# of 9 floats per particle is allocated for it)
+SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratch_v6",
+           "m3": "velocity_gradient_new"}
+
+
+def element_type(kind):
+    """Element type of an array kind under the current Taichi precision."""
+    fp = ti.lang.impl.get_runtime().default_fp
+    return {"f": fp, "i": ti.i32, "v3": ti.types.vector(3, fp), "v6": ti.types.vector(6, fp),
+            "m3": ti.types.matrix(3, 3, fp)}[kind]
+
+
+class ParticleState:
+    """All per-particle arrays of one run (`n` particles)."""
+
+    def __init__(self, n: int, artificial_stress: bool = False):
+        if n <= 0:
+            raise ValueError("a simulation needs at least one particle")
+        self.n = n
+        for name, (kind, _) in LAYOUT.items():
+            setattr(self, name, runtime.ndarray(element_type(kind), n))
+        for kind, name in SCRATCH.items():
+            if name not in LAYOUT:
+                setattr(self, name, runtime.ndarray(element_type(kind), n))
+        # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
+        self.shear_strength = runtime.ndarray(element_type("f"), n)
+        # artificial stress tensor R_i (Gray, Monaghan & Swift 2001): only allocated when used
+        self.artificial_stress = runtime.ndarray(element_type("v6"), n if artificial_stress else 1)
+
+    def reordered(self):
+        """(name, scratch name) of the arrays that follow the particles when they are sorted by
+        cell. Rates are recomputed after the sort, so they are not moved."""
+        for name, (kind, group) in LAYOUT.items():
+            if group != "rate":
+                yield name, SCRATCH[kind]
+
+    def swap(self, name: str, scratch_name: str):
+        """Exchange an array with the scratch array of its kind (after gathering into it)."""
+        array = getattr(self, name)
+        setattr(self, name, getattr(self, scratch_name))
+        setattr(self, scratch_name, array)
+
+    def pair_inputs(self):
+        """Per-particle values of the pair loop (schemes.pair_inputs) live in the scratch arrays,
+        which are free between the sort of one rate evaluation and the next:
+        (Cauchy stress sigma as v6, (Z_l, Z_t, V = m/rho) as v3, 1/rho^2)."""
+        return self.scratch_v6, self.scratch_v3, self.scratch_f
+
+    def nbytes(self) -> int:
+        """Bytes held by all arrays (state, rates, scratch)."""
+        return state_bytes(self.n, np.dtype(_float_np()).itemsize,
+                           bool(self.artificial_stress.shape[0] == self.n))
+
+
+SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "m3": (3, 3)}   # per particle, as NumPy has it
+COMPONENTS = {kind: int(np.prod(shape)) for kind, shape in SHAPES.items()}   # scalars per particle
+
+
+def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
+    """Bytes of a ParticleState of `n` particles (LAYOUT, scratch, shear strength, artificial
+    stress: n or 1 elements) with floats of `float_bytes` (4 for f32, 8 for f64)."""
+    size = {kind: count * (4 if kind == "i" else float_bytes) for kind, count in COMPONENTS.items()}
+    total = sum(size[kind] for kind, _ in LAYOUT.values())
+    total += sum(size[kind] for kind, name in SCRATCH.items() if name not in LAYOUT)
+    total += size["f"]                                    # shear_strength
+    return total * n + size["v6"] * (n if artificial_stress else 1)
+
+
+def _float_np():
+    from taichi_sph.solver import runtime
+    return np.float64 if runtime.current_precision() == "f64" else np.float32
