@@ -66,7 +66,7 @@ def write_impact_checkpoint(scene, out_dir, start_time: float, arch: str = "cpu"
     """Run `scene` from t = 0 to `start_time` and write OUT/scene.xml and OUT/checkpoint there
     (the folder `resume_impact_checkpoint` and `python -m taichi_sph resume` read).
     Returns {particles, steps, seconds} of that run."""
-    from taichi_sph.output.files import checkpoint, files as output
+    from taichi_sph.output import checkpoint, files as output
     from taichi_sph.solver.simulation import Simulation
 
     out_dir = Path(out_dir)
@@ -83,7 +83,7 @@ def write_impact_checkpoint(scene, out_dir, start_time: float, arch: str = "cpu"
 
 def resume_impact_checkpoint(out_dir, arch: str = "cpu"):
     """A Simulation holding the checkpoint in OUT (as `runner.resume` builds it)."""
-    from taichi_sph.output.files import checkpoint
+    from taichi_sph.output import checkpoint
     from taichi_sph.scene.reader import load_scene_string
     from taichi_sph.solver.simulation import Simulation
 

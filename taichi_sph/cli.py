@@ -42,7 +42,7 @@ def _runtime(parser):
 def _check_gui(args):
     """--gui without a usable display is bad input, found before any work is done."""
     if getattr(args, "gui", False):
-        from taichi_sph.output.files import gui
+        from taichi_sph.output import gui
         problem = gui.display_problem()
         if problem:
             raise InputError([problem])
@@ -51,7 +51,7 @@ def _check_gui(args):
 def _runner(args):
     """runner.run, or gui.run with --gui (same arguments)."""
     if getattr(args, "gui", False):
-        from taichi_sph.output.files import gui
+        from taichi_sph.output import gui
         return gui.run
     from taichi_sph import runner
     return runner.run
@@ -60,7 +60,7 @@ def _runner(args):
 def _parse_dx(text):
     if text is None:
         return None
-    from taichi_sph.scene.reader import units
+    from taichi_sph.scene import units
     try:
         return units.parse_quantity(text, "length")
     except Exception as error:  # the units module raises with a readable message
@@ -112,7 +112,7 @@ def cmd_scene(args):
 
 
 def cmd_generate(args):
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     if not args.out:
         raise InputError(["generate: --out DIR is required"])
     scene = _load(args, "generate")
@@ -133,7 +133,7 @@ def cmd_generate(args):
 
 
 def cmd_preview(args):
-    from taichi_sph.output.files import render
+    from taichi_sph.output import render
     from taichi_sph.solver import runtime
     from taichi_sph.solver.simulation import Simulation
     scene = _load(args, "preview")
@@ -152,7 +152,7 @@ def cmd_preview(args):
 
 def cmd_run(args):
     from taichi_sph.solver import footprint
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     from taichi_sph.scene.reader import load_scene
     _check_gui(args)
     case = Path(args.case)
@@ -186,7 +186,7 @@ def cmd_resume(args):
 
 
 def cmd_export(args):
-    from taichi_sph.output.files import export
+    from taichi_sph.output import export
     written = export.export(args.out_dir, args.format, args.out)
     if not args.quiet:
         print(f"wrote {written}")
@@ -219,7 +219,7 @@ def cmd_analyze(args):
     import json
 
     from taichi_sph.jobs import analysis
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     if args.history:
         history = analysis.analyze_history(args.out_dir)
         if args.json:

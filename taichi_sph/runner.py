@@ -12,7 +12,7 @@ import h5py
 import numpy as np
 
 from taichi_sph.jobs import analysis
-from taichi_sph.output.files import checkpoint, files as output
+from taichi_sph.output import checkpoint, files as output
 from taichi_sph.solver import footprint
 from taichi_sph.errors import EXIT_DONE, EXIT_NUMERICAL_FAILURE, InputError, NumericalFailure
 from taichi_sph.solver.simulation import Simulation
@@ -122,7 +122,7 @@ class ParticleDumps(OutputTask):
 
 def output_tasks(scene, sim, out_dir) -> list:
     """Every scheduled output of `scene`, in the order they are written at a stop."""
-    from taichi_sph.output.files import frames, slices  # here, not at the top: they subclass OutputTask of this module
+    from taichi_sph.output import frames, slices  # here, not at the top: they subclass OutputTask of this module
     tasks = [ParticleDumps(scene.output, out_dir, sim.is_root), *slices.tasks(scene, sim, out_dir),
              *frames.tasks(scene, sim, out_dir)]
     if sim.decomposed:
@@ -340,7 +340,7 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
     """Run `scene` to its end time writing into `out_dir`; returns the process exit code.
     `on_step(sim, stop)` is called after every step (gui.py: draws, waits while paused, and
     asks the run to stop through `stop.request(reason)`)."""
-    from taichi_sph.parallel.distributed import mpi_world
+    from taichi_sph.parallel import mpi_world
     out_dir = Path(out_dir)
     comm = mpi_world.world()  # None: a single process (no MPI needed)
     root = comm is None or comm.Get_rank() == 0
@@ -377,7 +377,7 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
     more steps. `end_time` [s]: run to this time instead of the scene's end time (it must be
     after the checkpoint; OUT/scene.xml is rewritten with it, so that the outputs, summary.json
     and a later resume follow it). Returns the process exit code."""
-    from taichi_sph.parallel.distributed import mpi_world
+    from taichi_sph.parallel import mpi_world
     from taichi_sph.scene.reader import load_scene_string
     from taichi_sph.scene.units import format_quantity
     out_dir = Path(out_dir)
@@ -444,7 +444,7 @@ def _simulation(scene, comm, arch, precision, check_neighbours=True):
     """A single process's Simulation, or this process's part of a decomposed run (parallel/distributed.py)."""
     if comm is None:
         return Simulation(scene, arch=arch, precision=precision, check_neighbours=check_neighbours)
-    from taichi_sph.parallel.distributed import distributed as parallel
+    from taichi_sph.parallel import distributed as parallel
     return parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision,
                                           check_neighbours=check_neighbours)
 

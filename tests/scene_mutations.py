@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from hypothesis import strategies as st
 
-from taichi_sph.scene.reader import geometry
+from taichi_sph.scene import geometry
 from taichi_sph.errors import InputError
 from taichi_sph.scene.reader import load_scene_string
 from taichi_sph.scene.elements import build_primitive, check_node

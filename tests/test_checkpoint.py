@@ -14,7 +14,7 @@ import h5py
 import numpy as np
 import pytest
 
-from taichi_sph.output.files import checkpoint
+from taichi_sph.output import checkpoint
 from taichi_sph import cli, runner
 from taichi_sph.output.files import PARTICLE_FIELDS
 from taichi_sph.scene.reader import load_scene
@@ -222,7 +222,7 @@ def test_failed_write_keeps_the_previous_checkpoint(tmp_path, monkeypatch):
 KILLER = """
 import sys, time
 import numpy as np
-from taichi_sph.output.files import checkpoint
+from taichi_sph.output import checkpoint
 from taichi_sph.solver.state import LAYOUT, SHAPES
 
 class Array:

@@ -20,7 +20,7 @@ import pytest
 import taichi as ti
 
 from taichi_sph.solver import materials, runtime
-from taichi_sph.scene.reader import presets
+from taichi_sph.scene import presets
 from taichi_sph.scene.description import Material
 
 MU = 80.0e9            # shear modulus of the von Mises test steel [Pa]

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from taichi_sph.solver import footprint
-from taichi_sph.scene.reader import geometry
+from taichi_sph.scene import geometry
 from taichi_sph import cli, runner
 from taichi_sph.errors import InputError
 from taichi_sph.scene.reader import load_scene

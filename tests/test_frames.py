@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from taichi_sph.output.files import fields, frames, render
+from taichi_sph.output import fields, frames, render
 from taichi_sph import runner
 from taichi_sph.scene.description import Body, FrameSpec
 

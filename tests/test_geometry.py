@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pytest
 
-from taichi_sph.scene.reader import geometry as g
+from taichi_sph.scene import geometry as g
 
 ROTATION = g.rotation_from_axis_angle((1.0, 2.0, 3.0), 0.7)
 SHAPES = [

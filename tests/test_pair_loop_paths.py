@@ -18,7 +18,7 @@ and deviatoric stresses, beside a tilted symmetry plane (mirror ghosts, boundari
 import numpy as np
 import pytest
 
-from taichi_sph.scene.reader import defaults
+from taichi_sph.scene import defaults
 from taichi_sph.scene.description import Body, Boundary
 from taichi_sph.errors import InputError
 from taichi_sph.solver.kernel import kernel_derivative_np

@@ -17,7 +17,7 @@ import h5py
 import numpy as np
 import pytest
 
-from taichi_sph.parallel.distributed import decomposition
+from taichi_sph.parallel import decomposition
 
 from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice, importable,
                       needs_tool, tool_missing, vulkan_available)
@@ -184,7 +184,7 @@ def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
     """Each process marks its own visible particles, process 0 draws them all: the same
     particles with the same values and range, so the same pixels (draw order does not matter
     for opaque spheres that do not coincide)."""
-    from taichi_sph.output.files import render
+    from taichi_sph.output import render
     import matplotlib.image as image
     one = sorted((one_and_two / "one" / "frames").rglob("*.png"))
     two = sorted((one_and_two / "two" / "frames").rglob("*.png"))
@@ -196,7 +196,7 @@ def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
 
 
 def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):
-    from taichi_sph.parallel.distributed import process_output as parallel_output
+    from taichi_sph.parallel import process_output as parallel_output
     xml = tmp_path / "tiny.xml"
     xml.write_text(f'<scene name="tiny"><solver end_time="1 us"/>{TINY_IMPACT}</scene>')
     result = subprocess.run([sys.executable, "-m", "taichi_sph", "generate", str(xml), "--out",

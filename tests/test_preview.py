@@ -3,7 +3,7 @@ non-background pixels lie where the bodies are, and a legend below the views nam
 body's colour and each slice's outline."""
 import numpy as np
 
-from taichi_sph.output.files import font, render
+from taichi_sph.output import font, render
 from taichi_sph.scene.description import Body, OutputSettings, SliceSpec
 
 from conftest import VULKAN_MISSING, box_lattice, elastic_material, needs_tool, scene, vulkan_available

@@ -15,7 +15,7 @@ from hypothesis import HealthCheck, given, settings
 
 import scene_mutations
 from scene_mutations import DOCTYPES, SCENE_TEXTS, Case, outcome
-from taichi_sph.scene.reader import geometry
+from taichi_sph.scene import geometry
 from taichi_sph.errors import InputError
 from taichi_sph.scene.reader import load_scene_string
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from conftest import TINY_IMPACT, box_lattice, colliding_blocks, elastic_material, scene
-from taichi_sph.output.files import files as output, slices
+from taichi_sph.output import files as output, slices
 from taichi_sph import runner
 from taichi_sph.scene.description import SLICE_FIELDS, Body, Boundary, SliceSpec
 from taichi_sph.solver.kernel import kernel_value_np

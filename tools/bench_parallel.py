@@ -11,8 +11,8 @@ import argparse
 import json
 import time
 
-from taichi_sph.parallel.distributed import mpi_world, distributed as parallel
-from taichi_sph.scene.reader import units
+from taichi_sph.parallel import mpi_world, distributed as parallel
+from taichi_sph.scene import units
 from taichi_sph.scene.reader import load_scene
 from taichi_sph.solver.simulation import Simulation
 

@@ -17,8 +17,8 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from taichi_sph.output.files import slices  # noqa: E402
-from taichi_sph.scene.reader import units
+from taichi_sph.output import slices  # noqa: E402
+from taichi_sph.scene import units
 from taichi_sph.scene.description import SliceSpec  # noqa: E402
 from taichi_sph.scene.reader import load_scene  # noqa: E402
 from taichi_sph.solver.simulation import Simulation  # noqa: E402

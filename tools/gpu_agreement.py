@@ -51,7 +51,7 @@ EPSILON = {"f32": 2.0 ** -23, "f64": 2.0 ** -52}
 def child(config: dict, result_path: str) -> int:
     """One run (in a subprocess): `steps` steps of the case on `arch`; the state into an .npz."""
     sys.path.insert(0, REPO)
-    from taichi_sph.scene.reader import defaults
+    from taichi_sph.scene import defaults
     from taichi_sph.solver import runtime
     from taichi_sph.errors import BackendError, TaichiSphError
     from taichi_sph.scene.reader import load_scene

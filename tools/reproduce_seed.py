@@ -35,7 +35,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-from taichi_sph.output.files import files as output  # noqa: E402  (atomic JSON writes, as for the run outputs)
+from taichi_sph.output import files as output  # noqa: E402  (atomic JSON writes, as for the run outputs)
 from validation.run import machine  # noqa: E402  (the machine record of the validation files)
 TOOLS = ROOT / "tools"
 SCHEMES = ("hybrid", "riemann", "viscosity")

@@ -322,7 +322,7 @@ ANALYSED_FIELDS = ("position", "velocity", "mass", "body", "failed")
 
 def geometry_of_output(out_dir, scene) -> ImpactGeometry:
     """The impact geometry of a run from its first particle dump (t = 0)."""
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     initial, _ = output.read_particles(output.particle_dump_path(out_dir, 0), ANALYSED_FIELDS)
     return ImpactGeometry.from_initial(initial, scene.bodies, scene.boundaries)
 
@@ -332,7 +332,7 @@ def _prepared(out_dir):
     impact geometry from the first one. Raises InputError naming what is missing."""
     from pathlib import Path
 
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     from taichi_sph.errors import InputError
     from taichi_sph.scene.reader import load_scene
 
@@ -356,7 +356,7 @@ def _prepared(out_dir):
 
 
 def _analyze_dump(path, geometry) -> dict:
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     state, attrs = output.read_particles(path, ANALYSED_FIELDS)
     return perforation(state, geometry, attrs["time"])
 
@@ -365,7 +365,7 @@ def analyze_output(out_dir, step=None) -> dict:
     """Perforation of every target of the run in `out_dir`, from its first particle dump (the
     geometry at t = 0) and its last one (or the dump of `step`). Raises InputError naming what
     is missing."""
-    from taichi_sph.output.files import files as output
+    from taichi_sph.output import files as output
     from taichi_sph.errors import InputError
 
     dumps, geometry = _prepared(out_dir)

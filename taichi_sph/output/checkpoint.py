@@ -33,7 +33,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from taichi_sph.output.files import files as output
+from taichi_sph.output import files as output
 from taichi_sph.errors import InputError
 from taichi_sph.solver.state import LAYOUT
 

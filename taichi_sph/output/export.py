@@ -23,7 +23,7 @@ import meshio
 import numpy as np
 from meshio.xdmf.time_series import TimeSeriesWriter
 
-from taichi_sph.output.files import files as output
+from taichi_sph.output import files as output
 from taichi_sph.errors import InputError
 
 FORMATS = ("xdmf", "vtu")

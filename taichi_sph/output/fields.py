@@ -21,7 +21,7 @@ further array argument).
 import numpy as np
 import taichi as ti
 
-from taichi_sph.scene.reader import description, units
+from taichi_sph.scene import description, units
 from taichi_sph.solver import materials
 
 FIELDS = description.SCALAR_FIELDS

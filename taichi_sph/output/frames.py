@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-from taichi_sph.output.files import fields, font, render
+from taichi_sph.output import fields, font, render
 from taichi_sph.output.particle_renderer import (  # noqa: F401  (the names frames.* has always offered)
     AUTO_PERCENTILES, COOLWARM, FAILED_COLOUR, LIGHTS, VIRIDIS, Drawn, ParticleRenderer, View,
     colour_table, interior_count, map_colours, mirror_table, widen)

@@ -38,8 +38,8 @@ import time as clock
 import numpy as np
 import taichi as ti
 
-from taichi_sph.scene.reader import description
-from taichi_sph.output.files import fields, frames, render
+from taichi_sph.scene import description
+from taichi_sph.output import fields, frames, render
 from taichi_sph import runner
 
 CLOSE_AFTER_ENV = "TAICHI_SPH_GUI_CLOSE_AFTER"

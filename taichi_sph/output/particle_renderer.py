@@ -18,7 +18,7 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.solver import boundaries, materials, runtime
-from taichi_sph.output.files import fields, render
+from taichi_sph.output import fields, render
 
 # colour maps: 17 samples at t = 0, 1/16, ..., 1 (RGB 0-255)
 VIRIDIS = np.array([

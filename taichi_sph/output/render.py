@@ -10,7 +10,7 @@ One GGUI window per process, reused.
 import numpy as np
 import taichi as ti
 
-from taichi_sph.output.files import font
+from taichi_sph.output import font
 
 BODY_COLOURS = np.array([[0.85, 0.33, 0.10], [0.00, 0.45, 0.74], [0.47, 0.67, 0.19],
                          [0.49, 0.18, 0.56], [0.93, 0.69, 0.13], [0.30, 0.75, 0.93]])

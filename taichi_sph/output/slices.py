@@ -59,9 +59,9 @@ import sys
 import numpy as np
 import taichi as ti
 
-from taichi_sph.scene.reader import description
+from taichi_sph.scene import description
 from taichi_sph.solver import materials, runtime
-from taichi_sph.output.files import files as output
+from taichi_sph.output import files as output
 from taichi_sph.solver.kernel import kernel_value
 from taichi_sph.solver.neighbours import flat_cell, raw_cell_coordinates
 from taichi_sph.runner import OutputTask, schedule

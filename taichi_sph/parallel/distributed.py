@@ -39,8 +39,8 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.solver import damage, runtime
-from taichi_sph.parallel.distributed import decomposition
-from taichi_sph.scene.reader import defaults
+from taichi_sph.parallel import decomposition
+from taichi_sph.scene import defaults
 from taichi_sph.parallel.exchange_kernels import (_classify, _count_plastic, _farthest_outside, _fill_int,
                                _owned_first_key, _select_near)
 from taichi_sph.errors import InputError, NumericalFailure

@@ -14,7 +14,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from taichi_sph.output.files import files as output
+from taichi_sph.output import files as output
 from taichi_sph.runner import OutputTask, schedule
 
 
@@ -71,7 +71,7 @@ def write_process_files(case_dir, scene, processes: int) -> list:
     coordinate bisection of the scene's initial particles, CASE/process_R/metadata.json (box,
     particle count, ids) and CASE/process_R/particles.h5 (id, body, position of its particles).
     Returns the folders written."""
-    from taichi_sph.parallel.distributed import decomposition
+    from taichi_sph.parallel import decomposition
     positions, bodies = [], []
     for index, body in enumerate(scene.bodies):
         p = np.asarray(body.positions, dtype=np.float64).reshape(-1, 3)

@@ -13,7 +13,7 @@ from typing import Optional
 
 import numpy as np
 
-from taichi_sph.scene.reader import defaults
+from taichi_sph.scene import defaults
 
 SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from taichi_sph.scene.reader import defaults, description, geometry, presets
+from taichi_sph.scene import defaults, description, geometry, presets
 from taichi_sph.scene.description import (FrameSpec, Material, OutputSettings, ParticleOutput, SliceSpec,
                           SolverSettings)
 from taichi_sph.scene.schema import ELEMENTS, MATERIAL_FIELDS, closest, convert

@@ -18,7 +18,7 @@ from typing import Optional
 
 import numpy as np
 
-from taichi_sph.scene.reader import defaults, description, geometry, presets
+from taichi_sph.scene import defaults, description, geometry, presets
 from taichi_sph.scene.description import Body, SceneDescription, SolverSettings
 from taichi_sph.errors import InputError
 from taichi_sph.scene.elements import (build_boundary, build_material, build_output, build_primitive,

@@ -10,7 +10,7 @@ import difflib
 import math
 from dataclasses import dataclass
 
-from taichi_sph.scene.reader import description, presets
+from taichi_sph.scene import description, presets
 from taichi_sph.scene.geometry import SHAPES
 from taichi_sph.scene.units import UnitError, format_quantity, parse_numbers
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taichi_sph.scene.reader import defaults, geometry
+from taichi_sph.scene import defaults, geometry
 from taichi_sph.errors import InputError
 
 GIB = float(1 << 30)

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from taichi_sph.scene.reader import defaults
+from taichi_sph.scene import defaults
 from taichi_sph.scene.description import EOS_MODELS, STRENGTH_MODELS
 
 # Column indices of the material table

@@ -25,7 +25,7 @@ x fastest, so the cells x0..x1 of one (y, z) row are the single slot range
 
 import taichi as ti
 
-from taichi_sph.scene.reader import defaults
+from taichi_sph.scene import defaults
 from taichi_sph.solver import runtime
 
 # grid_real: origin x y z, cell edge, search radius in cells (2 h_max / edge plus a round-off margin)

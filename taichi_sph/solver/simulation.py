@@ -18,7 +18,7 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.solver import boundaries, damage, integrate, materials, runtime, schemes
-from taichi_sph.scene.reader import defaults
+from taichi_sph.scene import defaults
 from taichi_sph.scene.description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES, SceneDescription
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid

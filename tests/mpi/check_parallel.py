@@ -29,8 +29,8 @@ from mpi4py import MPI
 sys.path.insert(0, __file__.rsplit("/", 2)[0])  # tests/ for conftest's helpers
 from conftest import box_lattice, elastic_material, scene  # noqa: E402
 
-from taichi_sph.output.files import frames, files as output, slices  # noqa: E402
-from taichi_sph.parallel.distributed import distributed as parallel, process_output as parallel_output
+from taichi_sph.output import frames, files as output, slices  # noqa: E402
+from taichi_sph.parallel import distributed as parallel, process_output as parallel_output
 from taichi_sph import runner
 from taichi_sph.scene.description import Body, Boundary, Material  # noqa: E402
 from taichi_sph.solver.simulation import Simulation  # noqa: E402
