@@ -35,6 +35,7 @@ import time
 
 import numpy as np
 
+from taichi_sph.bench_timing import rss_kib, time_steps
 from taichi_sph.scene.description import INTEGRATORS, PRECISIONS, SCHEMES, Body, Material, SceneDescription, \
     SolverSettings
 
@@ -114,39 +115,6 @@ def sphere_collision_scene(dx: float = 0.002, scheme: str = "hybrid", h_factor: 
 
 
 # ---------------------------------------------------------------- one run (in the child process)
-def _rss_kib() -> int:
-    import resource
-    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # KiB on Linux
-
-
-def _timed(function, calls: int) -> float:
-    """Mean seconds of `function()` over `calls` calls, synchronised before and after."""
-    import taichi as ti
-    ti.sync()
-    start = time.perf_counter()
-    for _ in range(calls):
-        function()
-    ti.sync()
-    return (time.perf_counter() - start) / calls
-
-
-def _profile(sim, calls: int) -> dict:
-    """Seconds per call of: grid build (no reorder / with reorder), compute_rates alone, one step."""
-    grid = sim.grid
-    build_plain = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=False), calls)
-    build_reorder = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=True), calls)
-    # _evaluate_rates() = grid.build + schemes.compute_rates (with the solver's own argument list);
-    # with build masked (the grid is current: just built above) it times compute_rates alone.
-    grid.build = lambda *args, **kwargs: None
-    try:
-        rates = _timed(sim._evaluate_rates, calls)
-    finally:
-        del grid.build                               # back to the class's method
-    step = _timed(sim.step, calls)
-    return {"build_s": build_plain, "build_reorder_s": build_reorder, "rates_s": rates,
-            "step_s": step, "other_s": step - build_reorder - rates}
-
-
 def run_one(config: dict) -> dict:
     """Set up, warm up, time and (optionally) profile one run; returns its row."""
     import taichi as ti
@@ -166,7 +134,7 @@ def run_one(config: dict) -> dict:
         runtime.init(config["arch"], config["precision"])
         row["arch"] = runtime.obtained_arch()
         row["threads"] = os.cpu_count() if row["arch"] in ("x64", "arm64") else None
-        base_kib = _rss_kib()
+        base_kib = rss_kib()
         scene = sphere_collision_scene(config["dx"], config["scheme"], config["h_factor"],
                                        config["integrator"], config["precision"])
         start = time.perf_counter()
@@ -187,46 +155,6 @@ def run_one(config: dict) -> dict:
     return row
 
 
-
-def time_steps(sim, steps: int, profile_calls: int, base_kib: float, before: dict | None = None,
-               time_origin: float = 0.0):
-    """Time `steps` steps of `sim` between two syncs (then profile `profile_calls` calls when
-    > 0): (the measured columns of a row, for every case; the final state, ordered by slot). `before` is the diagnostics the energy
-    change is measured from (default: taken now); simulated time counts from `time_origin`."""
-    import taichi as ti
-
-    before = sim.diagnostics() if before is None else before
-    start = time.perf_counter()
-    cpu_start = time.process_time()
-    for _ in range(steps):
-        sim.step()
-    ti.sync()
-    seconds = time.perf_counter() - start
-    cpu_seconds = time.process_time() - cpu_start
-    after = sim.diagnostics()
-    state = sim.read_state(order_by_id=False)
-    n = sim.n
-    row = {
-        "particles": n, "seconds": seconds, "cpu_seconds": cpu_seconds,
-        "cores_busy": cpu_seconds / seconds if seconds > 0 else float("nan"),
-        "particle_steps_per_s": n * steps / seconds if seconds > 0 else float("nan"),
-        "mean_neighbours": float(np.mean(state["neighbour_count"])),
-        "min_neighbours": int(np.min(state["neighbour_count"])),
-        "device_bytes_per_particle": sim.memory_bytes() / n,
-        "base_rss_mib": base_kib / 1024.0,
-        "simulated_time_s": sim.time - time_origin, "last_dt_s": sim.dt,
-        "energy_start_J": before["energy"], "energy_end_J": after["energy"],
-        "relative_energy_change": (after["energy"] - before["energy"]) / before["energy"],
-        "internal_energy_end_J": after["internal_energy"],
-        "momentum_end": after["momentum"],
-        "non_finite_values": int(sum(int(np.count_nonzero(~np.isfinite(v)))
-                                     for v in state.values() if v.dtype.kind == "f")),
-    }
-    if profile_calls > 0:
-        row["profile"] = _profile(sim, profile_calls)
-    row["peak_rss_bytes_per_particle"] = _rss_kib() * 1024.0 / n
-    row["peak_rss_mib"] = _rss_kib() / 1024.0
-    return row, state
 
 def _child_main():
     """Entry of the child process: `python -c ... config.json result.json`."""

@@ -110,7 +110,7 @@ def run_impact(config: dict) -> dict:
     import taichi as ti
 
     from taichi_sph.solver import runtime
-    from taichi_sph.bench import _rss_kib, time_steps
+    from taichi_sph.bench_timing import rss_kib, time_steps
     from taichi_sph.errors import BackendError, TaichiSphError
 
     row = {"case": "impact", "scheme": config["scheme"], "h_factor": config["h_factor"],
@@ -122,7 +122,7 @@ def run_impact(config: dict) -> dict:
         runtime.init(config["arch"], config["precision"])
         row["arch"] = runtime.obtained_arch()
         row["threads"] = os.cpu_count() if row["arch"] in ("x64", "arm64") else None
-        base_kib = _rss_kib()
+        base_kib = rss_kib()
         overrides = [f"solver.scheme={config['scheme']}", f"solver.h_factor={config['h_factor']!r}",
                      f"solver.integrator={config['integrator']}"] + list(config["overrides"])
         scene = load_impact_scene(config["scene"], config["dx"], overrides)

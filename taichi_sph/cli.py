@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 from taichi_sph.errors import EXIT_BAD_INPUT, InputError, TaichiSphError
+from taichi_sph.scene.units import parse_length_option
 
 COMMANDS = ("generate", "run", "resume", "export", "analyze", "preview", "bench")
 
@@ -57,15 +58,6 @@ def _runner(args):
     return runner.run
 
 
-def _parse_dx(text):
-    if text is None:
-        return None
-    from taichi_sph.scene import units
-    try:
-        return units.parse_quantity(text, "length")
-    except Exception as error:  # the units module raises with a readable message
-        raise InputError([f"--dx: expected a length such as '0.5 mm', got '{text}' ({error})"])
-
 
 def _check_footprint(args, scene, stage, arch="cpu", counts=None):
     """Estimate the particles and memory of `scene` (read without particles, or with the exact
@@ -85,7 +77,7 @@ def _check_footprint(args, scene, stage, arch="cpu", counts=None):
 def _load(args, stage="run", arch="cpu"):
     """The scene of `args`: checked and sized (_check_footprint) before its particles are made."""
     from taichi_sph.scene.reader import load_scene
-    dx = _parse_dx(args.dx)
+    dx = parse_length_option(args.dx, "--dx")
     sized = load_scene(args.scene, overrides=args.overrides, dx=dx, out_dir=args.out,
                        generate=False)
     _check_footprint(args, sized, stage, arch)

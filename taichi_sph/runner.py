@@ -8,11 +8,12 @@ import threading
 import time as clock
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from taichi_sph.jobs import analysis
-from taichi_sph.output import checkpoint, files as output
+from taichi_sph.output import checkpoint, files as output, frames, slices
+from taichi_sph.output.tasks import ParticleDumps
+from taichi_sph.parallel.process_output import ProcessDumps
 from taichi_sph.solver import footprint
 from taichi_sph.errors import EXIT_DONE, EXIT_NUMERICAL_FAILURE, InputError, NumericalFailure
 from taichi_sph.solver.simulation import Simulation
@@ -54,79 +55,11 @@ class Progress:
             print(file=sys.stderr)
 
 
-def schedule(every, end_time):
-    """Output times every `every` up to end_time (always including the end)."""
-    if not every:
-        return [end_time]
-    count = int(np.floor(end_time / every + 1e-9))
-    times = [every * k for k in range(1, count + 1)]
-    if not times or times[-1] < end_time * (1 - 1e-9):
-        times.append(end_time)
-    return times
-
-
-class OutputTask:
-    """One kind of scheduled output. The runner calls `write` at each of `times()` (also at
-    t = 0 when `at_start`), `finish` once at the end, and `resume(time)` before continuing a run
-    from a checkpoint taken at `time` (drop whatever was written after it). In a decomposed run
-    (parallel/distributed.py) every process holds the same tasks and calls `write` at the same stops: the
-    merged outputs are collective (Simulation.collect, sum_on_root, ...) and written by process 0."""
-
-    name = "output"
-    at_start = True
-
-    def times(self, end_time) -> list:
-        raise NotImplementedError
-
-    def write(self, sim):
-        raise NotImplementedError
-
-    def finish(self, sim):
-        pass
-
-    def resume(self, time):
-        pass
-
-
-class ParticleDumps(OutputTask):
-    """OUT/particles/particles_STEP.h5 every <particles every> (or only at start and end)."""
-
-    name = "particles"
-
-    def __init__(self, settings, out_dir, root=True):
-        self.every = settings.particles.every if settings is not None and settings.particles else None
-        self.out_dir, self.root = out_dir, root
-
-    def times(self, end_time):
-        return schedule(self.every, end_time)
-
-    def write(self, sim):
-        fields = sim.collect_on_root(output.PARTICLE_FIELDS)  # one array at a time (collective)
-        if fields is None:
-            return
-        output.write_particle_fields(output.particle_dump_path(self.out_dir, sim.step_count),
-                                     fields, sim.time, sim.step_count, sim.body_names)
-
-    def resume(self, time):
-        if not self.root:
-            return
-        for path in sorted((Path(self.out_dir) / "particles").glob("particles_*.h5")):
-            try:
-                with h5py.File(path, "r") as f:
-                    later = float(f.attrs["time"]) > time
-            except (OSError, KeyError):
-                later = True  # unreadable: rewritten if its time comes again
-            if later:
-                path.unlink()
-
-
 def output_tasks(scene, sim, out_dir) -> list:
     """Every scheduled output of `scene`, in the order they are written at a stop."""
-    from taichi_sph.output import frames, slices  # here, not at the top: they subclass OutputTask of this module
     tasks = [ParticleDumps(scene.output, out_dir, sim.is_root), *slices.tasks(scene, sim, out_dir),
              *frames.tasks(scene, sim, out_dir)]
     if sim.decomposed:
-        from taichi_sph.parallel.process_output import ProcessDumps
         tasks.append(ProcessDumps(scene.output, out_dir, sim))
     return tasks
 
@@ -189,7 +122,7 @@ class Run:
         self.quiet, self.max_steps = quiet or not self.root, max_steps
         self.initial = initial if initial is not None else sim.diagnostics()
         if initial_bodies is None:
-            initial_bodies = _bodies(sim)  # collective; None off process 0
+            initial_bodies = body_totals(sim)  # collective; None off process 0
         self.initial_bodies = initial_bodies
         self.wall_before, self.arch_request = wall_before, arch_request
         self.tasks = output_tasks(scene, sim, self.out_dir)
@@ -204,7 +137,7 @@ class Run:
         sim, scene = self.sim, self.scene
         wall = self.wall_seconds()
         final = sim.diagnostics() if exit_name != "numerical-failure" else None
-        bodies = _bodies(sim, self.initial_bodies)  # collective, as the next two
+        bodies = body_totals(sim, self.initial_bodies)  # collective, as the next two
         parallel = None
         if self.distributed:
             from taichi_sph.parallel.process_output import parallel_summary
@@ -449,12 +382,12 @@ def _simulation(scene, comm, arch, precision, check_neighbours=True):
                                           check_neighbours=check_neighbours)
 
 
-def _bodies(sim, initial=None):
+def body_totals(sim, initial=None):
     """summary.json's `bodies`: mass, mass-weighted velocity, failed fraction (of the particles
     and of the mass) and damage statistics (physics.md §1.1: mean and max of D over the body's
     particles, the fraction of them with D > 0.5) of each body (float64 sums; collective in a
     decomposed run, None off process 0)."""
-    slots = sim._owned_slots()
+    slots = sim.owned_slots()
     body = sim.owned_field("body", slots)
     mass = sim.owned_field("mass", slots).astype(np.float64)
     velocity = sim.owned_field("velocity", slots).astype(np.float64)

@@ -91,8 +91,8 @@ def _heating_in_shear_flow(reconstruction):
     position = sim.state.position.to_numpy()
     velocity = np.stack([rate * position[:, 1], rate * position[:, 0], 0 * position[:, 0]], axis=1)
     sim._write_arrays({"velocity": velocity})
-    sim._evaluate_rates()        # the first evaluation stores L; the second reconstructs with it
-    sim._evaluate_rates()
+    sim.evaluate_rates()        # the first evaluation stores L; the second reconstructs with it
+    sim.evaluate_rates()
     state = sim.read_state(order_by_id=False)
     inside = np.all(np.abs(state["position"]) < 3.5 * dx, axis=1)
     assert inside.sum() >= 216

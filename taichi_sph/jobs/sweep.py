@@ -133,7 +133,7 @@ def expand(scene_path: str, varies: list, sets: list, dx: str | None) -> list:
     """The cartesian product of the --vary values, each case checked by reading the scene with
     its overrides (no particles are made). A case that does not read carries its error."""
     from taichi_sph.scene.reader import load_scene
-    from taichi_sph.cli import _parse_dx
+    from taichi_sph.scene.units import parse_length_option
     try:
         root = ET.parse(scene_path).getroot()
     except (OSError, ET.ParseError) as error:
@@ -148,7 +148,7 @@ def expand(scene_path: str, varies: list, sets: list, dx: str | None) -> list:
         values = parse_spec(target, spec)
         axes.append([(target, v, along_scene_vector(target, v, current)) for v in values])
     cases = []
-    spacing = _parse_dx(dx)
+    spacing = parse_length_option(dx, "--dx")
     for combination in itertools.product(*axes):
         overrides = tuple(f"{t}={resolved}" for t, _, resolved in combination)
         case = Case(overrides=overrides, values={t: v for t, v, _ in combination})

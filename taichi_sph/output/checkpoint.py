@@ -35,6 +35,7 @@ import numpy as np
 
 from taichi_sph.output import files as output
 from taichi_sph.errors import InputError
+from taichi_sph.solver import runtime
 from taichi_sph.solver.state import LAYOUT
 
 # 2: physics.md revision 2 (damage, plastic increment and its average in LAYOUT; contact in the
@@ -348,5 +349,4 @@ def restore(sim, checkpoint: Checkpoint):
     for name in sim.RESUME_ATTRIBUTES:
         setattr(sim, name, clock_values[name])
     if sim.max_smoothing_length != h_max:  # the parameter table holds h_max
-        from taichi_sph.solver.simulation import _upload
-        sim.params = _upload(sim._params())
+        sim.params = runtime.upload(sim.parameter_table())

@@ -109,7 +109,7 @@ def particle_scalar(code, i, velocity: ti.template(), density: ti.template(),
                     material: ti.template(), table: ti.template(), process: ti.template()):
     """Field number `code` of particle slot i of the simulation's arrays, as f32."""
     m = material[i]
-    temperature = table[m, materials.T_ROOM] + internal_energy[i] / table[m, materials.CV]
+    temperature = materials.temperature(table, m, internal_energy[i])
     return scalar_of(code, velocity[i], deviatoric_stress[i], pressure[i], density[i],
                      internal_energy[i], plastic_strain[i], failed[i], beta[i], body[i],
                      temperature, process[i])

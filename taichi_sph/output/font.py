@@ -148,3 +148,11 @@ def draw_text(image: np.ndarray, x: int, y: int, text: str, scale: int = 1,
         region = ink[y0 - y:y1 - y, x0 - x:x1 - x]
         image[y0:y1, x0:x1][region] = np.asarray(colour, dtype=image.dtype)
     return width, height
+
+
+TEXT_COLOUR = (20, 20, 20)   # captions and labels burnt into frames and previews
+
+
+def text_scale(height):
+    """The glyph scale of captions on an image `height` pixels tall (1 up to 600 px)."""
+    return max(1, int(round(height / 400.0)))

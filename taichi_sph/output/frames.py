@@ -40,9 +40,8 @@ from taichi_sph.output import fields, font, render
 from taichi_sph.output.particle_renderer import (  # noqa: F401  (the names frames.* has always offered)
     AUTO_PERCENTILES, COOLWARM, FAILED_COLOUR, LIGHTS, VIRIDIS, Drawn, ParticleRenderer, View,
     colour_table, interior_count, map_colours, mirror_table, widen)
-from taichi_sph.runner import OutputTask, schedule
+from taichi_sph.output.tasks import OutputTask, schedule
 
-TEXT_COLOUR = (20, 20, 20)
 
 
 # ----------------------------------------------------------------------- views
@@ -114,14 +113,10 @@ def _number(value):
     return "0" if text in ("-0", "0") else text
 
 
-def text_scale(height):
-    return max(1, int(round(height / 400.0)))
-
-
 def layout(width, height):
     """Boxes (x0, y0, x1, y1) of the caption (top left) and the colour bar (bottom left) and
     the failed swatch beside it, for an image of width x height."""
-    s = text_scale(height)
+    s = font.text_scale(height)
     margin, pad = 6 * s, 3 * s
     line = font.CELL_HEIGHT * s
     caption = (margin, margin, margin + 2 * pad, margin + 2 * pad + 2 * line)  # x1 set by text
@@ -161,7 +156,7 @@ def decorate(image, lines, field, low, high, show_failed=True):
     text_w = max(font.text_size(t, s)[0] for t in lines)
     _backdrop(image, x0, y0, x0 + text_w + 2 * pad, y0 + len(lines) * line + 2 * pad)
     for k, text in enumerate(lines):
-        font.draw_text(image, x0 + pad, y0 + pad + k * line, text, s, TEXT_COLOUR)
+        font.draw_text(image, x0 + pad, y0 + pad + k * line, text, s, font.TEXT_COLOUR)
     # colour bar with its end and middle values below it
     bx0, by0, bx1, by1 = box["bar"]
     unit, divisor = display_unit(field, low, high)
@@ -176,11 +171,11 @@ def decorate(image, lines, field, low, high, show_failed=True):
     numbers_w = [font.text_size(text.split(" ")[0], s)[0] for text in labels]
     for x, text, w in zip((bx0, (bx0 + bx1) // 2 - numbers_w[1] // 2, bx1 - numbers_w[2] // 2),
                           labels, numbers_w):
-        font.draw_text(image, x, by1 + s, text, s, TEXT_COLOUR)
+        font.draw_text(image, x, by1 + s, text, s, font.TEXT_COLOUR)
     if show_failed:
         sx0, sy0, sx1, sy1 = box["swatch"]
         image[sy0:sy1, sx0:sx1] = np.array(FAILED_COLOUR) * 255
-        font.draw_text(image, sx1 + 2 * s, sy0 - s, "failed", s, TEXT_COLOUR)
+        font.draw_text(image, sx1 + 2 * s, sy0 - s, "failed", s, font.TEXT_COLOUR)
     return image
 
 

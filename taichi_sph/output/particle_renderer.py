@@ -93,10 +93,8 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
         s = deviatoric_stress[i]
         if g > 0:
             r = g - 1
-            m = ti.Matrix([[images[r, 0], images[r, 1], images[r, 2]],
-                           [images[r, 3], images[r, 4], images[r, 5]],
-                           [images[r, 6], images[r, 7], images[r, 8]]])
-            x = m @ x + ti.Vector([images[r, 9], images[r, 10], images[r, 11]])
+            m = boundaries.image_reflection(images, r)
+            x = m @ x + boundaries.image_shift(images, r)
             u = m @ u
             sm = m @ ti.Matrix([[s[0], s[3], s[5]], [s[3], s[1], s[4]], [s[5], s[4], s[2]]]) \
                 @ m.transpose()
@@ -108,7 +106,7 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
             hidden = False  # on the cut face (within 2 dx of the plane)
         k = g * n + i
         mat = material[i]
-        temperature = table[mat, materials.T_ROOM] + internal_energy[i] / table[mat, materials.CV]
+        temperature = materials.temperature(table, mat, internal_energy[i])
         out_value[k] = ti.cast(fields.scalar_of(code, u, s, pressure[i], density[i],
                                                 internal_energy[i], plastic_strain[i], failed[i],
                                                 beta[i], body[i], temperature, process[i]), ti.f32)
@@ -177,8 +175,7 @@ class ParticleRenderer:
         self.n_images = len(mirrors)
         self.images = runtime.ndarray(float, (max(len(mirrors), 1), boundaries.IMAGE_COLUMNS))
         if len(mirrors):
-            dtype = np.float64 if runtime.current_precision() == "f64" else np.float32
-            self.images.from_numpy(mirrors.astype(dtype))
+            self.images.from_numpy(mirrors.astype(runtime.float_dtype()))
         self.slots = 0
         self._allocate(max(sim.n, 1) * (1 + self.n_images))
         self._luts = {}

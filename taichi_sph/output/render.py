@@ -228,8 +228,7 @@ def legend_layout(titles, entries, view_width, view_height):
     """Where draw_legend puts things, in a strip of 2 x view_width columns: a dict with
     `scale`, `line` (row height), `height` (of the strip), `titles` ((x, y) of each view's
     title) and `entries` ((x, y) of each entry's symbol, the label drawn after it)."""
-    from taichi_sph.output.frames import text_scale
-    s = text_scale(view_height)
+    s = font.text_scale(view_height)
     margin, line = 6 * s, font.CELL_HEIGHT * s
     symbol = 3 * font.CELL_WIDTH * s  # a swatch or a short piece of outline, then a gap
     titles_at = [(k * view_width + margin, margin) for k in range(len(titles))]
@@ -249,12 +248,11 @@ def draw_legend(titles, entries, view_width, view_height):
     """The legend strip (RGB uint8, 2 x view_width wide, white): each view's title under it,
     then each entry's symbol (a filled swatch for a body, a line or a rectangle outline for a
     slice) and label, flowing over rows."""
-    from taichi_sph.output.frames import TEXT_COLOUR
     box = legend_layout(titles, entries, view_width, view_height)
     s, line = box["scale"], box["line"]
     strip = np.full((box["height"], 2 * view_width, 3), 255, np.uint8)
     for (x, y), text in zip(box["titles"], titles):
-        font.draw_text(strip, x, y, text, s, TEXT_COLOUR)
+        font.draw_text(strip, x, y, text, s, font.TEXT_COLOUR)
     for (x, y), (kind, label, colour) in zip(box["entries"], entries):
         rgb = (np.asarray(colour) * 255.0 + 0.5).astype(np.uint8)
         x0, x1, y0, y1 = x, x + 2 * font.CELL_WIDTH * s, y, y + line - 2 * s
@@ -267,7 +265,7 @@ def draw_legend(titles, entries, view_width, view_height):
             t = 2 * s
             strip[y0:y0 + t, x0:x1] = strip[y1 - t:y1, x0:x1] = rgb
             strip[y0:y1, x0:x0 + t] = strip[y0:y1, x1 - t:x1] = rgb
-        font.draw_text(strip, x + box["symbol"], y, label, s, TEXT_COLOUR)
+        font.draw_text(strip, x + box["symbol"], y, label, s, font.TEXT_COLOUR)
     return strip
 
 

@@ -60,11 +60,11 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.scene import description
-from taichi_sph.solver import materials, runtime
+from taichi_sph.solver import boundaries, materials, runtime
 from taichi_sph.output import files as output
 from taichi_sph.solver.kernel import kernel_value
 from taichi_sph.solver.neighbours import flat_cell, raw_cell_coordinates
-from taichi_sph.runner import OutputTask, schedule
+from taichi_sph.output.tasks import OutputTask, schedule
 
 # interpolated channels, in the order of the kernel's sample vector
 CHANNELS = ("density", "pressure", "velocity_x", "velocity_y", "velocity_z", "velocity_magnitude",
@@ -208,11 +208,9 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
             reflection = ti.Matrix.identity(float, 3)
             use = True
             if g >= 0:
-                reflection = ti.Matrix([[images[g, 0], images[g, 1], images[g, 2]],
-                                        [images[g, 3], images[g, 4], images[g, 5]],
-                                        [images[g, 6], images[g, 7], images[g, 8]]])
-                query = reflection @ x + ti.Vector([images[g, 9], images[g, 10], images[g, 11]])
-                use = images[g, 15] < 0.5    # symmetry images only: nothing lies behind a wall
+                reflection = boundaries.image_reflection(images, g)
+                query = reflection @ x + boundaries.image_shift(images, g)
+                use = not boundaries.image_is_wall(images, g)  # symmetry images only: nothing lies behind a wall
             low = query - reach
             high = query + reach
             if use and (high >= origin).all() and (low < far).all():
@@ -287,7 +285,7 @@ class Sampler:
         flat = points.reshape(-1, 3)
         self.count = len(flat)
         fp = ti.lang.impl.get_runtime().default_fp
-        self.float_dtype = np.float64 if sim.precision == "f64" else np.float32
+        self.float_dtype = runtime.float_dtype(sim.precision)
         self.probes = runtime.ndarray(ti.types.vector(3, fp), self.count)
         self.probes.from_numpy(np.ascontiguousarray(flat, dtype=self.float_dtype))
         self.values = runtime.ndarray(float, (self.count, N_CHANNELS + 1))
@@ -349,7 +347,7 @@ class SliceTask(OutputTask):
         self.path = output.slice_path(out_dir, spec.name)
         self.points = probe_points(spec)
         self.sampler = Sampler(sim, self.points)
-        own = sim.owned_field("smoothing_length", sim._owned_slots())
+        own = sim.owned_field("smoothing_length", sim.owned_slots())
         h_min = sim.allreduce(float(own.min()) if len(own) else float("inf"), "min")
         self.warnings = density_warnings(spec, h_min)
         for warning in self.warnings if sim.is_root else ():

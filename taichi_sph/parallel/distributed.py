@@ -41,8 +41,8 @@ import taichi as ti
 from taichi_sph.solver import damage, runtime
 from taichi_sph.parallel import decomposition
 from taichi_sph.scene import defaults
-from taichi_sph.parallel.exchange_kernels import (_classify, _count_plastic, _farthest_outside, _fill_int,
-                               _owned_first_key, _select_near)
+from taichi_sph.parallel.exchange_kernels import (classify, count_plastic, farthest_outside, fill_int,
+                               owned_first_key, select_near)
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.parallel.messages import Messages, count as _count
 from taichi_sph.parallel.mpi_world import mpi, processes_on_this_node
@@ -109,16 +109,13 @@ class DistributedSimulation(ProcessState, Simulation):
         self.messages = Messages()
 
     def _upload_boxes(self):
-        boxes = np.ascontiguousarray(self.decomposition.boxes, dtype=self._float())
+        boxes = np.ascontiguousarray(self.decomposition.boxes, dtype=runtime.float_dtype())
         self.boxes.from_numpy(boxes)
         self._box_arrays = []
         for box in boxes:
             array = runtime.ndarray(float, 6)
             array.from_numpy(np.ascontiguousarray(box))
             self._box_arrays.append(array)
-
-    def _float(self):
-        return np.float64 if self.precision == "f64" else np.float32
 
     def _initial_arrays(self) -> dict:
         values = super()._initial_arrays(keep=self._initial_owner == self.rank)
@@ -169,9 +166,9 @@ class DistributedSimulation(ProcessState, Simulation):
             raise InputError(messages)
 
     # ------------------------------------------------------------- the exchange
-    def _evaluate_rates(self, reorder: bool = True):
+    def evaluate_rates(self, reorder: bool = True):
         self._exchange()
-        super()._evaluate_rates(reorder)
+        super().evaluate_rates(reorder)
 
     def bin(self, grid, reorder: bool):
         """Build `grid` over this process's particles (owned and halo) as the block of the
@@ -201,12 +198,12 @@ class DistributedSimulation(ProcessState, Simulation):
         grid that matches the slots. Every array of state.LAYOUT moves with its particle in
         both permutations (the rates too: the next step's predictor reads them)."""
         s = self.state
-        plastic = int(_count_plastic(self.n, self.rank, s.process, s.failed,
+        plastic = int(count_plastic(self.n, self.rank, s.process, s.failed,
                                      s.plastic_strain_increment))
         if not self.comm.allreduce(plastic, op=mpi().MAX):
             return False
         started = clock.perf_counter()
-        _owned_first_key(self.n, self.rank, s.process, self.group)
+        owned_first_key(self.n, self.rank, s.process, self.group)
         self.start.from_numpy(np.array([0, self.n_owned] + [self.n] * (self.size - 1),
                                        dtype=np.int32))
         self.fill.fill(0)
@@ -214,7 +211,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self._permute_every_array(self.order)
         self.n = self.n_owned
         farthest = runtime.ndarray(float, 1)
-        _farthest_outside(self.n_owned, s.position, self._box_arrays[self.rank], farthest)
+        farthest_outside(self.n_owned, s.position, self._box_arrays[self.rank], farthest)
         moved = self.comm.allreduce(float(farthest[0]), op=mpi().MAX)
         length = damage.max_failure_length(self._table_np)
         self._exchange_halo(length * (1.0 + self.settings_parallel["halo_margin"]) + moved)
@@ -253,7 +250,7 @@ class DistributedSimulation(ProcessState, Simulation):
         """Send the owned particles that left this box to their new owners, drop the halo."""
         s, size = self.state, self.size
         self.counts.fill(0)
-        _classify(self.n, self.rank, s.process, s.position, self.boxes, size, self.group,
+        classify(self.n, self.rank, s.process, s.position, self.boxes, size, self.group,
                   self.counts)
         counts = self.counts.to_numpy()        # [dropped, to process 0, 1, ...]
         # slot order: staying, then to each other process, then the dropped halo
@@ -282,7 +279,7 @@ class DistributedSimulation(ProcessState, Simulation):
             if message is not None:
                 count = _count(message)
                 self.messages.unpack(self.state, message, self.n_owned)
-                _fill_int(self.state.process, self.n_owned, count, self.rank)
+                fill_int(self.state.process, self.n_owned, count, self.rank)
                 self.n_owned += count
         self.n = self.n_owned
 
@@ -297,7 +294,7 @@ class DistributedSimulation(ProcessState, Simulation):
                 outgoing.append(None)
                 continue
             box = self._box_arrays[q]
-            _select_near(self.n_owned, self.state.position, box, width, self.send_index,
+            select_near(self.n_owned, self.state.position, box, width, self.send_index,
                          self.counter)
             count = int(self.counter[0])
             outgoing.append(self.messages.pack(self.state, count, index=self.send_index) if count else None)

@@ -5,7 +5,7 @@ import taichi as ti
 
 
 @ti.kernel
-def _classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+def classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
               position: ti.types.ndarray(ndim=1), boxes: ti.types.ndarray(dtype=float, ndim=2),
               n_boxes: ti.i32, group: ti.types.ndarray(dtype=ti.i32, ndim=1),
               counts: ti.types.ndarray(dtype=ti.i32, ndim=1)):
@@ -27,7 +27,7 @@ def _classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, n
 
 
 @ti.kernel
-def _select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
+def select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
                  box: ti.types.ndarray(dtype=float, ndim=1), width: float,
                  index: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  counter: ti.types.ndarray(dtype=ti.i32, ndim=1)):
@@ -43,7 +43,7 @@ def _select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
 
 
 @ti.kernel
-def _pack(source: ti.types.ndarray(), width: ti.template(), index: ti.types.ndarray(dtype=ti.i32, ndim=1),
+def pack_columns(source: ti.types.ndarray(), width: ti.template(), index: ti.types.ndarray(dtype=ti.i32, ndim=1),
           indexed: ti.i32, start: ti.i32, count: ti.i32, target: ti.types.ndarray(ndim=2),
           column: ti.i32):
     """target[j, column ..] = the value (width 0: a scalar; 9: a 3x3 matrix, row after row;
@@ -66,9 +66,9 @@ def _pack(source: ti.types.ndarray(), width: ti.template(), index: ti.types.ndar
 
 
 @ti.kernel
-def _unpack(source: ti.types.ndarray(ndim=2), column: ti.i32, count: ti.i32,
+def unpack_columns(source: ti.types.ndarray(ndim=2), column: ti.i32, count: ti.i32,
             target: ti.types.ndarray(), width: ti.template(), start: ti.i32):
-    """The inverse of _pack: columns of a received message into slots start .. start + count."""
+    """The inverse of pack_columns: columns of a received message into slots start .. start + count."""
     for j in range(count):
         if ti.static(width == 0):
             target[start + j] = source[j, column]
@@ -85,7 +85,7 @@ def _unpack(source: ti.types.ndarray(ndim=2), column: ti.i32, count: ti.i32,
 
 
 @ti.kernel
-def _fill_int(target: ti.types.ndarray(dtype=ti.i32, ndim=1), start: ti.i32, count: ti.i32,
+def fill_int(target: ti.types.ndarray(dtype=ti.i32, ndim=1), start: ti.i32, count: ti.i32,
               value: ti.i32):
     for j in range(count):
         target[start + j] = value
@@ -94,7 +94,7 @@ def _fill_int(target: ti.types.ndarray(dtype=ti.i32, ndim=1), start: ti.i32, cou
 
 
 @ti.kernel
-def _owned_first_key(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+def owned_first_key(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
                      group: ti.types.ndarray(dtype=ti.i32, ndim=1)):
     """group[i] = 0 for an owned particle, 1 for a halo copy (neighbours.scatter_by_key then
     places the owned ones first)."""
@@ -103,7 +103,7 @@ def _owned_first_key(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti
 
 
 @ti.kernel
-def _count_plastic(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
+def count_plastic(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, ndim=1),
                    failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
                    plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1)) -> ti.i32:
     """The number of intact owned particles (of slots 0 .. n) with a nonzero plastic increment."""
@@ -115,7 +115,7 @@ def _count_plastic(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i
 
 
 @ti.kernel
-def _farthest_outside(n: ti.i32, position: ti.types.ndarray(ndim=1),
+def farthest_outside(n: ti.i32, position: ti.types.ndarray(ndim=1),
                       box: ti.types.ndarray(dtype=float, ndim=1),
                       result: ti.types.ndarray(dtype=float, ndim=1)):
     """result[0] = the largest distance of a particle (of slots 0 .. n) from the box (0 inside)."""

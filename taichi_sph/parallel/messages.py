@@ -8,7 +8,7 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.solver import runtime
-from taichi_sph.parallel.exchange_kernels import _pack, _unpack
+from taichi_sph.parallel.exchange_kernels import pack_columns, unpack_columns
 from taichi_sph.solver.state import LAYOUT
 
 WIDTHS = {"f": 0, "i": 0, "v3": 3, "v6": 6, "m3": 9}   # columns (0: a scalar); m3 row after row
@@ -56,7 +56,7 @@ class Messages:
             indexed = 1
         buffers = {part: self._buffer(state, part, particles) for part in PARTS}
         for array, width, part, column in columns(state):
-            _pack(array, width, index, indexed, start, particles, buffers[part], column)
+            pack_columns(array, width, index, indexed, start, particles, buffers[part], column)
         return {part: buffer.to_numpy()[:particles].copy() for part, buffer in buffers.items()}
 
     def unpack(self, state, message: dict, start: int):
@@ -70,4 +70,4 @@ class Messages:
             buffer.from_numpy(host)
             buffers[part] = buffer
         for array, width, part, column in columns(state):
-            _unpack(buffers[part], column, particles, array, width, start)
+            unpack_columns(buffers[part], column, particles, array, width, start)

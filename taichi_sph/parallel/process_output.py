@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 
 from taichi_sph.output import files as output
-from taichi_sph.runner import OutputTask, schedule
+from taichi_sph.output.tasks import OutputTask, schedule
 
 
 def process_folder(out_dir, rank: int) -> Path:

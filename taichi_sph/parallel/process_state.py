@@ -34,7 +34,7 @@ class ProcessState:
     def _owned_mask(self) -> np.ndarray:
         return self.state.process.to_numpy()[:self.n] == self.rank
 
-    def _owned_slots(self):
+    def owned_slots(self):
         return np.flatnonzero(self._owned_mask())
 
     def read_state(self, order_by_id: bool = True) -> dict:

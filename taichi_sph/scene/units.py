@@ -14,6 +14,8 @@ import difflib
 import math
 import re
 
+from taichi_sph.errors import InputError
+
 # dimension -> (unit -> (multiplier, divisor) to SI: value_SI = value * multiplier / divisor).
 # Divisors keep decimal sub-units exact ("6.2 mm" -> 6.2 / 1000 == 0.0062). The first unit
 # of each table is the SI unit.
@@ -163,3 +165,14 @@ def format_quantity(value, dimension: str) -> str:
     numbers = " ".join(repr(float(v)) for v in values)
     unit = SI_UNIT[dimension]
     return f"{numbers} {unit}" if unit else numbers
+
+
+def parse_length_option(text, option: str):
+    """A command-line length such as '0.5 mm' in metres (None stays None); an InputError naming
+    `option` when it is not a length."""
+    if text is None:
+        return None
+    try:
+        return parse_quantity(text, "length")
+    except ValueError as error:   # UnitError and a bad number
+        raise InputError([f"{option}: expected a length such as '0.5 mm', got '{text}' ({error})"])

@@ -31,6 +31,7 @@ from taichi_sph.errors import InputError
 
 SYMMETRY, WALL = 0, 1
 # image table columns: reflection matrix (9, row-major), translation (3), wall normal (3), is_wall
+IMAGE_REFLECTION, IMAGE_SHIFT, IMAGE_WALL_NORMAL, IMAGE_IS_WALL = 0, 9, 12, 15
 IMAGE_COLUMNS = 16
 PLANE_COLUMNS = 7  # point (3), normal (3), type
 
@@ -71,15 +72,44 @@ def image_table(boundaries) -> np.ndarray:
                 offset = 2.0 * np.dot(planes[c, 0:3], n) * n
                 matrix, shift = reflection @ matrix, reflection @ shift + offset
             row = np.zeros(IMAGE_COLUMNS)
-            row[0:9] = matrix.reshape(-1)
-            row[9:12] = shift
+            row[IMAGE_REFLECTION:IMAGE_REFLECTION + 9] = matrix.reshape(-1)
+            row[IMAGE_SHIFT:IMAGE_SHIFT + 3] = shift
             if walls:
-                row[12:15] = planes[walls[0], 3:6]
-                row[15] = 1.0
+                row[IMAGE_WALL_NORMAL:IMAGE_WALL_NORMAL + 3] = planes[walls[0], 3:6]
+                row[IMAGE_IS_WALL] = 1.0
             rows.append(row)
     if not rows:
         return np.zeros((1, IMAGE_COLUMNS)), 0
     return np.array(rows), len(rows)
+
+
+@ti.func
+def image_reflection(images: ti.template(), g):
+    """The reflection matrix of row g of the image table (image_table)."""
+    c = ti.static(IMAGE_REFLECTION)
+    return ti.Matrix([[images[g, c + 0], images[g, c + 1], images[g, c + 2]],
+                      [images[g, c + 3], images[g, c + 4], images[g, c + 5]],
+                      [images[g, c + 6], images[g, c + 7], images[g, c + 8]]])
+
+
+@ti.func
+def image_shift(images: ti.template(), g):
+    """The translation of row g of the image table: image = reflection @ x + shift."""
+    c = ti.static(IMAGE_SHIFT)
+    return ti.Vector([images[g, c + 0], images[g, c + 1], images[g, c + 2]])
+
+
+@ti.func
+def image_wall_normal(images: ti.template(), g):
+    """The unit normal of the wall of row g (zero for symmetry images)."""
+    c = ti.static(IMAGE_WALL_NORMAL)
+    return ti.Vector([images[g, c + 0], images[g, c + 1], images[g, c + 2]])
+
+
+@ti.func
+def image_is_wall(images: ti.template(), g):
+    """Whether row g of the image table involves a rigid wall."""
+    return images[g, ti.static(IMAGE_IS_WALL)] > 0.5
 
 
 def validate(boundaries) -> list:

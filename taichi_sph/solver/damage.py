@@ -40,7 +40,7 @@ import warnings
 import taichi as ti
 
 from taichi_sph.solver import kernel, materials as mat, runtime
-from taichi_sph.solver.neighbours import NeighbourGrid, _scan_blocks, continuous_cell_coordinates, row_cells_within, \
+from taichi_sph.solver.neighbours import NeighbourGrid, scan_blocks, continuous_cell_coordinates, row_cells_within, \
     row_slots_within, search_radius_cells, stencil_rows_within
 
 
@@ -200,7 +200,7 @@ def average(sim):
     # the grid's cell_count is scratch once it is built (rebuilt by the next build): the marks
     mark_plastic_cells(sim.n, s.failed, s.plastic_strain_increment, g.particle_cell, g.grid_int,
                        g.cell_count)
-    _scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
+    scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
     average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position, s.mass,
                               s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
                               g.cell_start, g.order, plastic_cells,

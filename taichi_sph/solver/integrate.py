@@ -130,9 +130,9 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
 
 @ti.func
 def longitudinal_speed(table: ti.template(), material, failed, sound_speed, density):
-    """C_l = sqrt(c^2 + 4 mu / (3 rho)) of a particle (physics.md §1); mu = 0 once it has failed."""
+    """C_l of a particle (materials.longitudinal_sound_speed); mu = 0 once it has failed."""
     mu = table[material, mat.SHEAR] * ti.cast(failed == 0, float)
-    return ti.sqrt(sound_speed * sound_speed + 4.0 * mu / (3.0 * density))
+    return mat.longitudinal_sound_speed(sound_speed, mu, density)
 
 
 @ti.kernel
@@ -223,11 +223,40 @@ def time_step_and_health(n: ti.i32, cfl: float,
         if code != 0:
             ti.atomic_min(status_int[0], i * 8 + code)
         else:
-            c_l = longitudinal_speed(table, material[i], failed[i], sound_speed[i], rho)
-            signal = ti.max(c_l, u.norm())
-            h = smoothing_length[i]
-            compression = h * density_rate[i] / rho
-            floor = debris_density_ratio * table[material[i], mat.RHO0]
-            if failed[i] != 0 and density_rate[i] < 0.0 and rho <= floor * (1.0 + 1.0e-6):
-                compression = 0.0  # debris at its density floor: its density no longer falls
-            ti.atomic_min(status_real[0], cfl * h / ti.sqrt(signal * signal + compression * compression))
+            step, _ = cfl_step(cfl, table, material[i], failed[i], u, rho, sound_speed[i],
+                               smoothing_length[i], density_rate[i], debris_density_ratio)
+            ti.atomic_min(status_real[0], step)
+
+
+@ti.func
+def cfl_step(cfl, table: ti.template(), m, failed, u, rho, sound_speed, h, density_rate,
+             debris_density_ratio):
+    """(The CFL step of one particle, cfl h / sqrt(max(C_l, |u|)^2 + (h drho/dt / rho)^2),
+    its signal speed max(C_l, |u|)) (physics.md §4). Debris at its density floor (failed,
+    density falling, at debris_density_ratio rho0) has no compression term: its density no
+    longer falls."""
+    signal = ti.max(longitudinal_speed(table, m, failed, sound_speed, rho), u.norm())
+    compression = h * density_rate / rho
+    floor = debris_density_ratio * table[m, mat.RHO0]
+    if failed != 0 and density_rate < 0.0 and rho <= floor * (1.0 + 1.0e-6):
+        compression = 0.0
+    return cfl * h / ti.sqrt(signal * signal + compression * compression), signal
+
+
+@ti.kernel
+def cfl_steps(n: ti.i32, cfl: float, table: ti.types.ndarray(dtype=float, ndim=2),
+              material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+              failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
+              velocity: ti.types.ndarray(ndim=1),
+              density: ti.types.ndarray(dtype=float, ndim=1),
+              sound_speed: ti.types.ndarray(dtype=float, ndim=1),
+              smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
+              density_rate: ti.types.ndarray(dtype=float, ndim=1), debris_density_ratio: float,
+              step: ti.types.ndarray(dtype=float, ndim=1),
+              signal: ti.types.ndarray(dtype=float, ndim=1)):
+    """step[i], signal[i] = cfl_step of each particle (the report of a collapsed step: which
+    particle limits it)."""
+    for i in range(n):
+        step[i], signal[i] = cfl_step(cfl, table, material[i], failed[i], velocity[i], density[i],
+                                      sound_speed[i], smoothing_length[i], density_rate[i],
+                                      debris_density_ratio)

@@ -191,9 +191,26 @@ def tillotson(table: ti.template(), m, density, internal_energy):
 
 
 @ti.func
+def longitudinal_sound_speed(sound_speed, shear_modulus, density):
+    """C_l = sqrt(c^2 + 4 mu / (3 rho)), c the bulk sound speed (physics.md §1). Its host
+    twin at the reference state: description.Material.longitudinal_sound_speed."""
+    return ti.sqrt(sound_speed * sound_speed + 4.0 * shear_modulus / (3.0 * density))
+
+
+@ti.func
 def temperature(table: ti.template(), m, internal_energy):
     """T = T_room + e / c_v (e measured from the room-temperature state, physics.md §1)."""
     return table[m, T_ROOM] + internal_energy / table[m, CV]
+
+
+def temperature_np(table_np, m, internal_energy):
+    """temperature() on the host: NumPy arrays of material rows and energies."""
+    return table_np[m, T_ROOM] + internal_energy / table_np[m, CV]
+
+
+def energy_at_temperature(material, temperature: float) -> float:
+    """The inverse of temperature(): e = c_v (T - T_room) of a description.Material."""
+    return material.specific_heat * (temperature - material.room_temperature)
 
 
 @ti.func

@@ -215,7 +215,7 @@ def _count(position: ti.types.ndarray(ndim=1), n: ti.i32,
 
 
 @ti.kernel
-def _scan_blocks(cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
+def scan_blocks(cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  block_sum: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1), block: ti.i32):
@@ -344,7 +344,7 @@ class NeighbourGrid:
                 self._allocate_cells(int(cells * 1.25) + 1)
         _count(state.position, n, self.grid_real, self.grid_int, self.cell_count, self.cell_fill,
                self.particle_cell)
-        _scan_blocks(self.cell_count, self.cell_start, self.block_sum, self.grid_int, self.block)
+        scan_blocks(self.cell_count, self.cell_start, self.block_sum, self.grid_int, self.block)
         scatter_by_key(n, self.particle_cell, self.cell_start, self.cell_fill, self.order)
         _sort_cells(self.grid_int, self.cell_start, self.order, state.particle_id)
         if reorder:

@@ -7,13 +7,15 @@ calls them is in schemes.py."""
 
 import taichi as ti
 
+from taichi_sph.solver import materials as mat
+
 NO_SHEAR_LIMIT = 1.0e15   # [Pa] stands in for "no limit" (its square stays finite in f32)
 
 
 @ti.func
 def impedances(density, sound_speed, shear_modulus):
-    """Z_l = rho C_l with C_l = sqrt(c^2 + 4 mu / (3 rho)) and Z_t = rho C_t = sqrt(mu rho)."""
-    z_l = density * ti.sqrt(sound_speed * sound_speed + 4.0 * shear_modulus / (3.0 * density))
+    """Z_l = rho C_l (materials.longitudinal_sound_speed) and Z_t = rho C_t = sqrt(mu rho)."""
+    z_l = density * mat.longitudinal_sound_speed(sound_speed, shear_modulus, density)
     z_t = ti.sqrt(shear_modulus * density)
     return z_l, z_t
 

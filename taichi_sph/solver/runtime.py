@@ -11,6 +11,7 @@ import io
 import sys
 import weakref
 
+import numpy as np
 import taichi as ti
 
 from taichi_sph.errors import BackendError
@@ -30,6 +31,7 @@ _ACCEPTED = {  # which obtained arch names satisfy each request
     "metal": {"metal"},
 }
 PRECISIONS = {"f32": ti.f32, "f64": ti.f64}
+NUMPY_FLOATS = {"f32": np.float32, "f64": np.float64}   # the host dtype of each precision
 
 _current = None  # (arch request, precision, obtained arch name)
 
@@ -117,3 +119,15 @@ def current_precision() -> str:
 
 def is_initialised() -> bool:
     return _current is not None
+
+
+def float_dtype(precision: str | None = None):
+    """The NumPy float type of `precision` (default: the current runtime's)."""
+    return NUMPY_FLOATS[precision or current_precision()]
+
+
+def upload(array):
+    """A float ndarray of the current precision holding the host `array` (tables, parameters)."""
+    nd = ndarray(float, np.shape(array))
+    nd.from_numpy(np.ascontiguousarray(array, dtype=float_dtype()))
+    return nd

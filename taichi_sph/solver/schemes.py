@@ -28,7 +28,7 @@ to round-off and total energy sum m (u^2/2 + e) up to time-integration error.
 
 import taichi as ti
 
-from taichi_sph.solver import materials as mat
+from taichi_sph.solver import boundaries, materials as mat
 from taichi_sph.solver.kernel import kernel_derivative, kernel_value
 from taichi_sph.solver.linalg import symmetric_eigen
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
@@ -423,10 +423,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
             k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
         if ti.static(has_images):
             for g in range(n_images):         # mirror images, in table order
-                reflection = ti.Matrix([[images[g, 0], images[g, 1], images[g, 2]],
-                                        [images[g, 3], images[g, 4], images[g, 5]],
-                                        [images[g, 6], images[g, 7], images[g, 8]]])
-                shift = ti.Vector([images[g, 9], images[g, 10], images[g, 11]])
+                reflection = boundaries.image_reflection(images, g)
+                shift = boundaries.image_shift(images, g)
                 query = reflection @ x_i + shift
                 if (query - x_i).norm() < 4.0 * h_max:
                     d_rho, d_u, d_e, grad_u, count = _visit(
@@ -435,7 +433,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                         position, velocity, density, mass, sound_speed, smoothing_length, pair_tag,
                         beta, artificial_stress_tensor, stress, impedance_volume,
                         inverse_density_squared, shear_strength, query, reflection, shift,
-                        images[g, 15] > 0.5, ti.Vector([images[g, 12], images[g, 13], images[g, 14]]),
+                        boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
                         r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
         density_rate[i] = d_rho

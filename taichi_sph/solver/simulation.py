@@ -70,6 +70,7 @@ class Simulation:
         self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
         self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
         self.damage_plastic_cells = None   # its marked-cell prefix sums
+        self._step_report = None           # (step, signal) per particle when the step collapses
 
         self.n = scene.particle_count()
         self._allocate(self.n)
@@ -78,20 +79,20 @@ class Simulation:
         if batch % pad:
             raise ValueError("defaults.NEIGHBOURS: cpu_pair_batch must be a multiple of cpu_pair_pad")
         self._pair_batch = (batch, pad)
-        self.table = _upload(self._table_np)
-        self.planes = _upload(boundaries.plane_table(scene.boundaries))
+        self.table = runtime.upload(self._table_np)
+        self.planes = runtime.upload(boundaries.plane_table(scene.boundaries))
         self.n_planes = len(scene.boundaries)
         images, self.n_images = boundaries.image_table(scene.boundaries)
-        self.images = _upload(images)
+        self.images = runtime.upload(images)
         self.status_real = runtime.ndarray(float, 1)
         self.status_int = runtime.ndarray(ti.i32, 1)
         self.time = 0.0
         self.step_count = 0
         self._upload_initial_state()
         self.max_smoothing_length = self._max_smoothing_length()
-        self.params = _upload(self._params())
+        self.params = runtime.upload(self.parameter_table())
         self._constitutive(accumulate=False)
-        self._evaluate_rates()
+        self.evaluate_rates()
         if check_neighbours:
             self._check_initial_neighbours()
         self.dt = self._health_check()
@@ -99,7 +100,8 @@ class Simulation:
         self._rates_current = True  # rates belong to the current state (the seed's scheme needs it)
 
     # ----------------------------------------------------------------- set-up
-    def _params(self) -> np.ndarray:
+    def parameter_table(self) -> np.ndarray:
+        """The scheme parameters (schemes.P_*) of this run, host side."""
         p = np.zeros(schemes.N_PARAMS)
         p[schemes.P_AV_ALPHA] = self.settings.av_alpha
         p[schemes.P_AV_BETA] = self.settings.av_beta
@@ -140,7 +142,7 @@ class Simulation:
             arrays["body"].append(np.full(count, index, np.int32))
             energy = 0.0
             if body.temperature is not None and math.isfinite(m.specific_heat):
-                energy = m.specific_heat * (body.temperature - m.room_temperature)
+                energy = materials.energy_at_temperature(m, body.temperature)
             arrays["internal_energy"].append(np.full(count, energy))
             stress = np.zeros((count, 6)) if body.deviatoric_stress is None else \
                 np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(total_b, 6)[mine]
@@ -192,7 +194,7 @@ class Simulation:
                              self.table, s.material, s.failed, s.density, s.density_rate,
                              s.sound_speed, s.smoothing_length, s.beta)
 
-    def _evaluate_rates(self, reorder: bool = True):
+    def evaluate_rates(self, reorder: bool = True):
         """Sort into cell order, then the pair loop's per-particle inputs, then the pair loop."""
         s = self.state
         self._build_grid(reorder)
@@ -281,7 +283,7 @@ class Simulation:
         s = self.state
         if self.settings.integrator == "euler":
             if not self._rates_current:
-                self._evaluate_rates()
+                self.evaluate_rates()
                 self.dt = self._health_check()
             dt = self.dt if max_dt is None else min(self.dt, max_dt)
             integrate.euler_step(self.n, dt, s.position, s.velocity, s.density, s.internal_energy,
@@ -297,7 +299,7 @@ class Simulation:
             self._advance(0.5 * dt)
             self._keep_inside()
             self._constitutive(accumulate=False)
-            self._evaluate_rates()
+            self.evaluate_rates()
             self._advance(dt)
             self._keep_inside()
             self._constitutive(accumulate=True)
@@ -313,17 +315,18 @@ class Simulation:
 
     def _check_time_step(self):
         if self.dt < self.settings.dt_collapse_ratio * self.initial_dt:
-            data = self.read_state(order_by_id=False)
-            mu = self._table_np[data["material"], materials.SHEAR] * (data["failed"] == 0)
-            c_l = np.sqrt(data["sound_speed"] ** 2 + 4 * mu / (3 * data["density"]))
-            signal = np.maximum(c_l, np.linalg.norm(data["velocity"], axis=1))
-            h = data["smoothing_length"]
-            compression = h * data["density_rate"] / data["density"]
-            floor = self.settings.debris_density_ratio * self._table_np[data["material"], materials.RHO0]
-            at_floor = (data["failed"] != 0) & (data["density_rate"] < 0) & \
-                (data["density"] <= floor * (1 + 1e-6))
-            compression[at_floor] = 0.0  # as integrate.time_step_and_health
-            local = h / np.sqrt(signal ** 2 + compression ** 2)
+            st = self.state
+            if self._step_report is None or self._step_report[0].shape[0] < self.n:
+                self._step_report = (runtime.ndarray(float, self.n), runtime.ndarray(float, self.n))
+            local, signal = self._step_report
+            integrate.cfl_steps(self.n, self.settings.cfl, self.table, st.material, st.failed,
+                                st.velocity, st.density, st.sound_speed, st.smoothing_length,
+                                st.density_rate, self.settings.debris_density_ratio, local, signal)
+            data = self.read_state(order_by_id=False)    # this process's own particles
+            slots = self.owned_slots()
+            local, signal = (a.to_numpy()[:self.n] for a in (local, signal))
+            if slots is not None:
+                local, signal = local[slots], signal[slots]
             slot = int(np.argmin(local))
             where = (f"step {self.step_count}, t = {self.time:.6e} s: particle "
                      f"{int(data['particle_id'][slot])} of body '{self.body_names[int(data['body'][slot])]}'")
@@ -349,7 +352,7 @@ class Simulation:
         for name, array in values.items():
             target = getattr(self.state, name)
             kind = LAYOUT[name][0]
-            dtype = np.int32 if kind == "i" else _float_dtype(self.precision)
+            dtype = np.int32 if kind == "i" else runtime.float_dtype(self.precision)
             target.from_numpy(np.ascontiguousarray(array, dtype=dtype))
 
     def restore_arrays(self, values):
@@ -372,7 +375,7 @@ class Simulation:
             data = {name: array[order] for name, array in data.items()}
         table = self._table_np
         m = data["material"]
-        data["temperature"] = table[m, materials.T_ROOM] + data["internal_energy"] / table[m, materials.CV]
+        data["temperature"] = materials.temperature_np(table, m, data["internal_energy"])
         data["id"] = data["particle_id"]
         return data
 
@@ -403,7 +406,7 @@ class Simulation:
     def refresh(self):
         """Recompute pressures and rates after `write_state` changed the primary state."""
         self._constitutive(accumulate=False)
-        self._evaluate_rates()
+        self.evaluate_rates()
         self.dt = self._health_check()
         self._rates_current = True
 
@@ -432,20 +435,19 @@ class Simulation:
         """Whether this process writes the merged outputs (process 0)."""
         return self.rank == 0
 
-    def _owned_slots(self):
+    def owned_slots(self):
         """Slots of the particles this process owns (None: all of its first n)."""
         return None
 
     def owned_field(self, name: str, slots=None) -> np.ndarray:
         """Host copy of one per-particle array (a state.LAYOUT name, `id` or `temperature`)
-        of this process's own particles (`slots`, from `_owned_slots`), in slot order."""
+        of this process's own particles (`slots`, from `owned_slots`), in slot order."""
         if name == "id":
             name = "particle_id"
         if name == "temperature":
             material = self.owned_field("material", slots)
             energy = self.owned_field("internal_energy", slots)
-            table = self._table_np
-            return table[material, materials.T_ROOM] + energy / table[material, materials.CV]
+            return materials.temperature_np(self._table_np, material, energy)
         data = getattr(self.state, name).to_numpy()[:self.n]
         return data if slots is None else data[slots]
 
@@ -454,7 +456,7 @@ class Simulation:
         in turn, on process 0 ((name, None) on the others), so that a merged output holds one
         array of all particles at a time, never the whole state. Collective: every process
         iterates over the same names."""
-        slots = self._owned_slots()
+        slots = self.owned_slots()
         ids = self.concatenate_on_root(self.owned_field("particle_id", slots))
         order = None if ids is None else np.argsort(ids, kind="stable")
         for name in names:
@@ -494,14 +496,3 @@ class Simulation:
     def memory_bytes(self) -> int:
         """Bytes of device memory held by particle and grid arrays."""
         return self.state.nbytes() + self.grid.nbytes()
-
-
-def _float_dtype(precision: str):
-    return np.float64 if precision == "f64" else np.float32
-
-
-def _upload(array: np.ndarray):
-    dtype = _float_dtype(runtime.current_precision())
-    nd = runtime.ndarray(float, array.shape)
-    nd.from_numpy(np.ascontiguousarray(array, dtype=dtype))
-    return nd

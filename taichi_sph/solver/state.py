@@ -119,7 +119,7 @@ class ParticleState:
 
     def nbytes(self) -> int:
         """Bytes held by all arrays (state, rates, scratch)."""
-        return state_bytes(self.n, np.dtype(_float_np()).itemsize,
+        return state_bytes(self.n, np.dtype(runtime.float_dtype()).itemsize,
                            bool(self.artificial_stress.shape[0] == self.n))
 
 
@@ -135,8 +135,3 @@ def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
     total += sum(size[kind] for kind, name in SCRATCH.items() if name not in LAYOUT)
     total += size["f"]                                    # shear_strength
     return total * n + size["v6"] * (n if artificial_stress else 1)
-
-
-def _float_np():
-    from taichi_sph.solver import runtime
-    return np.float64 if runtime.current_precision() == "f64" else np.float32

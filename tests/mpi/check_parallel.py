@@ -127,7 +127,7 @@ probes = slices.probe_points(type("Spec", (), {"points": [[-1e-3, 0, -7e-3], [7e
                                                "resolution": (17, 23)})())
 fields = ("density", "velocity", "von_mises_stress", "temperature", "plastic_strain")
 sampled = slices.Sampler(distributed, probes).sample(distributed, fields)
-bodies = runner._bodies(distributed)
+bodies = runner.body_totals(distributed)
 view = frames.View(np.array([-30e-3, -40e-3, 25e-3]), np.zeros(3), np.array([0.0, 0.0, 1.0]), 30.0,
                    np.array([0.0, 1.0, 0.0]), np.zeros(3))
 
@@ -161,7 +161,7 @@ if comm.Get_rank() == 0:
         scale = np.nanmax(np.abs(b))
         check(np.allclose(a, b, rtol=tolerance, atol=tolerance * scale, equal_nan=True),
               f"slice {name} differs by {np.nanmax(np.abs(a - b)) / scale:.3g} (relative)")
-    for name, totals in runner._bodies(reference).items():
+    for name, totals in runner.body_totals(reference).items():
         check(np.isclose(bodies[name]["mass"], totals["mass"], rtol=1e-12), f"{name} mass")
         check(np.allclose(bodies[name]["velocity"], totals["velocity"], rtol=1e-9, atol=1e-9),
               f"{name} velocity")

@@ -1,0 +1,80 @@
+"""Timing of a benchmark run, shared by the benchmark's cases (bench.py: the colliding shells;
+bench_impact.py: a perforation in progress): timed steps between two syncs, the profile of one
+step's parts, and the peak resident memory."""
+import time
+
+import numpy as np
+
+
+def rss_kib() -> int:
+    import resource
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)  # KiB on Linux
+
+
+def _timed(function, calls: int) -> float:
+    """Mean seconds of `function()` over `calls` calls, synchronised before and after."""
+    import taichi as ti
+    ti.sync()
+    start = time.perf_counter()
+    for _ in range(calls):
+        function()
+    ti.sync()
+    return (time.perf_counter() - start) / calls
+
+
+def _profile(sim, calls: int) -> dict:
+    """Seconds per call of: grid build (no reorder / with reorder), compute_rates alone, one step."""
+    grid = sim.grid
+    build_plain = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=False), calls)
+    build_reorder = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=True), calls)
+    # evaluate_rates() = grid.build + schemes.compute_rates (with the solver's own argument list);
+    # with build masked (the grid is current: just built above) it times compute_rates alone.
+    grid.build = lambda *args, **kwargs: None
+    try:
+        rates = _timed(sim.evaluate_rates, calls)
+    finally:
+        del grid.build                               # back to the class's method
+    step = _timed(sim.step, calls)
+    return {"build_s": build_plain, "build_reorder_s": build_reorder, "rates_s": rates,
+            "step_s": step, "other_s": step - build_reorder - rates}
+
+
+def time_steps(sim, steps: int, profile_calls: int, base_kib: float, before: dict | None = None,
+               time_origin: float = 0.0):
+    """Time `steps` steps of `sim` between two syncs (then profile `profile_calls` calls when
+    > 0): (the measured columns of a row, for every case; the final state, ordered by slot). `before` is the diagnostics the energy
+    change is measured from (default: taken now); simulated time counts from `time_origin`."""
+    import taichi as ti
+
+    before = sim.diagnostics() if before is None else before
+    start = time.perf_counter()
+    cpu_start = time.process_time()
+    for _ in range(steps):
+        sim.step()
+    ti.sync()
+    seconds = time.perf_counter() - start
+    cpu_seconds = time.process_time() - cpu_start
+    after = sim.diagnostics()
+    state = sim.read_state(order_by_id=False)
+    n = sim.n
+    row = {
+        "particles": n, "seconds": seconds, "cpu_seconds": cpu_seconds,
+        "cores_busy": cpu_seconds / seconds if seconds > 0 else float("nan"),
+        "particle_steps_per_s": n * steps / seconds if seconds > 0 else float("nan"),
+        "mean_neighbours": float(np.mean(state["neighbour_count"])),
+        "min_neighbours": int(np.min(state["neighbour_count"])),
+        "device_bytes_per_particle": sim.memory_bytes() / n,
+        "base_rss_mib": base_kib / 1024.0,
+        "simulated_time_s": sim.time - time_origin, "last_dt_s": sim.dt,
+        "energy_start_J": before["energy"], "energy_end_J": after["energy"],
+        "relative_energy_change": (after["energy"] - before["energy"]) / before["energy"],
+        "internal_energy_end_J": after["internal_energy"],
+        "momentum_end": after["momentum"],
+        "non_finite_values": int(sum(int(np.count_nonzero(~np.isfinite(v)))
+                                     for v in state.values() if v.dtype.kind == "f")),
+    }
+    if profile_calls > 0:
+        row["profile"] = _profile(sim, profile_calls)
+    row["peak_rss_bytes_per_particle"] = rss_kib() * 1024.0 / n
+    row["peak_rss_mib"] = rss_kib() / 1024.0
+    return row, state
