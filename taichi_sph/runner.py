@@ -57,9 +57,9 @@ class Progress:
 
 def output_tasks(scene, sim, out_dir) -> list:
     """Every scheduled output of `scene`, in the order they are written at a stop."""
-    tasks = [ParticleDumps(scene.output, out_dir, sim.is_root), *slices.tasks(scene, sim, out_dir),
+    tasks = [ParticleDumps(scene.output, out_dir, sim.processes.is_root), *slices.tasks(scene, sim, out_dir),
              *frames.tasks(scene, sim, out_dir)]
-    if sim.decomposed:
+    if sim.processes.decomposed:
         tasks.append(ProcessDumps(scene.output, out_dir, sim))
     return tasks
 
@@ -117,8 +117,8 @@ class Run:
         (parallel/distributed.py): then every process makes the same Run, the collective steps (outputs,
         checkpoints, summary) run on all of them and process 0 writes the merged files."""
         self.scene, self.out_dir, self.sim, self.stop = scene, Path(out_dir), sim, stop
-        self.distributed = sim.decomposed
-        self.root = sim.is_root
+        self.distributed = sim.processes.decomposed
+        self.root = sim.processes.is_root
         self.quiet, self.max_steps = quiet or not self.root, max_steps
         self.initial = initial if initial is not None else sim.diagnostics()
         if initial_bodies is None:
@@ -205,7 +205,7 @@ class Run:
                 self.on_step(sim, stop)  # may wait (paused) or call stop.request(reason)
             stopping = bool(stop.reason)
             if self.distributed:  # every process stops at the same step
-                stopping = sim.agree(stopping)
+                stopping = sim.processes.agree(stopping)
                 if stopping and not stop.reason:
                     stop.reason = "another process was interrupted"
             if stopping and not _reached(sim.time, target[0]):
@@ -237,7 +237,7 @@ class Run:
         if exit_name != "numerical-failure" and not _reached(sim.time, end_time):
             # stopped early: the state where the run stopped, and a checkpoint to resume from
             dumped = output.particle_dump_path(self.out_dir, sim.step_count).exists()
-            if not sim.broadcast(dumped):  # process 0's file system decides
+            if not sim.processes.broadcast(dumped):  # process 0's file system decides
                 ParticleDumps(scene.output, self.out_dir, self.root).write(sim)
             self.write_checkpoint()
         for task in self.tasks:
@@ -403,8 +403,8 @@ def body_totals(sim, initial=None):
         sums[index, 4:6] = mask.sum(), failed[mask].sum()
         sums[index, 6:] = mass[mask & failed].sum(), damage[mask].sum(), (damage[mask] > 0.5).sum()
         largest[index] = damage[mask].max() if mask.any() else 0.0
-    largest = [sim.allreduce(float(value), "max") for value in largest]
-    sums = sim.sum_on_root(sums)
+    largest = [sim.processes.allreduce(float(value), "max") for value in largest]
+    sums = sim.processes.sum_on_root(sums)
     if sums is None:
         return None
     result = {}

@@ -293,7 +293,7 @@ def test_oblique_collision_conserves_with_frictional_sliding_contact():
     """Momentum to round-off and energy within 1 % (physics.md §3) with the contact rules and
     Coulomb friction mu_f = 0.3 acting between the two unequal bodies (hybrid: both halves)."""
     sim, record = _run_oblique(scheme="hybrid", contact="sliding", contact_friction=0.3)
-    assert sim.params.to_numpy()[schemes.P_CONTACT_FRICTION] == 0.3   # the setting reached the pairs
+    assert sim.model.params.to_numpy()[schemes.P_CONTACT_FRICTION] == 0.3   # the setting reached the pairs
     _assert_conserved_in_a_real_collision(record)
 
 

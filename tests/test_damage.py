@@ -235,7 +235,7 @@ def full_traversal(sim):
     everything = _array(np.arange(g.capacity + 1, dtype=np.int32), ti.i32)
     s = sim.state
     out = _array(np.full(s.n, np.nan))
-    damage.average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position,
+    damage.average_plastic_increment(sim.n, sim.model.table, s.material, s.body, s.failed, s.position,
                                      s.mass, s.density, s.plastic_strain_increment, g.grid_real,
                                      g.grid_int, g.cell_start, g.order, everything, out,
                                      s.process, sim.rank)

@@ -25,7 +25,7 @@ def test_hypervelocity_scene_runs_through_the_impact():
     assert abs(after["energy"] - before["energy"]) < 0.01 * before["energy"]
     assert abs(after["momentum"][2] - before["momentum"][2]) < 1e-5 * abs(before["momentum"][2])
     # some material is expanded and hotter than aluminium's incipient vaporisation (3 MJ/kg)
-    rho0 = np.array([scene.materials[sim.material_names[m]].density for m in state["material"]])
+    rho0 = np.array([scene.materials[sim.model.material_names[m]].density for m in state["material"]])
     assert np.any((state["density"] < rho0) & (state["internal_energy"] > 3.0e6))
-    sphere = state["body"] == sim.body_names.index("sphere")
+    sphere = state["body"] == sim.model.body_names.index("sphere")
     assert state["position"][sphere, 2].min() < -2.2e-3  # sphere material is below the plate

@@ -60,7 +60,7 @@ def _simulation(scheme, batch, monkeypatch, seed=5):
     bodies = _bodies(rng, m)
     planes = [Boundary("symmetry", tuple(PLANE_POINT), tuple(PLANE_NORMAL))]
     sim = Simulation(scene(bodies, [m], planes, scheme=scheme, beta=0.37, av_alpha=1.5))
-    assert sim._pair_batch[0] == batch
+    assert sim.model.pair_batch[0] == batch
     state = sim.read_state()
     sim.write_state({"density": state["density"] * rng.uniform(0.98, 1.02, len(state["density"]))})
     sim.refresh()

@@ -35,7 +35,6 @@ import numpy as np
 
 from taichi_sph.output import files as output
 from taichi_sph.errors import InputError
-from taichi_sph.solver import runtime
 from taichi_sph.solver.state import LAYOUT
 
 # 2: physics.md revision 2 (damage, plastic increment and its average in LAYOUT; contact in the
@@ -135,7 +134,7 @@ def write(out_dir, sim, meta: dict) -> Path:
     (scene hash, initial diagnostics, wall seconds, ...). Returns the folder (None on the
     processes of a decomposed run other than 0: there it is collective, and process 0 writes
     every particle, ordered by id)."""
-    if sim.decomposed:  # collective: every array of every particle, one at a time, by id
+    if sim.processes.decomposed:  # collective: every array of every particle, one at a time, by id
         arrays, values = sim.collect_on_root(list(LAYOUT)), capture_clock(sim)
         if arrays is None:
             return None
@@ -337,7 +336,7 @@ def restore(sim, checkpoint: Checkpoint):
     sim.restore_arrays(checkpoint.arrays)  # reads the LAYOUT arrays it needs
     for name in EXTRA_ARRAYS:
         target = getattr(sim.state, name, None)
-        if (name in checkpoint.arrays and target is not None and not sim.decomposed
+        if (name in checkpoint.arrays and target is not None and not sim.processes.decomposed
                 and target.shape[0] == sim.n):
             target.from_numpy(np.ascontiguousarray(checkpoint.arrays[name]))
     clock_values = meta["clock"]
@@ -349,4 +348,4 @@ def restore(sim, checkpoint: Checkpoint):
     for name in sim.RESUME_ATTRIBUTES:
         setattr(sim, name, clock_values[name])
     if sim.max_smoothing_length != h_max:  # the parameter table holds h_max
-        sim.params = runtime.upload(sim.parameter_table())
+        sim.model.upload_parameters(sim.max_smoothing_length)

@@ -201,7 +201,7 @@ class FrameTask(OutputTask):
         self.spec, self.scene_name, self.out_dir = spec, scene.name, Path(out_dir)
         self.view = resolve_view(spec, scene, box)
         self.renderer = renderer
-        self.root = renderer.sim.is_root  # the process that writes the files
+        self.root = renderer.sim.processes.is_root  # the process that writes the files
         self.written, self.seconds = 0, 0.0  # frames written by this process, time spent
 
     def times(self, end_time):
@@ -258,14 +258,14 @@ def tasks(scene, sim, out_dir) -> list:
               "allows one window per process); run without --gui to write them", file=sys.stderr)
         return []
     problem = None
-    if sim.is_root:  # the process that draws (a decomposed run's others only mark particles)
+    if sim.processes.is_root:  # the process that draws (a decomposed run's others only mark particles)
         for spec in specs:
             render.reserve(spec.width, spec.height)
         try:
             render.open_window(1, 1)  # now (at the reserved size): a missing Vulkan shows before t = 0
         except RuntimeError as error:
             problem = str(error)
-    problem = sim.broadcast(problem)  # every process of a decomposed run stops alike
+    problem = sim.processes.broadcast(problem)  # every process of a decomposed run stops alike
     if problem is not None:
         from taichi_sph.errors import BackendError
         raise BackendError(f"the scene's <frames> are rendered with Taichi's GGUI, which needs "

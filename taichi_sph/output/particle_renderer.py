@@ -221,13 +221,13 @@ class ParticleRenderer:
         _gather(sim.n, fields.code(field), s.position, s.velocity, s.density, s.pressure,
                 s.deviatoric_stress, s.internal_energy, fields.strain_array(s, field), s.failed,
                 s.beta, s.body,
-                s.process, sim.rank if sim.decomposed else -1, s.material, s.smoothing_length,
-                sim.table, s.neighbour_count,
+                s.process, sim.rank if sim.processes.decomposed else -1, s.material, s.smoothing_length,
+                sim.model.table, s.neighbour_count,
                 interior_count(sim.settings.h_factor) if cull else 0, self.images, images,
                 ti.Vector(origin.tolist(), ti.f32), float(scale), float(radius_factor), int(cut),
                 ti.Vector(normal.tolist(), ti.f32), ti.Vector(point.tolist(), ti.f32),
                 self.position, self.radius, self.value, self.flag, behind)
-        if sim.decomposed:
+        if sim.processes.decomposed:
             slots = self._merge(slots, behind)
             if slots is None:
                 return None
@@ -253,7 +253,7 @@ class ParticleRenderer:
         drawn = flag >= 0
         part = (self.position.to_numpy()[:slots][drawn], self.radius.to_numpy()[:slots][drawn],
                 self.value.to_numpy()[:slots][drawn], flag[drawn])
-        parts = self.sim.gather_on_root(part)
+        parts = self.sim.processes.gather_on_root(part)
         if parts is None:
             return None
         position, radius, value, flag = (np.concatenate(column) for column in zip(*parts))

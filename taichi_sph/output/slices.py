@@ -300,10 +300,10 @@ class Sampler:
         interpolate_kernel(int(groups), self.count, self.probes, s.position, s.velocity,
                            s.density, s.mass, s.pressure, s.deviatoric_stress,
                            s.smoothing_length, s.material, s.failed, s.beta, s.internal_energy,
-                           s.plastic_strain, s.damage, s.body, s.process, sim.rank if sim.decomposed else -1,
-                           sim.table, sim.images, sim.n_images, self.reach, g.grid_real,
+                           s.plastic_strain, s.damage, s.body, s.process, sim.rank if sim.processes.decomposed else -1,
+                           sim.model.table, sim.model.images, sim.model.n_images, self.reach, g.grid_real,
                            g.grid_int, g.cell_start, g.cell_count, self.values)
-        result = sim.sum_on_root(self.values.to_numpy().astype(np.float64))
+        result = sim.processes.sum_on_root(self.values.to_numpy().astype(np.float64))
         if result is None:
             return None
         weight = result[:, WEIGHT]
@@ -348,9 +348,9 @@ class SliceTask(OutputTask):
         self.points = probe_points(spec)
         self.sampler = Sampler(sim, self.points)
         own = sim.owned_field("smoothing_length", sim.owned_slots())
-        h_min = sim.allreduce(float(own.min()) if len(own) else float("inf"), "min")
+        h_min = sim.processes.allreduce(float(own.min()) if len(own) else float("inf"), "min")
         self.warnings = density_warnings(spec, h_min)
-        for warning in self.warnings if sim.is_root else ():
+        for warning in self.warnings if sim.processes.is_root else ():
             print(f"warning: {warning}", file=sys.stderr)
         dimensions = description.FIELD_DIMENSIONS
         from taichi_sph.scene.units import SI_UNIT
@@ -361,7 +361,7 @@ class SliceTask(OutputTask):
             units=tuple(SI_UNIT[dimensions[f]] for f in spec.fields), points=self.points,
             dtype=self.sampler.float_dtype, warnings=tuple(self.warnings))
         self._continue = False  # append to the file on disk (after resume) rather than start anew
-        self.root = sim.is_root  # the process that writes the file
+        self.root = sim.processes.is_root  # the process that writes the file
 
     def times(self, end_time):
         return schedule(self.spec.every, end_time)

@@ -60,7 +60,7 @@ class ParticleDumps(OutputTask):
         if fields is None:
             return
         output.write_particle_fields(output.particle_dump_path(self.out_dir, sim.step_count),
-                                     fields, sim.time, sim.step_count, sim.body_names)
+                                     fields, sim.time, sim.step_count, sim.model.body_names)
 
     def resume(self, time):
         if not self.root:

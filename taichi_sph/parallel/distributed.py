@@ -45,6 +45,7 @@ from taichi_sph.parallel.exchange_kernels import (classify, count_plastic, farth
                                owned_first_key, select_near)
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.parallel.messages import Messages, count as _count
+from taichi_sph.parallel.communicator import MPIProcesses
 from taichi_sph.parallel.mpi_world import mpi, processes_on_this_node
 from taichi_sph.solver.neighbours import gather, scatter_by_key
 from taichi_sph.parallel.process_state import ProcessState
@@ -63,7 +64,7 @@ class DistributedSimulation(ProcessState, Simulation):
                  settings: dict | None = None):
         """`settings`: overrides of defaults.PARALLEL."""
         self.comm = comm
-        self.rank = comm.Get_rank()
+        self.rank = comm.Get_rank()   # set again by Simulation from `processes` (the same)
         self.size = comm.Get_size()
         if cpu_threads is None and arch == "cpu":
             cpu_threads = max(1, (os.cpu_count() or 1) // processes_on_this_node(comm))
@@ -86,7 +87,8 @@ class DistributedSimulation(ProcessState, Simulation):
         self.rebalances = 0
         self.average_halo_particles = 0   # halo copies of the last nonlocal damage average
         self._spare_m3 = None             # the permutation target of velocity_gradient_new
-        super().__init__(scene, arch=arch, precision=precision, check_neighbours=check_neighbours)
+        super().__init__(scene, arch=arch, precision=precision, check_neighbours=check_neighbours,
+                         processes=MPIProcesses(comm), cpu_threads=cpu_threads)
 
     # ------------------------------------------------------------- set-up (hooks of Simulation)
     def _allocate(self, capacity: int):
@@ -213,7 +215,7 @@ class DistributedSimulation(ProcessState, Simulation):
         farthest = runtime.ndarray(float, 1)
         farthest_outside(self.n_owned, s.position, self._box_arrays[self.rank], farthest)
         moved = self.comm.allreduce(float(farthest[0]), op=mpi().MAX)
-        length = damage.max_failure_length(self._table_np)
+        length = damage.max_failure_length(self.model.table_np)
         self._exchange_halo(length * (1.0 + self.settings_parallel["halo_margin"]) + moved)
         self.average_halo_particles = self.n - self.n_owned
         self.bin(self.grid, reorder=False)
@@ -323,7 +325,7 @@ class DistributedSimulation(ProcessState, Simulation):
         saved = {name: getattr(self.state, name).to_numpy()[:keep] for name in LAYOUT}
         self.capacity = int(needed * self.settings_parallel["capacity_factor"]) + \
             self.settings_parallel["capacity_extra"]
-        Simulation._allocate(self, self.capacity)
+        self.allocate_particle_arrays(self.capacity)
         for name, array in saved.items():
             target = getattr(self.state, name)
             full = target.to_numpy()

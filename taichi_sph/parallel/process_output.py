@@ -39,7 +39,7 @@ class ProcessDumps(OutputTask):
     def write(self, sim):
         state = sim.read_state()
         output.write_particles(output.particle_dump_path(self.folder, sim.step_count), state,
-                               sim.time, sim.step_count, sim.body_names)
+                               sim.time, sim.step_count, sim.model.body_names)
 
     def resume(self, time):
         for path in sorted((self.folder / "particles").glob("particles_*.h5")):

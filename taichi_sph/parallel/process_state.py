@@ -1,9 +1,9 @@
 """State I/O of a decomposed run (parallel/distributed.py), and the collective operations the merged outputs
 are written with.
 
-`ProcessState` is a mixin of `parallel.DistributedSimulation`: it gives the collective versions of
-the hooks `Simulation` defines for the outputs (`collect`, `concatenate_on_root`, `sum_on_root`,
-`gather_on_root`, `broadcast`, `allreduce`) and the state I/O of this process's own particles.
+`ProcessState` is a mixin of `parallel.DistributedSimulation`: the state I/O of this process's
+own particles (the halo copies left out); the collectives are the run's communicator's
+(parallel/communicator.py, `sim.processes`), which `Simulation.collect` and the outputs call.
 No process holds a copy of the whole state:
 
 - particle dumps and checkpoints are gathered on process 0 one array at a time (`collect`:
@@ -20,15 +20,12 @@ order), or the visible particles of a frame; device memory: its own part and the
 """
 import numpy as np
 
-from taichi_sph.parallel.mpi_world import mpi
 from taichi_sph.solver.state import LAYOUT
 
 
 class ProcessState:
-    """Collective state I/O of `parallel.DistributedSimulation` (needs `comm`, `rank`, `state`,
-    `n`, `global_count`)."""
-
-    decomposed = True
+    """Collective state I/O of `parallel.DistributedSimulation` (needs `processes`, `rank`,
+    `state`, `n`, `n_owned`, `global_count`)."""
 
     # ------------------------------------------------------------- this process's particles
     def _owned_mask(self) -> np.ndarray:
@@ -46,7 +43,7 @@ class ProcessState:
     def gather_state(self):
         """All particles' arrays (ordered by id) on process 0, None on the others (collective;
         every array at once: for tests and small runs, the outputs use `collect`)."""
-        parts = self.comm.gather(self.read_state(order_by_id=False), root=0)
+        parts = self.processes.gather_on_root(self.read_state(order_by_id=False))
         if self.rank != 0:
             return None
         merged = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
@@ -70,57 +67,10 @@ class ProcessState:
             target.from_numpy(full)
         self._set_clock(time, step, dt)
 
-    def diagnostics(self) -> dict:
-        """Total momentum and energies over every process's own particles (collective)."""
-        data = self.read_state(order_by_id=False)
-        m = data["mass"].astype(np.float64)
-        u = data["velocity"].astype(np.float64)
-        e = data["internal_energy"].astype(np.float64)
-        local = np.concatenate([(m[:, None] * u).sum(axis=0),
-                                [0.5 * float(np.sum(m * np.sum(u * u, axis=1))), float(np.sum(m * e))]])
-        total = np.empty_like(local)
-        self.comm.Allreduce(np.ascontiguousarray(local), total, op=mpi().SUM)
-        return {"momentum": total[:3].tolist(), "kinetic_energy": float(total[3]),
-                "internal_energy": float(total[4]), "energy": float(total[3] + total[4])}
-
     @property
     def total_particles(self) -> int:
         return self.global_count
 
     def owned_counts(self) -> list:
         """Particles owned by each process (collective)."""
-        return self.comm.allgather(self.n_owned)
-
-    def agree(self, flag: bool) -> bool:
-        """True on every process when `flag` is true on any (collective)."""
-        return bool(self.comm.allreduce(bool(flag), op=mpi().LOR))
-
-    # ------------------------------------------------------------- collective operations
-    def concatenate_on_root(self, array: np.ndarray):
-        """Every process's `array` (same dtype and trailing shape everywhere) concatenated in
-        rank order on process 0, None elsewhere: one MPI Gatherv of the raw values."""
-        array = np.ascontiguousarray(array)
-        counts = self.comm.gather(len(array), root=0)
-        if self.rank != 0:
-            self.comm.Gatherv(array, None, root=0)
-            return None
-        merged = np.empty((sum(counts),) + array.shape[1:], dtype=array.dtype)
-        width = int(np.prod(array.shape[1:], dtype=np.int64))
-        self.comm.Gatherv(array, (merged, [c * width for c in counts]), root=0)
-        return merged
-
-    def sum_on_root(self, array: np.ndarray):
-        array = np.ascontiguousarray(array, dtype=np.float64)
-        total = np.empty_like(array) if self.rank == 0 else None
-        self.comm.Reduce(array, total, op=mpi().SUM, root=0)
-        return total
-
-    def gather_on_root(self, value):
-        return self.comm.gather(value, root=0)
-
-    def broadcast(self, value):
-        return self.comm.bcast(value, root=0)
-
-    def allreduce(self, value, op: str):
-        ops = mpi()
-        return self.comm.allreduce(value, op={"sum": ops.SUM, "min": ops.MIN, "max": ops.MAX}[op])
+        return self.processes.allgather(self.n_owned)

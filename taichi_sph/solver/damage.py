@@ -176,7 +176,7 @@ def nonlocal_damage(sim):
     update of `sim` (a single-process Simulation)."""
     average(sim)
     s = sim.state
-    accumulate_damage(sim.n, sim.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
+    accumulate_damage(sim.n, sim.model.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
                       s.strain_rate, s.internal_energy, s.plastic_strain_increment_average,
                       s.damage)
 
@@ -201,7 +201,7 @@ def average(sim):
     mark_plastic_cells(sim.n, s.failed, s.plastic_strain_increment, g.particle_cell, g.grid_int,
                        g.cell_count)
     scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
-    average_plastic_increment(sim.n, sim.table, s.material, s.body, s.failed, s.position, s.mass,
+    average_plastic_increment(sim.n, sim.model.table, s.material, s.body, s.failed, s.position, s.mass,
                               s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
                               g.cell_start, g.order, plastic_cells,
                               s.plastic_strain_increment_average, s.process, sim.rank)

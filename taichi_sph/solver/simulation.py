@@ -17,9 +17,9 @@ import math
 import numpy as np
 import taichi as ti
 
-from taichi_sph.solver import boundaries, damage, integrate, materials, runtime, schemes
-from taichi_sph.scene import defaults
-from taichi_sph.scene.description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES, SceneDescription
+from taichi_sph.scene.description import SceneDescription
+from taichi_sph.solver import boundaries, damage, integrate, materials, model, runtime, schemes
+from taichi_sph.solver.communicator import SingleProcess
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid
 from taichi_sph.solver.state import LAYOUT, SHAPES, ParticleState
@@ -34,63 +34,30 @@ class Simulation:
                          "max_smoothing_length")
 
     def __init__(self, scene: SceneDescription, arch: str = "cpu", precision: str | None = None,
-                 check_neighbours: bool = True):
-        settings = scene.solver
-        problems = []
-        if settings.scheme not in SCHEMES:
-            problems.append(f"solver scheme: expected one of {', '.join(SCHEMES)}, got '{settings.scheme}'")
-        if settings.integrator not in INTEGRATORS:
-            problems.append(f"solver integrator: expected one of {', '.join(INTEGRATORS)}, "
-                            f"got '{settings.integrator}'")
-        if settings.reconstruction not in RECONSTRUCTIONS:
-            problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
-                            f"got '{settings.reconstruction}'")
-        if not scene.bodies or scene.particle_count() == 0:
-            problems.append("the scene has no particles")
-        for body in scene.bodies:
-            if body.material not in scene.materials:
-                problems.append(f"body '{body.name}': unknown material '{body.material}'")
-        problems += boundaries.validate(scene.boundaries)
-        if problems:
-            raise InputError(problems)
+                 check_neighbours: bool = True, processes=None, cpu_threads: int | None = None):
+        """`processes`: the run's communicator (default SingleProcess: one process holds every
+        particle; parallel/distributed.py passes its MPIProcesses); `cpu_threads`: Taichi's
+        CPU threads (default: every core)."""
+        model.validate(scene)
         self.scene = scene
-        self.settings = settings
-        self.precision = precision or settings.precision
-        self.rank = getattr(self, "rank", 0)  # this process (parallel.DistributedSimulation)
-        self.arch = runtime.init(arch, self.precision, cpu_threads=getattr(self, "cpu_threads", None))
-        self.scheme_id = schemes.SCHEME_IDS[settings.scheme]
-        if settings.beta_mode == "adaptive" and settings.scheme != "hybrid":
-            raise ValueError(f"beta_mode 'adaptive' needs scheme 'hybrid', not '{settings.scheme}'")
-        self.adaptive_beta = settings.beta_mode == "adaptive"
-        self.artificial_stress_on = bool(settings.artificial_stress)
-        self.body_names = [b.name for b in scene.bodies]
-        self.material_names = sorted({b.material for b in scene.bodies})
-        self._material_list = [scene.materials[name] for name in self.material_names]
-        self._table_np = materials.material_table(self._material_list)
-        self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
+        self.settings = scene.solver           # the model's settings (Model.settings)
+        self.precision = precision or self.settings.precision
+        self.processes = processes or SingleProcess()
+        self.rank = self.processes.rank
+        self.arch = runtime.init(arch, self.precision, cpu_threads=cpu_threads)
+        self.model = model.Model(scene, self.arch)
         self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
         self.damage_plastic_cells = None   # its marked-cell prefix sums
         self._step_report = None           # (step, signal) per particle when the step collapses
-
         self.n = scene.particle_count()
         self._allocate(self.n)
-        batch = defaults.NEIGHBOURS["cpu_pair_batch"] if self.arch in ("x64", "arm64") else 0
-        pad = max(1, min(defaults.NEIGHBOURS["cpu_pair_pad"], batch))
-        if batch % pad:
-            raise ValueError("defaults.NEIGHBOURS: cpu_pair_batch must be a multiple of cpu_pair_pad")
-        self._pair_batch = (batch, pad)
-        self.table = runtime.upload(self._table_np)
-        self.planes = runtime.upload(boundaries.plane_table(scene.boundaries))
-        self.n_planes = len(scene.boundaries)
-        images, self.n_images = boundaries.image_table(scene.boundaries)
-        self.images = runtime.upload(images)
         self.status_real = runtime.ndarray(float, 1)
         self.status_int = runtime.ndarray(ti.i32, 1)
         self.time = 0.0
         self.step_count = 0
         self._upload_initial_state()
         self.max_smoothing_length = self._max_smoothing_length()
-        self.params = runtime.upload(self.parameter_table())
+        self.model.upload_parameters(self.max_smoothing_length)
         self._constitutive(accumulate=False)
         self.evaluate_rates()
         if check_neighbours:
@@ -100,17 +67,6 @@ class Simulation:
         self._rates_current = True  # rates belong to the current state (the seed's scheme needs it)
 
     # ----------------------------------------------------------------- set-up
-    def parameter_table(self) -> np.ndarray:
-        """The scheme parameters (schemes.P_*) of this run, host side."""
-        p = np.zeros(schemes.N_PARAMS)
-        p[schemes.P_AV_ALPHA] = self.settings.av_alpha
-        p[schemes.P_AV_BETA] = self.settings.av_beta
-        p[schemes.P_AS_EXPONENT] = self.settings.artificial_stress_exponent
-        p[schemes.P_AS_Q0] = 1.0 / self.settings.h_factor
-        p[schemes.P_H_MAX] = self.max_smoothing_length
-        p[schemes.P_CONTACT_FRICTION] = self.settings.contact_friction
-        return p
-
     def _upload_initial_state(self):
         self._write_arrays(self._initial_arrays())
 
@@ -138,7 +94,7 @@ class Simulation:
             arrays["mass"].append(np.full(count, m.density * body.dx ** 3))
             arrays["density"].append(np.full(count, m.density))
             arrays["smoothing_length"].append(np.full(count, settings.h_factor * body.dx))
-            arrays["material"].append(np.full(count, self.material_names.index(body.material), np.int32))
+            arrays["material"].append(np.full(count, self.model.material_names.index(body.material), np.int32))
             arrays["body"].append(np.full(count, index, np.int32))
             energy = 0.0
             if body.temperature is not None and math.isfinite(m.specific_heat):
@@ -165,13 +121,18 @@ class Simulation:
         lonely = np.flatnonzero((counts == 0) & owned)
         if len(lonely):
             body = self.state.body.to_numpy()
-            names = sorted({self.body_names[b] for b in body[lonely]})
+            names = sorted({self.model.body_names[b] for b in body[lonely]})
             raise InputError(f"{len(lonely)} particle(s) of body {', '.join(names)} have no neighbour "
                              f"within 2h at the start: h_factor {self.settings.h_factor} is too small "
                              "or the body is thinner than its dx")
 
     def _allocate(self, capacity: int):
-        self.state = ParticleState(capacity, self.artificial_stress_on)
+        """Set-up hook: the arrays of the run's particles (a decomposed run sizes its own)."""
+        self.allocate_particle_arrays(capacity)
+
+    def allocate_particle_arrays(self, capacity: int):
+        """New (zeroed) particle state and neighbour grid for `capacity` particles."""
+        self.state = ParticleState(capacity, self.model.artificial_stress_on)
         self.grid = NeighbourGrid(capacity)
 
     def _max_smoothing_length(self) -> float:
@@ -180,18 +141,18 @@ class Simulation:
     # ----------------------------------------------------------------- kernels
     def _constitutive(self, accumulate: bool):
         s = self.state
-        integrate.constitutive(accumulate, self.n, self.table, s.material, s.density,
+        integrate.constitutive(accumulate, self.n, self.model.table, s.material, s.density,
                                s.internal_energy, s.deviatoric_stress, s.plastic_strain,
                                s.plastic_strain_increment, s.damage, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
-        if accumulate and self.nonlocal_damage:
+        if accumulate and self.model.nonlocal_damage:
             damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
 
     def _adapt_beta(self, dt: float):
         s, cfg = self.state, self.settings
         integrate.adapt_beta(self.n, dt, cfg.beta_min, cfg.beta_max, cfg.beta_decay, cfg.beta_gain,
-                             self.table, s.material, s.failed, s.density, s.density_rate,
+                             self.model.table, s.material, s.failed, s.density, s.density_rate,
                              s.sound_speed, s.smoothing_length, s.beta)
 
     def evaluate_rates(self, reorder: bool = True):
@@ -204,23 +165,22 @@ class Simulation:
         # (free between a sort and the next): compute_rates reads it in place of the failed flags,
         # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
         pair_tag = s.scratch_i
-        schemes.pair_inputs(self.artificial_stress_on, bool(self.settings.contact_shear_limit),
+        schemes.pair_inputs(self.model.artificial_stress_on, bool(self.settings.contact_shear_limit),
                             self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
                             s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
                             s.internal_energy, s.body, int(self.settings.contact == "sliding"),
-                            self.table, self.settings.artificial_stress_epsilon,
+                            self.model.table, self.settings.artificial_stress_epsilon,
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
                             s.artificial_stress, pair_tag)
-        reconstruct = self.settings.reconstruction == "linear" and self.scheme_id in (
-            schemes.RIEMANN, schemes.HYBRID)
-        schemes.compute_rates(self.scheme_id, self.artificial_stress_on, reconstruct, self.n_images > 0,
-                              *self._pair_batch, self.n,
+        reconstruct = self.model.reconstruct
+        schemes.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct, self.model.n_images > 0,
+                              *self.model.pair_batch, self.n,
                               s.position, s.velocity, s.density, s.mass, s.deviatoric_stress,
                               s.sound_speed, s.smoothing_length, s.material, pair_tag, s.beta,
                               s.artificial_stress, stress, impedance_volume, inverse_density_squared,
                               s.shear_strength,
-                              self.table, self.params, g.grid_real, g.grid_int, g.cell_start,
-                              self.images, self.n_images, s.density_rate, s.acceleration,
+                              self.model.table, self.model.params, g.grid_real, g.grid_int, g.cell_start,
+                              self.model.images, self.model.n_images, s.density_rate, s.acceleration,
                               s.internal_energy_rate, s.deviatoric_stress_rate, s.strain_rate,
                               s.neighbour_count, s.velocity_gradient, s.velocity_gradient_new,
                               s.process, self.rank)
@@ -244,7 +204,7 @@ class Simulation:
     def _health_check(self) -> float:
         """Run the time-step/health kernel; raise NumericalFailure on a non-finite particle."""
         s = self.state
-        integrate.time_step_and_health(self.n, self.settings.cfl, self.table, s.material, s.failed,
+        integrate.time_step_and_health(self.n, self.settings.cfl, self.model.table, s.material, s.failed,
                                        s.position, s.velocity, s.density, s.internal_energy,
                                        s.pressure, s.deviatoric_stress, s.sound_speed,
                                        s.smoothing_length, s.density_rate, self.status_real,
@@ -261,7 +221,7 @@ class Simulation:
 
     def _where(self, slot: int) -> str:
         pid = int(self.state.particle_id[slot])
-        body = self.body_names[int(self.state.body[slot])]
+        body = self.model.body_names[int(self.state.body[slot])]
         return (f"step {self.step_count}, t = {self.time:.6e} s: particle {pid} of body '{body}'")
 
     def _advance(self, step):
@@ -273,9 +233,9 @@ class Simulation:
                                      s.deviatoric_stress_rate)
 
     def _keep_inside(self):
-        if self.n_planes:
-            boundaries.keep_inside(self.n, self.state.position, self.state.velocity, self.planes,
-                                   self.n_planes)
+        if self.model.n_planes:
+            boundaries.keep_inside(self.n, self.state.position, self.state.velocity, self.model.planes,
+                                   self.model.n_planes)
 
     # ----------------------------------------------------------------- stepping
     def step(self, max_dt: float | None = None) -> float:
@@ -303,7 +263,7 @@ class Simulation:
             self._advance(dt)
             self._keep_inside()
             self._constitutive(accumulate=True)
-        if self.adaptive_beta:
+        if self.model.adaptive_beta:
             self._adapt_beta(dt)
         self.time += dt
         self.step_count += 1
@@ -319,7 +279,7 @@ class Simulation:
             if self._step_report is None or self._step_report[0].shape[0] < self.n:
                 self._step_report = (runtime.ndarray(float, self.n), runtime.ndarray(float, self.n))
             local, signal = self._step_report
-            integrate.cfl_steps(self.n, self.settings.cfl, self.table, st.material, st.failed,
+            integrate.cfl_steps(self.n, self.settings.cfl, self.model.table, st.material, st.failed,
                                 st.velocity, st.density, st.sound_speed, st.smoothing_length,
                                 st.density_rate, self.settings.debris_density_ratio, local, signal)
             data = self.read_state(order_by_id=False)    # this process's own particles
@@ -329,7 +289,7 @@ class Simulation:
                 local, signal = local[slots], signal[slots]
             slot = int(np.argmin(local))
             where = (f"step {self.step_count}, t = {self.time:.6e} s: particle "
-                     f"{int(data['particle_id'][slot])} of body '{self.body_names[int(data['body'][slot])]}'")
+                     f"{int(data['particle_id'][slot])} of body '{self.model.body_names[int(data['body'][slot])]}'")
             raise NumericalFailure(
                 where + f": time step collapsed to {self.dt:.3e} s (< "
                 f"{self.settings.dt_collapse_ratio:g} x initial {self.initial_dt:.3e} s); this particle "
@@ -373,7 +333,7 @@ class Simulation:
         if order_by_id:
             order = np.argsort(data["particle_id"], kind="stable")
             data = {name: array[order] for name, array in data.items()}
-        table = self._table_np
+        table = self.model.table_np
         m = data["material"]
         data["temperature"] = materials.temperature_np(table, m, data["internal_energy"])
         data["id"] = data["particle_id"]
@@ -411,14 +371,16 @@ class Simulation:
         self._rates_current = True
 
     def diagnostics(self) -> dict:
-        """Total momentum and energies (float64 sums on the host; for scheduled output only)."""
-        m = self.state.mass.to_numpy().astype(np.float64)
-        u = self.state.velocity.to_numpy().astype(np.float64)
-        e = self.state.internal_energy.to_numpy().astype(np.float64)
-        kinetic = 0.5 * float(np.sum(m * np.sum(u * u, axis=1)))
-        internal = float(np.sum(m * e))
-        return {"momentum": (m[:, None] * u).sum(axis=0).tolist(), "kinetic_energy": kinetic,
-                "internal_energy": internal, "energy": kinetic + internal}
+        """Total momentum and energies of every process's own particles (float64 sums on the
+        host, then over the processes: collective; for scheduled output only)."""
+        slots = self.owned_slots()
+        m, u, e = (self.owned_field(name, slots).astype(np.float64)
+                   for name in ("mass", "velocity", "internal_energy"))
+        local = np.concatenate([(m[:, None] * u).sum(axis=0),
+                                [0.5 * float(np.sum(m * np.sum(u * u, axis=1))), float(np.sum(m * e))]])
+        total = self.processes.sum_everywhere(local)
+        return {"momentum": total[:3].tolist(), "kinetic_energy": float(total[3]),
+                "internal_energy": float(total[4]), "energy": float(total[3] + total[4])}
 
     @property
     def total_particles(self) -> int:
@@ -427,13 +389,7 @@ class Simulation:
 
     # ----------------------------------------------------------------- merged outputs
     # The output tasks call these on every process of a decomposed run, where they are
-    # collective (parallel/process_state.py); in a single process they reduce to reading the arrays.
-    decomposed = False  # True for parallel.DistributedSimulation
-
-    @property
-    def is_root(self) -> bool:
-        """Whether this process writes the merged outputs (process 0)."""
-        return self.rank == 0
+    # collective (self.processes); in a single process they reduce to reading the arrays.
 
     def owned_slots(self):
         """Slots of the particles this process owns (None: all of its first n)."""
@@ -447,7 +403,7 @@ class Simulation:
         if name == "temperature":
             material = self.owned_field("material", slots)
             energy = self.owned_field("internal_energy", slots)
-            return materials.temperature_np(self._table_np, material, energy)
+            return materials.temperature_np(self.model.table_np, material, energy)
         data = getattr(self.state, name).to_numpy()[:self.n]
         return data if slots is None else data[slots]
 
@@ -457,41 +413,21 @@ class Simulation:
         array of all particles at a time, never the whole state. Collective: every process
         iterates over the same names."""
         slots = self.owned_slots()
-        ids = self.concatenate_on_root(self.owned_field("particle_id", slots))
+        ids = self.processes.concatenate_on_root(self.owned_field("particle_id", slots))
         order = None if ids is None else np.argsort(ids, kind="stable")
         for name in names:
-            part = self.concatenate_on_root(self.owned_field(name, slots))
+            part = self.processes.concatenate_on_root(self.owned_field(name, slots))
             yield name, None if part is None else part[order]
 
     def collect_on_root(self, names):
         """`collect(names)` on process 0; elsewhere the collective is run through and None
         returned (the caller writes only on process 0)."""
         fields = self.collect(names)
-        if self.is_root:
+        if self.processes.is_root:
             return fields
         for _ in fields:
             pass
         return None
-
-    def concatenate_on_root(self, array: np.ndarray):
-        """Every process's `array` concatenated in rank order on process 0 (None elsewhere)."""
-        return array
-
-    def sum_on_root(self, array: np.ndarray):
-        """The element-wise sum of every process's float64 `array` on process 0 (None elsewhere)."""
-        return array
-
-    def gather_on_root(self, value) -> list | None:
-        """[value of process 0, of process 1, ...] on process 0 (None elsewhere)."""
-        return [value]
-
-    def broadcast(self, value):
-        """Process 0's `value`, on every process."""
-        return value
-
-    def allreduce(self, value, op: str):
-        """`op` ("sum", "min" or "max") of a number over every process, on every process."""
-        return value
 
     def memory_bytes(self) -> int:
         """Bytes of device memory held by particle and grid arrays."""

@@ -1,0 +1,82 @@
+"""The constant part of a run (warp.sim's builder -> model -> state): built once from the scene
+description, on the device of the run, and never changed by a step. The particle arrays that
+change every step are state.ParticleState; `Simulation` holds both, the grid and the clock."""
+import numpy as np
+
+from taichi_sph.errors import InputError
+from taichi_sph.scene import defaults
+from taichi_sph.scene.description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES
+from taichi_sph.solver import boundaries, damage, materials, runtime, schemes
+
+
+def validate(scene):
+    """Raise InputError listing every problem of `scene` that no run can start with."""
+    settings = scene.solver
+    problems = []
+    if settings.scheme not in SCHEMES:
+        problems.append(f"solver scheme: expected one of {', '.join(SCHEMES)}, got '{settings.scheme}'")
+    if settings.integrator not in INTEGRATORS:
+        problems.append(f"solver integrator: expected one of {', '.join(INTEGRATORS)}, "
+                        f"got '{settings.integrator}'")
+    if settings.reconstruction not in RECONSTRUCTIONS:
+        problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
+                        f"got '{settings.reconstruction}'")
+    if not scene.bodies or scene.particle_count() == 0:
+        problems.append("the scene has no particles")
+    for body in scene.bodies:
+        if body.material not in scene.materials:
+            problems.append(f"body '{body.name}': unknown material '{body.material}'")
+    problems += boundaries.validate(scene.boundaries)
+    if problems:
+        raise InputError(problems)
+    if settings.beta_mode == "adaptive" and settings.scheme != "hybrid":
+        raise ValueError(f"beta_mode 'adaptive' needs scheme 'hybrid', not '{settings.scheme}'")
+
+
+class Model:
+    """Solver settings, the scheme switches, the material table (materials.py's named
+    columns), the boundary planes and mirror images (boundaries.py's named columns) and the
+    scheme parameters (schemes.P_*), host and device copies. Needs an initialised runtime."""
+
+    def __init__(self, scene, arch: str):
+        validate(scene)
+        settings = self.settings = scene.solver
+        self.scheme_id = schemes.SCHEME_IDS[settings.scheme]
+        self.adaptive_beta = settings.beta_mode == "adaptive"
+        self.artificial_stress_on = bool(settings.artificial_stress)
+        # the linear reconstruction of the Riemann contact (riemann.py) needs the slopes L
+        self.reconstruct = settings.reconstruction == "linear" and self.scheme_id in (
+            schemes.RIEMANN, schemes.HYBRID)
+        self.body_names = [b.name for b in scene.bodies]
+        self.material_names = sorted({b.material for b in scene.bodies})
+        self.materials = [scene.materials[name] for name in self.material_names]
+        self.table_np = materials.material_table(self.materials)
+        self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
+        # the batched CPU pair loop (schemes.py); 0: the unbatched (GPU) loop
+        batch = defaults.NEIGHBOURS["cpu_pair_batch"] if arch in ("x64", "arm64") else 0
+        pad = max(1, min(defaults.NEIGHBOURS["cpu_pair_pad"], batch))
+        if batch % pad:
+            raise ValueError("defaults.NEIGHBOURS: cpu_pair_batch must be a multiple of cpu_pair_pad")
+        self.pair_batch = (batch, pad)
+        self.table = runtime.upload(self.table_np)
+        self.planes = runtime.upload(boundaries.plane_table(scene.boundaries))
+        self.n_planes = len(scene.boundaries)
+        images, self.n_images = boundaries.image_table(scene.boundaries)
+        self.images = runtime.upload(images)
+        self.params = None   # upload_parameters, once h_max is known
+
+    def parameter_table(self, max_smoothing_length: float) -> np.ndarray:
+        """The scheme parameters (schemes.P_*) of a run whose largest h is given, host side."""
+        settings = self.settings
+        p = np.zeros(schemes.N_PARAMS)
+        p[schemes.P_AV_ALPHA] = settings.av_alpha
+        p[schemes.P_AV_BETA] = settings.av_beta
+        p[schemes.P_AS_EXPONENT] = settings.artificial_stress_exponent
+        p[schemes.P_AS_Q0] = 1.0 / settings.h_factor
+        p[schemes.P_H_MAX] = max_smoothing_length
+        p[schemes.P_CONTACT_FRICTION] = settings.contact_friction
+        return p
+
+    def upload_parameters(self, max_smoothing_length: float):
+        """The device copy of parameter_table (again when h_max changed: a resumed run)."""
+        self.params = runtime.upload(self.parameter_table(max_smoothing_length))
