@@ -17,7 +17,7 @@ set-up kernels), `--warmup` steps (which compile the step kernels; both reported
 excluded from the throughput), then `--steps` timed steps between two `ti.sync()`. With
 `--profile-calls N` > 0 (default 3) it then times, N calls each, one neighbour-grid build without
 and with the reordering of the particle arrays, one rate evaluation (`schemes.pair_inputs` +
-`schemes.compute_rates`) and one full step; `other` = step - build - rates (the integrator, constitutive update
+`pair_loop.compute_rates`) and one full step; `other` = step - build - rates (the integrator, constitutive update
 and health-check kernels and the host overhead).
 """
 from __future__ import annotations

@@ -27,7 +27,7 @@ def _profile(sim, calls: int) -> dict:
     grid = sim.grid
     build_plain = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=False), calls)
     build_reorder = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=True), calls)
-    # evaluate_rates() = grid.build + schemes.compute_rates (with the solver's own argument list);
+    # evaluate_rates() = grid.build + pair_loop.compute_rates (with the solver's own argument list);
     # with build masked (the grid is current: just built above) it times compute_rates alone.
     grid.build = lambda *args, **kwargs: None
     try:

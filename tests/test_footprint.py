@@ -15,6 +15,7 @@ import pytest
 
 from taichi_sph.solver import footprint
 from taichi_sph.scene import geometry
+from taichi_sph.scene import shapes
 from taichi_sph import cli, runner
 from taichi_sph.errors import InputError
 from taichi_sph.scene.reader import load_scene
@@ -117,20 +118,20 @@ def test_estimate_is_near_the_generated_count_of_every_bundled_scene(path):
 
 
 def _box(size, center=(0, 0, 0), operation="union", rotation=np.eye(3)):
-    return geometry.Primitive(geometry.Box(tuple(size)), np.array(center, float), rotation,
+    return geometry.Primitive(shapes.Box(tuple(size)), np.array(center, float), rotation,
                               operation)
 
 
 def test_body_volume_combines_primitives_as_the_fill_does():
-    sphere = geometry.Primitive(geometry.Sphere(0.4), np.zeros(3), operation="subtract")
+    sphere = geometry.Primitive(shapes.Sphere(0.4), np.zeros(3), operation="subtract")
     cases = {
         "box minus sphere": ([_box((1, 1, 1)), sphere], 1 - 4 / 3 * math.pi * 0.4 ** 3),
         "overlapping union": ([_box((1, 1, 1)), _box((1, 1, 1), (0.5, 0, 0))], 1.5),
         "intersection": ([_box((1, 1, 1)), _box((1, 1, 1), (0.5, 0.5, 0), "intersect")], 0.25),
         "rotated": ([_box((2, 1, 0.5), rotation=geometry.rotation_from_axis_angle(
             (1, 1, 1), 0.7))], 1.0),
-        "capsule shell": ([geometry.Primitive(geometry.CapsuleShell(0.5, 1.0, 0.1, 2, 0.05))],
-                          geometry.CapsuleShell(0.5, 1.0, 0.1, 2, 0.05).volume()),
+        "capsule shell": ([geometry.Primitive(shapes.CapsuleShell(0.5, 1.0, 0.1, 2, 0.05))],
+                          shapes.CapsuleShell(0.5, 1.0, 0.1, 2, 0.05).volume()),
     }
     for name, (primitives, exact) in cases.items():
         assert abs(footprint.body_volume(primitives) / exact - 1) < 0.02, name

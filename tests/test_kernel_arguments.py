@@ -5,7 +5,7 @@ shader, and Vulkan bounds those per shader stage: maxPerStageDescriptorStorageBu
 Mesa's lavapipe (`vulkaninfo`, Mesa 22.3.6), the Vulkan driver of CPU-only machines and of the
 CI, and Taichi adds buffers of its own. There a probe kernel with 30-31 array arguments ran
 and one with 32 hung, and
-`schemes.compute_rates` with 34 (the Riemann reconstruction's velocity gradients as six
+`pair_loop.compute_rates` with 34 (the Riemann reconstruction's velocity gradients as six
 arrays of rows, mirror images on) crashed or returned no neighbours for any particle
 (2026-12-17). The gradients are now two arrays of 3x3 matrices (state.LAYOUT kind 'm3').
 This test pins the limit on the CPU, where the suite runs, so the GPU path keeps working: a
@@ -59,9 +59,9 @@ def package_kernels(package=taichi_sph) -> dict:
 
 def test_the_kernels_are_found():
     kernels = package_kernels()
-    assert "taichi_sph.solver.schemes.compute_rates" in kernels
+    assert "taichi_sph.solver.pair_loop.compute_rates" in kernels
     assert len(kernels) >= 20, sorted(kernels)
-    assert len(array_arguments(kernels["taichi_sph.solver.schemes.compute_rates"])) > 20
+    assert len(array_arguments(kernels["taichi_sph.solver.pair_loop.compute_rates"])) > 20
 
 
 def test_no_kernel_takes_more_array_arguments_than_lavapipe_runs():

@@ -11,6 +11,8 @@ import math
 import numpy as np
 
 from taichi_sph.scene import defaults, description, geometry, presets
+
+from taichi_sph.scene import shapes
 from taichi_sph.scene.description import (FrameSpec, Material, OutputSettings, ParticleOutput, SliceSpec,
                           SolverSettings)
 from taichi_sph.scene.schema import ELEMENTS, MATERIAL_FIELDS, closest, convert
@@ -153,20 +155,20 @@ def _rotation(node: Node, values: dict, problems: Problems):
     return np.eye(3)
 
 
-def build_shape(tag: str, values: dict) -> geometry.Shape:
+def build_shape(tag: str, values: dict) -> shapes.Shape:
     if tag == "box":
-        return geometry.Box(values["size"])
+        return shapes.Box(values["size"])
     if tag == "sphere":
-        return geometry.Sphere(values["radius"])
+        return shapes.Sphere(values["radius"])
     if tag == "cylinder":
-        return geometry.Cylinder(values["radius"], values["length"])
+        return shapes.Cylinder(values["radius"], values["length"])
     if tag == "spherical_shell":
-        return geometry.SphericalShell(values["outer_radius"], values["thickness"])
+        return shapes.SphericalShell(values["outer_radius"], values["thickness"])
     if tag == "capsule_shell":
-        return geometry.CapsuleShell(values["radius"], values["length"], values["thickness"],
+        return shapes.CapsuleShell(values["radius"], values["length"], values["thickness"],
                                      values.get("partitions", 0),
                                      values.get("partition_thickness", values["thickness"]))
-    return geometry.HollowBox(values["size"], values["wall_thickness"],
+    return shapes.HollowBox(values["size"], values["wall_thickness"],
                               values.get("partitions", (0, 0, 0)),
                               values.get("partition_thickness", values["wall_thickness"]))
 

@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass
 
 from taichi_sph.scene import description, presets
-from taichi_sph.scene.geometry import SHAPES
+from taichi_sph.scene.shapes import SHAPES
 from taichi_sph.scene.units import UnitError, format_quantity, parse_numbers
 
 

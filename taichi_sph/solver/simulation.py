@@ -19,6 +19,7 @@ import taichi as ti
 
 from taichi_sph.scene.description import SceneDescription
 from taichi_sph.solver import boundaries, damage, integrate, materials, model, runtime, schemes
+from taichi_sph.solver import pair_loop
 from taichi_sph.solver.communicator import SingleProcess
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid
@@ -173,7 +174,7 @@ class Simulation:
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
                             s.artificial_stress, pair_tag)
         reconstruct = self.model.reconstruct
-        schemes.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct, self.model.n_images > 0,
+        pair_loop.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct, self.model.n_images > 0,
                               *self.model.pair_batch, self.n,
                               s.position, s.velocity, s.density, s.mass, s.deviatoric_stress,
                               s.sound_speed, s.smoothing_length, s.material, pair_tag, s.beta,
@@ -185,7 +186,7 @@ class Simulation:
                               s.neighbour_count, s.velocity_gradient, s.velocity_gradient_new,
                               s.process, self.rank)
         if reconstruct:
-            schemes.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
+            pair_loop.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
 
     def _build_grid(self, reorder: bool):
         self.bin(self.grid, reorder)

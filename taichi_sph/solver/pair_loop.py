@@ -1,0 +1,291 @@
+"""The pair loop (physics.md §3): for every particle, the neighbours within 2 h_ik on the dense
+grid (neighbours.py) and in the mirror images of the symmetry planes and walls (boundaries.py),
+each pair's terms from schemes.pair_rates summed into the particle's rates.
+
+Two traversals of the same cells in the same order: the CPU one batches the accepted neighbours
+of a row of cells (`batch`, `pad` of defaults.NEIGHBOURS) so that the pair terms run over a
+dense block, the GPU one (batch 0) evaluates each pair as it is found; tests/
+test_pair_loop_paths.py checks both against brute force."""
+
+import taichi as ti
+
+from taichi_sph.solver import boundaries, materials as mat
+from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
+from taichi_sph.solver.schemes import P_H_MAX, pair_rates, symmetric_matrix
+
+
+@ti.func
+def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.template()):
+    """1 when particle k lies within the support 2 h_ik of `query` (and not on it), else 0."""
+    offset = position[k] - query
+    r2 = offset.dot(offset)
+    support = h_i + smoothing_length[k]               # 2 h_ik
+    return ti.cast(r2 > 0.0, ti.i32) & ti.cast(r2 < support * support, ti.i32)
+
+
+@ti.func
+def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+               mirrored: ti.template(), params: ti.template(), gradient: ti.template(),
+               position: ti.template(), velocity: ti.template(),
+               density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
+               smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
+               artificial_stress_tensor: ti.template(), stress: ti.template(),
+               impedance_volume: ti.template(), inverse_density_squared: ti.template(),
+               shear_strength: ti.template(),
+               k, weight, query, reflection, shift, is_wall, wall_normal,
+               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
+               k_i, grad_i):
+    """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
+    times `weight` (1; 0 gives exact zeros, for padding)."""
+    x_k = position[k]
+    dx = x_k - query                                  # = x_k - x_i for a real neighbour
+    r2 = dx.dot(dx)
+    support = h_i + smoothing_length[k]               # 2 h_ik
+    u_k = velocity[k]
+    sigma_k = symmetric_matrix(stress[k])
+    r_k = ti.Matrix.zero(float, 3, 3)
+    if ti.static(artificial_stress):
+        r_k = symmetric_matrix(artificial_stress_tensor[k])
+    grad_k = ti.Matrix.zero(float, 3, 3)
+    if ti.static(reconstruct):
+        grad_k = gradient[k]
+    if ti.static(mirrored):                           # neighbour seen through the mirror
+        dx = reflection @ x_k + shift - x_i
+        r2 = dx.dot(dx)
+        u_k = reflection @ u_k
+        sigma_k = reflection @ sigma_k @ reflection.transpose()
+        if ti.static(artificial_stress):
+            r_k = reflection @ r_k @ reflection.transpose()
+        if ti.static(reconstruct):
+            grad_k = reflection @ grad_k @ reflection.transpose()
+    iv_k = impedance_volume[k]
+    tag_k = pair_tag[k]                               # failed + 2 body (pair_inputs)
+    contact = ti.cast((tag_k >> 1) != (tag_i >> 1), ti.i32)   # different bodies: physics.md §1.2
+    p_rho, p_u, p_e, p_grad = pair_rates(
+        scheme, artificial_stress, reconstruct, params,
+        dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
+        u_k, density[k], mass[k], iv_k[2], sigma_k * inverse_density_squared[k], sigma_k,
+        sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
+        0.5 * (beta_i + beta[k]), ti.min(k_i, shear_strength[k]), grad_i, grad_k, weight)
+    if ti.static(mirrored):
+        if is_wall:
+            push = p_u.dot(wall_normal)
+            if push > 0.0:        # a wall only pushes, without friction or work
+                p_u = push * wall_normal
+                p_e = -u_i.dot(p_u)
+            else:
+                p_rho = 0.0
+                p_u = ti.Vector([0.0, 0.0, 0.0])
+                p_e = 0.0
+                p_grad = ti.Matrix.zero(float, 3, 3)
+    return p_rho, p_u, p_e, p_grad
+
+
+@ti.func
+def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+           mirrored: ti.template(), batch: ti.template(), pad: ti.template(),
+           params: ti.template(), gradient: ti.template(), grid_real: ti.template(),
+           grid_int: ti.template(),
+           cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
+           density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
+           smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
+           artificial_stress_tensor: ti.template(), stress: ti.template(),
+           impedance_volume: ti.template(), inverse_density_squared: ti.template(),
+           shear_strength: ti.template(),
+           query, reflection, shift, is_wall, wall_normal,
+           x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
+           k_i, grad_i, d_rho, d_u, d_e, grad_u, count):
+    """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
+    image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
+    are visited row by row (z, then y), each row in slot order: x, then particle id.
+
+    batch == 0 (GPU): each accepted candidate is evaluated at once. batch > 0 (CPU): the indices
+    of accepted candidates are first collected (branch-free) into a local list of `batch`, which
+    is then evaluated in one loop that LLVM vectorises; the list is padded to a multiple of `pad`
+    with zero-weight copies of its first entry, so that no pair falls to a scalar remainder loop.
+    Either way the neighbours are summed in the same fixed order for every run."""
+    t = continuous_cell_coordinates(query, grid_real)
+    y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
+    if ti.static(batch == 0):
+        for cz in range(z0, z1 + 1):
+            for cy in range(y0, y1 + 1):
+                begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
+                for k in range(begin, end):
+                    if _accepted(k, query, h_i, position, smoothing_length) != 0:
+                        p_rho, p_u, p_e, p_grad = _neighbour(
+                            scheme, artificial_stress, reconstruct, mirrored, params, gradient,
+                            position, velocity,
+                            density, mass, sound_speed, smoothing_length, pair_tag, beta,
+                            artificial_stress_tensor, stress, impedance_volume,
+                            inverse_density_squared, shear_strength, k, 1.0, query, reflection,
+                            shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
+                            c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
+                        d_rho += p_rho
+                        d_u += p_u
+                        d_e += p_e
+                        grad_u += p_grad
+                        count += 1
+    else:
+        found = ti.Vector([0] * batch, ti.i32)
+        ny = y1 - y0 + 1
+        rows = ti.max(ny, 0) * ti.max(z1 - z0 + 1, 0)
+        row = 0
+        k = 0
+        end = 0
+        done = False
+        while not done:
+            m = 0
+            while m < batch:                  # collect up to `batch` accepted candidates
+                if k >= end:
+                    if row >= rows:
+                        done = True
+                        break
+                    k, end = row_slots(t, y0 + row % ny, z0 + row // ny, grid_real, grid_int,
+                                       cell_start)
+                    row += 1
+                else:
+                    found[m] = k
+                    m += _accepted(k, query, h_i, position, smoothing_length)
+                    k += 1
+            accepted = m
+            count += accepted
+            if m > 0:
+                while m % pad != 0:
+                    found[m] = found[0]
+                    m += 1
+            for j in range(m):
+                p_rho, p_u, p_e, p_grad = _neighbour(
+                    scheme, artificial_stress, reconstruct, mirrored, params, gradient,
+                    position, velocity,
+                    density, mass, sound_speed, smoothing_length, pair_tag, beta,
+                    artificial_stress_tensor, stress, impedance_volume,
+                    inverse_density_squared, shear_strength, found[j], ti.cast(j < accepted, float),
+                    query, reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i,
+                    a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
+                d_rho += p_rho
+                d_u += p_u
+                d_e += p_e
+                grad_u += p_grad
+    return d_rho, d_u, d_e, grad_u, count
+
+
+@ti.kernel
+def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
+                  has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
+                  position: ti.types.ndarray(ndim=1),
+                  velocity: ti.types.ndarray(ndim=1),
+                  density: ti.types.ndarray(dtype=float, ndim=1),
+                  mass: ti.types.ndarray(dtype=float, ndim=1),
+                  deviatoric_stress: ti.types.ndarray(ndim=1),
+                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
+                  smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
+                  material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  beta: ti.types.ndarray(dtype=float, ndim=1),
+                  artificial_stress_tensor: ti.types.ndarray(ndim=1),
+                  stress: ti.types.ndarray(ndim=1),
+                  impedance_volume: ti.types.ndarray(ndim=1),
+                  inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
+                  shear_strength: ti.types.ndarray(dtype=float, ndim=1),
+                  table: ti.types.ndarray(dtype=float, ndim=2),
+                  params: ti.types.ndarray(dtype=float, ndim=1),
+                  grid_real: ti.types.ndarray(dtype=float, ndim=1),
+                  grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
+                  density_rate: ti.types.ndarray(dtype=float, ndim=1),
+                  acceleration: ti.types.ndarray(ndim=1),
+                  internal_energy_rate: ti.types.ndarray(dtype=float, ndim=1),
+                  deviatoric_stress_rate: ti.types.ndarray(ndim=1),
+                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
+                  neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  gradient: ti.types.ndarray(ndim=1), gradient_new: ti.types.ndarray(ndim=1),
+                  process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
+    """Rates of every particle owned by process `rank` (all of them in a single-process run;
+    a decomposed run's halo copies only serve as neighbours) (one thread each, gather only): its pairs with the real particles
+    near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
+    Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
+    Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared,
+    shear_strength and pair_tag (failed + 2 body: the failed flags and, for contact, the
+    bodies). With `reconstruct`, the pairs read the velocity gradients of the last
+    evaluation from `gradient` (3x3 matrices) and this evaluation's go to `gradient_new`, which
+    `store_velocity_gradient` copies over once all pairs are done. Keep this kernel's array
+    arguments under lavapipe's limit (tests/test_kernel_arguments.py)."""
+    h_max = params[P_H_MAX]
+    for i in range(n):
+        if process[i] != rank:
+            continue
+        x_i = position[i]
+        u_i = velocity[i]
+        rho_i = density[i]
+        h_i = smoothing_length[i]
+        tag_i = pair_tag[i]
+        failed_i = tag_i & 1
+        mu_i = table[material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
+        s_i = symmetric_matrix(deviatoric_stress[i])
+        sigma_i = symmetric_matrix(stress[i])
+        a_i = sigma_i * inverse_density_squared[i]
+        iv_i = impedance_volume[i]
+        c_i = sound_speed[i]
+        r_i = ti.Matrix.zero(float, 3, 3)
+        if ti.static(artificial_stress):
+            r_i = symmetric_matrix(artificial_stress_tensor[i])
+        beta_i = beta[i]
+        k_i = shear_strength[i]
+        grad_i = ti.Matrix.zero(float, 3, 3)
+        if ti.static(reconstruct):
+            grad_i = gradient[i]
+        inv_rho_i = 1.0 / rho_i
+        identity = ti.Matrix.identity(float, 3)
+        zero3 = ti.Vector([0.0, 0.0, 0.0])
+        d_rho, d_u, d_e, grad_u, count = _visit(
+            scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient, grid_real,
+            grid_int, cell_start, position,
+            velocity, density, mass, sound_speed, smoothing_length, pair_tag, beta,
+            artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
+            shear_strength, x_i, identity, zero3, False, zero3,
+            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
+            k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
+        if ti.static(has_images):
+            for g in range(n_images):         # mirror images, in table order
+                reflection = boundaries.image_reflection(images, g)
+                shift = boundaries.image_shift(images, g)
+                query = reflection @ x_i + shift
+                if (query - x_i).norm() < 4.0 * h_max:
+                    d_rho, d_u, d_e, grad_u, count = _visit(
+                        scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient,
+                        grid_real, grid_int, cell_start,
+                        position, velocity, density, mass, sound_speed, smoothing_length, pair_tag,
+                        beta, artificial_stress_tensor, stress, impedance_volume,
+                        inverse_density_squared, shear_strength, query, reflection, shift,
+                        boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
+                        x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
+                        r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
+        density_rate[i] = d_rho
+        acceleration[i] = d_u
+        internal_energy_rate[i] = d_e
+        neighbour_count[i] = count
+        if ti.static(reconstruct):
+            gradient_new[i] = grad_u
+        strain = 0.5 * (grad_u + grad_u.transpose())
+        spin = 0.5 * (grad_u - grad_u.transpose())
+        deviatoric_strain = strain - strain.trace() / 3.0 * ti.Matrix.identity(float, 3)
+        rate = 2.0 * mu_i * deviatoric_strain + spin @ s_i - s_i @ spin
+        if failed_i != 0:
+            rate = ti.Matrix.zero(float, 3, 3)
+        deviatoric_stress_rate[i] = ti.Vector([rate[0, 0], rate[1, 1], rate[2, 2],
+                                               rate[0, 1], rate[1, 2], rate[0, 2]])
+        dd = 0.0
+        for a, b in ti.static(ti.ndrange(3, 3)):
+            dd += deviatoric_strain[a, b] * deviatoric_strain[a, b]
+        strain_rate[i] = ti.sqrt(2.0 / 3.0 * dd)
+
+
+
+
+@ti.kernel
+def store_velocity_gradient(n: ti.i32, gradient: ti.types.ndarray(ndim=1),
+                            gradient_new: ti.types.ndarray(ndim=1)):
+    """velocity_gradient <- velocity_gradient_new (the slopes of the next evaluation)."""
+    for i in range(n):
+        gradient[i] = gradient_new[i]
