@@ -21,7 +21,6 @@ _API = {
     "Simulation": "taichi_sph.solver.simulation",
     "load_scene": "taichi_sph.scene.reader",
     "load_scene_string": "taichi_sph.scene.reader",
-    "apply_overrides": "taichi_sph.scene.reader",
     "SceneDescription": "taichi_sph.scene.description",
     "SolverSettings": "taichi_sph.scene.description",
     "Body": "taichi_sph.scene.description",

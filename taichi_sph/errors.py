@@ -3,6 +3,7 @@
 EXIT_DONE = 0
 EXIT_BAD_INPUT = 2
 EXIT_NUMERICAL_FAILURE = 3
+EXIT_INTERRUPTED = 130        # 128 + SIGINT: stopped on request, checkpoint and outputs written
 
 
 class TaichiSphError(Exception):

@@ -2,9 +2,7 @@
 summary.json, and turn failures and interruptions into a clean stop with outputs intact."""
 from __future__ import annotations
 
-import signal
 import sys
-import threading
 import time as clock
 from pathlib import Path
 
@@ -15,45 +13,10 @@ from taichi_sph.output import checkpoint, files as output, frames, slices
 from taichi_sph.output.tasks import ParticleDumps
 from taichi_sph.parallel.process_output import ProcessDumps
 from taichi_sph.solver import footprint
-from taichi_sph.errors import EXIT_DONE, EXIT_NUMERICAL_FAILURE, InputError, NumericalFailure
+from taichi_sph.errors import (EXIT_DONE, EXIT_INTERRUPTED, EXIT_NUMERICAL_FAILURE, InputError,
+                               NumericalFailure)
+from taichi_sph.run_control import Interrupted, Progress, StopRequest
 from taichi_sph.solver.simulation import Simulation
-
-EXIT_INTERRUPTED = 130
-
-
-class _Interrupted(Exception):
-    pass
-
-
-class Progress:
-    """One progress line: rewritten in place on a terminal, plain lines (every 10 s) otherwise."""
-
-    def __init__(self, sim, end_time, quiet):
-        self.sim, self.end_time, self.quiet = sim, end_time, quiet
-        self.tty = sys.stderr.isatty()
-        self.start = clock.perf_counter()
-        self.last = 0.0
-        self.first_step, self.first_time = sim.step_count, sim.time  # not 0 when resumed
-
-    def __call__(self, sim, force=False):
-        now = clock.perf_counter()
-        if self.quiet or (not force and now - self.last < (0.5 if self.tty else 10.0)):
-            return
-        self.last = now
-        elapsed = now - self.start
-        fraction = sim.time / self.end_time if self.end_time else 1.0
-        rate = sim.total_particles * (sim.step_count - self.first_step) / elapsed if elapsed > 0 else 0.0
-        done = sim.time - self.first_time
-        eta = elapsed * (self.end_time - sim.time) / done if done > 0 else float("nan")
-        line = (f"step {sim.step_count}  t = {sim.time:.4e} s ({100 * fraction:5.1f}%)  "
-                f"{rate:.3g} particle-steps/s  ETA {eta:.0f} s")
-        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n", file=sys.stderr,
-              flush=True)
-
-    def close(self):
-        if self.tty and not self.quiet:
-            print(file=sys.stderr)
-
 
 def output_tasks(scene, sim, out_dir) -> list:
     """Every scheduled output of `scene`, in the order they are written at a stop."""
@@ -67,44 +30,6 @@ def output_tasks(scene, sim, out_dir) -> list:
 def _reached(time, target) -> bool:
     """Whether `time` is at `target` (the tolerance of Simulation.advance_to)."""
     return time >= target * (1.0 - 1e-12)
-
-
-class StopRequest:
-    """A request to stop at the next step boundary: SIGINT/SIGTERM (or a caller, e.g. a window
-    being closed, through `request`) only set the reason; the loop checks it after every step and
-    at every output stop, so the state is never left between kernels. Further signals while the
-    run writes its checkpoint and outputs only print a note."""
-
-    keep_after_run = False  # the CLI sets it: the process ends after the run, and a signal
-    # arriving between restoring the handlers and the exit would kill it (or print a traceback)
-
-    def __init__(self):
-        self.reason = None
-        self._previous = {}
-
-    def request(self, reason: str):
-        if self.reason is None:
-            self.reason = reason
-
-    def _handler(self, signum, frame):
-        name = signal.Signals(signum).name
-        if self.reason is not None:
-            print(f"\n{name}: already stopping (writing the checkpoint and outputs)",
-                  file=sys.stderr, flush=True)
-        self.request(f"stopped by {name}")
-
-    def install(self):
-        if threading.current_thread() is not threading.main_thread():
-            return
-        for s in (signal.SIGINT, signal.SIGTERM):
-            self._previous[s] = signal.signal(s, self._handler)
-
-    def uninstall(self):
-        if self.keep_after_run:
-            return
-        for s, handler in self._previous.items():
-            signal.signal(s, handler)
-        self._previous = {}
 
 
 class Run:
@@ -209,11 +134,11 @@ class Run:
                 if stopping and not stop.reason:
                     stop.reason = "another process was interrupted"
             if stopping and not _reached(sim.time, target[0]):
-                raise _Interrupted(stop.reason)  # at a step boundary: the state is consistent
+                raise Interrupted(stop.reason)  # at a step boundary: the state is consistent
         try:
             for target[0] in stops:
                 if stop.reason:
-                    raise _Interrupted(stop.reason)
+                    raise Interrupted(stop.reason)
                 remaining = None if self.max_steps is None else self.max_steps - sim.step_count
                 sim.advance_to(target[0], max_steps=remaining, callback=after_step)
                 if _reached(sim.time, target[0]):
@@ -227,7 +152,7 @@ class Run:
         except NumericalFailure as failure:
             exit_name, message, code = "numerical-failure", str(failure), EXIT_NUMERICAL_FAILURE
             print(f"\nnumerical failure: {failure}", file=sys.stderr)
-        except _Interrupted as reason:
+        except Interrupted as reason:
             exit_name, message, code = "interrupted", str(reason), EXIT_INTERRUPTED
             print(f"\ninterrupted ({reason}) at step {sim.step_count}; writing a checkpoint and the "
                   "outputs so far", file=sys.stderr, flush=True)

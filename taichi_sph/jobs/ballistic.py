@@ -201,10 +201,10 @@ def _first_target(args) -> str:
 
 def _impact_direction(args) -> np.ndarray:
     """Unit vector of the varied velocity as the scene gives it (the impact direction)."""
-    import xml.etree.ElementTree as ET
-    text = sweep.scene_attribute(ET.parse(args.scene).getroot(), args.vary) or ""
+    from taichi_sph.scene.overrides import current_value, scene_tree
+    text = current_value(scene_tree(args.scene), args.vary) or ""
     try:
-        vector = np.array(sweep._numbers_and_unit(text)[0], dtype=float)
+        vector = np.array(sweep.numbers_and_unit(text)[0], dtype=float)
     except ValueError:
         vector = np.zeros(0)
     norm = np.linalg.norm(vector) if vector.size == 3 else 0.0

@@ -25,7 +25,6 @@ import re
 import subprocess
 import sys
 import time
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -35,7 +34,6 @@ from taichi_sph.output.files import write_text
 RESULTS_JSON = "results.json"
 RESULTS_CSV = "results.csv"
 STATUS_DONE, STATUS_FAILED = "done", "failed"
-NAMED_TAGS = ("body", "material", "frames", "slice")
 STDERR_TAIL = 2000          # characters of a failed case's stderr kept in its row
 
 
@@ -50,7 +48,7 @@ class Case:
     error: str = ""                      # why the case could not be set up
 
 
-def _numbers_and_unit(text: str):
+def numbers_and_unit(text: str):
     from taichi_sph.scene.units import split_unit
     numbers, unit = split_unit(text)
     return [float(n) for n in numbers], unit
@@ -84,28 +82,11 @@ def parse_spec(target: str, spec: str) -> list:
     return values
 
 
-def scene_attribute(root: ET.Element, target: str):
-    """The current text of NAME.ATTRIBUTE (or BODY.PRIMITIVE.ATTRIBUTE) in a scene, or None."""
-    name, _, attribute = target.rpartition(".")
-    if name in ("solver", "output"):
-        node = root.find(name)
-        return None if node is None else node.get(attribute)
-    owner, _, tag = name.rpartition(".")
-    for node in root.iter():
-        if node.tag in NAMED_TAGS and node.get("name") == name:
-            return node.get(attribute)
-    for node in root.iter():
-        if owner and node.tag in NAMED_TAGS and node.get("name") == owner:
-            child = node.find(tag)
-            return None if child is None else child.get(attribute)
-    return None
-
-
 def along_scene_vector(target: str, value: str, current: str | None) -> str:
     """A scalar value for a vector attribute: that magnitude along the scene's vector."""
     try:
-        numbers, unit = _numbers_and_unit(value)
-        vector, _ = _numbers_and_unit(current) if current is not None else ([], None)
+        numbers, unit = numbers_and_unit(value)
+        vector, _ = numbers_and_unit(current) if current is not None else ([], None)
     except ValueError:
         return value            # not numbers: reading the scene reports it with its context
     if len(numbers) != 1:
@@ -132,19 +113,17 @@ def folder_name(values: dict, scene_hash: str) -> str:
 def expand(scene_path: str, varies: list, sets: list, dx: str | None) -> list:
     """The cartesian product of the --vary values, each case checked by reading the scene with
     its overrides (no particles are made). A case that does not read carries its error."""
+    from taichi_sph.scene.overrides import current_value, scene_tree
     from taichi_sph.scene.reader import load_scene
     from taichi_sph.scene.units import parse_length_option
-    try:
-        root = ET.parse(scene_path).getroot()
-    except (OSError, ET.ParseError) as error:
-        raise InputError([f"{scene_path}: cannot read the scene: {error}"])
+    root = scene_tree(scene_path)
     axes = []
     for item in varies:
         target, equals, spec = item.partition("=")
         if not equals or "." not in target:
             raise InputError([f"--vary '{item}': expected NAME.ATTRIBUTE=SPEC"])
         target = target.strip()
-        current = scene_attribute(root, target)
+        current = current_value(root, target)
         values = parse_spec(target, spec)
         axes.append([(target, v, along_scene_vector(target, v, current)) for v in values])
     cases = []

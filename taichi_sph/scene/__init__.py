@@ -6,7 +6,7 @@ format as tables) -> `elements` (checked elements to description objects) -> `re
 
 
 def __getattr__(name):   # taichi_sph.scene.load_scene (docs/scene-format.md)
-    if name in ("load_scene", "load_scene_string", "apply_overrides"):
+    if name in ("load_scene", "load_scene_string"):
         from taichi_sph.scene import reader
         return getattr(reader, name)
     raise AttributeError(f"module 'taichi_sph.scene' has no attribute '{name}'")

@@ -25,10 +25,10 @@ from taichi_sph.scene.elements import (build_boundary, build_material, build_out
                              build_solver, check_node, check_symmetry_planes)
 from taichi_sph.scene.schema import (ELEMENTS, MATERIAL_FIELDS, PRIMITIVES, ROOT, closest,
                            format_value)
+from taichi_sph.scene.overrides import apply_overrides, find_or_add
 from taichi_sph.scene.xml_tree import Node, Problems, parse_xml, to_xml
 from taichi_sph.scene.units import format_quantity
 
-NAMED_TAGS = ("body", "material", "frames", "slice")     # elements an override may name
 
 
 def load_scene(path, overrides=(), dx: Optional[float] = None, out_dir: Optional[str] = None,
@@ -62,7 +62,7 @@ def load_scene_string(text, source_name: str = "<string>", overrides=(),
             body.attrib["dx"] = format_quantity(dx, "length")
             body.overridden["dx"] = f"dx={dx:.6g} m"
     if out_dir is not None:
-        output = _find_or_add(root, "output")
+        output = find_or_add(root, "output")
         output.attrib["dir"] = str(out_dir)
         output.overridden["dir"] = f"out_dir={out_dir}"
     values = check_tree(root, problems)
@@ -81,70 +81,6 @@ def load_scene_string(text, source_name: str = "<string>", overrides=(),
         source=source_name, warnings=problems.warnings)
     result.resolved_xml = resolved_xml(result, root, values, scene)
     return result
-
-
-# ---------------------------------------------------------------- overrides
-
-def _find_or_add(root: Node, tag: str) -> Node:
-    found = root.children_named(tag)
-    if found:
-        return found[0]
-    node = Node(tag, line=root.line, parent=root)
-    root.children.insert(0 if tag == "solver" else len(root.children), node)
-    return node
-
-
-def _walk(node: Node):
-    yield node
-    for child in node.children:
-        yield from _walk(child)
-
-
-def apply_overrides(root: Node, overrides: list, problems: Problems):
-    """Set the attributes named by "NAME.ATTRIBUTE=VALUE" strings; report those naming nothing."""
-    named = {}
-    for node in _walk(root):
-        if node.tag in NAMED_TAGS and "name" in node.attrib:
-            named.setdefault(node.attrib["name"], []).append(node)
-    for text in overrides:
-        where = f"override '{text}'"
-        target, equals, value = text.partition("=")
-        name, dot, attribute = target.strip().rpartition(".")
-        if not equals or not dot or not name or not attribute:
-            problems.plain_error(f"{where}: expected NAME.ATTRIBUTE=VALUE")
-            continue
-        if name in ("solver", "output"):
-            candidates = [(name, None)]
-        elif name == "scene":
-            candidates = [(ROOT, root)]
-        else:
-            candidates = [(node.tag, node) for node in named.get(name, [])]
-            owner, _, tag = name.rpartition(".")
-            if not candidates and owner in named:      # BODY.PRIMITIVE.ATTRIBUTE
-                candidates = [(child.tag, child) for node in named[owner]
-                              for child in node.children if child.tag == tag][:1]
-        if not candidates:
-            choices = ["solver", "output", "scene"] + list(named)
-            problems.plain_error(f"{where}: no element named '{name}'{closest(name, choices)}; "
-                                 f"NAME is solver, output, scene, the name of a body, "
-                                 f"material, frames or slice, or BODY.PRIMITIVE (its first "
-                                 f"primitive of that kind)")
-            continue
-        fitting = [(tag, node) for tag, node in candidates
-                   if attribute in ELEMENTS[tag].attributes]
-        if not fitting:
-            tag = candidates[0][0]
-            problems.plain_error(f"{where}: <{tag}> has no attribute '{attribute}'"
-                                 f"{closest(attribute, ELEMENTS[tag].attributes)}")
-            continue
-        if len(fitting) > 1:
-            problems.plain_error(f"{where}: '{name}' names several elements ("
-                                 f"{', '.join('<' + t + '>' for t, _ in fitting)})")
-            continue
-        tag, node = fitting[0]
-        node = node if node is not None else _find_or_add(root, tag)
-        node.attrib[attribute] = value.strip()
-        node.overridden[attribute] = where
 
 
 # ---------------------------------------------------------------- checking and building

@@ -12,7 +12,6 @@ per step (the next time step and the health flag).
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import taichi as ti
@@ -23,7 +22,7 @@ from taichi_sph.solver import pair_loop
 from taichi_sph.solver.communicator import SingleProcess
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid
-from taichi_sph.solver.state import LAYOUT, SHAPES, ParticleState
+from taichi_sph.solver.state import LAYOUT, ParticleState, initial_arrays
 
 
 class Simulation:
@@ -72,49 +71,8 @@ class Simulation:
         self._write_arrays(self._initial_arrays())
 
     def _initial_arrays(self, keep: np.ndarray | None = None) -> dict:
-        """Every per-particle array of the initial state: all the scene's particles, in body
-        order (slot == particle id), or only those where the boolean mask `keep` (over particle
-        ids) is true (a decomposed run's process: it never builds the arrays of the others)."""
-        scene, settings = self.scene, self.settings
-        arrays = {name: [] for name in ("position", "velocity", "mass", "density", "smoothing_length",
-                                        "material", "body", "internal_energy", "deviatoric_stress")}
-        first = 0
-        for index, body in enumerate(scene.bodies):
-            total_b = len(body.positions)
-            mine = slice(None) if keep is None else keep[first:first + total_b]
-            first += total_b
-            count = total_b if keep is None else int(np.count_nonzero(mine))
-            m = scene.materials[body.material]
-            arrays["position"].append(
-                np.asarray(body.positions, dtype=np.float64).reshape(total_b, 3)[mine])
-            if body.velocities is not None:
-                arrays["velocity"].append(
-                    np.asarray(body.velocities, dtype=np.float64).reshape(total_b, 3)[mine])
-            else:
-                arrays["velocity"].append(np.tile(np.asarray(body.velocity, dtype=np.float64), (count, 1)))
-            arrays["mass"].append(np.full(count, m.density * body.dx ** 3))
-            arrays["density"].append(np.full(count, m.density))
-            arrays["smoothing_length"].append(np.full(count, settings.h_factor * body.dx))
-            arrays["material"].append(np.full(count, self.model.material_names.index(body.material), np.int32))
-            arrays["body"].append(np.full(count, index, np.int32))
-            energy = 0.0
-            if body.temperature is not None and math.isfinite(m.specific_heat):
-                energy = materials.energy_at_temperature(m, body.temperature)
-            arrays["internal_energy"].append(np.full(count, energy))
-            stress = np.zeros((count, 6)) if body.deviatoric_stress is None else \
-                np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(total_b, 6)[mine]
-            arrays["deviatoric_stress"].append(stress)
-        values = {name: np.concatenate(parts) for name, parts in arrays.items()}
-        ids = np.arange(scene.particle_count(), dtype=np.int32)
-        values["particle_id"] = ids if keep is None else ids[keep]
-        total = len(values["particle_id"])
-        values["beta"] = np.full(total, settings.beta_min if settings.beta_mode == "adaptive"
-                                 else settings.beta)
-        for name, (kind, _) in LAYOUT.items():
-            if name not in values:
-                values[name] = np.zeros((total,) + SHAPES[kind],
-                                        dtype=np.int32 if kind == "i" else np.float64)
-        return values
+        """Set-up hook: state.initial_arrays of the scene (a decomposed run keeps its own)."""
+        return initial_arrays(self.scene, self.model.material_names, keep)
 
     def _check_initial_neighbours(self):
         counts = self.state.neighbour_count.to_numpy()[:self.n]
