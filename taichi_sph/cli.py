@@ -242,6 +242,51 @@ def cmd_analyze(args):
     return 0
 
 
+def _add_subcommands(parser):
+    """The sub-commands of COMMANDS, each with its arguments."""
+    sub = parser.add_subparsers(dest="command")
+    gen = sub.add_parser("generate", help="write the initial particles of a scene to a case folder")
+    gen.add_argument("scene")
+    gen.add_argument("--processes", type=int, metavar="P",
+                     help="also write CASE/process_R/{metadata.json,particles.h5} for the P "
+                          "processes of a decomposed run (docs/parallel.md)")
+    _common(gen)
+    run = sub.add_parser("run", help="run a generated case folder")
+    run.add_argument("case")
+    _common(run, scene=False)
+    _runtime(run)
+    res = sub.add_parser("resume", help="continue a run from OUT/checkpoint (with OUT/scene.xml)")
+    res.add_argument("out_dir", metavar="OUT")
+    res.add_argument("--quiet", action="store_true", help="print only errors")
+    res.add_argument("--arch", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
+                     help="Taichi backend (default: the one the run was started with)")
+    res.add_argument("--max-steps", type=int, help="stop after this many more steps")
+    res.add_argument("--end-time", help="run on to this time instead of the scene's end time, "
+                                        "e.g. '100 us' (rewrites OUT/scene.xml with it)")
+    exp = sub.add_parser("export", help="write the particle dumps of OUT as a ParaView time "
+                                        "series (XDMF or VTU + PVD)")
+    exp.add_argument("out_dir", metavar="OUT")
+    exp.add_argument("--format", choices=["xdmf", "vtu"], default="xdmf",
+                     help="xdmf: one .xdmf + .h5 pair; vtu: one .vtu per dump and a .pvd "
+                          "collection (default xdmf)")
+    exp.add_argument("--out", help="folder to write into (default OUT/paraview)")
+    exp.add_argument("--quiet", action="store_true", help="print only errors")
+    ana = sub.add_parser("analyze", help="perforation analysis of OUT (docs/analysis.md); "
+                                         "also stored in OUT/summary.json")
+    ana.add_argument("out_dir", metavar="OUT")
+    which = ana.add_mutually_exclusive_group()
+    which.add_argument("--step", type=int, help="analyse the dump of this step (default: "
+                                                "the last; summary.json is then left alone)")
+    which.add_argument("--history", action="store_true",
+                       help="analyse every dump in time order and say when each target was "
+                            "first perforated (summary.json is left alone)")
+    ana.add_argument("--json", action="store_true", help="print the result as JSON")
+    prev = sub.add_parser("preview", help="render the particles and slices before a run (PNG)")
+    prev.add_argument("scene")
+    _common(prev)
+    sub.add_parser("bench", help="the performance benchmark (see python -m taichi_sph bench --help)")
+
+
 def main(argv=None):
     as_program = argv is None  # python -m taichi_sph / taichi-sph: the process ends with the run
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -260,47 +305,7 @@ def main(argv=None):
                     "generates and runs a scene; see also the sub-commands "
                     + ", ".join(COMMANDS + ("sweep", "ballistic-limit")) + " (each with --help).")
     if argv and argv[0] in COMMANDS:
-        sub = parser.add_subparsers(dest="command")
-        gen = sub.add_parser("generate", help="write the initial particles of a scene to a case folder")
-        gen.add_argument("scene")
-        gen.add_argument("--processes", type=int, metavar="P",
-                         help="also write CASE/process_R/{metadata.json,particles.h5} for the P "
-                              "processes of a decomposed run (docs/parallel.md)")
-        _common(gen)
-        run = sub.add_parser("run", help="run a generated case folder")
-        run.add_argument("case")
-        _common(run, scene=False)
-        _runtime(run)
-        res = sub.add_parser("resume", help="continue a run from OUT/checkpoint (with OUT/scene.xml)")
-        res.add_argument("out_dir", metavar="OUT")
-        res.add_argument("--quiet", action="store_true", help="print only errors")
-        res.add_argument("--arch", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
-                         help="Taichi backend (default: the one the run was started with)")
-        res.add_argument("--max-steps", type=int, help="stop after this many more steps")
-        res.add_argument("--end-time", help="run on to this time instead of the scene's end time, "
-                                            "e.g. '100 us' (rewrites OUT/scene.xml with it)")
-        exp = sub.add_parser("export", help="write the particle dumps of OUT as a ParaView time "
-                                            "series (XDMF or VTU + PVD)")
-        exp.add_argument("out_dir", metavar="OUT")
-        exp.add_argument("--format", choices=["xdmf", "vtu"], default="xdmf",
-                         help="xdmf: one .xdmf + .h5 pair; vtu: one .vtu per dump and a .pvd "
-                              "collection (default xdmf)")
-        exp.add_argument("--out", help="folder to write into (default OUT/paraview)")
-        exp.add_argument("--quiet", action="store_true", help="print only errors")
-        ana = sub.add_parser("analyze", help="perforation analysis of OUT (docs/analysis.md); "
-                                             "also stored in OUT/summary.json")
-        ana.add_argument("out_dir", metavar="OUT")
-        which = ana.add_mutually_exclusive_group()
-        which.add_argument("--step", type=int, help="analyse the dump of this step (default: "
-                                                    "the last; summary.json is then left alone)")
-        which.add_argument("--history", action="store_true",
-                           help="analyse every dump in time order and say when each target was "
-                                "first perforated (summary.json is left alone)")
-        ana.add_argument("--json", action="store_true", help="print the result as JSON")
-        prev = sub.add_parser("preview", help="render the particles and slices before a run (PNG)")
-        prev.add_argument("scene")
-        _common(prev)
-        sub.add_parser("bench", help="the performance benchmark (see python -m taichi_sph bench --help)")
+        _add_subcommands(parser)
     else:
         parser.add_argument("scene", help="scene XML file")
         _common(parser)
@@ -311,19 +316,9 @@ def main(argv=None):
         if as_program and command in (None, "run", "resume"):
             from taichi_sph import runner
             runner.StopRequest.keep_after_run = True  # late signals: a note, not a kill
-        if command == "generate":
-            return cmd_generate(args)
-        if command == "run":
-            return cmd_run(args)
-        if command == "resume":
-            return cmd_resume(args)
-        if command == "export":
-            return cmd_export(args)
-        if command == "analyze":
-            return cmd_analyze(args)
-        if command == "preview":
-            return cmd_preview(args)
-        return cmd_scene(args)
+        handlers = {"generate": cmd_generate, "run": cmd_run, "resume": cmd_resume,
+                    "export": cmd_export, "analyze": cmd_analyze, "preview": cmd_preview}
+        return handlers.get(command, cmd_scene)(args)
     except InputError as error:
         for message in error.messages:
             print(f"error: {message}", file=sys.stderr)

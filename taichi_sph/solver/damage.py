@@ -59,7 +59,7 @@ def check_failure_lengths(scene) -> bool:
         if length < support:
             warnings.warn(f"body '{body.name}', material '{material.name}': failure_length "
                           f"{length:.4g} m is below the kernel support 2h = {support:.4g} m; "
-                          "the average only controls the band when l >= 2h", stacklevel=3)
+                          "the average only controls the band when l >= 2h", stacklevel=4)
     return nonlocal_any
 
 

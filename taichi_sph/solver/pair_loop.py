@@ -103,7 +103,9 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     of accepted candidates are first collected (branch-free) into a local list of `batch`, which
     is then evaluated in one loop that LLVM vectorises; the list is padded to a multiple of `pad`
     with zero-weight copies of its first entry, so that no pair falls to a scalar remainder loop.
-    Either way the neighbours are summed in the same fixed order for every run."""
+    Either way the neighbours are summed in the same fixed order for every run.
+    Longer than a function should be because its length is the pair loop's physics: the batch
+    and the direct path must visit the same pairs in the same order (one function, not two)."""
     t = continuous_cell_coordinates(query, grid_real)
     y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
     if ti.static(batch == 0):
@@ -210,7 +212,9 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     bodies). With `reconstruct`, the pairs read the velocity gradients of the last
     evaluation from `gradient` (3x3 matrices) and this evaluation's go to `gradient_new`, which
     `store_velocity_gradient` copies over once all pairs are done. Keep this kernel's array
-    arguments under lavapipe's limit (tests/test_kernel_arguments.py)."""
+    arguments under lavapipe's limit (tests/test_kernel_arguments.py).
+    One kernel whose length is the physics: a particle's own pairs, those of each mirror image,
+    and the finishing of its rates (physics.md §3, §4) in one pass over its neighbours."""
     h_max = params[P_H_MAX]
     for i in range(n):
         if process[i] != rank:

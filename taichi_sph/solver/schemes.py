@@ -61,7 +61,9 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     (physics.md §1.2), whose Coulomb coefficient is params[P_CONTACT_FRICTION]. A pair with a
     failed particle or a contact pair carries pressure only (module docstring):
     -max(p, 0) I / rho^2 = min(tr(a)/3, 0) I, and no artificial stress (it counters tension,
-    which such a pair does not carry)."""
+    which such a pair does not carry).
+    One function whose length is the physics: the four schemes' pair terms of physics.md §3
+    side by side, so that the hybrid blends exactly the classic and Riemann terms."""
     r = ti.sqrt(r2)
     e = dx * (1.0 / r)
     either_failed = failed_i != 0 or failed_k != 0
