@@ -187,9 +187,8 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
     the sums of every process in a decomposed run). Over the particles whose `process` is
     `owner` (-1: all; a decomposed run's halo copies are another process's particles).
     `reach` = radius searched around each probe (>= 2 h_max).
-    One kernel, longer than a function should be, because its length is the interpolation of
-    physics.md §5: every channel at every probe in one traversal of the grid (split, the
-    traversal would run once per part)."""
+    One kernel whose length is the physics (the interpolation of physics.md §5): every channel
+    at every probe in one traversal of the grid (split, the traversal would run once per part)."""
     # this grid is the block of cells block .. block + dims - 1 of the global grid (a
     # decomposed run's process; offset 0 in a single process): cell coordinates are global
     edge = grid_real[3]

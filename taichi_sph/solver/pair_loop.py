@@ -104,8 +104,8 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     is then evaluated in one loop that LLVM vectorises; the list is padded to a multiple of `pad`
     with zero-weight copies of its first entry, so that no pair falls to a scalar remainder loop.
     Either way the neighbours are summed in the same fixed order for every run.
-    Longer than a function should be because its length is the pair loop's physics: the batch
-    and the direct path must visit the same pairs in the same order (one function, not two)."""
+    One function whose length is the physics of the pair loop: the batched and the direct path
+    must visit the same pairs in the same order (one function, not two)."""
     t = continuous_cell_coordinates(query, grid_real)
     y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
     if ti.static(batch == 0):

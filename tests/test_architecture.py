@@ -1,0 +1,93 @@
+"""The layout rules of issue 17, checked on the source: the public API from the package root
+without starting Taichi, no import cycles between the package's modules, no module importing
+another's private names, modules of at most ~400 lines and functions of at most 80 lines
+unless one kernel whose length is the physics says so in its docstring."""
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "taichi_sph"
+MODULE_LINES = 420        # "no module past ~400 lines" (DEVELOPERS.md)
+FUNCTION_LINES = 80
+LONG_KERNEL_NOTE = "length is the physics"
+
+
+def modules() -> dict:
+    """'taichi_sph.x.y' -> (path, parsed tree) of every module of the package."""
+    found = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        name = ".".join(("taichi_sph",) + path.relative_to(PACKAGE).with_suffix("").parts)
+        found[name.removesuffix(".__init__")] = (path, ast.parse(path.read_text()))
+    return found
+
+
+def imports(tree, names) -> list:
+    """(line, module imported, imported name or None) of every import of the package's modules
+    in `tree` (at any depth: lazy imports count)."""
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and \
+                node.module.startswith("taichi_sph"):
+            for alias in node.names:
+                full = f"{node.module}.{alias.name}"
+                found.append((node.lineno, full if full in names else node.module,
+                              None if full in names else alias.name))
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, a.name, None) for a in node.names
+                      if a.name.startswith("taichi_sph")]
+    return found
+
+
+def test_the_api_is_importable_from_the_package_without_starting_taichi():
+    code = ("import sys, taichi_sph; from taichi_sph import load_scene, SceneDescription; "
+            "assert 'taichi' not in sys.modules, 'importing the API started Taichi'; "
+            "from taichi_sph import Simulation; assert 'taichi' in sys.modules; "
+            "print(sorted(taichi_sph.__all__))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=PACKAGE.parent)
+    assert result.returncode == 0, result.stderr
+    assert "Simulation" in result.stdout and "load_scene" in result.stdout
+
+
+def test_no_import_cycles():
+    found = modules()
+    graph = {name: {target for _, target, _ in imports(tree, found)
+                    if target in found and target not in (name, "taichi_sph")}
+             for name, (_, tree) in found.items()}
+    state, cycles = {}, []
+
+    def visit(node, path):
+        state[node] = "open"
+        for target in sorted(graph[node]):
+            if state.get(target) == "open":
+                cycles.append(path[path.index(target):] + [target])
+            elif target not in state:
+                visit(target, path + [target])
+        state[node] = "done"
+    for name in sorted(graph):
+        if name not in state:
+            visit(name, [name])
+    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles)
+
+
+def test_no_module_imports_another_modules_private_names():
+    found = modules()
+    offences = [f"{path.name}:{line}: {name} from {target}"
+                for module, (path, tree) in found.items()
+                for line, target, name in imports(tree, found)
+                if name is not None and name.startswith("_") and target != module]
+    assert not offences, offences
+
+
+@pytest.mark.parametrize("name", sorted(modules()))
+def test_module_and_function_sizes(name):
+    path, tree = modules()[name]
+    lines = len(path.read_text().splitlines())
+    assert lines <= MODULE_LINES, f"{path.relative_to(PACKAGE)}: {lines} lines"
+    long = [f"{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
+            if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES
+            and LONG_KERNEL_NOTE not in (ast.get_docstring(node) or "")]
+    assert not long, f"{path.relative_to(PACKAGE)}: {', '.join(long)}"
