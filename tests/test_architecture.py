@@ -3,6 +3,7 @@ without starting Taichi, no import cycles between the package's modules, no modu
 another's private names, modules of at most ~400 lines and functions of at most 80 lines
 unless one kernel whose length is the physics says so in its docstring."""
 import ast
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -15,6 +16,7 @@ FUNCTION_LINES = 80
 LONG_KERNEL_NOTE = "length is the physics"
 
 
+@functools.lru_cache(maxsize=1)
 def modules() -> dict:
     """'taichi_sph.x.y' -> (path, parsed tree) of every module of the package."""
     found = {}
