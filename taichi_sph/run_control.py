@@ -33,7 +33,7 @@ class Progress:
         done = sim.time - self.first_time
         eta = elapsed * (self.end_time - sim.time) / done if done > 0 else float("nan")
         line = (f"step {sim.step_count}  t = {sim.time:.4e} s ({100 * fraction:5.1f}%)  "
-                f"{rate:.3g} particle-steps/s  ETA {eta:.0f} s")
+                f"{rate:.3g} particle-steps/s  ETA {eta:.0f} s  [{sim.phases.shares(elapsed)}]")
         print(("\r" + line) if self.tty else line, end="" if self.tty else "\n", file=sys.stderr,
               flush=True)
 

@@ -37,7 +37,7 @@ class Run:
     `run` (fresh start) and `resume` (state from OUT/checkpoint)."""
 
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
-                 initial_bodies=None, wall_before=0.0, arch_request="cpu"):
+                 initial_bodies=None, wall_before=0.0, arch_request="cpu", phases_before=None):
         """`sim`: a Simulation, or in a decomposed run this process's DistributedSimulation
         (parallel/distributed.py): then every process makes the same Run, the collective steps (outputs,
         checkpoints, summary) run on all of them and process 0 writes the merged files."""
@@ -50,6 +50,7 @@ class Run:
             initial_bodies = body_totals(sim)  # collective; None off process 0
         self.initial_bodies = initial_bodies
         self.wall_before, self.arch_request = wall_before, arch_request
+        self.phases_before = phases_before or {}   # a resumed run's wall seconds per phase
         self.tasks = output_tasks(scene, sim, self.out_dir)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
@@ -79,6 +80,8 @@ class Run:
                          "final": final["momentum"] if final else None},
             "energy": {"initial": self.initial["energy"], "final": final["energy"] if final else None},
             "bodies": bodies,
+            # where the wall time went (solver/phases.py; process 0's in a decomposed run)
+            "wall_seconds_by_phase": sim.phases.summary(wall),
             "exit": exit_name,
         }
         if parallel is not None:
@@ -93,8 +96,10 @@ class Run:
         sim = self.sim
         if self.checkpoint_step == sim.step_count:
             return
-        checkpoint.write(self.out_dir, sim, checkpoint.run_meta(  # collective when decomposed
-            self.scene, self.initial, self.initial_bodies, self.wall_seconds(), self.arch_request))
+        with sim.phases.phase("output:checkpoint"):
+            checkpoint.write(self.out_dir, sim, checkpoint.run_meta(  # collective when decomposed
+                self.scene, self.initial, self.initial_bodies, self.wall_seconds(),
+                self.arch_request, sim.phases.seconds))
         self.checkpoint_step = sim.step_count
         summary = self.summary(  # collective in a decomposed run; None off process 0
             "interrupted", f"running: summary as of the checkpoint at step {sim.step_count}, "
@@ -122,6 +127,7 @@ class Run:
         progress = Progress(sim, end_time, self.quiet)
         exit_name, message, code = "done", None, EXIT_DONE
         self.started = clock.perf_counter()
+        sim.phases.reset(self.phases_before)   # the set-up's kernels are not the run's phases
         target = [end_time]
 
         def after_step(sim):
@@ -143,7 +149,8 @@ class Run:
                 sim.advance_to(target[0], max_steps=remaining, callback=after_step)
                 if _reached(sim.time, target[0]):
                     for task in due[target[0]]:
-                        task.write(sim)
+                        with sim.phases.phase(f"output:{task.kind}"):
+                            task.write(sim)
                     if target[0] in checkpoints:
                         self.write_checkpoint()
                 if self.max_steps is not None and sim.step_count >= self.max_steps:
@@ -163,10 +170,12 @@ class Run:
             # stopped early: the state where the run stopped, and a checkpoint to resume from
             dumped = output.particle_dump_path(self.out_dir, sim.step_count).exists()
             if not sim.processes.broadcast(dumped):  # process 0's file system decides
-                ParticleDumps(scene.output, self.out_dir, self.root).write(sim)
+                with sim.phases.phase("output:particles"):
+                    ParticleDumps(scene.output, self.out_dir, self.root).write(sim)
             self.write_checkpoint()
         for task in self.tasks:
-            task.finish(sim)
+            with sim.phases.phase(f"output:{task.kind}"):
+                task.finish(sim)
         summary = self.summary(exit_name, message)
         perforation = self.perforation() if exit_name != "numerical-failure" else None
         if summary is None:
@@ -276,7 +285,8 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
         limit = scene.solver.max_steps if max_steps is None else saved.step + max_steps
         the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=limit,
                       initial=meta["initial"], initial_bodies=meta["initial_bodies"],
-                      wall_before=meta["wall_seconds"], arch_request=arch)
+                      wall_before=meta["wall_seconds"], arch_request=arch,
+                      phases_before=meta.get("phase_seconds"))
         the_run.checkpoint_step = saved.step
         for task in the_run.tasks:
             task.resume(sim.time)

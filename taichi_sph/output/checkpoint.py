@@ -118,14 +118,16 @@ def capture_clock(sim) -> dict:
     return values
 
 
-def run_meta(scene, initial: dict, initial_bodies, wall_seconds: float, arch_request) -> dict:
+def run_meta(scene, initial: dict, initial_bodies, wall_seconds: float, arch_request,
+             phase_seconds: dict | None = None) -> dict:
     """The run metadata a checkpoint keeps (for `write`): the scene's name and hashes (resume
     refuses a changed scene; `any_end_time` lets `resume --end-time` extend it), the initial
-    diagnostics and bodies, the wall time so far and the arch asked for."""
+    diagnostics and bodies, the wall time so far (and per phase: solver/phases.py) and the
+    arch asked for."""
     return {"scene": scene.name, "scene_hash": scene_hash(scene.resolved_xml),
             "scene_hash_any_end_time": scene_hash(scene.resolved_xml, any_end_time=True),
             "initial": initial, "initial_bodies": initial_bodies, "wall_seconds": wall_seconds,
-            "arch_request": arch_request}
+            "phase_seconds": dict(phase_seconds or {}), "arch_request": arch_request}
 
 
 def write(out_dir, sim, meta: dict) -> Path:

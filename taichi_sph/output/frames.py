@@ -194,7 +194,7 @@ def frame_path(out_dir, view_name, step) -> Path:
 class FrameTask(OutputTask):
     """OUT/frames[/VIEW]/frame_STEP.png every <frames every>, and at t = 0."""
 
-    name = "frames"
+    name = kind = "frames"
     root = True
 
     def __init__(self, spec, scene, out_dir, renderer, box=None):

@@ -342,6 +342,7 @@ class SliceTask(OutputTask):
     """OUT/slices/NAME.h5 for one <slice>: a sample at t = 0 and every `every` (output/files.py)."""
 
     at_start = True
+    kind = "slices"
 
     def __init__(self, spec, sim, out_dir, scene_name=""):
         self.spec = spec

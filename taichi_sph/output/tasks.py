@@ -28,6 +28,7 @@ class OutputTask:
     merged outputs are collective (Simulation.collect, sum_on_root, ...) and written by process 0."""
 
     name = "output"
+    kind = "output"   # summary.json's wall_seconds_by_phase.outputs groups the tasks by kind
     at_start = True
 
     def times(self, end_time) -> list:
@@ -46,7 +47,7 @@ class OutputTask:
 class ParticleDumps(OutputTask):
     """OUT/particles/particles_STEP.h5 every <particles every> (or only at start and end)."""
 
-    name = "particles"
+    name = kind = "particles"
 
     def __init__(self, settings, out_dir, root=True):
         self.every = settings.particles.every if settings is not None and settings.particles else None

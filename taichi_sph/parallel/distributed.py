@@ -49,6 +49,7 @@ from taichi_sph.parallel.communicator import MPIProcesses
 from taichi_sph.parallel.mpi_world import mpi, processes_on_this_node
 from taichi_sph.solver.neighbours import gather, scatter_by_key
 from taichi_sph.parallel.process_state import ProcessState
+from taichi_sph.solver.phases import timed
 from taichi_sph.solver.simulation import Simulation
 from taichi_sph.solver.state import LAYOUT, SCRATCH, element_type
 
@@ -186,6 +187,7 @@ class DistributedSimulation(ProcessState, Simulation):
         grid.build(self.state, self.max_smoothing_length, reorder=reorder, n=self.n,
                    global_box=global_box, global_count=self.global_count)
 
+    @timed("exchange")
     def refresh_halo_for_average(self) -> bool:
         """Halo copies in their end-of-step state for the nonlocal damage average (damage.py),
         or False when no intact particle of any process flowed plastically in the step (every
@@ -240,6 +242,7 @@ class DistributedSimulation(ProcessState, Simulation):
                 gather(getattr(s, name), order, getattr(s, scratch_name), self.n)
                 s.swap(name, scratch_name)
 
+    @timed("exchange")
     def _exchange(self):
         started = clock.perf_counter()
         self._maybe_rebalance()
@@ -357,6 +360,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self.rebalances += 1
 
     # ------------------------------------------------------------- global checks
+    @timed("health")
     def _health_check(self) -> float:
         message, dt = None, float("inf")
         try:

@@ -26,7 +26,7 @@ class ProcessDumps(OutputTask):
     """OUT/process_R/particles/particles_STEP.h5: this process's own particles, at the times
     of the merged particle dumps."""
 
-    name = "process-particles"
+    name = kind = "process-particles"
 
     def __init__(self, settings, out_dir, sim):
         self.every = settings.particles.every if settings is not None and settings.particles else None

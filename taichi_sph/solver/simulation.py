@@ -20,6 +20,7 @@ from taichi_sph.scene.description import SceneDescription
 from taichi_sph.solver import boundaries, damage, integrate, materials, model, runtime, schemes
 from taichi_sph.solver import pair_loop
 from taichi_sph.solver.communicator import SingleProcess
+from taichi_sph.solver.phases import PhaseTimes, timed
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid
 from taichi_sph.solver.state import LAYOUT, ParticleState, initial_arrays
@@ -45,6 +46,7 @@ class Simulation:
         self.processes = processes or SingleProcess()
         self.rank = self.processes.rank
         self.arch = runtime.init(arch, self.precision, cpu_threads=cpu_threads)
+        self.phases = PhaseTimes(None if self.arch in ("x64", "arm64") else ti.sync)
         self.model = model.Model(scene, self.arch)
         self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
         self.damage_plastic_cells = None   # its marked-cell prefix sums
@@ -98,6 +100,7 @@ class Simulation:
         return float(self.state.smoothing_length.to_numpy().max())
 
     # ----------------------------------------------------------------- kernels
+    @timed("constitutive")
     def _constitutive(self, accumulate: bool):
         s = self.state
         integrate.constitutive(accumulate, self.n, self.model.table, s.material, s.density,
@@ -106,7 +109,8 @@ class Simulation:
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
         if accumulate and self.model.nonlocal_damage:
-            damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+            with self.phases.phase("damage"):
+                damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
 
     def _adapt_beta(self, dt: float):
         s, cfg = self.state, self.settings
@@ -114,6 +118,7 @@ class Simulation:
                              self.model.table, s.material, s.failed, s.density, s.density_rate,
                              s.sound_speed, s.smoothing_length, s.beta)
 
+    @timed("rates")
     def evaluate_rates(self, reorder: bool = True):
         """Sort into cell order, then the pair loop's per-particle inputs, then the pair loop."""
         s = self.state
@@ -146,6 +151,7 @@ class Simulation:
         if reconstruct:
             pair_loop.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
 
+    @timed("grid")
     def _build_grid(self, reorder: bool):
         self.bin(self.grid, reorder)
 
@@ -160,6 +166,7 @@ class Simulation:
         False when no particle of any process flowed plastically (every average is 0 then)."""
         return True
 
+    @timed("health")
     def _health_check(self) -> float:
         """Run the time-step/health kernel; raise NumericalFailure on a non-finite particle."""
         s = self.state
@@ -200,36 +207,37 @@ class Simulation:
     def step(self, max_dt: float | None = None) -> float:
         """Advance one step (the CFL step, or `max_dt` if smaller) and return the step taken."""
         s = self.state
-        if self.settings.integrator == "euler":
-            if not self._rates_current:
+        with self.phases.phase("integration"):   # the integrator's kernels: what the nested phases leave
+            if self.settings.integrator == "euler":
+                if not self._rates_current:
+                    self.evaluate_rates()
+                    self.dt = self._health_check()
+                dt = self.dt if max_dt is None else min(self.dt, max_dt)
+                integrate.euler_step(self.n, dt, s.position, s.velocity, s.density, s.internal_energy,
+                                     s.deviatoric_stress, s.acceleration, s.density_rate,
+                                     s.internal_energy_rate, s.deviatoric_stress_rate)
+                self._keep_inside()
+                self._constitutive(accumulate=True)
+            else:
+                dt = self.dt if max_dt is None else min(self.dt, max_dt)
+                integrate.save_start(self.n, s.position, s.velocity, s.density, s.internal_energy,
+                                     s.deviatoric_stress, s.position_start, s.velocity_start,
+                                     s.density_start, s.internal_energy_start, s.deviatoric_stress_start)
+                self._advance(0.5 * dt)
+                self._keep_inside()
+                self._constitutive(accumulate=False)
                 self.evaluate_rates()
+                self._advance(dt)
+                self._keep_inside()
+                self._constitutive(accumulate=True)
+            if self.model.adaptive_beta:
+                self._adapt_beta(dt)
+            self.time += dt
+            self.step_count += 1
+            self._rates_current = False
+            if self.settings.integrator != "euler":
                 self.dt = self._health_check()
-            dt = self.dt if max_dt is None else min(self.dt, max_dt)
-            integrate.euler_step(self.n, dt, s.position, s.velocity, s.density, s.internal_energy,
-                                 s.deviatoric_stress, s.acceleration, s.density_rate,
-                                 s.internal_energy_rate, s.deviatoric_stress_rate)
-            self._keep_inside()
-            self._constitutive(accumulate=True)
-        else:
-            dt = self.dt if max_dt is None else min(self.dt, max_dt)
-            integrate.save_start(self.n, s.position, s.velocity, s.density, s.internal_energy,
-                                 s.deviatoric_stress, s.position_start, s.velocity_start,
-                                 s.density_start, s.internal_energy_start, s.deviatoric_stress_start)
-            self._advance(0.5 * dt)
-            self._keep_inside()
-            self._constitutive(accumulate=False)
-            self.evaluate_rates()
-            self._advance(dt)
-            self._keep_inside()
-            self._constitutive(accumulate=True)
-        if self.model.adaptive_beta:
-            self._adapt_beta(dt)
-        self.time += dt
-        self.step_count += 1
-        self._rates_current = False
-        if self.settings.integrator != "euler":
-            self.dt = self._health_check()
-        self._check_time_step()
+            self._check_time_step()
         return dt
 
     def _check_time_step(self):
