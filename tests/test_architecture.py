@@ -93,3 +93,30 @@ def test_module_and_function_sizes(name):
             if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES
             and LONG_KERNEL_NOTE not in (ast.get_docstring(node) or "")]
     assert not long, f"{path.relative_to(PACKAGE)}: {', '.join(long)}"
+
+
+def test_every_import_of_the_package_in_the_repository_resolves():
+    """Scripts outside the package (tests, tools, validation) name modules that exist: a
+    static check, so that a lazy import inside a function cannot rot unseen."""
+    import importlib
+    repository = PACKAGE.parent
+    missing = []
+    for folder in ("taichi_sph", "tests", "tools", "validation"):
+        for path in sorted((repository / folder).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and \
+                        node.module.startswith("taichi_sph"):
+                    module = importlib.import_module(node.module)
+                    for alias in node.names:
+                        if hasattr(module, alias.name):
+                            continue
+                        try:
+                            importlib.import_module(f"{node.module}.{alias.name}")
+                        except ImportError:
+                            missing.append(f"{path.relative_to(repository)}:{node.lineno}: "
+                                           f"{node.module}.{alias.name}")
+                elif isinstance(node, ast.Import):
+                    for alias in node.names:
+                        if alias.name.startswith("taichi_sph"):
+                            importlib.import_module(alias.name)
+    assert not missing, missing

@@ -91,7 +91,7 @@ else
 fi
 "$PY" -c "
 import sys
-from taichi_sph import runtime
+from taichi_sph.solver import runtime
 from taichi_sph.errors import BackendError
 try:
     runtime.init('$ARCH', 'f32')

@@ -81,8 +81,8 @@ def _lattice(z_low: float, length: float, dx: float) -> np.ndarray:
 
 def build(resolution: str, scheme: str = "hybrid", precision: str = "f32"):
     """The SceneDescription at one resolution level (solver defaults otherwise)."""
-    from taichi_sph.description import Body, Boundary, Material, SceneDescription, SolverSettings
-    from taichi_sph.presets import preset_attributes
+    from taichi_sph.scene.description import Body, Boundary, Material, SceneDescription, SolverSettings
+    from taichi_sph.scene.presets import preset_attributes
 
     level = level_settings(resolution)
     dx = level["dx"]
@@ -180,7 +180,7 @@ def analyse(times, profiles, material: dict,
 
 def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print) -> dict:
     """Run the case at one level and return the measured values and the run's record."""
-    from taichi_sph.simulation import Simulation
+    from taichi_sph.solver.simulation import Simulation
 
     reference = load_reference()
     scene = build(resolution, scheme=scheme)

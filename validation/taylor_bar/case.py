@@ -82,7 +82,7 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
     """Run the case at one level and return the measured values and the run's record.
     `overrides` are scene overrides ("solver.scheme=classic"); `per_radius` replaces the
     level's particles across the radius (for convergence studies)."""
-    from taichi_sph.simulation import Simulation
+    from taichi_sph.solver.simulation import Simulation
 
     reference = load_reference()
     settings = reference["run"]
