@@ -5,6 +5,7 @@ Taichi functions read constants by the column indices below. All functions are p
 the particle's state and return the updated quantities.
 """
 
+import itertools
 import math
 
 import numpy as np
@@ -13,13 +14,46 @@ import taichi as ti
 from taichi_sph.scene import defaults
 from taichi_sph.scene.description import EOS_MODELS, STRENGTH_MODELS
 
-# Column indices of the material table
-RHO0, BULK, MURNAGHAN_N, GR_C0, GR_S1, GR_GAMMA0, SHEAR, EOS, STRENGTH, YIELD, \
-    JC_A, JC_B, JC_N, JC_C, JC_M, JC_RATE0, T_ROOM, T_MELT, CV, FAIL_STRAIN, SPALL, \
-    TL_SMALL_A, TL_SMALL_B, TL_A, TL_B, TL_E0, TL_EIV, TL_ECV, TL_ALPHA, TL_BETA, \
-    FAIL_D2, FAIL_D3, FAIL_D4, FAIL_D5, FAIL_STRAIN_MIN, FAIL_TRIAXIALITY_CUTOFF, \
-    FAIL_LENGTH = range(37)
-N_COLUMNS = 37
+# Columns of the material table, in order (one line per column; N_COLUMNS follows)
+_column = itertools.count()
+RHO0 = next(_column)                      # reference density rho0 [kg/m3]
+BULK = next(_column)                      # bulk modulus K [Pa] (Murnaghan)
+MURNAGHAN_N = next(_column)               # Murnaghan exponent n
+GR_C0 = next(_column)                     # Mie-Grueneisen bulk sound speed c0 [m/s]
+GR_S1 = next(_column)                     # Mie-Grueneisen Hugoniot slope s1
+GR_GAMMA0 = next(_column)                 # Grueneisen gamma0
+SHEAR = next(_column)                     # shear modulus mu [Pa]
+EOS = next(_column)                       # EOS_* code
+STRENGTH = next(_column)                  # STRENGTH_* code
+YIELD = next(_column)                     # von Mises yield stress Y [Pa]
+JC_A = next(_column)                      # Johnson-Cook A [Pa]
+JC_B = next(_column)                      # Johnson-Cook B [Pa]
+JC_N = next(_column)                      # Johnson-Cook n
+JC_C = next(_column)                      # Johnson-Cook C
+JC_M = next(_column)                      # Johnson-Cook m
+JC_RATE0 = next(_column)                  # reference strain rate eps_rate0 [1/s]
+T_ROOM = next(_column)                    # room temperature [K]
+T_MELT = next(_column)                    # melt temperature [K]
+CV = next(_column)                        # specific heat c_v [J/kg/K]
+FAIL_STRAIN = next(_column)               # failure strain, Johnson-Cook D1
+SPALL = next(_column)                     # spall pressure [Pa]
+TL_SMALL_A = next(_column)                # Tillotson a
+TL_SMALL_B = next(_column)                # Tillotson b
+TL_A = next(_column)                      # Tillotson A [Pa]
+TL_B = next(_column)                      # Tillotson B [Pa]
+TL_E0 = next(_column)                     # Tillotson E0 [J/kg]
+TL_EIV = next(_column)                    # Tillotson E_iv [J/kg]
+TL_ECV = next(_column)                    # Tillotson E_cv [J/kg]
+TL_ALPHA = next(_column)                  # Tillotson alpha
+TL_BETA = next(_column)                   # Tillotson beta
+FAIL_D2 = next(_column)                   # Johnson-Cook D2
+FAIL_D3 = next(_column)                   # Johnson-Cook D3
+FAIL_D4 = next(_column)                   # Johnson-Cook D4
+FAIL_D5 = next(_column)                   # Johnson-Cook D5
+FAIL_STRAIN_MIN = next(_column)           # floor of the failure strain
+FAIL_TRIAXIALITY_CUTOFF = next(_column)   # triaxiality below which no damage grows
+FAIL_LENGTH = next(_column)               # failure length l [m] of the nonlocal average
+N_COLUMNS = next(_column)
 
 EOS_MURNAGHAN, EOS_MIE_GRUNEISEN, EOS_TILLOTSON = 0, 1, 2
 STRENGTH_NONE, STRENGTH_VON_MISES, STRENGTH_JOHNSON_COOK = 0, 1, 2

@@ -27,6 +27,8 @@ Pairs use h_ik = (h_i + h_k)/2. Every pair term is antisymmetric, so linear mome
 to round-off and total energy sum m (u^2/2 + e) up to time-integration error.
 """
 
+import itertools
+
 import taichi as ti
 
 from taichi_sph.solver import materials as mat
@@ -36,10 +38,15 @@ from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact, impedanc
 
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
-# params array: av_alpha, av_beta, artificial-stress exponent, W(dx)/W(0) argument q0 = 1/h_factor, h_max,
-# Coulomb friction coefficient mu_f of contacts between bodies (physics.md §1.2)
-P_AV_ALPHA, P_AV_BETA, P_AS_EXPONENT, P_AS_Q0, P_H_MAX, P_CONTACT_FRICTION = range(6)
-N_PARAMS = 6
+# Entries of the scheme parameter array (model.Model.parameter_table), in order
+_entry = itertools.count()
+P_AV_ALPHA = next(_entry)           # Monaghan's alpha of the artificial viscosity (§3.3)
+P_AV_BETA = next(_entry)            # Monaghan's beta
+P_AS_EXPONENT = next(_entry)        # artificial-stress exponent n (Gray, Monaghan & Swift 2001)
+P_AS_Q0 = next(_entry)              # W(dx)/W(0) argument q0 = 1/h_factor
+P_H_MAX = next(_entry)              # the largest smoothing length [m]
+P_CONTACT_FRICTION = next(_entry)   # Coulomb friction mu_f of contacts between bodies (§1.2)
+N_PARAMS = next(_entry)
 
 
 @ti.func
