@@ -38,7 +38,8 @@ where every neighbour's is) — they are not computed from the interpolated comp
 are >= |interpolated u| and >= the von Mises stress of the interpolated stress.
 
 The kernel runs on the device on the simulation's current neighbour grid (`sim.grid`: its
-origin, cell edge, dimensions, `cell_start` and `cell_count`), all fields at all probes in one
+origin, cell edge, dimensions and `cell_start`; the traversal of neighbours.py's
+`stencil_rows_within` / `row_slots_within`, as the damage average's), all fields at all probes in one
 pass: a probe visits, one x-row of cells at a time (a row's cells are one range of slots), the
 cells that reach within 2 h_max + skin of it, whatever the cell edge (with cells of 2 h_max this
 is within the pair loop's 27-cell stencil), so nothing is brute-forced, and a probe farther than
@@ -63,7 +64,8 @@ from taichi_sph.scene import description
 from taichi_sph.solver import boundaries, materials, runtime
 from taichi_sph.output import files as output
 from taichi_sph.solver.kernel import kernel_value
-from taichi_sph.solver.neighbours import flat_cell, raw_cell_coordinates
+from taichi_sph.solver.neighbours import (continuous_cell_coordinates, row_slots_within,
+                                         search_radius_cells, stencil_rows_within)
 from taichi_sph.output.tasks import OutputTask, schedule
 
 # interpolated channels, in the order of the kernel's sample vector
@@ -150,12 +152,6 @@ def _stress_channels(pressure, s):
                       ti.sqrt(1.5 * ss)])
 
 
-@ti.func
-def _gap(x, start, edge):
-    """Distance from coordinate x to the interval [start, start + edge]."""
-    return ti.max(0.0, ti.max(start - x, x - (start + edge)))
-
-
 @ti.kernel
 def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types.ndarray(ndim=1),
                        position: ti.types.ndarray(ndim=1),
@@ -179,7 +175,6 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                        grid_real: ti.types.ndarray(dtype=float, ndim=1),
                        grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
                        cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                       cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
                        values: ti.types.ndarray(dtype=float, ndim=2)):
     """values[p, :N_CHANNELS] = the kernel sums sum_k V_k f_k W at probe p (density, pressure
     and the channel `groups` asked for; the others 0), values[p, WEIGHT] = the normalisation
@@ -189,14 +184,6 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
     `reach` = radius searched around each probe (>= 2 h_max).
     One kernel whose length is the physics (the interpolation of physics.md §5): every channel
     at every probe in one traversal of the grid (split, the traversal would run once per part)."""
-    # this grid is the block of cells block .. block + dims - 1 of the global grid (a
-    # decomposed run's process; offset 0 in a single process): cell coordinates are global
-    edge = grid_real[3]
-    block = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
-    dims = ti.Vector([grid_int[0], grid_int[1], grid_int[2]])
-    origin = ti.Vector([grid_real[0], grid_real[1], grid_real[2]]) + edge * block  # the block's
-    far = origin + edge * dims
-    top = dims - 1
     for p in range(n_probes):
         x = probes[p]
         weight = 0.0
@@ -213,30 +200,15 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                 reflection = boundaries.image_reflection(images, g)
                 query = reflection @ x + boundaries.image_shift(images, g)
                 use = not boundaries.image_is_wall(images, g)  # symmetry images only: nothing lies behind a wall
-            low = query - reach
-            high = query + reach
-            if use and (high >= origin).all() and (low < far).all():
-                first = ti.max(raw_cell_coordinates(low, grid_real) - block, 0)
-                last = ti.min(raw_cell_coordinates(high, grid_real) - block, top)
-                for cz in range(first[2], last[2] + 1):
-                    for cy in range(first[1], last[1] + 1):
+            if use:
+                t = continuous_cell_coordinates(query, grid_real)
+                radius = search_radius_cells(reach, grid_real, grid_int)
+                y0, y1, z0, z1 = stencil_rows_within(t, radius, grid_int)
+                for cz in range(z0, z1 + 1):
+                    for cy in range(y0, y1 + 1):
                         # the part of this x-row of cells within `reach` of the query (a sphere):
                         # cells are numbered x fastest, so it is one range of slots
-                        gap_y = _gap(query[1], origin[1] + cy * edge, edge)
-                        gap_z = _gap(query[2], origin[2] + cz * edge, edge)
-                        rest = reach * reach - gap_y * gap_y - gap_z * gap_z
-                        begin = 0
-                        end = 0
-                        if rest > 0.0:
-                            half = ti.sqrt(rest)
-                            x0 = ti.max(raw_cell_coordinates(query - half, grid_real)[0]
-                                        - block[0], first[0])
-                            x1 = ti.min(raw_cell_coordinates(query + half, grid_real)[0]
-                                        - block[0], last[0])
-                            if x0 <= x1:
-                                row = flat_cell(ti.Vector([0, cy, cz]), grid_int)
-                                begin = cell_start[row + x0]
-                                end = cell_start[row + x1] + cell_count[row + x1]
+                        begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
                         for k in range(begin, end):
                             offset = position[k] - query
                             h = smoothing_length[k]
@@ -304,7 +276,7 @@ class Sampler:
                            s.smoothing_length, s.material, s.failed, s.beta, s.internal_energy,
                            s.plastic_strain, s.damage, s.body, s.process, sim.rank if sim.processes.decomposed else -1,
                            sim.model.table, sim.model.images, sim.model.n_images, self.reach, g.grid_real,
-                           g.grid_int, g.cell_start, g.cell_count, self.values)
+                           g.grid_int, g.cell_start, self.values)
         result = sim.processes.sum_on_root(self.values.to_numpy().astype(np.float64))
         if result is None:
             return None
