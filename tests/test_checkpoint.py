@@ -223,6 +223,7 @@ KILLER = """
 import sys, time
 import numpy as np
 from taichi_sph.output import checkpoint
+from taichi_sph.solver.communicator import SingleProcess
 from taichi_sph.solver.state import LAYOUT, SHAPES
 
 class Array:
@@ -232,7 +233,7 @@ class Array:
 class Sim:
     RESUME_ATTRIBUTES = ("time", "step_count")
     n, precision, arch = 50000, "f64", "x64"
-    total_particles, decomposed, is_root = n, False, True
+    total_particles, processes = n, SingleProcess()
     class settings: scheme, integrator = "hybrid", "predictor-corrector"
     class state: pass
 
