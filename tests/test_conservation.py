@@ -67,9 +67,9 @@ def _run_oblique(**solver):
               "largest_tension": 0.0, "largest_beta": float(start["beta"].max())}
 
     def watch(s):
-        if s.adaptive_beta:
+        if s.model.adaptive_beta:
             record["largest_beta"] = max(record["largest_beta"], float(s.state.beta.to_numpy().max()))
-        if s.artificial_stress_on:  # R = -epsilon sigma'_aa / rho^2 in tension (GMS 2001, eq. 28-29)
+        if s.model.artificial_stress_on:  # R = -epsilon sigma'_aa / rho^2 in tension (GMS 2001, eq. 28-29)
             r = s.state.artificial_stress.to_numpy()[:s.n]
             density = s.state.density.to_numpy()[:s.n]
             tension = np.abs(r).max(axis=1) * density ** 2 / s.settings.artificial_stress_epsilon
