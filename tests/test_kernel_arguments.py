@@ -20,6 +20,7 @@ import inspect
 import pkgutil
 
 import taichi as ti
+from taichi.lang.argpack import ArgPackType
 from taichi.types.ndarray_type import NdarrayType
 
 import taichi_sph
@@ -32,11 +33,24 @@ def is_kernel(obj) -> bool:
     return callable(obj) and getattr(obj, "_is_wrapped_kernel", False)
 
 
+def _arrays_of(name, annotation) -> list:
+    """The ndarrays an annotation stands for: itself, or (ti.types.argpack) its members', nested
+    packs included. A pack's ndarrays are still one storage buffer each on Vulkan (measured on
+    lavapipe, 2026-12-17: 31 ndarrays ran, 32 crashed, positional or in argpacks alike)."""
+    if isinstance(annotation, NdarrayType) or annotation is NdarrayType:
+        return [name]
+    if isinstance(annotation, ArgPackType):
+        return [array for member, member_type in annotation.members.items()
+                for array in _arrays_of(f"{name}.{member}", member_type)]
+    return []
+
+
 def array_arguments(kernel) -> list:
-    """Names of a kernel's parameters annotated as ti.types.ndarray (called or bare)."""
+    """Names of a kernel's ndarray arguments: parameters annotated as ti.types.ndarray (called or
+    bare) and the ndarray members of its ti.types.argpack parameters ('pack.member')."""
     function = getattr(kernel, "__wrapped__", kernel)      # a kernel's Python function
-    return [name for name, parameter in inspect.signature(function).parameters.items()
-            if isinstance(parameter.annotation, NdarrayType) or parameter.annotation is NdarrayType]
+    return [array for name, parameter in inspect.signature(function).parameters.items()
+            for array in _arrays_of(name, parameter.annotation)]
 
 
 def package_kernels(package=taichi_sph) -> dict:
@@ -79,3 +93,14 @@ def test_the_count_sees_a_kernel_over_the_limit():
     namespace = {"ti": ti}
     exec(source, namespace)  # only its signature is read: Taichi never sees its source
     assert len(array_arguments(namespace["probe"])) == 33
+
+
+def test_the_count_sees_the_arrays_in_an_argument_pack():
+    """Nine ndarrays in a ti.types.argpack (one of them in a nested pack) and one positional
+    ndarray count as ten."""
+    inner = ti.types.argpack(c=ti.types.ndarray(ndim=1))
+    pack = ti.types.argpack(inner=inner, **{f"a{j}": ti.types.ndarray(ndim=1) for j in range(8)})
+    source = "def probe(p: pack, b: ti.types.ndarray(ndim=1), n: ti.i32):\n    pass\n"
+    namespace = {"ti": ti, "pack": pack}
+    exec(source, namespace)  # only its signature is read: Taichi never sees its source
+    assert len(array_arguments(namespace["probe"])) == 10

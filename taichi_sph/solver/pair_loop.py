@@ -171,19 +171,38 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     return d_rho, d_u, d_e, grad_u, count
 
 
+# the per-particle 'hot' inputs compute_rates reads (state.LAYOUT group "hot", less pressure and
+# failed, which reach it through pair_inputs' stress and pair_tag), in one argument pack
+# (issue 17). Its ndarrays still count one storage buffer each on Vulkan (lavapipe: 31 in all ran,
+# 32 crashed, positional or packed alike), so tests/test_kernel_arguments.py counts them. Only
+# ndarray members: a scalar member annotated `float` is refused by Taichi 1.7.4 at pack creation.
+HotInputs = ti.types.argpack(
+    position=ti.types.ndarray(ndim=1),
+    velocity=ti.types.ndarray(ndim=1),
+    density=ti.types.ndarray(dtype=float, ndim=1),
+    mass=ti.types.ndarray(dtype=float, ndim=1),
+    deviatoric_stress=ti.types.ndarray(ndim=1),
+    sound_speed=ti.types.ndarray(dtype=float, ndim=1),
+    smoothing_length=ti.types.ndarray(dtype=float, ndim=1),
+    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    beta=ti.types.ndarray(dtype=float, ndim=1))
+HOT_INPUTS = tuple(HotInputs.members)     # the ParticleState attribute of each member
+# the rates compute_rates writes (state.LAYOUT group "rate"), in one pack likewise
+Rates = ti.types.argpack(
+    density_rate=ti.types.ndarray(dtype=float, ndim=1),
+    acceleration=ti.types.ndarray(ndim=1),
+    internal_energy_rate=ti.types.ndarray(dtype=float, ndim=1),
+    deviatoric_stress_rate=ti.types.ndarray(ndim=1),
+    strain_rate=ti.types.ndarray(dtype=float, ndim=1),
+    neighbour_count=ti.types.ndarray(dtype=ti.i32, ndim=1))
+RATES = tuple(Rates.members)
+
+
 @ti.kernel
 def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                   has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
-                  position: ti.types.ndarray(ndim=1),
-                  velocity: ti.types.ndarray(ndim=1),
-                  density: ti.types.ndarray(dtype=float, ndim=1),
-                  mass: ti.types.ndarray(dtype=float, ndim=1),
-                  deviatoric_stress: ti.types.ndarray(ndim=1),
-                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
-                  smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
-                  material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  hot: HotInputs,
                   pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                  beta: ti.types.ndarray(dtype=float, ndim=1),
                   artificial_stress_tensor: ti.types.ndarray(ndim=1),
                   stress: ti.types.ndarray(ndim=1),
                   impedance_volume: ti.types.ndarray(ndim=1),
@@ -195,12 +214,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                   grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
-                  density_rate: ti.types.ndarray(dtype=float, ndim=1),
-                  acceleration: ti.types.ndarray(ndim=1),
-                  internal_energy_rate: ti.types.ndarray(dtype=float, ndim=1),
-                  deviatoric_stress_rate: ti.types.ndarray(ndim=1),
-                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
-                  neighbour_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  rates: Rates,
                   gradient: ti.types.ndarray(ndim=1), gradient_new: ti.types.ndarray(ndim=1),
                   process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
     """Rates of every particle owned by process `rank` (all of them in a single-process run;
@@ -219,22 +233,22 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     for i in range(n):
         if process[i] != rank:
             continue
-        x_i = position[i]
-        u_i = velocity[i]
-        rho_i = density[i]
-        h_i = smoothing_length[i]
+        x_i = hot.position[i]
+        u_i = hot.velocity[i]
+        rho_i = hot.density[i]
+        h_i = hot.smoothing_length[i]
         tag_i = pair_tag[i]
         failed_i = tag_i & 1
-        mu_i = table[material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
-        s_i = symmetric_matrix(deviatoric_stress[i])
+        mu_i = table[hot.material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
+        s_i = symmetric_matrix(hot.deviatoric_stress[i])
         sigma_i = symmetric_matrix(stress[i])
         a_i = sigma_i * inverse_density_squared[i]
         iv_i = impedance_volume[i]
-        c_i = sound_speed[i]
+        c_i = hot.sound_speed[i]
         r_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(artificial_stress):
             r_i = symmetric_matrix(artificial_stress_tensor[i])
-        beta_i = beta[i]
+        beta_i = hot.beta[i]
         k_i = shear_strength[i]
         grad_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(reconstruct):
@@ -244,8 +258,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         zero3 = ti.Vector([0.0, 0.0, 0.0])
         d_rho, d_u, d_e, grad_u, count = _visit(
             scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient, grid_real,
-            grid_int, cell_start, position,
-            velocity, density, mass, sound_speed, smoothing_length, pair_tag, beta,
+            grid_int, cell_start, hot.position, hot.velocity, hot.density, hot.mass,
+            hot.sound_speed, hot.smoothing_length, pair_tag, hot.beta,
             artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
             shear_strength, x_i, identity, zero3, False, zero3,
             x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
@@ -259,16 +273,17 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                     d_rho, d_u, d_e, grad_u, count = _visit(
                         scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient,
                         grid_real, grid_int, cell_start,
-                        position, velocity, density, mass, sound_speed, smoothing_length, pair_tag,
-                        beta, artificial_stress_tensor, stress, impedance_volume,
-                        inverse_density_squared, shear_strength, query, reflection, shift,
+                        hot.position, hot.velocity, hot.density, hot.mass, hot.sound_speed,
+                        hot.smoothing_length, pair_tag, hot.beta, artificial_stress_tensor, stress,
+                        impedance_volume, inverse_density_squared, shear_strength, query,
+                        reflection, shift,
                         boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
                         r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
-        density_rate[i] = d_rho
-        acceleration[i] = d_u
-        internal_energy_rate[i] = d_e
-        neighbour_count[i] = count
+        rates.density_rate[i] = d_rho
+        rates.acceleration[i] = d_u
+        rates.internal_energy_rate[i] = d_e
+        rates.neighbour_count[i] = count
         if ti.static(reconstruct):
             gradient_new[i] = grad_u
         strain = 0.5 * (grad_u + grad_u.transpose())
@@ -277,12 +292,12 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         rate = 2.0 * mu_i * deviatoric_strain + spin @ s_i - s_i @ spin
         if failed_i != 0:
             rate = ti.Matrix.zero(float, 3, 3)
-        deviatoric_stress_rate[i] = ti.Vector([rate[0, 0], rate[1, 1], rate[2, 2],
+        rates.deviatoric_stress_rate[i] = ti.Vector([rate[0, 0], rate[1, 1], rate[2, 2],
                                                rate[0, 1], rate[1, 2], rate[0, 2]])
         dd = 0.0
         for a, b in ti.static(ti.ndrange(3, 3)):
             dd += deviatoric_strain[a, b] * deviatoric_strain[a, b]
-        strain_rate[i] = ti.sqrt(2.0 / 3.0 * dd)
+        rates.strain_rate[i] = ti.sqrt(2.0 / 3.0 * dd)
 
 
 

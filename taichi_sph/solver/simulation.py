@@ -51,6 +51,7 @@ class Simulation:
         self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
         self.damage_plastic_cells = None   # its marked-cell prefix sums
         self._step_report = None           # (step, signal) per particle when the step collapses
+        self._packs = {}                   # compute_rates' argument packs (_state_pack)
         self.n = scene.particle_count()
         self._allocate(self.n)
         self.status_real = runtime.ndarray(float, 1)
@@ -139,17 +140,28 @@ class Simulation:
         reconstruct = self.model.reconstruct
         pair_loop.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct, self.model.n_images > 0,
                               *self.model.pair_batch, self.n,
-                              s.position, s.velocity, s.density, s.mass, s.deviatoric_stress,
-                              s.sound_speed, s.smoothing_length, s.material, pair_tag, s.beta,
+                              self._state_pack(pair_loop.HotInputs, pair_loop.HOT_INPUTS), pair_tag,
                               s.artificial_stress, stress, impedance_volume, inverse_density_squared,
                               s.shear_strength,
                               self.model.table, self.model.params, g.grid_real, g.grid_int, g.cell_start,
-                              self.model.images, self.model.n_images, s.density_rate, s.acceleration,
-                              s.internal_energy_rate, s.deviatoric_stress_rate, s.strain_rate,
-                              s.neighbour_count, s.velocity_gradient, s.velocity_gradient_new,
+                              self.model.images, self.model.n_images,
+                              self._state_pack(pair_loop.Rates, pair_loop.RATES),
+                              s.velocity_gradient, s.velocity_gradient_new,
                               s.process, self.rank)
         if reconstruct:
             pair_loop.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
+
+    def _state_pack(self, pack_type, names):
+        """An argument pack of compute_rates (pair_loop.HotInputs, Rates) holding the current
+        state arrays `names`, made once per pack type and its members set again at each call (a
+        sort swaps the arrays with the scratch arrays, a grown state replaces them): building a
+        pack costs ~0.3 ms of host time, setting its members ~0.04 ms (issue 17's measurement)."""
+        pack = self._packs.get(pack_type)
+        if pack is None:
+            pack = self._packs[pack_type] = pack_type(**{k: getattr(self.state, k) for k in names})
+        for name in names:
+            pack[name] = getattr(self.state, name)
+        return pack
 
     @timed("grid")
     def _build_grid(self, reorder: bool):
