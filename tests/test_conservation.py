@@ -136,3 +136,11 @@ def test_predictor_corrector_and_seed_integrators_both_conserve_momentum(integra
     momentum_scale = sim.read_state()["mass"].sum() * speed
     assert after["internal_energy"] > 0.0  # the blocks met
     assert np.all(np.abs(np.subtract(after["momentum"], before["momentum"])) < 1e-12 * momentum_scale)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_oblique_collision_conserves_with_gradient_correction(scheme):
+    """The kernel-gradient correction (physics.md §2.1) changes L only, not the pairwise
+    momentum and energy terms: conservation must hold as without it, in every scheme."""
+    sim, record = _run_oblique(scheme=scheme, gradient_correction="on")
+    _assert_conserved_in_a_real_collision(record)

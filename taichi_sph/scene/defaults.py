@@ -33,6 +33,12 @@ SOLVER = {
     "contact": "sliding",          # bodies meet through a contact: no tension, shear <= friction (physics.md §1.2);
                                    # welded: bonded, every pair an ordinary pair (revision 1)
     "contact_friction": 0.0,       # Coulomb coefficient mu_f of contacts between bodies (physics.md §1.2 default 0)
+    "gradient_correction": "off",  # on: L <- L B, B = [sum_k V_k (x_k - x_i) (x) grad_i W_ik]^-1 (physics.md §2.1)
+    # B = I unless 4 det M / (tr M)^2, a lower bound of the smallest eigenvalue of the
+    # (symmetric, positive semi-definite) moment matrix M, reaches this: then |B| <= 20. A lattice
+    # particle (h = 1.3 dx) has 0.44 in the bulk, >= 0.17 on a face, 0.12 on an edge and at a
+    # corner; a line or plane of particles (debris) 0 (docs/numerics.md, "Kernel-gradient correction")
+    "gradient_correction_min_eigenvalue": 0.05,
 }
 
 # Johnson-Cook and thermal defaults applied when a material does not set them

@@ -18,6 +18,7 @@ from taichi_sph.scene import defaults
 SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")
 RECONSTRUCTIONS = ("linear", "none")
+GRADIENT_CORRECTIONS = ("off", "on")
 BETA_MODES = ("constant", "adaptive")
 CONTACTS = ("sliding", "welded")
 PRECISIONS = ("f32", "f64")
@@ -128,6 +129,7 @@ class SolverSettings:
     artificial_stress_epsilon: float = defaults.SOLVER["artificial_stress_epsilon"]
     contact_shear_limit: bool = defaults.SOLVER["contact_shear_limit"]
     reconstruction: str = defaults.SOLVER["reconstruction"]
+    gradient_correction: str = defaults.SOLVER["gradient_correction"]
     contact: str = defaults.SOLVER["contact"]
     contact_friction: float = defaults.SOLVER["contact_friction"]
     artificial_stress_exponent: float = defaults.SOLVER["artificial_stress_exponent"]

@@ -59,6 +59,7 @@ SOLVER = {
     "h_factor": Q(check="positive"), "integrator": C(description.INTEGRATORS),
     "precision": C(description.PRECISIONS), "artificial_stress": BOOL,
     "contact_shear_limit": BOOL, "reconstruction": C(description.RECONSTRUCTIONS),
+    "gradient_correction": C(description.GRADIENT_CORRECTIONS),
     "contact": C(description.CONTACTS), "contact_friction": Q(check="nonnegative"),
     "artificial_stress_epsilon": Q(check="nonnegative"),
     "artificial_stress_exponent": Q(check="positive"),

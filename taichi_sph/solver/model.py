@@ -5,7 +5,7 @@ import numpy as np
 
 from taichi_sph.errors import InputError
 from taichi_sph.scene import defaults
-from taichi_sph.scene.description import INTEGRATORS, RECONSTRUCTIONS, SCHEMES
+from taichi_sph.scene.description import GRADIENT_CORRECTIONS, INTEGRATORS, RECONSTRUCTIONS, SCHEMES
 from taichi_sph.solver import boundaries, damage, materials, runtime, schemes
 
 
@@ -18,6 +18,9 @@ def validate(scene):
     if settings.integrator not in INTEGRATORS:
         problems.append(f"solver integrator: expected one of {', '.join(INTEGRATORS)}, "
                         f"got '{settings.integrator}'")
+    if settings.gradient_correction not in GRADIENT_CORRECTIONS:
+        problems.append(f"solver gradient_correction: expected one of "
+                        f"{', '.join(GRADIENT_CORRECTIONS)}, got '{settings.gradient_correction}'")
     if settings.reconstruction not in RECONSTRUCTIONS:
         problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
                         f"got '{settings.reconstruction}'")
@@ -47,6 +50,7 @@ class Model:
         # the linear reconstruction of the Riemann contact (riemann.py) needs the slopes L
         self.reconstruct = settings.reconstruction == "linear" and self.scheme_id in (
             schemes.RIEMANN, schemes.HYBRID)
+        self.gradient_correction = settings.gradient_correction == "on"   # physics.md §2.1
         self.body_names = [b.name for b in scene.bodies]
         self.material_names = sorted({b.material for b in scene.bodies})
         self.materials = [scene.materials[name] for name in self.material_names]

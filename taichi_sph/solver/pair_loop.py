@@ -9,7 +9,9 @@ test_pair_loop_paths.py checks both against brute force."""
 
 import taichi as ti
 
+from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries, materials as mat
+from taichi_sph.solver.kernel import kernel_derivative
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
 from taichi_sph.solver.schemes import P_H_MAX, pair_rates, symmetric_matrix
 
@@ -25,7 +27,8 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 
 @ti.func
 def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-               mirrored: ti.template(), params: ti.template(), gradient: ti.template(),
+               correct: ti.template(), mirrored: ti.template(), params: ti.template(),
+               gradient: ti.template(),
                position: ti.template(), velocity: ti.template(),
                density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
                smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
@@ -36,7 +39,9 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
                k_i, grad_i):
     """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
-    times `weight` (1; 0 gives exact zeros, for padding)."""
+    times `weight` (1; 0 gives exact zeros, for padding), and (`correct`) its term of the
+    moment matrix of physics.md §2.1, V_k (x_k - x_i) (x) grad_i W_ik (0 where the pair adds
+    nothing to L: a wall that does not push)."""
     x_k = position[k]
     dx = x_k - query                                  # = x_k - x_i for a real neighbour
     r2 = dx.dot(dx)
@@ -67,6 +72,11 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         u_k, density[k], mass[k], iv_k[2], sigma_k * inverse_density_squared[k], sigma_k,
         sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
         0.5 * (beta_i + beta[k]), ti.min(k_i, shear_strength[k]), grad_i, grad_k, weight)
+    p_moment = ti.Matrix.zero(float, 3, 3)
+    if ti.static(correct):
+        r = ti.sqrt(r2)
+        abs_dw = -kernel_derivative(r, 0.5 * support) * weight      # |W'|, as pair_rates
+        p_moment = iv_k[2] * abs_dw / r * dx.outer_product(dx)       # V_k dx (x) |W'| e_R
     if ti.static(mirrored):
         if is_wall:
             push = p_u.dot(wall_normal)
@@ -78,12 +88,14 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                 p_u = ti.Vector([0.0, 0.0, 0.0])
                 p_e = 0.0
                 p_grad = ti.Matrix.zero(float, 3, 3)
-    return p_rho, p_u, p_e, p_grad
+                p_moment = ti.Matrix.zero(float, 3, 3)
+    return p_rho, p_u, p_e, p_grad, p_moment
 
 
 @ti.func
 def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-           mirrored: ti.template(), batch: ti.template(), pad: ti.template(),
+           correct: ti.template(), mirrored: ti.template(), batch: ti.template(),
+           pad: ti.template(),
            params: ti.template(), gradient: ti.template(), grid_real: ti.template(),
            grid_int: ti.template(),
            cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
@@ -94,7 +106,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
            shear_strength: ti.template(),
            query, reflection, shift, is_wall, wall_normal,
            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
-           k_i, grad_i, d_rho, d_u, d_e, grad_u, count):
+           k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count):
     """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
     image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
     are visited row by row (z, then y), each row in slot order: x, then particle id.
@@ -114,8 +126,9 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
                 for k in range(begin, end):
                     if _accepted(k, query, h_i, position, smoothing_length) != 0:
-                        p_rho, p_u, p_e, p_grad = _neighbour(
-                            scheme, artificial_stress, reconstruct, mirrored, params, gradient,
+                        p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
+                            scheme, artificial_stress, reconstruct, correct, mirrored, params,
+                            gradient,
                             position, velocity,
                             density, mass, sound_speed, smoothing_length, pair_tag, beta,
                             artificial_stress_tensor, stress, impedance_volume,
@@ -126,6 +139,8 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                         d_u += p_u
                         d_e += p_e
                         grad_u += p_grad
+                        if ti.static(correct):
+                            moment += p_moment
                         count += 1
     else:
         found = ti.Vector([0] * batch, ti.i32)
@@ -156,8 +171,8 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                     found[m] = found[0]
                     m += 1
             for j in range(m):
-                p_rho, p_u, p_e, p_grad = _neighbour(
-                    scheme, artificial_stress, reconstruct, mirrored, params, gradient,
+                p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
+                    scheme, artificial_stress, reconstruct, correct, mirrored, params, gradient,
                     position, velocity,
                     density, mass, sound_speed, smoothing_length, pair_tag, beta,
                     artificial_stress_tensor, stress, impedance_volume,
@@ -168,7 +183,9 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 d_u += p_u
                 d_e += p_e
                 grad_u += p_grad
-    return d_rho, d_u, d_e, grad_u, count
+                if ti.static(correct):
+                    moment += p_moment
+    return d_rho, d_u, d_e, grad_u, moment, count
 
 
 # the per-particle 'hot' inputs compute_rates reads (state.LAYOUT group "hot", less pressure and
@@ -200,7 +217,7 @@ RATES = tuple(Rates.members)
 
 @ti.kernel
 def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-                  has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
+                  correct: ti.template(), has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
                   hot: HotInputs,
                   pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   artificial_stress_tensor: ti.types.ndarray(ndim=1),
@@ -256,22 +273,25 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         inv_rho_i = 1.0 / rho_i
         identity = ti.Matrix.identity(float, 3)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
-        d_rho, d_u, d_e, grad_u, count = _visit(
-            scheme, artificial_stress, reconstruct, False, batch, pad, params, gradient, grid_real,
+        d_rho, d_u, d_e, grad_u, moment, count = _visit(
+            scheme, artificial_stress, reconstruct, correct, False, batch, pad, params, gradient,
+            grid_real,
             grid_int, cell_start, hot.position, hot.velocity, hot.density, hot.mass,
             hot.sound_speed, hot.smoothing_length, pair_tag, hot.beta,
             artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
             shear_strength, x_i, identity, zero3, False, zero3,
             x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
-            k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), 0)
+            k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), ti.Matrix.zero(float, 3, 3),
+            0)
         if ti.static(has_images):
             for g in range(n_images):         # mirror images, in table order
                 reflection = boundaries.image_reflection(images, g)
                 shift = boundaries.image_shift(images, g)
                 query = reflection @ x_i + shift
                 if (query - x_i).norm() < 4.0 * h_max:
-                    d_rho, d_u, d_e, grad_u, count = _visit(
-                        scheme, artificial_stress, reconstruct, True, batch, pad, params, gradient,
+                    d_rho, d_u, d_e, grad_u, moment, count = _visit(
+                        scheme, artificial_stress, reconstruct, correct, True, batch, pad, params,
+                        gradient,
                         grid_real, grid_int, cell_start,
                         hot.position, hot.velocity, hot.density, hot.mass, hot.sound_speed,
                         hot.smoothing_length, pair_tag, hot.beta, artificial_stress_tensor, stress,
@@ -279,11 +299,16 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                         reflection, shift,
                         boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
-                        r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, count)
+                        r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count)
         rates.density_rate[i] = d_rho
         rates.acceleration[i] = d_u
         rates.internal_energy_rate[i] = d_e
         rates.neighbour_count[i] = count
+        if ti.static(correct):    # physics.md §2.1: L <- L B, B = moment^-1; B = I if ill-conditioned
+            trace = moment.trace()
+            smallest = 4.0 * moment.determinant() / ti.max(trace * trace, 1.0e-30)  # <= lambda_min
+            if smallest >= ti.static(defaults.SOLVER["gradient_correction_min_eigenvalue"]):
+                grad_u = grad_u @ moment.inverse()
         if ti.static(reconstruct):
             gradient_new[i] = grad_u
         strain = 0.5 * (grad_u + grad_u.transpose())

@@ -138,7 +138,8 @@ class Simulation:
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
                             s.artificial_stress, pair_tag)
         reconstruct = self.model.reconstruct
-        pair_loop.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct, self.model.n_images > 0,
+        pair_loop.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct,
+                                self.model.gradient_correction, self.model.n_images > 0,
                               *self.model.pair_batch, self.n,
                               self._state_pack(pair_loop.HotInputs, pair_loop.HOT_INPUTS), pair_tag,
                               s.artificial_stress, stress, impedance_volume, inverse_density_squared,
