@@ -92,6 +92,17 @@ def test_resume_with_adaptive_beta_is_bitwise_equal(tmp_path):
     assert state["beta"].max() > 0.2   # the sensor fired: beta is not just its start value
 
 
+def test_resume_with_gradient_correction_is_bitwise_equal(tmp_path):
+    """The kernel-gradient correction (physics.md §2.1) has no state of its own: a resumed run
+    recomputes the same B from the same particles."""
+    scene_file = _scene_file(tmp_path, extra=' gradient_correction="on"')
+    whole, split = tmp_path / "whole", tmp_path / "split"
+    assert _run(scene_file, whole) == 0
+    assert _run(scene_file, split, max_steps=7) == 0
+    assert runner.resume(split, quiet=True) == 0
+    _assert_same_end(whole, split)
+
+
 def test_max_steps_of_resume_counts_more_steps(tmp_path):
     scene_file = _scene_file(tmp_path)
     out = tmp_path / "out"

@@ -1,11 +1,12 @@
 """Checks of a decomposed run, run under MPI by tests/test_parallel.py:
 
-    mpirun -n 2 python tests/mpi/check_parallel.py f64 [constant|adaptive|nonlocal]
+    mpirun -n 2 python tests/mpi/check_parallel.py f64 [constant|adaptive|nonlocal|corrected]
     mpirun -n 2 python tests/mpi/check_parallel.py f32
 
 (adaptive: the hybrid's adaptive beta, which is state and travels in the halo; nonlocal: damage
 with a failure length of 3 mm, wider than the kernel support, averaged over a halo exchanged
-again after each step's last constitutive update.)
+again after each step's last constitutive update; corrected: the kernel-gradient correction of
+physics.md §2.1, whose moment matrix sums over the halo and the mirror images.)
 
 Every process steps a DistributedSimulation and, beside it, a single-process Simulation of
 the same scene, and asserts after every step that its own particles are bitwise equal to the
@@ -59,6 +60,7 @@ def impact_scene():
     return scene([plate, fragment], [steel],
                  boundaries=[Boundary(type="symmetry", point=(0, 0, 0), normal=(1, 0, 0))],
                  precision=precision, scheme="hybrid", end_time=1e-3, beta_mode=beta_mode,
+                 gradient_correction="on" if mode == "corrected" else "off",
                  **({"beta_gain": 20.0} if beta_mode == "adaptive" else {}))
 
 
@@ -98,6 +100,9 @@ check(moved > 0, "no particle migrated: the check does not exercise migration")
 check(distributed.rebalances > 0, "the boxes were never re-cut")
 if beta_mode == "adaptive":
     check(max(comm.allgather(float(mine["beta"].max()))) > 0.2, "adaptive beta never rose")
+if mode == "corrected":
+    check(distributed.model.gradient_correction and reference.model.gradient_correction,
+          "the gradient correction is not on")
 if failure_length:
     # damage on both processes (the plate and fragment are cut across the impact zone), and
     # the averages needed other processes' particles (the refreshed halo was not empty)
