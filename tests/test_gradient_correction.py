@@ -8,6 +8,7 @@ so the correction changes nothing. Conservation with the option: tests/test_cons
 import numpy as np
 import pytest
 
+from taichi_sph.scene import defaults
 from taichi_sph.scene.description import Body, Material
 from taichi_sph.solver.simulation import Simulation
 
@@ -42,8 +43,13 @@ def _surface(positions):
     return np.any((positions - low < 0.6 * DX) | (high - positions < 0.6 * DX), axis=1)
 
 
-def test_corrected_gradient_is_exact_for_a_linear_field_everywhere():
+@pytest.mark.parametrize("batch", ["cpu", 0])
+def test_corrected_gradient_is_exact_for_a_linear_field_everywhere(batch, monkeypatch):
+    """Both pair loops: the CPU's batched one and the unbatched one GPUs run (batch 0)."""
+    if batch == 0:
+        monkeypatch.setitem(defaults.NEIGHBOURS, "cpu_pair_batch", 0)
     sim = _block("on", "hybrid")
+    assert sim.model.pair_batch[0] == (0 if batch == 0 else defaults.NEIGHBOURS["cpu_pair_batch"])
     gradient = _velocity_gradient_under(sim, A)
     error = np.abs(gradient - A).max(axis=(1, 2)) / np.abs(A).max()
     assert error.max() < 1e-9, f"largest relative error {error.max():.2e}"
