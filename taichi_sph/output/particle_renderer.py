@@ -63,24 +63,32 @@ class View:
 
 # ----------------------------------------------------------------------- device side
 
+# the particle arrays a frame reads (plastic_strain: the array the field's eps_p is read from,
+# fields.strain_array), and the drawn slots it writes: argument packs (issue 17)
+DrawnParticles = ti.types.argpack(
+    position=ti.types.ndarray(ndim=1), velocity=ti.types.ndarray(ndim=1),
+    density=ti.types.ndarray(ndim=1), pressure=ti.types.ndarray(ndim=1),
+    deviatoric_stress=ti.types.ndarray(ndim=1), internal_energy=ti.types.ndarray(ndim=1),
+    plastic_strain=ti.types.ndarray(ndim=1), failed=ti.types.ndarray(ndim=1),
+    beta=ti.types.ndarray(ndim=1), body=ti.types.ndarray(ndim=1),
+    process=ti.types.ndarray(ndim=1), material=ti.types.ndarray(ndim=1),
+    smoothing_length=ti.types.ndarray(ndim=1), neighbour_count=ti.types.ndarray(ndim=1))
+# (member names act as kernel-argument names in Taichi 1.7.4: no two packs of one kernel may
+# share one, hence out_*)
+DrawnSlots = ti.types.argpack(out_position=ti.types.ndarray(ndim=1),
+                              out_radius=ti.types.ndarray(ndim=1),
+                              out_value=ti.types.ndarray(ndim=1), out_flag=ti.types.ndarray(ndim=1))
+
+
 @ti.kernel
-def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
-            velocity: ti.types.ndarray(ndim=1), density: ti.types.ndarray(ndim=1),
-            pressure: ti.types.ndarray(ndim=1), deviatoric_stress: ti.types.ndarray(ndim=1),
-            internal_energy: ti.types.ndarray(ndim=1), plastic_strain: ti.types.ndarray(ndim=1),
-            failed: ti.types.ndarray(ndim=1), beta: ti.types.ndarray(ndim=1),
-            body: ti.types.ndarray(ndim=1), process: ti.types.ndarray(ndim=1), owner: ti.i32,
-            material: ti.types.ndarray(ndim=1),
-            smoothing_length: ti.types.ndarray(ndim=1), table: ti.types.ndarray(ndim=2),
-            neighbour_count: ti.types.ndarray(ndim=1), interior_count: ti.i32,
+def _gather(n: ti.i32, code: ti.i32, particles: DrawnParticles, owner: ti.i32,
+            table: ti.types.ndarray(ndim=2), interior_count: ti.i32,
             images: ti.types.ndarray(ndim=2), n_images: ti.i32,
             origin: ti.types.vector(3, ti.f32), scale: ti.f32, radius_factor: ti.f32,
             cut: ti.i32, normal: ti.types.vector(3, ti.f32), point: ti.types.vector(3, ti.f32),
-            out_position: ti.types.ndarray(ndim=1), out_radius: ti.types.ndarray(ndim=1),
-            out_value: ti.types.ndarray(ndim=1), out_flag: ti.types.ndarray(ndim=1),
-            behind: ti.types.vector(3, ti.f32)):
+            out: DrawnSlots, behind: ti.types.vector(3, ti.f32)):
     """Slot g n + i: particle i (g = 0) or its image through row g - 1 of `images` (reflection
-    matrix, shift): position in the view's unit frame, radius, field value (velocity and stress
+    matrix, shift): position in the view's unit frame (`out`), radius, field value (velocity and stress
     reflected with the position), flag = failed (0 | 1), or -1 when not drawn: cut away by the
     section (cut != 0), or inside the body (at least `interior_count` neighbours, 0: none, and not
     within 2 dx of the section: hidden behind others), or another process's (`process` is not
@@ -88,9 +96,9 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
     the camera, clipped) with radius 0. Fixed slots, no atomic counter: lavapipe's atomics are not
     reliable (shared/docs/taichi-notes.md), and the picture does not depend on a packing order."""
     for i, g in ti.ndrange(n, n_images + 1):
-        x = position[i]
-        u = velocity[i]
-        s = deviatoric_stress[i]
+        x = particles.position[i]
+        u = particles.velocity[i]
+        s = particles.deviatoric_stress[i]
         if g > 0:
             r = g - 1
             m = boundaries.image_reflection(images, r)
@@ -101,24 +109,24 @@ def _gather(n: ti.i32, code: ti.i32, position: ti.types.ndarray(ndim=1),
             s = ti.Vector([sm[0, 0], sm[1, 1], sm[2, 2], sm[0, 1], sm[1, 2], sm[0, 2]])
         p = ti.cast(x, ti.f32)
         side = (p - point).dot(normal)
-        hidden = interior_count > 0 and neighbour_count[i] >= interior_count
-        if cut != 0 and side < 4.0 * radius_factor / scale * ti.cast(smoothing_length[i], ti.f32):
+        hidden = interior_count > 0 and particles.neighbour_count[i] >= interior_count
+        if cut != 0 and side < 4.0 * radius_factor / scale * ti.cast(particles.smoothing_length[i], ti.f32):
             hidden = False  # on the cut face (within 2 dx of the plane)
         k = g * n + i
-        mat = material[i]
-        temperature = materials.temperature(table, mat, internal_energy[i])
-        out_value[k] = ti.cast(fields.scalar_of(code, u, s, pressure[i], density[i],
-                                                internal_energy[i], plastic_strain[i], failed[i],
-                                                beta[i], body[i], temperature, process[i]), ti.f32)
-        mine = owner < 0 or process[i] == owner
+        mat = particles.material[i]
+        temperature = materials.temperature(table, mat, particles.internal_energy[i])
+        out.out_value[k] = ti.cast(fields.scalar_of(code, u, s, particles.pressure[i], particles.density[i],
+                                                particles.internal_energy[i], particles.plastic_strain[i], particles.failed[i],
+                                                particles.beta[i], particles.body[i], temperature, particles.process[i]), ti.f32)
+        mine = owner < 0 or particles.process[i] == owner
         if (cut == 0 or side >= 0.0) and not hidden and mine:
-            out_position[k] = (p - origin) * scale
-            out_radius[k] = ti.cast(smoothing_length[i], ti.f32) * radius_factor
-            out_flag[k] = ti.select(failed[i] != 0, 1, 0)
+            out.out_position[k] = (p - origin) * scale
+            out.out_radius[k] = ti.cast(particles.smoothing_length[i], ti.f32) * radius_factor
+            out.out_flag[k] = ti.select(particles.failed[i] != 0, 1, 0)
         else:
-            out_position[k] = behind
-            out_radius[k] = ti.f32(0.0)
-            out_flag[k] = -1
+            out.out_position[k] = behind
+            out.out_radius[k] = ti.f32(0.0)
+            out.out_flag[k] = -1
 
 
 @ti.kernel
@@ -218,15 +226,15 @@ class ParticleRenderer:
         slots = sim.n * (1 + images)
         self._ensure(slots)
         behind = ti.Vector((camera * 10.0).tolist(), ti.f32)
-        _gather(sim.n, fields.code(field), s.position, s.velocity, s.density, s.pressure,
-                s.deviatoric_stress, s.internal_energy, fields.strain_array(s, field), s.failed,
-                s.beta, s.body,
-                s.process, sim.rank if sim.processes.decomposed else -1, s.material, s.smoothing_length,
-                sim.model.table, s.neighbour_count,
+        arrays = {name: getattr(s, name) for name in DrawnParticles.members}
+        arrays["plastic_strain"] = fields.strain_array(s, field)
+        _gather(sim.n, fields.code(field), DrawnParticles(**arrays),
+                sim.rank if sim.processes.decomposed else -1, sim.model.table,
                 interior_count(sim.settings.h_factor) if cull else 0, self.images, images,
                 ti.Vector(origin.tolist(), ti.f32), float(scale), float(radius_factor), int(cut),
                 ti.Vector(normal.tolist(), ti.f32), ti.Vector(point.tolist(), ti.f32),
-                self.position, self.radius, self.value, self.flag, behind)
+                DrawnSlots(out_position=self.position, out_radius=self.radius,
+                           out_value=self.value, out_flag=self.flag), behind)
         if sim.processes.decomposed:
             slots = self._merge(slots, behind)
             if slots is None:

@@ -64,6 +64,7 @@ from taichi_sph.scene import description
 from taichi_sph.solver import boundaries, materials, runtime
 from taichi_sph.output import files as output
 from taichi_sph.solver.kernel import kernel_value
+from taichi_sph.solver.pair_loop import GRID_ARRAYS, GridArrays
 from taichi_sph.solver.neighbours import (continuous_cell_coordinates, row_slots_within,
                                          search_radius_cells, stencil_rows_within)
 from taichi_sph.output.tasks import OutputTask, schedule
@@ -152,29 +153,32 @@ def _stress_channels(pressure, s):
                       ti.sqrt(1.5 * ss)])
 
 
+SampledParticles = ti.types.argpack(   # the particle arrays a slice reads (one pack: issue 17)
+    position=ti.types.ndarray(ndim=1),
+    velocity=ti.types.ndarray(ndim=1),
+    density=ti.types.ndarray(dtype=float, ndim=1),
+    mass=ti.types.ndarray(dtype=float, ndim=1),
+    pressure=ti.types.ndarray(dtype=float, ndim=1),
+    deviatoric_stress=ti.types.ndarray(ndim=1),
+    smoothing_length=ti.types.ndarray(dtype=float, ndim=1),
+    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    beta=ti.types.ndarray(dtype=float, ndim=1),
+    internal_energy=ti.types.ndarray(dtype=float, ndim=1),
+    plastic_strain=ti.types.ndarray(dtype=float, ndim=1),
+    damage=ti.types.ndarray(dtype=float, ndim=1),
+    body=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    process=ti.types.ndarray(dtype=ti.i32, ndim=1))
+SAMPLED_PARTICLES = tuple(SampledParticles.members)
+
+
 @ti.kernel
 def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types.ndarray(ndim=1),
-                       position: ti.types.ndarray(ndim=1),
-                       velocity: ti.types.ndarray(ndim=1),
-                       density: ti.types.ndarray(dtype=float, ndim=1),
-                       mass: ti.types.ndarray(dtype=float, ndim=1),
-                       pressure: ti.types.ndarray(dtype=float, ndim=1),
-                       deviatoric_stress: ti.types.ndarray(ndim=1),
-                       smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
-                       material: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                       failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                       beta: ti.types.ndarray(dtype=float, ndim=1),
-                       internal_energy: ti.types.ndarray(dtype=float, ndim=1),
-                       plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
-                       damage: ti.types.ndarray(dtype=float, ndim=1),
-                       body: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                       process: ti.types.ndarray(dtype=ti.i32, ndim=1), owner: ti.i32,
+                       particles: SampledParticles, owner: ti.i32,
                        table: ti.types.ndarray(dtype=float, ndim=2),
                        images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
                        reach: float,
-                       grid_real: ti.types.ndarray(dtype=float, ndim=1),
-                       grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                       cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                       grid: GridArrays,
                        values: ti.types.ndarray(dtype=float, ndim=2)):
     """values[p, :N_CHANNELS] = the kernel sums sum_k V_k f_k W at probe p (density, pressure
     and the channel `groups` asked for; the others 0), values[p, WEIGHT] = the normalisation
@@ -201,46 +205,46 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                 query = reflection @ x + boundaries.image_shift(images, g)
                 use = not boundaries.image_is_wall(images, g)  # symmetry images only: nothing lies behind a wall
             if use:
-                t = continuous_cell_coordinates(query, grid_real)
-                radius = search_radius_cells(reach, grid_real, grid_int)
-                y0, y1, z0, z1 = stencil_rows_within(t, radius, grid_int)
+                t = continuous_cell_coordinates(query, grid.grid_real)
+                radius = search_radius_cells(reach, grid.grid_real, grid.grid_int)
+                y0, y1, z0, z1 = stencil_rows_within(t, radius, grid.grid_int)
                 for cz in range(z0, z1 + 1):
                     for cy in range(y0, y1 + 1):
                         # the part of this x-row of cells within `reach` of the query (a sphere):
                         # cells are numbered x fastest, so it is one range of slots
-                        begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                        begin, end = row_slots_within(t, radius, cy, cz, grid.grid_int, grid.cell_start)
                         for k in range(begin, end):
-                            offset = position[k] - query
-                            h = smoothing_length[k]
+                            offset = particles.position[k] - query
+                            h = particles.smoothing_length[k]
                             r2 = offset.dot(offset)
-                            if r2 < 4.0 * h * h and (owner < 0 or process[k] == owner):
-                                rho = density[k]
-                                w = mass[k] / rho * kernel_value(ti.sqrt(r2), h)
+                            if r2 < 4.0 * h * h and (owner < 0 or particles.process[k] == owner):
+                                rho = particles.density[k]
+                                w = particles.mass[k] / rho * kernel_value(ti.sqrt(r2), h)
                                 weight += w
-                                base += w * ti.Vector([rho, pressure[k]])
+                                base += w * ti.Vector([rho, particles.pressure[k]])
                                 if ti.static(groups & KINEMATIC):
-                                    u = velocity[k]
+                                    u = particles.velocity[k]
                                     if g >= 0:   # the ghost's velocity: mirrored
                                         u = reflection @ u
                                     kinematic += w * ti.Vector([u[0], u[1], u[2], u.norm()])
                                 if ti.static(groups & STRESS):
-                                    s = deviatoric_stress[k]
+                                    s = particles.deviatoric_stress[k]
                                     if g >= 0:   # the ghost's stress: mirrored
                                         m = reflection @ ti.Matrix(
                                             [[s[0], s[3], s[5]], [s[3], s[1], s[4]],
                                              [s[5], s[4], s[2]]]) @ reflection.transpose()
                                         s = ti.Vector([m[0, 0], m[1, 1], m[2, 2], m[0, 1],
                                                        m[1, 2], m[0, 2]])
-                                    stress += w * _stress_channels(pressure[k], s)
+                                    stress += w * _stress_channels(particles.pressure[k], s)
                                 if ti.static(groups & THERMAL):
-                                    e = internal_energy[k]
+                                    e = particles.internal_energy[k]
                                     thermal += w * ti.Vector(
-                                        [e, materials.temperature(table, material[k], e)])
+                                        [e, materials.temperature(table, particles.material[k], e)])
                                 if ti.static(groups & STATE):
                                     state += w * ti.Vector(
-                                        [plastic_strain[k], ti.cast(failed[k], float), beta[k],
-                                         ti.cast(body[k], float), ti.cast(process[k], float),
-                                         damage[k]])
+                                        [particles.plastic_strain[k], ti.cast(particles.failed[k], float), particles.beta[k],
+                                         ti.cast(particles.body[k], float), ti.cast(particles.process[k], float),
+                                         particles.damage[k]])
         total = ti.Vector([base[0], base[1], kinematic[0], kinematic[1], kinematic[2],
                            kinematic[3], stress[0], stress[1], stress[2], stress[3], stress[4],
                            stress[5], stress[6], thermal[0], thermal[1], state[0], state[1],
@@ -263,6 +267,7 @@ class Sampler:
         self.probes = runtime.ndarray(ti.types.vector(3, fp), self.count)
         self.probes.from_numpy(np.ascontiguousarray(flat, dtype=self.float_dtype))
         self.values = runtime.ndarray(float, (self.count, N_CHANNELS + 1))
+        self._particles = self._grid = None   # argument packs of interpolate_kernel (evaluate)
         # the grid was binned at the last rate evaluation: particles moved <= ~cfl h since
         self.reach = 2.0 * sim.max_smoothing_length * (1.0 + 0.5 * max(sim.settings.cfl, 0.0))
 
@@ -271,12 +276,17 @@ class Sampler:
         where the weight is 0, and the weight; None off process 0 (in a decomposed run every
         process sums over its own particles, process 0 adds the sums: collective)."""
         s, g = sim.state, sim.grid
-        interpolate_kernel(int(groups), self.count, self.probes, s.position, s.velocity,
-                           s.density, s.mass, s.pressure, s.deviatoric_stress,
-                           s.smoothing_length, s.material, s.failed, s.beta, s.internal_energy,
-                           s.plastic_strain, s.damage, s.body, s.process, sim.rank if sim.processes.decomposed else -1,
-                           sim.model.table, sim.model.images, sim.model.n_images, self.reach, g.grid_real,
-                           g.grid_int, g.cell_start, self.values)
+        if self._particles is None:
+            self._particles = SampledParticles(**{k: getattr(s, k) for k in SAMPLED_PARTICLES})
+            self._grid = GridArrays(**{k: getattr(g, k) for k in GRID_ARRAYS})
+        for name in SAMPLED_PARTICLES:   # the state's arrays are swapped by every sort
+            self._particles[name] = getattr(s, name)
+        for name in GRID_ARRAYS:
+            self._grid[name] = getattr(g, name)
+        interpolate_kernel(int(groups), self.count, self.probes, self._particles,
+                           sim.rank if sim.processes.decomposed else -1, sim.model.table,
+                           sim.model.images, sim.model.n_images, self.reach, self._grid,
+                           self.values)
         result = sim.processes.sum_on_root(self.values.to_numpy().astype(np.float64))
         if result is None:
             return None

@@ -28,13 +28,7 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 @ti.func
 def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                correct: ti.template(), mirrored: ti.template(), params: ti.template(),
-               gradient: ti.template(),
-               position: ti.template(), velocity: ti.template(),
-               density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
-               smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
-               artificial_stress_tensor: ti.template(), stress: ti.template(),
-               impedance_volume: ti.template(), inverse_density_squared: ti.template(),
-               shear_strength: ti.template(),
+               gradient: ti.template(), hot: ti.template(), pairs: ti.template(),
                k, weight, query, reflection, shift, is_wall, wall_normal,
                x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
                k_i, grad_i):
@@ -42,15 +36,15 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     times `weight` (1; 0 gives exact zeros, for padding), and (`correct`) its term of the
     moment matrix of physics.md §2.1, V_k (x_k - x_i) (x) grad_i W_ik (0 where the pair adds
     nothing to L: a wall that does not push)."""
-    x_k = position[k]
+    x_k = hot.position[k]
     dx = x_k - query                                  # = x_k - x_i for a real neighbour
     r2 = dx.dot(dx)
-    support = h_i + smoothing_length[k]               # 2 h_ik
-    u_k = velocity[k]
-    sigma_k = symmetric_matrix(stress[k])
+    support = h_i + hot.smoothing_length[k]               # 2 h_ik
+    u_k = hot.velocity[k]
+    sigma_k = symmetric_matrix(pairs.stress[k])
     r_k = ti.Matrix.zero(float, 3, 3)
     if ti.static(artificial_stress):
-        r_k = symmetric_matrix(artificial_stress_tensor[k])
+        r_k = symmetric_matrix(pairs.artificial_stress_tensor[k])
     grad_k = ti.Matrix.zero(float, 3, 3)
     if ti.static(reconstruct):
         grad_k = gradient[k]
@@ -63,15 +57,15 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
             r_k = reflection @ r_k @ reflection.transpose()
         if ti.static(reconstruct):
             grad_k = reflection @ grad_k @ reflection.transpose()
-    iv_k = impedance_volume[k]
-    tag_k = pair_tag[k]                               # failed + 2 body (pair_inputs)
+    iv_k = pairs.impedance_volume[k]
+    tag_k = pairs.pair_tag[k]                               # failed + 2 body (pair_inputs)
     contact = ti.cast((tag_k >> 1) != (tag_i >> 1), ti.i32)   # different bodies: physics.md §1.2
     p_rho, p_u, p_e, p_grad = pair_rates(
         scheme, artificial_stress, reconstruct, params,
         dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
-        u_k, density[k], mass[k], iv_k[2], sigma_k * inverse_density_squared[k], sigma_k,
-        sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
-        0.5 * (beta_i + beta[k]), ti.min(k_i, shear_strength[k]), grad_i, grad_k, weight)
+        u_k, hot.density[k], hot.mass[k], iv_k[2], sigma_k * pairs.inverse_density_squared[k], sigma_k,
+        hot.sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
+        0.5 * (beta_i + hot.beta[k]), ti.min(k_i, pairs.shear_strength[k]), grad_i, grad_k, weight)
     p_moment = ti.Matrix.zero(float, 3, 3)
     if ti.static(correct):
         r = ti.sqrt(r2)
@@ -96,14 +90,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
 def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
            correct: ti.template(), mirrored: ti.template(), batch: ti.template(),
            pad: ti.template(),
-           params: ti.template(), gradient: ti.template(), grid_real: ti.template(),
-           grid_int: ti.template(),
-           cell_start: ti.template(), position: ti.template(), velocity: ti.template(),
-           density: ti.template(), mass: ti.template(), sound_speed: ti.template(),
-           smoothing_length: ti.template(), pair_tag: ti.template(), beta: ti.template(),
-           artificial_stress_tensor: ti.template(), stress: ti.template(),
-           impedance_volume: ti.template(), inverse_density_squared: ti.template(),
-           shear_strength: ti.template(),
+           params: ti.template(), gradient: ti.template(), grid: ti.template(),
+           hot: ti.template(), pairs: ti.template(),
            query, reflection, shift, is_wall, wall_normal,
            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
            k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count):
@@ -118,21 +106,17 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     Either way the neighbours are summed in the same fixed order for every run.
     One function whose length is the physics of the pair loop: the batched and the direct path
     must visit the same pairs in the same order (one function, not two)."""
-    t = continuous_cell_coordinates(query, grid_real)
-    y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
+    t = continuous_cell_coordinates(query, grid.grid_real)
+    y0, y1, z0, z1 = stencil_rows(t, grid.grid_real, grid.grid_int)
     if ti.static(batch == 0):
         for cz in range(z0, z1 + 1):
             for cy in range(y0, y1 + 1):
-                begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
+                begin, end = row_slots(t, cy, cz, grid.grid_real, grid.grid_int, grid.cell_start)
                 for k in range(begin, end):
-                    if _accepted(k, query, h_i, position, smoothing_length) != 0:
+                    if _accepted(k, query, h_i, hot.position, hot.smoothing_length) != 0:
                         p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
                             scheme, artificial_stress, reconstruct, correct, mirrored, params,
-                            gradient,
-                            position, velocity,
-                            density, mass, sound_speed, smoothing_length, pair_tag, beta,
-                            artificial_stress_tensor, stress, impedance_volume,
-                            inverse_density_squared, shear_strength, k, 1.0, query, reflection,
+                            gradient, hot, pairs, k, 1.0, query, reflection,
                             shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
                             c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
                         d_rho += p_rho
@@ -157,12 +141,12 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                     if row >= rows:
                         done = True
                         break
-                    k, end = row_slots(t, y0 + row % ny, z0 + row // ny, grid_real, grid_int,
-                                       cell_start)
+                    k, end = row_slots(t, y0 + row % ny, z0 + row // ny, grid.grid_real,
+                                       grid.grid_int, grid.cell_start)
                     row += 1
                 else:
                     found[m] = k
-                    m += _accepted(k, query, h_i, position, smoothing_length)
+                    m += _accepted(k, query, h_i, hot.position, hot.smoothing_length)
                     k += 1
             accepted = m
             count += accepted
@@ -173,10 +157,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
             for j in range(m):
                 p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
                     scheme, artificial_stress, reconstruct, correct, mirrored, params, gradient,
-                    position, velocity,
-                    density, mass, sound_speed, smoothing_length, pair_tag, beta,
-                    artificial_stress_tensor, stress, impedance_volume,
-                    inverse_density_squared, shear_strength, found[j], ti.cast(j < accepted, float),
+                    hot, pairs, found[j], ti.cast(j < accepted, float),
                     query, reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i,
                     a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
                 d_rho += p_rho
@@ -213,23 +194,30 @@ Rates = ti.types.argpack(
     strain_rate=ti.types.ndarray(dtype=float, ndim=1),
     neighbour_count=ti.types.ndarray(dtype=ti.i32, ndim=1))
 RATES = tuple(Rates.members)
+# what schemes.pair_inputs leaves for the pair loop (in scratch arrays, state.ParticleState.
+# pair_inputs), and the artificial stress tensor R
+PairInputs = ti.types.argpack(
+    pair_tag=ti.types.ndarray(dtype=ti.i32, ndim=1),          # failed + 2 body
+    artificial_stress_tensor=ti.types.ndarray(ndim=1),
+    stress=ti.types.ndarray(ndim=1),                          # Cauchy sigma, v6
+    impedance_volume=ti.types.ndarray(ndim=1),                # (Z_l, Z_t, V = m / rho)
+    inverse_density_squared=ti.types.ndarray(dtype=float, ndim=1),
+    shear_strength=ti.types.ndarray(dtype=float, ndim=1))
+# the neighbour grid's arrays the traversal reads (neighbours.NeighbourGrid)
+GridArrays = ti.types.argpack(
+    grid_real=ti.types.ndarray(dtype=float, ndim=1),
+    grid_int=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    cell_start=ti.types.ndarray(dtype=ti.i32, ndim=1))
+GRID_ARRAYS = tuple(GridArrays.members)
 
 
 @ti.kernel
 def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                   correct: ti.template(), has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
-                  hot: HotInputs,
-                  pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                  artificial_stress_tensor: ti.types.ndarray(ndim=1),
-                  stress: ti.types.ndarray(ndim=1),
-                  impedance_volume: ti.types.ndarray(ndim=1),
-                  inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
-                  shear_strength: ti.types.ndarray(dtype=float, ndim=1),
+                  hot: HotInputs, pairs: PairInputs,
                   table: ti.types.ndarray(dtype=float, ndim=2),
                   params: ti.types.ndarray(dtype=float, ndim=1),
-                  grid_real: ti.types.ndarray(dtype=float, ndim=1),
-                  grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                  cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                  grid: GridArrays,
                   images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
                   rates: Rates,
                   gradient: ti.types.ndarray(ndim=1), gradient_new: ti.types.ndarray(ndim=1),
@@ -254,19 +242,19 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         u_i = hot.velocity[i]
         rho_i = hot.density[i]
         h_i = hot.smoothing_length[i]
-        tag_i = pair_tag[i]
+        tag_i = pairs.pair_tag[i]
         failed_i = tag_i & 1
         mu_i = table[hot.material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
         s_i = symmetric_matrix(hot.deviatoric_stress[i])
-        sigma_i = symmetric_matrix(stress[i])
-        a_i = sigma_i * inverse_density_squared[i]
-        iv_i = impedance_volume[i]
+        sigma_i = symmetric_matrix(pairs.stress[i])
+        a_i = sigma_i * pairs.inverse_density_squared[i]
+        iv_i = pairs.impedance_volume[i]
         c_i = hot.sound_speed[i]
         r_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(artificial_stress):
-            r_i = symmetric_matrix(artificial_stress_tensor[i])
+            r_i = symmetric_matrix(pairs.artificial_stress_tensor[i])
         beta_i = hot.beta[i]
-        k_i = shear_strength[i]
+        k_i = pairs.shear_strength[i]
         grad_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(reconstruct):
             grad_i = gradient[i]
@@ -275,11 +263,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         zero3 = ti.Vector([0.0, 0.0, 0.0])
         d_rho, d_u, d_e, grad_u, moment, count = _visit(
             scheme, artificial_stress, reconstruct, correct, False, batch, pad, params, gradient,
-            grid_real,
-            grid_int, cell_start, hot.position, hot.velocity, hot.density, hot.mass,
-            hot.sound_speed, hot.smoothing_length, pair_tag, hot.beta,
-            artificial_stress_tensor, stress, impedance_volume, inverse_density_squared,
-            shear_strength, x_i, identity, zero3, False, zero3,
+            grid, hot, pairs, x_i, identity, zero3, False, zero3,
             x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
             k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), ti.Matrix.zero(float, 3, 3),
             0)
@@ -292,10 +276,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                     d_rho, d_u, d_e, grad_u, moment, count = _visit(
                         scheme, artificial_stress, reconstruct, correct, True, batch, pad, params,
                         gradient,
-                        grid_real, grid_int, cell_start,
-                        hot.position, hot.velocity, hot.density, hot.mass, hot.sound_speed,
-                        hot.smoothing_length, pair_tag, hot.beta, artificial_stress_tensor, stress,
-                        impedance_volume, inverse_density_squared, shear_strength, query,
+                        grid, hot, pairs, query,
                         reflection, shift,
                         boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,

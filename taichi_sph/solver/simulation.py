@@ -138,30 +138,33 @@ class Simulation:
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
                             s.artificial_stress, pair_tag)
         reconstruct = self.model.reconstruct
-        pair_loop.compute_rates(self.model.scheme_id, self.model.artificial_stress_on, reconstruct,
-                                self.model.gradient_correction, self.model.n_images > 0,
-                              *self.model.pair_batch, self.n,
-                              self._state_pack(pair_loop.HotInputs, pair_loop.HOT_INPUTS), pair_tag,
-                              s.artificial_stress, stress, impedance_volume, inverse_density_squared,
-                              s.shear_strength,
-                              self.model.table, self.model.params, g.grid_real, g.grid_int, g.cell_start,
-                              self.model.images, self.model.n_images,
-                              self._state_pack(pair_loop.Rates, pair_loop.RATES),
-                              s.velocity_gradient, s.velocity_gradient_new,
-                              s.process, self.rank)
+        pairs = {"pair_tag": pair_tag, "artificial_stress_tensor": s.artificial_stress,
+                 "stress": stress, "impedance_volume": impedance_volume,
+                 "inverse_density_squared": inverse_density_squared,
+                 "shear_strength": s.shear_strength}
+        pair_loop.compute_rates(
+            self.model.scheme_id, self.model.artificial_stress_on, reconstruct,
+            self.model.gradient_correction, self.model.n_images > 0, *self.model.pair_batch,
+            self.n, self._pack(pair_loop.HotInputs, {k: getattr(s, k) for k in pair_loop.HOT_INPUTS}),
+            self._pack(pair_loop.PairInputs, pairs), self.model.table, self.model.params,
+            self._pack(pair_loop.GridArrays, {k: getattr(g, k) for k in pair_loop.GRID_ARRAYS}),
+            self.model.images, self.model.n_images,
+            self._pack(pair_loop.Rates, {k: getattr(s, k) for k in pair_loop.RATES}),
+            s.velocity_gradient, s.velocity_gradient_new, s.process, self.rank)
         if reconstruct:
             pair_loop.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
 
-    def _state_pack(self, pack_type, names):
-        """An argument pack of compute_rates (pair_loop.HotInputs, Rates) holding the current
-        state arrays `names`, made once per pack type and its members set again at each call (a
-        sort swaps the arrays with the scratch arrays, a grown state replaces them): building a
-        pack costs ~0.3 ms of host time, setting its members ~0.04 ms (issue 17's measurement)."""
+    def _pack(self, pack_type, arrays: dict):
+        """An argument pack of compute_rates (pair_loop.HotInputs, PairInputs, GridArrays,
+        Rates) holding `arrays`, made once per pack type and its members set again at each call
+        (a sort swaps the state's arrays with the scratch arrays, a grown state or grid replaces
+        them): building a pack costs ~0.3 ms of host time, setting its members ~0.04 ms
+        (docs/performance.md, "Named kernel arguments")."""
         pack = self._packs.get(pack_type)
         if pack is None:
-            pack = self._packs[pack_type] = pack_type(**{k: getattr(self.state, k) for k in names})
-        for name in names:
-            pack[name] = getattr(self.state, name)
+            pack = self._packs[pack_type] = pack_type(**arrays)
+        for name, array in arrays.items():
+            pack[name] = array
         return pack
 
     @timed("grid")
