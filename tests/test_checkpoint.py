@@ -80,27 +80,20 @@ def test_resumed_run_is_bitwise_equal_to_uninterrupted(tmp_path, precision):
     assert json.loads((again / "summary.json").read_text())["wall_seconds"] > 0
 
 
-def test_resume_with_adaptive_beta_is_bitwise_equal(tmp_path):
-    """beta is state when it adapts (physics.md §3.4): the checkpoint must carry it."""
-    scene_file = _scene_file(tmp_path, extra=' beta_mode="adaptive" beta_gain="20"')
+@pytest.mark.parametrize("extra", [' beta_mode="adaptive" beta_gain="20"',
+                                   ' gradient_correction="on"'])
+def test_resume_with_an_option_is_bitwise_equal(tmp_path, extra):
+    """beta is state when it adapts (physics.md §3.4): the checkpoint must carry it; the
+    kernel-gradient correction (§2.1) has none: the resumed run recomputes the same B."""
+    scene_file = _scene_file(tmp_path, extra=extra)
     whole, split = tmp_path / "whole", tmp_path / "split"
     assert _run(scene_file, whole) == 0
     assert _run(scene_file, split, max_steps=7) == 0
     assert runner.resume(split, quiet=True) == 0
     _assert_same_end(whole, split)
-    _, state, _ = _final_dump(whole)
-    assert state["beta"].max() > 0.2   # the sensor fired: beta is not just its start value
-
-
-def test_resume_with_gradient_correction_is_bitwise_equal(tmp_path):
-    """The kernel-gradient correction (physics.md §2.1) has no state of its own: a resumed run
-    recomputes the same B from the same particles."""
-    scene_file = _scene_file(tmp_path, extra=' gradient_correction="on"')
-    whole, split = tmp_path / "whole", tmp_path / "split"
-    assert _run(scene_file, whole) == 0
-    assert _run(scene_file, split, max_steps=7) == 0
-    assert runner.resume(split, quiet=True) == 0
-    _assert_same_end(whole, split)
+    if "adaptive" in extra:
+        _, state, _ = _final_dump(whole)
+        assert state["beta"].max() > 0.2   # the sensor fired: beta is not just its start value
 
 
 def test_max_steps_of_resume_counts_more_steps(tmp_path):

@@ -88,6 +88,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self.rebalances = 0
         self.average_halo_particles = 0   # halo copies of the last nonlocal damage average
         self._spare_m3 = None             # the permutation target of velocity_gradient_new
+        self._farthest = None             # farthest_outside's result (refresh_halo_for_average)
         super().__init__(scene, arch=arch, precision=precision, check_neighbours=check_neighbours,
                          processes=MPIProcesses(comm), cpu_threads=cpu_threads)
 
@@ -100,6 +101,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self._allocate_exchange(self.capacity)
 
     def _allocate_exchange(self, capacity: int):
+        self._farthest = runtime.ndarray(float, 1)
         self.group = runtime.ndarray(ti.i32, capacity)  # 1 + destination process, 0: dropped
         self.send_index = runtime.ndarray(ti.i32, capacity)
         self.order = runtime.ndarray(ti.i32, capacity)
@@ -214,7 +216,7 @@ class DistributedSimulation(ProcessState, Simulation):
         scatter_by_key(self.n, self.group, self.start, self.fill, self.order)
         self._permute_every_array(self.order)
         self.n = self.n_owned
-        farthest = runtime.ndarray(float, 1)
+        farthest = self._farthest
         farthest_outside(self.n_owned, s.position, self._box_arrays[self.rank], farthest)
         moved = self.comm.allreduce(float(farthest[0]), op=mpi().MAX)
         length = damage.max_failure_length(self.model.table_np)

@@ -26,6 +26,15 @@ def classify(n: ti.i32, rank: ti.i32, process: ti.types.ndarray(dtype=ti.i32, nd
         ti.atomic_add(counts[d + 1], 1)
 
 
+@ti.func
+def gap_to_box(x, box: ti.template()):
+    """Per axis, how far point x lies outside the box (min xyz, max xyz; 0 inside)."""
+    gap = ti.Vector([0.0, 0.0, 0.0])
+    for d in ti.static(range(3)):
+        gap[d] = ti.max(0.0, ti.max(box[d] - x[d], x[d] - box[3 + d]))
+    return gap
+
+
 @ti.kernel
 def select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
                  box: ti.types.ndarray(dtype=float, ndim=1), width: float,
@@ -34,10 +43,7 @@ def select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
     """index[0 .. counter[0]) = the particles (of slots 0 .. n) within `width` of the box."""
     counter[0] = 0
     for i in range(n):
-        x = position[i]
-        gap = ti.Vector([0.0, 0.0, 0.0])
-        for d in ti.static(range(3)):
-            gap[d] = ti.max(0.0, ti.max(box[d] - x[d], x[d] - box[3 + d]))
+        gap = gap_to_box(position[i], box)
         if gap.dot(gap) < width * width:
             index[ti.atomic_add(counter[0], 1)] = i
 
@@ -121,8 +127,4 @@ def farthest_outside(n: ti.i32, position: ti.types.ndarray(ndim=1),
     """result[0] = the largest distance of a particle (of slots 0 .. n) from the box (0 inside)."""
     result[0] = 0.0
     for i in range(n):
-        x = position[i]
-        gap = ti.Vector([0.0, 0.0, 0.0])
-        for d in ti.static(range(3)):
-            gap[d] = ti.max(0.0, ti.max(box[d] - x[d], x[d] - box[3 + d]))
-        ti.atomic_max(result[0], gap.norm())
+        ti.atomic_max(result[0], gap_to_box(position[i], box).norm())
