@@ -81,19 +81,22 @@ def test_resumed_run_is_bitwise_equal_to_uninterrupted(tmp_path, precision):
 
 
 @pytest.mark.parametrize("extra", [' beta_mode="adaptive" beta_gain="20"',
-                                   ' gradient_correction="on"'])
+                                   ' gradient_correction="on" smoothing_length="adaptive"'])
 def test_resume_with_an_option_is_bitwise_equal(tmp_path, extra):
     """beta is state when it adapts (physics.md §3.4): the checkpoint must carry it; the
-    kernel-gradient correction (§2.1) has none: the resumed run recomputes the same B."""
+    kernel-gradient correction (§2.1) has none: the resumed run recomputes the same B; an
+    adaptive h (§2.2) is state, and the largest h (the grid's) a resumed clock value."""
     scene_file = _scene_file(tmp_path, extra=extra)
     whole, split = tmp_path / "whole", tmp_path / "split"
     assert _run(scene_file, whole) == 0
     assert _run(scene_file, split, max_steps=7) == 0
     assert runner.resume(split, quiet=True) == 0
     _assert_same_end(whole, split)
-    if "adaptive" in extra:
-        _, state, _ = _final_dump(whole)
+    _, state, _ = _final_dump(whole)
+    if "beta_mode" in extra:
         assert state["beta"].max() > 0.2   # the sensor fired: beta is not just its start value
+    if "smoothing_length" in extra:        # h followed the density: not its start value
+        assert np.ptp(state["smoothing_length"]) > 1e-3 * state["smoothing_length"].max()
 
 
 def test_max_steps_of_resume_counts_more_steps(tmp_path):

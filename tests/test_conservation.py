@@ -144,3 +144,15 @@ def test_oblique_collision_conserves_with_gradient_correction(scheme):
     momentum and energy terms: conservation must hold as without it, in every scheme."""
     sim, record = _run_oblique(scheme=scheme, gradient_correction="on")
     _assert_conserved_in_a_real_collision(record)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+def test_oblique_collision_conserves_with_adaptive_smoothing_length(scheme):
+    """With h following the density (physics.md §2.2) the pairs use h_ik = (h_i + h_k)/2 in W
+    and grad W, so every pair term stays antisymmetric: momentum to round-off; energy within
+    the bound of the others (the neglected grad-h terms are part of what that bound allows)."""
+    sim, record = _run_oblique(scheme=scheme, smoothing_length="adaptive")
+    h = sim.read_state()["smoothing_length"]
+    h0 = sim.model.reference_smoothing_length_np[sim.read_state()["body"]]
+    assert np.abs(h / h0 - 1.0).max() > 0.005   # h did change with the density in the impact
+    _assert_conserved_in_a_real_collision(record)

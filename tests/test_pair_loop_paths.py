@@ -50,19 +50,23 @@ def _bodies(rng, material):
     return bodies
 
 
-def _simulation(scheme, batch, monkeypatch, seed=5):
+def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False):
     """The scene of the module docstring on the pair loop of `batch` (0: unbatched), with rates
     evaluated three times after a random density change: the last two read the velocity
-    gradients of the one before (the contact reconstruction of Riemann and hybrid)."""
+    gradients of the one before (the contact reconstruction of Riemann and hybrid). `adaptive`:
+    solver smoothing_length="adaptive" and densities of 0.35-1.6 rho0, so that every particle
+    has its own h (0.86-1.42 h0, physics.md §2.2) and the largest outgrows the start's grid."""
     monkeypatch.setitem(defaults.NEIGHBOURS, "cpu_pair_batch", batch)
     rng = np.random.default_rng(seed)
     m = elastic_material(murnaghan_n=4.0)
     bodies = _bodies(rng, m)
     planes = [Boundary("symmetry", tuple(PLANE_POINT), tuple(PLANE_NORMAL))]
-    sim = Simulation(scene(bodies, [m], planes, scheme=scheme, beta=0.37, av_alpha=1.5))
+    sim = Simulation(scene(bodies, [m], planes, scheme=scheme, beta=0.37, av_alpha=1.5,
+                           smoothing_length="adaptive" if adaptive else "constant"))
     assert sim.model.pair_batch[0] == batch
     state = sim.read_state()
-    sim.write_state({"density": state["density"] * rng.uniform(0.98, 1.02, len(state["density"]))})
+    spread = (0.35, 1.6) if adaptive else (0.98, 1.02)
+    sim.write_state({"density": state["density"] * rng.uniform(*spread, len(state["density"]))})
     sim.refresh()
     sim.refresh()
     return sim
@@ -133,11 +137,19 @@ def brute_force_classic(state, body):
     return counts, d_rho, d_u, d_e
 
 
-def test_unbatched_loop_equals_brute_force(monkeypatch):
+@pytest.mark.parametrize("batched, adaptive", [(False, False), (False, True), (True, True)],
+                         ids=["unbatched", "unbatched-adaptive-h", "batched-adaptive-h"])
+def test_loop_equals_brute_force(batched, adaptive, monkeypatch):
     """Neighbour sets (counts, and the density rate with random velocities, which weighs every
-    neighbour differently) and the classic acceleration and energy rate of the unbatched loop
-    against the O(N^2) sum."""
-    state = _simulation("classic", 0, monkeypatch).read_state()
+    neighbour differently) and the classic acceleration and energy rate against the O(N^2)
+    sum: the unbatched loop, and both loops with per-particle h (adaptive, h_ik the mean)."""
+    batch = (defaults.NEIGHBOURS["cpu_pair_batch"] or 128) if batched else 0
+    sim = _simulation("classic", batch, monkeypatch, adaptive=adaptive)
+    state = sim.read_state()
+    h = state["smoothing_length"]
+    if adaptive:   # h varies per particle, and the grid was built for a larger h than at start
+        assert h.max() / h.min() > 1.5
+        assert sim.max_smoothing_length == h.max() > 1.3 * 1.3 * 0.01
     body = state["body"]
     assert body.min() == 0 and body.max() == 1                # contact pairs took part
     counts, d_rho, d_u, d_e = brute_force_classic(state, body)

@@ -346,8 +346,5 @@ def restore(sim, checkpoint: Checkpoint):
     if missing:
         raise InputError([f"{checkpoint.folder}: the manifest lacks {', '.join(missing)} "
                           "(written by another version)"])
-    h_max = sim.max_smoothing_length
     for name in sim.RESUME_ATTRIBUTES:
         setattr(sim, name, clock_values[name])
-    if sim.max_smoothing_length != h_max:  # the parameter table holds h_max
-        sim.model.upload_parameters(sim.max_smoothing_length)

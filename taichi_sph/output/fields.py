@@ -8,21 +8,20 @@ from the particle state:
     von_mises_stress = sqrt(3/2 S:S) [Pa], internal_energy [J/kg],
     temperature = T_room + e / c_v of the particle's material [K], plastic_strain, failed (0|1),
     beta (hybrid coefficient), process (owner process: 0 in a single-process run), body (index),
-    damage (D of physics.md §1.1: 0 intact, failure at 1).
+    damage (D of physics.md §1.1: 0 intact, failure at 1), smoothing_length (h [m]; it changes
+    only with solver smoothing_length="adaptive", physics.md §2.2).
 
 The device functions take one "strain" array: `strain_array(state, field)` gives the damage
 array for the field `damage` and the plastic strain otherwise (the renderer's kernel takes no
 further array argument).
 
-`particle_scalar` is the device version (a Taichi function over the simulation's ndarrays;
-`scalar_of` the same from one particle's values), `host_scalar` the NumPy version over
-`Simulation.read_state()` / a particle dump.
+`scalar_of` is the device version (a Taichi function of one particle's values), `host_scalar`
+the NumPy version over `Simulation.read_state()` / a particle dump.
 """
 import numpy as np
 import taichi as ti
 
 from taichi_sph.scene import description, units
-from taichi_sph.solver import materials
 
 FIELDS = description.SCALAR_FIELDS
 CODES = {name: code for code, name in enumerate(FIELDS)}
@@ -50,11 +49,12 @@ def code(field: str) -> int:
 
 # the codes as compile-time constants of the Taichi function below
 (_DENSITY, _PRESSURE, _VX, _VY, _VZ, _VMAG, _SXX, _SYY, _SZZ, _SXY, _SYZ, _SXZ, _VON_MISES,
- _ENERGY, _TEMPERATURE, _PLASTIC, _FAILED, _BETA, _PROCESS, _BODY, _DAMAGE) = [CODES[f] for f in (
-    "density", "pressure", "velocity_x", "velocity_y", "velocity_z", "velocity_magnitude",
-    "stress_xx", "stress_yy", "stress_zz", "stress_xy", "stress_yz", "stress_xz",
-    "von_mises_stress", "internal_energy", "temperature", "plastic_strain", "failed", "beta",
-    "process", "body", "damage")]
+ _ENERGY, _TEMPERATURE, _PLASTIC, _FAILED, _BETA, _PROCESS, _BODY, _DAMAGE, _SMOOTHING) = [
+    CODES[f] for f in (
+        "density", "pressure", "velocity_x", "velocity_y", "velocity_z", "velocity_magnitude",
+        "stress_xx", "stress_yy", "stress_zz", "stress_xy", "stress_yz", "stress_xz",
+        "von_mises_stress", "internal_energy", "temperature", "plastic_strain", "failed", "beta",
+        "process", "body", "damage", "smoothing_length")]
 
 
 def strain_array(state, field: str):
@@ -64,10 +64,10 @@ def strain_array(state, field: str):
 
 
 @ti.func
-def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature, process):
+def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature, process, h):
     """Field number `code` (CODES) of one particle's values, as f32 (SI units): velocity u,
     deviatoric stress s (xx yy zz xy yz xz), pressure p, density, internal energy, plastic
-    strain, failed flag, beta, body index, temperature, owner process."""
+    strain, failed flag, beta, body index, temperature, owner process, smoothing length h."""
     value = 0.0
     if code == _DENSITY:
         value = rho
@@ -98,21 +98,9 @@ def scalar_of(code, u, s, p, rho, e, eps_p, failed, beta, body, temperature, pro
         value = ti.cast(body, float)
     elif code == _PROCESS:
         value = ti.cast(process, float)
+    elif code == _SMOOTHING:
+        value = h
     return ti.cast(value, ti.f32)
-
-
-@ti.func
-def particle_scalar(code, i, velocity: ti.template(), density: ti.template(),
-                    pressure: ti.template(), deviatoric_stress: ti.template(),
-                    internal_energy: ti.template(), plastic_strain: ti.template(),
-                    failed: ti.template(), beta: ti.template(), body: ti.template(),
-                    material: ti.template(), table: ti.template(), process: ti.template()):
-    """Field number `code` of particle slot i of the simulation's arrays, as f32."""
-    m = material[i]
-    temperature = materials.temperature(table, m, internal_energy[i])
-    return scalar_of(code, velocity[i], deviatoric_stress[i], pressure[i], density[i],
-                     internal_energy[i], plastic_strain[i], failed[i], beta[i], body[i],
-                     temperature, process[i])
 
 
 def host_scalar(field: str, state: dict) -> np.ndarray:

@@ -117,7 +117,8 @@ def _gather(n: ti.i32, code: ti.i32, particles: DrawnParticles, owner: ti.i32,
         temperature = materials.temperature(table, mat, particles.internal_energy[i])
         out.out_value[k] = ti.cast(fields.scalar_of(code, u, s, particles.pressure[i], particles.density[i],
                                                 particles.internal_energy[i], particles.plastic_strain[i], particles.failed[i],
-                                                particles.beta[i], particles.body[i], temperature, particles.process[i]), ti.f32)
+                                                particles.beta[i], particles.body[i], temperature, particles.process[i],
+                                                particles.smoothing_length[i]), ti.f32)
         mine = owner < 0 or particles.process[i] == owner
         if (cut == 0 or side >= 0.0) and not hidden and mine:
             out.out_position[k] = (p - origin) * scale

@@ -73,7 +73,7 @@ from taichi_sph.output.tasks import OutputTask, schedule
 CHANNELS = ("density", "pressure", "velocity_x", "velocity_y", "velocity_z", "velocity_magnitude",
             "stress_xx", "stress_yy", "stress_zz", "stress_xy", "stress_yz", "stress_xz",
             "von_mises_stress", "internal_energy", "temperature", "plastic_strain", "failed",
-            "beta", "body", "process", "damage")
+            "beta", "body", "process", "damage", "smoothing_length")
 N_CHANNELS = len(CHANNELS)
 WEIGHT = N_CHANNELS                   # last column of the result: sum_k V_k W (0: no particle)
 CHANNEL = {name: index for index, name in enumerate(CHANNELS)}
@@ -82,7 +82,7 @@ VELOCITY = (CHANNEL["velocity_x"], CHANNEL["velocity_y"], CHANNEL["velocity_z"])
 # one compiled kernel per combination in use); density and pressure are always computed
 KINEMATIC, STRESS, THERMAL, STATE = 1, 2, 4, 8
 GROUPS = {KINEMATIC: CHANNELS[2:6], STRESS: CHANNELS[6:13], THERMAL: CHANNELS[13:15],
-          STATE: CHANNELS[15:21]}
+          STATE: CHANNELS[15:22]}
 GROUP_OF = {name: bit for bit, names in GROUPS.items() for name in names}
 GROUP_OF["velocity"] = KINEMATIC
 ALL_GROUPS = KINEMATIC | STRESS | THERMAL | STATE
@@ -195,7 +195,7 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
         kinematic = ti.Vector.zero(float, 4)
         stress = ti.Vector.zero(float, 7)
         thermal = ti.Vector.zero(float, 2)
-        state = ti.Vector.zero(float, 6)
+        state = ti.Vector.zero(float, 7)
         for g in range(-1, n_images):        # g = -1: the real particles; g >= 0: mirror images
             query = x
             reflection = ti.Matrix.identity(float, 3)
@@ -244,11 +244,11 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                                     state += w * ti.Vector(
                                         [particles.plastic_strain[k], ti.cast(particles.failed[k], float), particles.beta[k],
                                          ti.cast(particles.body[k], float), ti.cast(particles.process[k], float),
-                                         particles.damage[k]])
+                                         particles.damage[k], h])
         total = ti.Vector([base[0], base[1], kinematic[0], kinematic[1], kinematic[2],
                            kinematic[3], stress[0], stress[1], stress[2], stress[3], stress[4],
                            stress[5], stress[6], thermal[0], thermal[1], state[0], state[1],
-                           state[2], state[3], state[4], state[5]])
+                           state[2], state[3], state[4], state[5], state[6]])
         for c in ti.static(range(N_CHANNELS)):
             values[p, c] = total[c]
         values[p, WEIGHT] = weight
@@ -268,8 +268,6 @@ class Sampler:
         self.probes.from_numpy(np.ascontiguousarray(flat, dtype=self.float_dtype))
         self.values = runtime.ndarray(float, (self.count, N_CHANNELS + 1))
         self._particles = self._grid = None   # argument packs of interpolate_kernel (evaluate)
-        # the grid was binned at the last rate evaluation: particles moved <= ~cfl h since
-        self.reach = 2.0 * sim.max_smoothing_length * (1.0 + 0.5 * max(sim.settings.cfl, 0.0))
 
     def evaluate(self, sim, groups: int = ALL_GROUPS) -> np.ndarray:
         """(count, N_CHANNELS + 1) float64 array: the channels (of `groups`; the others 0), NaN
@@ -283,9 +281,12 @@ class Sampler:
             self._particles[name] = getattr(s, name)
         for name in GRID_ARRAYS:
             self._grid[name] = getattr(g, name)
+        # the grid was binned at the last rate evaluation: particles moved <= ~cfl h since
+        # (and an adaptive h may have grown: the reach follows today's largest h)
+        reach = 2.0 * sim.max_smoothing_length * (1.0 + 0.5 * max(sim.settings.cfl, 0.0))
         interpolate_kernel(int(groups), self.count, self.probes, self._particles,
                            sim.rank if sim.processes.decomposed else -1, sim.model.table,
-                           sim.model.images, sim.model.n_images, self.reach, self._grid,
+                           sim.model.images, sim.model.n_images, reach, self._grid,
                            self.values)
         result = sim.processes.sum_on_root(self.values.to_numpy().astype(np.float64))
         if result is None:

@@ -39,6 +39,10 @@ SOLVER = {
     # particle (h = 1.3 dx) has 0.44 in the bulk, >= 0.17 on a face, 0.12 on an edge and at a
     # corner; a line or plane of particles (debris) 0 (docs/numerics.md, "Kernel-gradient correction")
     "gradient_correction_min_eigenvalue": 0.05,
+    "smoothing_length": "constant",  # adaptive: h_i = h_factor dx_i (rho0_i/rho_i)^(1/3), clamped (physics.md §2.2);
+                                     # constant: h_i = h_factor dx_i for the whole run (revision 1)
+    "h_min_factor": 0.5,           # adaptive h >= h_min_factor h_factor dx_i (physics.md §2.2 default)
+    "h_max_factor": 3.0,           # adaptive h <= h_max_factor h_factor dx_i (physics.md §2.2 default)
 }
 
 # Johnson-Cook and thermal defaults applied when a material does not set them

@@ -19,6 +19,7 @@ SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")
 RECONSTRUCTIONS = ("linear", "none")
 GRADIENT_CORRECTIONS = ("off", "on")
+SMOOTHING_LENGTHS = ("constant", "adaptive")
 BETA_MODES = ("constant", "adaptive")
 CONTACTS = ("sliding", "welded")
 PRECISIONS = ("f32", "f64")
@@ -130,6 +131,9 @@ class SolverSettings:
     contact_shear_limit: bool = defaults.SOLVER["contact_shear_limit"]
     reconstruction: str = defaults.SOLVER["reconstruction"]
     gradient_correction: str = defaults.SOLVER["gradient_correction"]
+    smoothing_length: str = defaults.SOLVER["smoothing_length"]
+    h_min_factor: float = defaults.SOLVER["h_min_factor"]
+    h_max_factor: float = defaults.SOLVER["h_max_factor"]
     contact: str = defaults.SOLVER["contact"]
     contact_friction: float = defaults.SOLVER["contact_friction"]
     artificial_stress_exponent: float = defaults.SOLVER["artificial_stress_exponent"]
@@ -177,6 +181,7 @@ FIELD_DIMENSIONS = {
     "temperature": "temperature", "plastic_strain": "dimensionless", "failed": "dimensionless",
     "damage": "dimensionless",
     "beta": "dimensionless", "process": "dimensionless", "body": "dimensionless",
+    "smoothing_length": "length",
 }
 SLICE_FIELDS = tuple(FIELD_DIMENSIONS)
 SCALAR_FIELDS = tuple(f for f in FIELD_DIMENSIONS if f != "velocity")

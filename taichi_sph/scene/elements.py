@@ -60,10 +60,28 @@ def build_solver(node: Node, values: dict, problems: Problems) -> SolverSettings
     elif adaptive_only:
         problems.error(node, f"has no effect unless beta_mode='adaptive' (it is "
                        f"'{solver.beta_mode}')", adaptive_only[0])
+    _check_smoothing_length(node, solver, values, problems)
     if solver.contact == "welded" and "contact_friction" in values:
         problems.error(node, "has no effect unless contact='sliding' (it is 'welded': welded "
                        "bodies are bonded, physics.md §1.2)", "contact_friction")
     return solver
+
+
+def _check_smoothing_length(node: Node, solver: SolverSettings, values: dict, problems: Problems):
+    """h_min_factor and h_max_factor act only with smoothing_length='adaptive', and must hold
+    the initial h (factor 1) between them (physics.md §2.2)."""
+    bounds = [name for name in ("h_min_factor", "h_max_factor") if name in values]
+    if solver.smoothing_length != "adaptive":
+        if bounds:
+            problems.error(node, f"has no effect unless smoothing_length='adaptive' (it is "
+                           f"'{solver.smoothing_length}')", bounds[0])
+        return
+    if solver.h_min_factor > 1.0:
+        problems.error(node, f"expected a factor <= 1 (h starts at h_factor dx and h_min_factor "
+                       f"is its lower bound), got {solver.h_min_factor:g}", "h_min_factor")
+    if solver.h_max_factor < 1.0:
+        problems.error(node, f"expected a factor >= 1 (h starts at h_factor dx and h_max_factor "
+                       f"is its upper bound), got {solver.h_max_factor:g}", "h_max_factor")
 
 
 # attributes a material needs, by its eos and strength choice

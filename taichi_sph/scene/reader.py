@@ -254,6 +254,10 @@ def resolved_xml(scene: SceneDescription, root: Node, values: dict, built: dict)
     # mistake); contact_friction only where it acts
     if scene.solver.contact == "welded":
         unused = unused | {"contact_friction"}
+    # the variable smoothing length's settings only where it is on (a scene resolved before it
+    # existed keeps its text, and its checkpoints their hash)
+    if scene.solver.smoothing_length == "constant":
+        unused = unused | {"smoothing_length", "h_min_factor", "h_max_factor"}
     out.add(Node("solver", _attributes(schema["solver"].attributes, [
         (f.name, getattr(scene.solver, f.name)) for f in dataclasses.fields(scene.solver)
         if f.name in schema["solver"].attributes and f.name not in unused])))

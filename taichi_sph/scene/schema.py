@@ -60,6 +60,8 @@ SOLVER = {
     "precision": C(description.PRECISIONS), "artificial_stress": BOOL,
     "contact_shear_limit": BOOL, "reconstruction": C(description.RECONSTRUCTIONS),
     "gradient_correction": C(description.GRADIENT_CORRECTIONS),
+    "smoothing_length": C(description.SMOOTHING_LENGTHS),
+    "h_min_factor": Q(check="positive"), "h_max_factor": Q(check="positive"),
     "contact": C(description.CONTACTS), "contact_friction": Q(check="nonnegative"),
     "artificial_stress_epsilon": Q(check="nonnegative"),
     "artificial_stress_exponent": Q(check="positive"),

@@ -128,6 +128,35 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
         failed[i] = is_failed
 
 
+@ti.kernel
+def follow_density(n: ti.i32, h_min_factor: float, h_max_factor: float,
+                   table: ti.types.ndarray(dtype=float, ndim=2),
+                   material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   body: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                   reference_smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
+                   density: ti.types.ndarray(dtype=float, ndim=1),
+                   smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
+                   process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32,
+                   largest: ti.types.ndarray(dtype=float, ndim=1)):
+    """The variable smoothing length of physics.md §2.2 (solver smoothing_length="adaptive"):
+        h_i = clamp(h0_i (rho0_i / rho_i)^(1/3), h_min_factor h0_i, h_max_factor h0_i),
+    h0_i = h_factor dx of particle i's body (`reference_smoothing_length[body]`). This is the
+    exact integral of dh_i/dt = -(h_i / 3 rho_i) drho_i/dt along the particle's density, so it
+    adds no integration error of its own (and the clamp no hysteresis); called after every
+    density update (the predictor's and the corrector's, after the debris floor). Grad-h terms
+    (Springel & Hernquist 2002) are neglected, as physics.md §2.2 says: they need a summation
+    density, and this solver integrates the continuity equation. largest[0] = the largest h of
+    the particles owned by process `rank` (the neighbour grid is built for it)."""
+    largest[0] = 0.0
+    for i in range(n):
+        h0 = reference_smoothing_length[body[i]]
+        ratio = table[material[i], mat.RHO0] / density[i]
+        h = ti.min(ti.max(h0 * ti.pow(ratio, 1.0 / 3.0), h_min_factor * h0), h_max_factor * h0)
+        smoothing_length[i] = h
+        if process[i] == rank:
+            ti.atomic_max(largest[0], h)
+
+
 @ti.func
 def longitudinal_speed(table: ti.template(), material, failed, sound_speed, density):
     """C_l of a particle (materials.longitudinal_sound_speed); mu = 0 once it has failed."""

@@ -5,7 +5,8 @@ import numpy as np
 
 from taichi_sph.errors import InputError
 from taichi_sph.scene import defaults
-from taichi_sph.scene.description import GRADIENT_CORRECTIONS, INTEGRATORS, RECONSTRUCTIONS, SCHEMES
+from taichi_sph.scene.description import (GRADIENT_CORRECTIONS, INTEGRATORS, RECONSTRUCTIONS,
+                                         SCHEMES, SMOOTHING_LENGTHS)
 from taichi_sph.solver import boundaries, damage, materials, runtime, schemes
 
 
@@ -21,6 +22,13 @@ def validate(scene):
     if settings.gradient_correction not in GRADIENT_CORRECTIONS:
         problems.append(f"solver gradient_correction: expected one of "
                         f"{', '.join(GRADIENT_CORRECTIONS)}, got '{settings.gradient_correction}'")
+    if settings.smoothing_length not in SMOOTHING_LENGTHS:
+        problems.append(f"solver smoothing_length: expected one of {', '.join(SMOOTHING_LENGTHS)}, "
+                        f"got '{settings.smoothing_length}'")
+    elif settings.smoothing_length == "adaptive" and not (
+            0.0 < settings.h_min_factor <= 1.0 <= settings.h_max_factor):
+        problems.append(f"solver h_min_factor, h_max_factor: expected 0 < h_min_factor <= 1 <= "
+                        f"h_max_factor, got {settings.h_min_factor:g}, {settings.h_max_factor:g}")
     if settings.reconstruction not in RECONSTRUCTIONS:
         problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
                         f"got '{settings.reconstruction}'")
@@ -51,7 +59,11 @@ class Model:
         self.reconstruct = settings.reconstruction == "linear" and self.scheme_id in (
             schemes.RIEMANN, schemes.HYBRID)
         self.gradient_correction = settings.gradient_correction == "on"   # physics.md §2.1
+        self.adaptive_smoothing = settings.smoothing_length == "adaptive"  # physics.md §2.2
         self.body_names = [b.name for b in scene.bodies]
+        # h0 = h_factor dx of each body: the initial h, and the reference of the adaptive one
+        self.reference_smoothing_length_np = np.array(
+            [settings.h_factor * b.dx for b in scene.bodies], dtype=np.float64)
         self.material_names = sorted({b.material for b in scene.bodies})
         self.materials = [scene.materials[name] for name in self.material_names]
         self.table_np = materials.material_table(self.materials)
@@ -67,20 +79,16 @@ class Model:
         self.n_planes = len(scene.boundaries)
         images, self.n_images = boundaries.image_table(scene.boundaries)
         self.images = runtime.upload(images)
-        self.params = None   # upload_parameters, once h_max is known
+        self.reference_smoothing_length = runtime.upload(self.reference_smoothing_length_np)
+        self.params = runtime.upload(self.parameter_table())
 
-    def parameter_table(self, max_smoothing_length: float) -> np.ndarray:
-        """The scheme parameters (schemes.P_*) of a run whose largest h is given, host side."""
+    def parameter_table(self) -> np.ndarray:
+        """The scheme parameters (schemes.P_*), host side."""
         settings = self.settings
         p = np.zeros(schemes.N_PARAMS)
         p[schemes.P_AV_ALPHA] = settings.av_alpha
         p[schemes.P_AV_BETA] = settings.av_beta
         p[schemes.P_AS_EXPONENT] = settings.artificial_stress_exponent
         p[schemes.P_AS_Q0] = 1.0 / settings.h_factor
-        p[schemes.P_H_MAX] = max_smoothing_length
         p[schemes.P_CONTACT_FRICTION] = settings.contact_friction
         return p
-
-    def upload_parameters(self, max_smoothing_length: float):
-        """The device copy of parameter_table (again when h_max changed: a resumed run)."""
-        self.params = runtime.upload(self.parameter_table(max_smoothing_length))

@@ -13,7 +13,7 @@ from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries, materials as mat
 from taichi_sph.solver.kernel import kernel_derivative
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
-from taichi_sph.solver.schemes import P_H_MAX, pair_rates, symmetric_matrix
+from taichi_sph.solver.schemes import pair_rates, symmetric_matrix
 
 
 @ti.func
@@ -234,7 +234,9 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     arguments under lavapipe's limit (tests/test_kernel_arguments.py).
     One kernel whose length is the physics: a particle's own pairs, those of each mirror image,
     and the finishing of its rates (physics.md §3, §4) in one pass over its neighbours."""
-    h_max = params[P_H_MAX]
+    # the grid's search radius (>= 2 h_max, neighbours.py): a mirror image farther than twice
+    # it from the particle holds no ghost within 2 h_ik of it
+    support = grid.grid_real[3] * grid.grid_real[4]
     for i in range(n):
         if process[i] != rank:
             continue
@@ -272,7 +274,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                 reflection = boundaries.image_reflection(images, g)
                 shift = boundaries.image_shift(images, g)
                 query = reflection @ x_i + shift
-                if (query - x_i).norm() < 4.0 * h_max:
+                if (query - x_i).norm() < 2.0 * support:
                     d_rho, d_u, d_e, grad_u, moment, count = _visit(
                         scheme, artificial_stress, reconstruct, correct, True, batch, pad, params,
                         gradient,

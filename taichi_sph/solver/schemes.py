@@ -44,7 +44,6 @@ P_AV_ALPHA = next(_entry)           # Monaghan's alpha of the artificial viscosi
 P_AV_BETA = next(_entry)            # Monaghan's beta
 P_AS_EXPONENT = next(_entry)        # artificial-stress exponent n (Gray, Monaghan & Swift 2001)
 P_AS_Q0 = next(_entry)              # W(dx)/W(0) argument q0 = 1/h_factor
-P_H_MAX = next(_entry)              # the largest smoothing length [m]
 P_CONTACT_FRICTION = next(_entry)   # Coulomb friction mu_f of contacts between bodies (§1.2)
 N_PARAMS = next(_entry)
 

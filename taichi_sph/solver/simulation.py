@@ -21,6 +21,7 @@ from taichi_sph.solver import boundaries, damage, integrate, materials, model, r
 from taichi_sph.solver import pair_loop
 from taichi_sph.solver.communicator import SingleProcess
 from taichi_sph.solver.phases import PhaseTimes, timed
+from taichi_sph.solver.collapse import collapse_failure
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid
 from taichi_sph.solver.state import LAYOUT, ParticleState, initial_arrays
@@ -50,17 +51,17 @@ class Simulation:
         self.model = model.Model(scene, self.arch)
         self.damage_grid = None            # cell lists of the nonlocal average (damage.average)
         self.damage_plastic_cells = None   # its marked-cell prefix sums
-        self._step_report = None           # (step, signal) per particle when the step collapses
+        self.step_report = None            # (step, signal) per particle when the step collapses
         self._packs = {}                   # compute_rates' argument packs (_state_pack)
         self.n = scene.particle_count()
         self._allocate(self.n)
         self.status_real = runtime.ndarray(float, 1)
         self.status_int = runtime.ndarray(ti.i32, 1)
+        self.status_largest_h = runtime.ndarray(float, 1)   # follow_density's largest h
         self.time = 0.0
         self.step_count = 0
         self._upload_initial_state()
         self.max_smoothing_length = self._max_smoothing_length()
-        self.model.upload_parameters(self.max_smoothing_length)
         self._constitutive(accumulate=False)
         self.evaluate_rates()
         if check_neighbours:
@@ -109,9 +110,23 @@ class Simulation:
                                s.plastic_strain_increment, s.damage, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
+        if self.model.adaptive_smoothing:
+            self._follow_density()
         if accumulate and self.model.nonlocal_damage:
             with self.phases.phase("damage"):
                 damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+
+    def _follow_density(self):
+        """h of every particle from its density (physics.md §2.2, integrate.follow_density),
+        and the largest h over every process, for which the next neighbour grid is built (the
+        grid follows h as it grows or shrinks: it is built at every rate evaluation)."""
+        s, cfg = self.state, self.settings
+        integrate.follow_density(self.n, cfg.h_min_factor, cfg.h_max_factor, self.model.table,
+                                 s.material, s.body, self.model.reference_smoothing_length,
+                                 s.density, s.smoothing_length, s.process, self.rank,
+                                 self.status_largest_h)
+        self.max_smoothing_length = float(
+            self.processes.allreduce(float(self.status_largest_h[0]), "max"))
 
     def _adapt_beta(self, dt: float):
         s, cfg = self.state, self.settings
@@ -258,25 +273,7 @@ class Simulation:
 
     def _check_time_step(self):
         if self.dt < self.settings.dt_collapse_ratio * self.initial_dt:
-            st = self.state
-            if self._step_report is None or self._step_report[0].shape[0] < self.n:
-                self._step_report = (runtime.ndarray(float, self.n), runtime.ndarray(float, self.n))
-            local, signal = self._step_report
-            integrate.cfl_steps(self.n, self.settings.cfl, self.model.table, st.material, st.failed,
-                                st.velocity, st.density, st.sound_speed, st.smoothing_length,
-                                st.density_rate, self.settings.debris_density_ratio, local, signal)
-            data = self.read_state(order_by_id=False)    # this process's own particles
-            slots = self.owned_slots()
-            local, signal = (a.to_numpy()[:self.n] for a in (local, signal))
-            if slots is not None:
-                local, signal = local[slots], signal[slots]
-            slot = int(np.argmin(local))
-            where = (f"step {self.step_count}, t = {self.time:.6e} s: particle "
-                     f"{int(data['particle_id'][slot])} of body '{self.model.body_names[int(data['body'][slot])]}'")
-            raise NumericalFailure(
-                where + f": time step collapsed to {self.dt:.3e} s (< "
-                f"{self.settings.dt_collapse_ratio:g} x initial {self.initial_dt:.3e} s); this particle "
-                f"limits it (density {data['density'][slot]:.4g} kg/m3, speed {signal[slot]:.4g} m/s)")
+            raise collapse_failure(self)
 
     def advance_to(self, target_time: float, max_steps: int | None = None, callback=None) -> int:
         """Step until `target_time` (the last step clipped to land on it). Returns steps taken."""

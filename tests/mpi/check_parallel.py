@@ -3,7 +3,9 @@
     mpirun -n 2 python tests/mpi/check_parallel.py f64 [constant|adaptive|nonlocal|corrected]
     mpirun -n 2 python tests/mpi/check_parallel.py f32
 
-(adaptive: the hybrid's adaptive beta, which is state and travels in the halo; nonlocal: damage
+(adaptive: the hybrid's adaptive beta, which is state and travels in the halo, and the adaptive
+smoothing length of physics.md §2.2, whose largest h sets the halo width and the global grid
+of every process; nonlocal: damage
 with a failure length of 3 mm, wider than the kernel support, averaged over a halo exchanged
 again after each step's last constitutive update; corrected: the kernel-gradient correction of
 physics.md §2.1, whose moment matrix sums over the halo and the mirror images.)
@@ -61,6 +63,7 @@ def impact_scene():
                  boundaries=[Boundary(type="symmetry", point=(0, 0, 0), normal=(1, 0, 0))],
                  precision=precision, scheme="hybrid", end_time=1e-3, beta_mode=beta_mode,
                  gradient_correction="on" if mode == "corrected" else "off",
+                 smoothing_length="adaptive" if mode == "adaptive" else "constant",
                  **({"beta_gain": 20.0} if beta_mode == "adaptive" else {}))
 
 
@@ -100,6 +103,8 @@ check(moved > 0, "no particle migrated: the check does not exercise migration")
 check(distributed.rebalances > 0, "the boxes were never re-cut")
 if beta_mode == "adaptive":
     check(max(comm.allgather(float(mine["beta"].max()))) > 0.2, "adaptive beta never rose")
+    check(distributed.max_smoothing_length == reference.max_smoothing_length > 1.3e-3 * 1.001,
+          "the largest h did not grow (or differs from the single process's)")
 if mode == "corrected":
     check(distributed.model.gradient_correction and reference.model.gradient_correction,
           "the gradient correction is not on")
@@ -130,7 +135,8 @@ collected = dict(distributed.collect(output.PARTICLE_FIELDS))
 probes = slices.probe_points(type("Spec", (), {"points": [[-1e-3, 0, -7e-3], [7e-3, 0, -7e-3],
                                                           [-1e-3, 0, 7e-3]], "type": "plane",
                                                "resolution": (17, 23)})())
-fields = ("density", "velocity", "von_mises_stress", "temperature", "plastic_strain")
+fields = ("density", "velocity", "von_mises_stress", "temperature", "plastic_strain",
+          "smoothing_length")
 sampled = slices.Sampler(distributed, probes).sample(distributed, fields)
 bodies = runner.body_totals(distributed)
 view = frames.View(np.array([-30e-3, -40e-3, 25e-3]), np.zeros(3), np.array([0.0, 0.0, 1.0]), 30.0,
