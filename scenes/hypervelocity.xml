@@ -40,9 +40,10 @@
 
   <output dir="out/hypervelocity" every="1 us" checkpoint_every="5 us">
     <particles every="1 us"/>
-    <!-- the debris cloud from the side, cut by the symmetry plane y = 0 (drawn whole: mirrored) -->
+    <!-- the debris cloud from the side, cut by the symmetry plane y = 0 (drawn whole: mirrored);
+         every debris particle has failed: coloured by its speed, not grey -->
     <frames name="cloud" every="0.5 us" field="velocity_magnitude" range="0 7000 m/s"
-            camera="32 -115 0 mm" look_at="0 0 -22 mm" section="0 1 0"/>
+            camera="32 -115 0 mm" look_at="0 0 -22 mm" section="0 1 0" failed="field"/>
     <slice name="axis" type="line" points="0 0 12 mm; 0 0 -40 mm" resolution="500"
            fields="density pressure velocity_z internal_energy temperature failed" every="0.5 us"/>
     <!-- the symmetry plane y = 0 through the impact axis: x from 0 to 20 mm, z from -40 to 12 mm -->

@@ -320,3 +320,29 @@ def test_quarter_model_is_drawn_whole_with_mirrored_velocity():
     # without the images only the real half is drawn
     assert frames.ParticleRenderer(sim).prepare("velocity_x", task.view, mirror=False,
                                                 cull=False).count == sim.n
+
+
+@needs_vulkan
+def test_failed_field_colours_failed_particles_like_the_others():
+    """<frames failed="field">: the failed block (100 m/s, range 0-200 m/s) is drawn in the
+    map's colour at its speed, not grey; with the default it is grey (the test above)."""
+    sc = _three_blocks()
+    sim = _sim(sc)
+    task = frames.FrameTask(_spec(failed="field"), sc, "unused", frames.ParticleRenderer(sim))
+    image, drawn = task.render(sim)
+    rows = slice(H // 2 - 8, H // 2 + 8)
+    c0, c1 = _columns_of_block(0.015)
+    pixels = image[rows, c0:c1].reshape(-1, 3).astype(float)
+    colour = frames.map_colours([0.5], 0.0, 1.0, frames.VIRIDIS)[0] * 255
+    k = (pixels @ colour) / (colour @ colour)
+    assert np.all((k > 0.6) & (k < 1.1)) and np.abs(pixels - k[:, None] * colour).max() < 20
+    # the automatic range counts the failed particles then: with the failed block the fastest
+    # (400 m/s) it reaches 400 m/s; grey, the intact blocks' 0-200 m/s
+    state = sim.read_state()
+    velocity = state["velocity"].copy()
+    velocity[state["body"] == 2] = (0.0, 0.0, -400.0)
+    sim.write_state({"velocity": velocity})
+    field = frames.ParticleRenderer(sim).prepare("velocity_magnitude", task.view, cull=False,
+                                                 grey_failed=False)
+    grey = frames.ParticleRenderer(sim).prepare("velocity_magnitude", task.view, cull=False)
+    assert abs(field.high - 400.0) < 1.0 and abs(grey.high - 200.0) < 1.0

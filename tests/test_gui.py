@@ -85,6 +85,10 @@ def test_keys():
     assert c.automatic and c.value_range() is None
     c.key("m")
     assert not c.mirror
+    assert c.grey_failed
+    c.key("g")
+    assert not c.grey_failed
+    assert not gui.Controls("failed", has_section=False, grey_failed=False).grey_failed
     c.key("Escape")
     assert c.close
 

@@ -20,7 +20,8 @@ the visible particles, not of all of them, and is the single-process picture.
 
 Colour maps (tables sampled from the published maps, linearly interpolated): viridis for
 fields >= 0, cool-warm (Moreland) for signed ones (velocity and stress components, pressure),
-light grey at 0. Failed particles are drawn dark grey (except when the field is `failed`). A caption
+light grey at 0. Failed particles are drawn dark grey (except when the field is `failed`, or
+with <frames failed="field">, which colours them like the others: a debris cloud). A caption
 (scene and view, time in µs, step, field with unit, range and whether it is fixed or automatic)
 and a colour bar are drawn into the image with a small bitmap font (font.py). Each PNG holds
 tEXt entries `time` [s], `step`, `field`, `range`.
@@ -210,13 +211,15 @@ class FrameTask(OutputTask):
     def render(self, sim):
         """The decorated frame (RGB uint8) of the current state."""
         spec = self.spec
+        grey_failed = spec.failed == "grey"
         image, drawn = self.renderer.image(spec.field, self.view, spec.width, spec.height,
-                                           spec.range)
+                                           spec.range, grey_failed=grey_failed)
         if drawn is None:  # not process 0 of a decomposed run
             return None, None
         lines = caption_lines(self.scene_name, spec.name, sim.time, sim.step_count, spec.field,
                               drawn.low, drawn.high, drawn.automatic)
-        return decorate(image, lines, spec.field, drawn.low, drawn.high, spec.field != "failed"), drawn
+        return decorate(image, lines, spec.field, drawn.low, drawn.high,
+                        grey_failed and spec.field != "failed"), drawn
 
     def write(self, sim):
         import time as clock

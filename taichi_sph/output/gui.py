@@ -9,6 +9,7 @@ time, drawn on the device as frames are (frames.ParticleRenderer):
     f / b             next / previous field   s                  section on / off
     a                 automatic / fixed range (fixed: the first <frames>' range, for its field)
     m                 images through the symmetry planes on / off (a quarter model drawn whole)
+    g                 failed particles grey / coloured by the field (starts as <frames failed>)
     escape            close (as the window's close button)
 
 and a panel (ImGui) with the time, step, field, range and the same controls as buttons. The
@@ -72,7 +73,7 @@ def display_problem():
 class Controls:
     """The state the keys and the panel change (no window involved: testable on its own)."""
 
-    def __init__(self, field, has_section, fixed_range=None, fixed_field=None):
+    def __init__(self, field, has_section, fixed_range=None, fixed_field=None, grey_failed=True):
         self.fields = list(fields.FIELDS)
         self.field_index = self.fields.index(field)
         self.paused = False
@@ -82,6 +83,7 @@ class Controls:
         self.fixed_range, self.fixed_field = fixed_range, fixed_field
         self.automatic = fixed_range is None
         self.mirror = True        # draw the images through the symmetry planes
+        self.grey_failed = grey_failed   # failed particles grey (else coloured by the field)
         self.zoom_steps = 0       # +1 zoom in, -1 zoom out (consumed by the camera)
         self.reset_camera = False
         self.close = False
@@ -112,6 +114,8 @@ class Controls:
             self.automatic = not self.automatic
         elif key == "m":
             self.mirror = not self.mirror
+        elif key == "g":
+            self.grey_failed = not self.grey_failed
         elif key == "Up":
             self.zoom_steps += 1
         elif key == "Down":
@@ -177,7 +181,8 @@ class LiveWindow:
                 direction) else direction)
             view.section_point = view.look_at
         self.camera = OrbitCamera(view)
-        self.controls = Controls(spec.field, True, spec.range, spec.field)
+        self.controls = Controls(spec.field, True, spec.range, spec.field,
+                                 grey_failed=spec.failed == "grey")
         self.controls.section = spec.section is not None
         self.window = render.open_window(width, height, f"taichi_sph: {scene.name}", visible=True)
         self.close_after, self.quiet = close_after, quiet
@@ -235,7 +240,7 @@ class LiveWindow:
             self.camera.zoom(0.85 ** c.zoom_steps)
             c.zoom_steps = 0
         drawn = self.renderer.prepare(c.field, self.camera.view(), c.value_range(), c.section,
-                                      c.mirror)
+                                      c.mirror, grey_failed=c.grey_failed)
         render.compose(self.window, drawn.camera, (0.0, 0.0, 0.0), drawn.up, drawn.fov_degrees,
                        drawn.add, frames.LIGHTS)
         self._panel(sim, drawn, ended)
@@ -257,7 +262,7 @@ class LiveWindow:
             w.text(f"range {frames._number(drawn.low / divisor)} .. "
                    f"{frames._number(drawn.high / divisor)} "
                    + ("(automatic)" if drawn.automatic else "(fixed)"))
-            w.text(f"{drawn.count} particles; grey: failed")
+            w.text(f"{drawn.count} particles" + ("; grey: failed" if c.grey_failed else ""))
             if w.button("previous field (b)"):
                 c.key("b")
             if w.button("next field (f)"):
@@ -268,6 +273,7 @@ class LiveWindow:
             c.section = w.checkbox("section (s)", c.section)
             c.automatic = not w.checkbox("fixed range (a)", not c.automatic)
             c.mirror = w.checkbox("mirror symmetry planes (m)", c.mirror)
+            c.grey_failed = w.checkbox("failed particles grey (g)", c.grey_failed)
             w.text("drag: orbit (left), zoom (right); r: reset")
 
     def _input(self):

@@ -211,10 +211,12 @@ class ParticleRenderer:
         return self._luts[key]
 
     def prepare(self, field, view: View, value_range=None, section=True, mirror=True,
-                cull=True) -> Drawn:
+                cull=True, grey_failed=True) -> Drawn:
         """Fill the buffers for `field` seen from `view` (range None: automatic); `mirror`:
         with the images through the symmetry planes (a quarter model drawn whole); `cull`:
-        without the particles inside the bodies (see `interior_count`)."""
+        without the particles inside the bodies (see `interior_count`); `grey_failed`: failed
+        particles dark grey and out of the automatic range (else coloured like the others;
+        the field `failed` itself is always coloured)."""
         sim, s = self.sim, self.sim.state
         origin, scale = render.unit_frame(view.camera, view.look_at)
         cut = section and view.section_normal is not None
@@ -241,13 +243,14 @@ class ParticleRenderer:
             if slots is None:
                 return None
         automatic = value_range is None
+        grey = grey_failed and field != "failed"
         if automatic:
-            low, high = self._automatic_range(field, slots)
+            low, high = self._automatic_range(field, slots, grey)
         else:
             low, high = float(value_range[0]), float(value_range[1])
         table = colour_table(field)
         _colourise(slots, self.value, self.flag, low, high, self._lut(table), len(table),
-                   int(field != "failed"), vec(*FAILED_COLOUR), self.colour)
+                   int(grey), vec(*FAILED_COLOUR), self.colour)
 
         def add(scene):
             scene.particles(self.position, radius=1e-3, per_vertex_color=self.colour,
@@ -279,11 +282,13 @@ class ParticleRenderer:
             target.from_numpy(full)
         return total
 
-    def _automatic_range(self, field, slots):
+    def _automatic_range(self, field, slots, grey):
+        """The AUTO_PERCENTILES of the drawn values (of the intact ones when failed particles
+        are drawn grey and some are intact)."""
         flag = self.flag.to_numpy()[:slots]
         values = self.value.to_numpy()[:slots].astype(np.float64)[flag >= 0]
         intact = flag[flag >= 0] == 0
-        if intact.any() and field != "failed":
+        if intact.any() and grey:
             values = values[intact]
         values = values[np.isfinite(values)]
         if not len(values):
@@ -292,10 +297,10 @@ class ParticleRenderer:
         return widen(low, high, field in fields.SIGNED)
 
     def image(self, field, view: View, width, height, value_range=None, section=True,
-              mirror=True, cull=True):
+              mirror=True, cull=True, grey_failed=True):
         """(RGB uint8 image (height, width, 3), Drawn) of the particles, without caption
         ((None, None) off process 0 of a decomposed run)."""
-        drawn = self.prepare(field, view, value_range, section, mirror, cull)
+        drawn = self.prepare(field, view, value_range, section, mirror, cull, grey_failed)
         if drawn is None:
             return None, None
         image = render.render_image(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,

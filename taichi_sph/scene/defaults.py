@@ -107,6 +107,8 @@ FRAMES = {
     "height": 720,                 # image height [pixels]
     "up": (0.0, 0.0, 1.0),         # camera up direction
     "fov": 0.6981317007977318,     # vertical field of view [rad] (40 degrees)
+    "failed": "grey",              # failed particles: grey (dark grey, out of the automatic range)
+                                   # | field (coloured by the field like the others: a debris cloud)
 }
 
 # the scene reader's checks (scene/reader.py)

@@ -20,6 +20,7 @@ INTEGRATORS = ("predictor-corrector", "euler")
 RECONSTRUCTIONS = ("linear", "none")
 GRADIENT_CORRECTIONS = ("off", "on")
 SMOOTHING_LENGTHS = ("constant", "adaptive")
+FAILED_DRAWINGS = ("grey", "field")   # <frames failed="...">: how failed particles are drawn
 BETA_MODES = ("constant", "adaptive")
 CONTACTS = ("sliding", "welded")
 PRECISIONS = ("f32", "f64")
@@ -202,7 +203,10 @@ class FrameSpec:
     `camera`/`look_at` [m]: None = chosen by the renderer from the scene's extent.
     `section`: normal of a cutting plane through `section_point` (default `look_at`); only
     particles on the side the normal points to are drawn (as for symmetry planes: the normal
-    points into the kept side), so a camera on the other side sees the cut. None = no cut."""
+    points into the kept side), so a camera on the other side sees the cut. None = no cut.
+    `failed`: "grey" draws failed particles dark grey and leaves them out of the automatic
+    range; "field" colours them by the field like the others (a debris cloud, where every
+    particle has failed)."""
 
     name: str
     every: float
@@ -216,6 +220,7 @@ class FrameSpec:
     fov: float = defaults.FRAMES["fov"]
     section: Optional[tuple] = None
     section_point: Optional[tuple] = None
+    failed: str = defaults.FRAMES["failed"]   # grey | field (FAILED_DRAWINGS)
 
 
 @dataclass

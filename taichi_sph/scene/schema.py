@@ -136,7 +136,7 @@ FRAMES = {
     "name": TEXT, "every": Q("time", "positive"), "field": C(description.SCALAR_FIELDS),
     "range": TEXT, "width": Attr("int", check="positive"), "height": Attr("int", check="positive"),
     "camera": V("length"), "look_at": V("length"), "up": V(), "fov": Q("angle", "positive"),
-    "section": V(), "section_point": V("length"),
+    "section": V(), "section_point": V("length"), "failed": C(description.FAILED_DRAWINGS),
 }
 SLICE = {
     "name": REQUIRED_TEXT, "type": C(description.SLICE_TYPES, True),
