@@ -319,26 +319,35 @@ def _simulation(scene, comm, arch, precision, check_neighbours=True):
 
 def body_totals(sim, initial=None):
     """summary.json's `bodies`: mass, mass-weighted velocity, failed fraction (of the particles
-    and of the mass) and damage statistics (physics.md §1.1: mean and max of D over the body's
-    particles, the fraction of them with D > 0.5) of each body (float64 sums; collective in a
-    decomposed run, None off process 0)."""
+    and of the mass), damage statistics (physics.md §1.1: mean and max of D over the body's
+    particles, the fraction of them with D > 0.5), the fraction of its particles held at the
+    debris density floor (docs/numerics.md) and its smallest and largest h (physics.md §2.2)
+    of each body (float64 sums; collective in a decomposed run, None off process 0)."""
     slots = sim.owned_slots()
     body = sim.owned_field("body", slots)
     mass = sim.owned_field("mass", slots).astype(np.float64)
     velocity = sim.owned_field("velocity", slots).astype(np.float64)
     failed = sim.owned_field("failed", slots) != 0
     damage = sim.owned_field("damage", slots).astype(np.float64)
-    # mass, momentum (3), count, failed count, failed mass, sum of D, count with D > 0.5
-    sums = np.zeros((len(sim.scene.bodies), 9))
-    largest = np.zeros(len(sim.scene.bodies))
-    for index in range(len(sim.scene.bodies)):
+    density = sim.owned_field("density", slots).astype(np.float64)
+    h = sim.owned_field("smoothing_length", slots).astype(np.float64)
+    ratio = sim.settings.debris_density_ratio
+    # mass, momentum (3), count, failed count, failed mass, sum of D, count with D > 0.5,
+    # count at the density floor
+    sums = np.zeros((len(sim.scene.bodies), 10))
+    extremes = np.zeros((len(sim.scene.bodies), 3))   # largest D, smallest and largest h
+    for index, spec in enumerate(sim.scene.bodies):
         mask = body == index
+        floor = ratio * sim.scene.materials[spec.material].density * (1.0 + 1.0e-6)
         sums[index, 0] = mass[mask].sum()
         sums[index, 1:4] = (mass[mask, None] * velocity[mask]).sum(axis=0)
         sums[index, 4:6] = mask.sum(), failed[mask].sum()
-        sums[index, 6:] = mass[mask & failed].sum(), damage[mask].sum(), (damage[mask] > 0.5).sum()
-        largest[index] = damage[mask].max() if mask.any() else 0.0
-    largest = [sim.processes.allreduce(float(value), "max") for value in largest]
+        sums[index, 6:9] = mass[mask & failed].sum(), damage[mask].sum(), (damage[mask] > 0.5).sum()
+        sums[index, 9] = (mask & failed & (density <= floor)).sum()
+        extremes[index] = ((damage[mask].max(), h[mask].min(), h[mask].max()) if mask.any()
+                           else (0.0, np.inf, 0.0))
+    extremes = [[sim.processes.allreduce(float(value), op) for value, op in
+                 zip(row, ("max", "min", "max"))] for row in extremes]
     sums = sim.processes.sum_on_root(sums)
     if sums is None:
         return None
@@ -350,7 +359,10 @@ def body_totals(sim, initial=None):
                              "failed_fraction": float(sums[index, 5] / count) if count else 0.0,
                              "failed_mass_fraction": float(sums[index, 6] / total) if total else 0.0,
                              "damage_mean": float(sums[index, 7] / count) if count else 0.0,
-                             "damage_max": float(largest[index]),
+                             "damage_max": float(extremes[index][0]),
                              "damage_above_half_fraction":
-                                 float(sums[index, 8] / count) if count else 0.0}
+                                 float(sums[index, 8] / count) if count else 0.0,
+                             "density_floor_fraction": float(sums[index, 9] / count) if count else 0.0,
+                             "smoothing_length_min": float(extremes[index][1]),
+                             "smoothing_length_max": float(extremes[index][2])}
     return result

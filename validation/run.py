@@ -83,6 +83,24 @@ def machine() -> dict:
             "python": platform.python_version(), "taichi": taichi_version}
 
 
+def solver_options(overrides) -> dict:
+    """The elastic-plastic wave's --set: only solver.NAME=VALUE (its scene is built in Python),
+    the value converted to the type of the SolverSettings default."""
+    import dataclasses
+    from taichi_sph.scene.description import SolverSettings
+    defaults_by_name = {f.name: f.default for f in dataclasses.fields(SolverSettings)}
+    options = {}
+    for override in overrides:
+        name, _, value = override.partition("=")
+        element, _, attribute = name.partition(".")
+        if element != "solver" or attribute not in defaults_by_name:
+            raise SystemExit(f"--set {override}: the elastic-plastic wave takes solver.NAME=VALUE "
+                             f"with NAME one of {', '.join(defaults_by_name)}")
+        default = defaults_by_name[attribute]
+        options[attribute] = float(value) if isinstance(default, float) else value
+    return options
+
+
 def code_version(root: Path = ROOT) -> dict:
     """The commit the working tree is on and whether tracked files differ from it (git).
 
@@ -126,7 +144,8 @@ def main(argv=None) -> int:
     parser.add_argument("--particles-across-radius", type=int, metavar="N",
                         help="diagnostic: the Taylor bar's resolution (its --resolution is ignored)")
     parser.add_argument("--set", action="append", default=[], metavar="NAME.ATTRIBUTE=VALUE",
-                        help="diagnostic: a scene override for the Taylor bar (repeatable)")
+                        help="diagnostic: a scene override for the Taylor bar; for the "
+                             "elastic-plastic wave only solver.NAME=VALUE (repeatable)")
     args = parser.parse_args(argv)
     from taichi_sph.errors import NumericalFailure
 
@@ -150,6 +169,9 @@ def main(argv=None) -> int:
                 options["scheme"] = args.scheme
         if args.set and name == "taylor_bar":
             options.setdefault("overrides", []).extend(args.set)
+        elif args.set:
+            options["solver_options"] = solver_options(args.set)
+        if args.set:
             variant.extend("set-" + "".join(c if c.isalnum() or c in ".-" else "-" for c in o)
                            for o in args.set)
         if args.particles_across_radius and name == "taylor_bar":

@@ -79,8 +79,9 @@ def _lattice(z_low: float, length: float, dx: float) -> np.ndarray:
     return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
 
 
-def build(resolution: str, scheme: str = "hybrid", precision: str = "f32"):
-    """The SceneDescription at one resolution level (solver defaults otherwise)."""
+def build(resolution: str, scheme: str = "hybrid", precision: str = "f32", solver_options=None):
+    """The SceneDescription at one resolution level (solver defaults otherwise; `solver_options`:
+    SolverSettings fields to change, a diagnostic: name -> value)."""
     from taichi_sph.scene.description import Body, Boundary, Material, SceneDescription, SolverSettings
     from taichi_sph.scene.presets import preset_attributes
 
@@ -101,7 +102,7 @@ def build(resolution: str, scheme: str = "hybrid", precision: str = "f32"):
               Boundary("symmetry", (0.0, 0.0, 0.0), (0.0, 1.0, 0.0)),
               Boundary("symmetry", (0.0, width, 0.0), (0.0, -1.0, 0.0))]
     solver = SolverSettings(scheme=scheme, precision=precision,
-                            end_time=level["end_us"] * 1e-6)
+                            end_time=level["end_us"] * 1e-6, **(solver_options or {}))
     return SceneDescription(name="elastic_plastic_wave", solver=solver,
                             materials={"steel": material}, bodies=bodies, boundaries=planes)
 
@@ -178,12 +179,14 @@ def analyse(times, profiles, material: dict,
     }
 
 
-def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print) -> dict:
-    """Run the case at one level and return the measured values and the run's record."""
+def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print,
+        solver_options=None) -> dict:
+    """Run the case at one level and return the measured values and the run's record
+    (`solver_options`: see `build`)."""
     from taichi_sph.solver.simulation import Simulation
 
     reference = load_reference()
-    scene = build(resolution, scheme=scheme)
+    scene = build(resolution, scheme=scheme, solver_options=solver_options)
     level = level_settings(resolution)
     dx = level["dx"]
     started = time.time()
@@ -213,6 +216,7 @@ def run(resolution: str, arch: str = "cpu", scheme: str = "hybrid", log=print) -
                                "stress": last["stress"].tolist(), "time": times[-1]}
     result["run"] = {"particles": sim.n, "dx": dx, "steps": sim.step_count, "end_time": sim.time,
                      "setup_s": setup_s, "wall_s": wall_s, "arch": sim.arch, "scheme": scheme,
+                     "solver_options": dict(solver_options or {}),
                      "flyer_length": level["flyer_length"],
                      "target_length": level["target_length"]}
     return result
