@@ -147,6 +147,50 @@ def test_an_elastic_block_rebounds_from_a_rigid_wall_and_leaves_it():
     assert abs(velocity[0] - 3.0) < 1e-9 * 3.0
 
 
+def _sliding_impact(friction, speed_along=30.0):
+    m = elastic_material()
+    x = box_lattice([0, 0, 3 * DX], [6 * DX, 6 * DX, 6 * DX], DX)
+    wall = Boundary("wall", (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), friction)
+    sim = Simulation(scene([Body("block", m.name, x, DX, velocity=(speed_along, 0.0, -10.0))],
+                           [m], [wall], scheme="hybrid"))
+    before = sim.diagnostics()
+    sim.advance_to(4.0e-4)                     # rebounded and left the wall (test above)
+    s = sim.read_state()
+    return np.average(s["velocity"], axis=0, weights=s["mass"]), before, sim.diagnostics()
+
+
+def test_wall_friction_obeys_coulombs_law_in_a_sliding_impact():
+    """<boundary type="wall" friction="0.1">: the block of the test above, thrown at the wall
+    with 30 m/s along it, slides through the whole impact (30 m/s against a normal 10 m/s), so
+    Coulomb's law of a sliding impact holds for the body's impulses (Routh; the wall's push is
+    the only normal force, its friction the only tangential one): |delta u_t| = mu |delta u_n|,
+    never more; the rate limit that stops a slow particle at rest (pair_loop._wall_friction)
+    may only make it less (measured 0.0999). The wall does no work: the total energy keeps
+    the frictionless run's (integration error), the lost kinetic energy is heat."""
+    mu = 0.1
+    frictionless, start, end_free = _sliding_impact(0.0)
+    velocity, _, end = _sliding_impact(mu)
+    assert frictionless[0] == pytest.approx(30.0, rel=1e-12)
+    normal = velocity[2] - (-10.0)
+    ratio = (30.0 - velocity[0]) / normal
+    assert normal > 15.0 and 0.99 * mu < ratio <= mu * (1 + 1e-9), ratio
+    assert abs(end["energy"] - start["energy"]) < 1e-3 * start["energy"]
+    heat = end["internal_energy"] - end_free["internal_energy"]
+    lost = end_free["kinetic_energy"] - end["kinetic_energy"]
+    assert heat > 0.0 and heat == pytest.approx(lost, rel=1e-2)
+
+
+def test_friction_on_a_symmetry_plane_is_an_error():
+    text = """<scene name="bad">
+  <solver end_time="1 us"/>
+  <material name="steel" density="7850 kg/m3" bulk_modulus="160 GPa"/>
+  <body name="block" material="steel" dx="1 mm"><box center="0 0 3 mm" size="4 4 4 mm"/></body>
+  <boundary type="symmetry" point="0 0 0" normal="1 0 0" friction="0.2"/>
+</scene>"""
+    with pytest.raises(InputError, match=r"bad.xml:5.*<boundary>.*friction"):
+        load_scene_string(text, source_name="bad.xml")
+
+
 # ----------------------------------------------------------------- Coulomb friction (§1.2)
 @pytest.mark.parametrize("friction", [0.0, 0.3])
 def test_riemann_contact_traction_obeys_coulomb(friction):

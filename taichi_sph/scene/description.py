@@ -111,6 +111,7 @@ class Boundary:
     type: str                          # symmetry | wall
     point: tuple
     normal: tuple
+    friction: float = 0.0              # a wall's Coulomb coefficient (0: frictionless)
 
 
 @dataclass

@@ -223,7 +223,12 @@ def build_boundary(node: Node, values: dict, problems: Problems):
     except ValueError as error:
         problems.error(node, str(error), "normal")
         return None
-    return description.Boundary(values["type"], tuple(values["point"]), unit)
+    friction = values.get("friction", 0.0)
+    if "friction" in values and values["type"] != "wall":
+        problems.error(node, "friction acts only on a wall (type='wall'): a symmetry plane "
+                       "mirrors the body, it has no surface to rub on", "friction")
+        return None
+    return description.Boundary(values["type"], tuple(values["point"]), unit, friction)
 
 
 def check_symmetry_planes(nodes_and_boundaries, problems: Problems, two_h: float):

@@ -6,7 +6,7 @@ from taichi_sph.errors import InputError
 from taichi_sph.scene.schema import ELEMENTS, ROOT, closest
 from taichi_sph.scene.xml_tree import Node, Problems, parse_xml
 
-NAMED_TAGS = ("body", "material", "frames", "slice")     # elements an override may name
+NAMED_TAGS = ("body", "material", "frames", "slice", "boundary")   # elements an override may name
 
 
 def find_or_add(root: Node, tag: str) -> Node:
@@ -25,7 +25,7 @@ def _walk(node: Node):
 
 
 def named_elements(root: Node) -> dict:
-    """name -> the <body>, <material>, <frames> and <slice> elements of that name."""
+    """name -> the <body>, <material>, <frames>, <slice> and <boundary> elements of that name."""
     named = {}
     for node in _walk(root):
         if node.tag in NAMED_TAGS and "name" in node.attrib:
@@ -36,7 +36,7 @@ def named_elements(root: Node) -> dict:
 def override_target(root: Node, named: dict, name: str, attribute: str):
     """((tag, node), None): the element whose `attribute` NAME.ATTRIBUTE sets (node None: a
     <solver> or <output> the file does not have yet), or (None, message) naming the problem.
-    NAME is solver, output, scene, the name of a body, material, frames or slice, or
+    NAME is solver, output, scene, the name of a body, material, frames, slice or boundary, or
     BODY.PRIMITIVE (its first primitive of that kind). The one resolution of overrides: the
     scene reader (apply_overrides) and sweeps (current_value) use it."""
     if name in ("solver", "output"):
@@ -52,7 +52,7 @@ def override_target(root: Node, named: dict, name: str, attribute: str):
     if not candidates:
         choices = ["solver", "output", "scene"] + list(named)
         return None, (f"no element named '{name}'{closest(name, choices)}; NAME is solver, "
-                      "output, scene, the name of a body, material, frames or slice, or "
+                      "output, scene, the name of a body, material, frames, slice or boundary, or "
                       "BODY.PRIMITIVE (its first primitive of that kind)")
     fitting = [(tag, node) for tag, node in candidates if attribute in ELEMENTS[tag].attributes]
     if not fitting:

@@ -36,7 +36,7 @@ def load_scene(path, overrides=(), dx: Optional[float] = None, out_dir: Optional
     """Read the scene file at `path`.
 
     overrides: strings "NAME.ATTRIBUTE=VALUE" (NAME = solver, output, scene, or the name of a
-    body, material, frames or slice), applied to the XML before it is checked.
+    body, material, frames, slice or boundary), applied to the XML before it is checked.
     dx: if given [m], the lattice spacing of every body. out_dir: replaces <output dir>.
     generate: False skips the particles (bodies get empty position arrays): a quick check.
     Raises InputError listing every problem found."""
@@ -160,6 +160,7 @@ def _build(root: Node, values: dict, problems: Problems, scene_name: str) -> dic
                       for index, child in enumerate(shapes)]
         bodies.append((node, primitives))
     boundaries = []
+    _unique_names(of_tag["boundary"], values, "boundary", problems)
     for node in of_tag["boundary"]:
         boundary = build_boundary(node, values[node], problems)
         if boundary is not None:

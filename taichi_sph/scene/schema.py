@@ -128,7 +128,7 @@ PRIMITIVES = {
 assert set(PRIMITIVES) == set(SHAPES)
 
 BOUNDARY = {"type": C(description.BOUNDARY_TYPES, True), "point": V("length", True),
-            "normal": V(required=True)}
+            "normal": V(required=True), "friction": Q(check="nonnegative"), "name": TEXT}
 
 OUTPUT = {"dir": TEXT, "every": Q("time", "positive"), "checkpoint_every": Q("time", "positive")}
 PARTICLES = {"every": Q("time", "positive")}

@@ -11,11 +11,13 @@ their combined image, a translation by twice the gap, matters only for bodies th
 
 - symmetry: the ghost pair contributes every term (density, momentum, energy, velocity gradient),
   which is exactly the missing half of a symmetric problem.
-- wall (frictionless, rigid, can only push): the ghost pair's acceleration is projected on the wall
-  normal and kept only when it pushes into the domain; its energy term is -u_i . a so that the wall
-  does no work; a pulling pair contributes nothing (the body may separate from the wall). This is
-  the wall contact of physics.md §1.2 with the wall's friction 0: no tension across the wall and
-  no shear. The ghost pair is otherwise an ordinary pair of the particle's body (full stresses and
+- wall (rigid, can only push): the ghost pair's acceleration is projected on the wall normal and
+  kept only when it pushes into the domain; its energy term is -u_i . a so that the wall does no
+  work; a pulling pair contributes nothing (the body may separate from the wall). This is the
+  wall contact of physics.md §1.2: no tension across the wall; shear only by the wall's Coulomb
+  `friction` (default 0, frictionless): a pushing pair also decelerates the particle's sliding
+  by at most friction x its push (pair_loop._wall_friction), the lost kinetic energy becoming
+  the particle's heat. The ghost pair is otherwise an ordinary pair of the particle's body (full stresses and
   L: the mirror problem is exact for a body pressed on a frictionless wall); a ghost of another
   body is a contact pair like the real one (schemes.py). docs/numerics.md.
 A particle that nevertheless ends a step behind a plane is reflected back (position and normal
@@ -30,14 +32,15 @@ import taichi as ti
 from taichi_sph.errors import InputError
 
 SYMMETRY, WALL = 0, 1
-# image table columns: reflection matrix (9, row-major), translation (3), wall normal (3), is_wall
-IMAGE_REFLECTION, IMAGE_SHIFT, IMAGE_WALL_NORMAL, IMAGE_IS_WALL = 0, 9, 12, 15
-IMAGE_COLUMNS = 16
-PLANE_COLUMNS = 7  # point (3), normal (3), type
+# image table columns: reflection matrix (9, row-major), translation (3), wall normal (3), is_wall,
+# the wall's Coulomb friction coefficient
+IMAGE_REFLECTION, IMAGE_SHIFT, IMAGE_WALL_NORMAL, IMAGE_IS_WALL, IMAGE_WALL_FRICTION = 0, 9, 12, 15, 16
+IMAGE_COLUMNS = 17
+PLANE_COLUMNS = 8  # point (3), normal (3), type, friction
 
 
 def plane_table(boundaries) -> np.ndarray:
-    """(n_planes, 7) float64: point, unit normal, type (0 symmetry, 1 wall)."""
+    """(n_planes, 8) float64: point, unit normal, type (0 symmetry, 1 wall), friction."""
     table = np.zeros((max(len(boundaries), 1), PLANE_COLUMNS))
     for row, b in enumerate(boundaries):
         normal = np.asarray(b.normal, dtype=np.float64)
@@ -47,11 +50,12 @@ def plane_table(boundaries) -> np.ndarray:
         table[row, 0:3] = b.point
         table[row, 3:6] = normal / length
         table[row, 6] = SYMMETRY if b.type == "symmetry" else WALL
+        table[row, 7] = b.friction
     return table
 
 
 def image_table(boundaries) -> np.ndarray:
-    """(n_images, 16) float64: one row per combination of mutually perpendicular planes
+    """(n_images, 17) float64: one row per combination of mutually perpendicular planes
     (with at most one wall). Empty scenes get a single unused row and zero images."""
     planes = plane_table(boundaries)
     rows = []
@@ -77,6 +81,7 @@ def image_table(boundaries) -> np.ndarray:
             if walls:
                 row[IMAGE_WALL_NORMAL:IMAGE_WALL_NORMAL + 3] = planes[walls[0], 3:6]
                 row[IMAGE_IS_WALL] = 1.0
+                row[IMAGE_WALL_FRICTION] = planes[walls[0], 7]
             rows.append(row)
     if not rows:
         return np.zeros((1, IMAGE_COLUMNS)), 0
@@ -104,6 +109,13 @@ def image_wall_normal(images: ti.template(), g):
     """The unit normal of the wall of row g (zero for symmetry images)."""
     c = ti.static(IMAGE_WALL_NORMAL)
     return ti.Vector([images[g, c + 0], images[g, c + 1], images[g, c + 2]])
+
+
+@ti.func
+def image_wall_friction(images: ti.template(), g):
+    """The Coulomb friction coefficient of the wall of row g (0: frictionless, and for symmetry
+    images)."""
+    return images[g, ti.static(IMAGE_WALL_FRICTION)]
 
 
 @ti.func

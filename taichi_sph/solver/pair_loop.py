@@ -26,10 +26,30 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 
 
 @ti.func
+def _wall_friction(friction, push, u_i, wall_normal, r2, support, weight, volume_k, inv_rho_i,
+                   z_l_i):
+    """The Coulomb friction of a rigid wall on particle i from one of its wall-ghost pairs
+    (boundaries.py), as an acceleration against i's sliding velocity (the wall is at rest):
+    magnitude min(mu_f * push, stick), push = the pair's normal acceleration. stick is the
+    acoustic traction that stops the sliding at a rigid wall, Z_l,i |u_t| (the rigid limit of
+    the contact of physics.md §3.2, whose normal traction the same pair carries), in the
+    Riemann term's pair scale 2 m_k |W'| / (rho_i rho_k): so a slow particle is brought to rest,
+    not pushed backwards. Zero when i does not slide."""
+    slide = u_i - u_i.dot(wall_normal) * wall_normal
+    speed = slide.norm()
+    result = ti.Vector([0.0, 0.0, 0.0])
+    if speed > 0.0:
+        abs_dw = -kernel_derivative(ti.sqrt(r2), 0.5 * support) * weight
+        stick = 2.0 * abs_dw * volume_k * inv_rho_i * z_l_i * speed
+        result = ti.min(friction * push, stick) / speed * slide
+    return result
+
+
+@ti.func
 def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                correct: ti.template(), mirrored: ti.template(), params: ti.template(),
                gradient: ti.template(), hot: ti.template(), pairs: ti.template(),
-               k, weight, query, reflection, shift, is_wall, wall_normal,
+               k, weight, query, reflection, shift, is_wall, wall_normal, wall_friction,
                x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
                k_i, grad_i):
     """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
@@ -74,8 +94,11 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     if ti.static(mirrored):
         if is_wall:
             push = p_u.dot(wall_normal)
-            if push > 0.0:        # a wall only pushes, without friction or work
+            if push > 0.0:        # a wall only pushes (boundaries.py), and does no work
                 p_u = push * wall_normal
+                if wall_friction > 0.0:
+                    p_u -= _wall_friction(wall_friction, push, u_i, wall_normal, r2, support,
+                                          weight, iv_k[2], inv_rho_i, z_l_i)
                 p_e = -u_i.dot(p_u)
             else:
                 p_rho = 0.0
@@ -92,7 +115,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
            pad: ti.template(),
            params: ti.template(), gradient: ti.template(), grid: ti.template(),
            hot: ti.template(), pairs: ti.template(),
-           query, reflection, shift, is_wall, wall_normal,
+           query, reflection, shift, is_wall, wall_normal, wall_friction,
            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
            k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count):
     """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
@@ -117,7 +140,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                         p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
                             scheme, artificial_stress, reconstruct, correct, mirrored, params,
                             gradient, hot, pairs, k, 1.0, query, reflection,
-                            shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
+                            shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
                             c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
                         d_rho += p_rho
                         d_u += p_u
@@ -158,7 +181,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
                     scheme, artificial_stress, reconstruct, correct, mirrored, params, gradient,
                     hot, pairs, found[j], ti.cast(j < accepted, float),
-                    query, reflection, shift, is_wall, wall_normal, x_i, u_i, rho_i, inv_rho_i,
+                    query, reflection, shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i,
                     a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
                 d_rho += p_rho
                 d_u += p_u
@@ -265,7 +288,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         zero3 = ti.Vector([0.0, 0.0, 0.0])
         d_rho, d_u, d_e, grad_u, moment, count = _visit(
             scheme, artificial_stress, reconstruct, correct, False, batch, pad, params, gradient,
-            grid, hot, pairs, x_i, identity, zero3, False, zero3,
+            grid, hot, pairs, x_i, identity, zero3, False, zero3, 0.0,
             x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
             k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), ti.Matrix.zero(float, 3, 3),
             0)
@@ -281,6 +304,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                         grid, hot, pairs, query,
                         reflection, shift,
                         boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
+                        boundaries.image_wall_friction(images, g),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
                         r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count)
         rates.density_rate[i] = d_rho

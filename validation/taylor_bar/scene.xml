@@ -48,7 +48,7 @@
 
   <boundary type="symmetry" point="0 0 0" normal="1 0 0"/>
   <boundary type="symmetry" point="0 0 0" normal="0 1 0"/>
-  <boundary type="wall" point="0 0 0" normal="0 0 1"/>
+  <boundary name="anvil" type="wall" point="0 0 0" normal="0 0 1"/>
 
   <output dir="out/taylor_bar" every="5 us">
     <particles every="10 us"/>
