@@ -346,3 +346,21 @@ def test_failed_field_colours_failed_particles_like_the_others():
                                                  grey_failed=False)
     grey = frames.ParticleRenderer(sim).prepare("velocity_magnitude", task.view, cull=False)
     assert abs(field.high - 400.0) < 1.0 and abs(grey.high - 200.0) < 1.0
+
+
+def test_frames_failed_attribute_reaches_the_spec_and_the_resolved_scene():
+    """The scene reader passes <frames failed>, and the resolved scene lists it only when it is
+    not the default (a scene of before keeps its resolved text, and its checkpoints' hash)."""
+    from taichi_sph.scene.reader import load_scene_string
+    text = """<scene name="f">
+  <solver end_time="1 us"/>
+  <material name="steel" density="7850 kg/m3" bulk_modulus="160 GPa"/>
+  <body name="block" material="steel" dx="1 mm"><box center="0 0 0" size="4 4 4 mm"/></body>
+  <output every="1 us">
+    <frames name="a" field="density"/>
+    <frames name="b" field="density" failed="field"/>
+  </output>
+</scene>"""
+    sc = load_scene_string(text, source_name="f.xml")
+    assert [f.failed for f in sc.output.frames] == ["grey", "field"]
+    assert sc.resolved_xml.count('failed="field"') == 1 and 'failed="grey"' not in sc.resolved_xml

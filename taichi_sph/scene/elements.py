@@ -306,7 +306,8 @@ def _frame(node: Node, values: dict, every: float, problems: Problems, name: str
                      camera=values.get("camera"), look_at=values.get("look_at"),
                      up=values.get("up", defaults.FRAMES["up"]),
                      fov=values.get("fov", defaults.FRAMES["fov"]),
-                     section=values.get("section"), section_point=values.get("section_point"))
+                     section=values.get("section"), section_point=values.get("section_point"),
+                     failed=values.get("failed", defaults.FRAMES["failed"]))
     if "range" in values:
         dimension = description.FIELD_DIMENSIONS[field]
         try:

@@ -297,8 +297,10 @@ def _output_node(output: description.OutputSettings) -> Node:
         node.add(Node("particles", _attributes(schema["particles"].attributes,
                                                [("every", output.particles.every)])))
     for frame in output.frames:
+        # failed only when not the default (a scene resolved before it existed keeps its text,
+        # and its checkpoints their hash)
         pairs = [(f.name, getattr(frame, f.name)) for f in dataclasses.fields(frame)
-                 if f.name != "range"]
+                 if f.name != "range" and not (f.name == "failed" and frame.failed == "grey")]
         attrs = _attributes(schema["frames"].attributes, pairs)
         if frame.range is not None:
             attrs["range"] = format_quantity(frame.range,
