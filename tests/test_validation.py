@@ -18,8 +18,10 @@ from validation import run as validation_run  # noqa: E402
 from validation.elastic_plastic_wave import case as wave  # noqa: E402
 from validation.elastic_plastic_wave import reference as wave_reference  # noqa: E402
 from validation.taylor_bar import case as taylor  # noqa: E402
+from validation.taylor_bar_aluminium import case as taylor_aluminium  # noqa: E402
 
-CASES = {"taylor_bar": taylor, "elastic_plastic_wave": wave}
+CASES = {"taylor_bar": taylor, "taylor_bar_aluminium": taylor_aluminium,
+         "elastic_plastic_wave": wave}
 
 
 # ------------------------------------------------------------------ reference data
@@ -170,6 +172,34 @@ def test_taylor_scene_loads_as_a_quarter_rod_on_a_wall(resolution):
     assert material.strength == "johnson-cook" and material.eos == "mie-gruneisen"
     assert material.failure_strain == math.inf
     assert scene.solver.scheme == "hybrid"
+
+
+@pytest.mark.parametrize("resolution", ["coarse", "fine"])
+def test_aluminium_taylor_scene_loads_as_a_quarter_rod_on_a_wall(resolution):
+    """The second Taylor test (Wilkins & Guinan 1973): its levels hold whole layers of the
+    23.47 mm rod to 0.1 % (validation/taylor_bar_aluminium/case.py), mass within 1 %."""
+    scene = taylor_aluminium.build(resolution)
+    assert not scene.warnings
+    (rod,) = scene.bodies
+    x = rod.positions
+    dx = taylor_aluminium.spacing(resolution)
+    assert rod.dx == pytest.approx(dx)
+    assert np.all(x[:, 0] > 0) and np.all(x[:, 1] > 0)
+    ref = taylor_aluminium.load_reference()
+    assert rod.velocity == pytest.approx((0, 0, -ref["test"]["impact_speed"]))
+    assert [b.type for b in scene.boundaries] == ["symmetry", "symmetry", "wall"]
+    assert taylor.final_length(x, dx) == pytest.approx(ref["test"]["initial_length"], rel=1e-3)
+    material = scene.materials[rod.material]
+    mass = 4 * len(x) * material.density * dx ** 3
+    nominal = material.density * math.pi * taylor_aluminium.RADIUS ** 2 * ref["test"]["initial_length"]
+    assert mass == pytest.approx(nominal, rel=0.01)
+    assert material.strength == "johnson-cook" and material.eos == "mie-gruneisen"
+    assert material.failure_strain == math.inf
+    values, ratios, test = ref["values"], ref["ratios"], ref["test"]
+    assert values["final_length"] == pytest.approx(ratios["final_length_over_L0"]
+                                                   * test["initial_length"], rel=1e-3)
+    assert values["footprint_diameter"] == pytest.approx(ratios["footprint_diameter_over_D0"]
+                                                         * test["initial_diameter"], rel=1e-3)
 
 
 @pytest.mark.parametrize("resolution", ["coarse", "fine"])

@@ -7,6 +7,8 @@
 Cases (each in validation/<name>/ with its reference.json):
   taylor_bar            OFHC copper rod on a rigid anvil at 190 m/s vs the measured final length
                         and footprint diameter (Johnson & Cook 1983, as in Zerilli & Armstrong 1987)
+  taylor_bar_aluminium  6061-T6 aluminium rod on a rigid anvil at 373 m/s, the same measurement
+                        (Wilkins & Guinan 1973)
   elastic_plastic_wave  uniaxial-strain flyer-plate impact vs its analytic solution (precursor at
                         the Hugoniot elastic limit, plastic wave, final state)
 
@@ -20,8 +22,9 @@ reduced runs only the wave, at the shorter level tests/test_validation_reduced.p
 
 Diagnostics (not the validation itself): --scheme replaces the solver scheme of both cases
 (default: the scenes' own, hybrid with beta = 0.5), --particles-across-radius sets the Taylor
-bar's resolution directly, --set passes a scene override to the Taylor bar (its scene is an XML
-file; `--set copper.jc_c=0` as with the command line's --set). Their results go to <case>_<resolution>_<variant>.json, so they never
+bar's resolution directly, --set passes a scene override to the Taylor bars (their scenes are
+XML files; `--set copper.jc_c=0`, `--set anvil.friction=0.1` as with the command line's --set)
+and solver.NAME=VALUE to the wave. Their results go to <case>_<resolution>_<variant>.json, so they never
 overwrite the results of the validation runs.
 """
 from __future__ import annotations
@@ -42,8 +45,11 @@ if str(ROOT) not in sys.path:
 
 from validation.elastic_plastic_wave import case as wave_case  # noqa: E402
 from validation.taylor_bar import case as taylor_case  # noqa: E402
+from validation.taylor_bar_aluminium import case as taylor_aluminium_case  # noqa: E402
 
-CASES = {"taylor_bar": taylor_case, "elastic_plastic_wave": wave_case}
+CASES = {"taylor_bar": taylor_case, "taylor_bar_aluminium": taylor_aluminium_case,
+         "elastic_plastic_wave": wave_case}
+TAYLOR_CASES = ("taylor_bar", "taylor_bar_aluminium")   # scene overrides, --particles-across-radius
 # how each quantity is printed: (scale, unit)
 DISPLAY = {
     "final_length": (1e3, "mm"), "footprint_diameter": (1e3, "mm"),
@@ -163,18 +169,18 @@ def main(argv=None) -> int:
         options, variant = {}, []
         if args.scheme:
             variant.append(args.scheme)
-            if name == "taylor_bar":
+            if name in TAYLOR_CASES:
                 options["overrides"] = [f"solver.scheme={args.scheme}"]
             else:
                 options["scheme"] = args.scheme
-        if args.set and name == "taylor_bar":
+        if args.set and name in TAYLOR_CASES:
             options.setdefault("overrides", []).extend(args.set)
         elif args.set:
             options["solver_options"] = solver_options(args.set)
         if args.set:
             variant.extend("set-" + "".join(c if c.isalnum() or c in ".-" else "-" for c in o)
                            for o in args.set)
-        if args.particles_across_radius and name == "taylor_bar":
+        if args.particles_across_radius and name in TAYLOR_CASES:
             variant.insert(0, f"n{args.particles_across_radius}")
             options["per_radius"] = args.particles_across_radius
         for level in levels:

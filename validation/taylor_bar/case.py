@@ -32,13 +32,14 @@ RADIUS = 3.81e-3                        # m, rod radius (D0 = 7.62 mm)
 RESOLUTIONS = {"coarse": 9, "fine": 18}  # particles across the radius
 
 
-def load_reference() -> dict:
-    return json.loads(REFERENCE.read_text())
+def load_reference(path: Path = REFERENCE) -> dict:
+    return json.loads(Path(path).read_text())
 
 
-def spacing(resolution: str, per_radius: int | None = None) -> float:
+def spacing(resolution: str, per_radius: int | None = None, radius: float = RADIUS,
+            resolutions: dict = RESOLUTIONS) -> float:
     """Lattice spacing of a resolution level (or of `per_radius` particles across the radius)."""
-    return RADIUS / (per_radius or RESOLUTIONS[resolution])
+    return radius / (per_radius or resolutions[resolution])
 
 
 WALL_Z = 0.0                            # m, the anvil plane of scene.xml
@@ -71,22 +72,28 @@ def measure(position: np.ndarray, dx: float, wall_z: float = WALL_Z) -> dict:
             "footprint_diameter": footprint_diameter(position, dx, wall_z)}
 
 
-def build(resolution: str, overrides=(), per_radius: int | None = None):
-    """The scene description at a resolution level (dx from RESOLUTIONS, or per_radius)."""
+def build(resolution: str, overrides=(), per_radius: int | None = None, scene_path: Path = SCENE,
+          radius: float = RADIUS, resolutions: dict = RESOLUTIONS):
+    """The scene description at a resolution level (dx from RESOLUTIONS, or per_radius); the
+    other Taylor tests (validation/taylor_bar_aluminium) pass their scene, radius and levels."""
     from taichi_sph.scene import load_scene
-    return load_scene(SCENE, overrides=list(overrides), dx=spacing(resolution, per_radius))
+    return load_scene(scene_path, overrides=list(overrides),
+                      dx=spacing(resolution, per_radius, radius, resolutions))
 
 
 def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
-        per_radius: int | None = None) -> dict:
+        per_radius: int | None = None, scene_path: Path = SCENE, reference_path: Path = REFERENCE,
+        resolutions: dict = RESOLUTIONS) -> dict:
     """Run the case at one level and return the measured values and the run's record.
     `overrides` are scene overrides ("solver.scheme=classic"); `per_radius` replaces the
-    level's particles across the radius (for convergence studies)."""
+    level's particles across the radius (for convergence studies); scene_path, reference_path
+    and resolutions: another Taylor test's (the rod's radius is its reference's D0 / 2)."""
     from taichi_sph.solver.simulation import Simulation
 
-    reference = load_reference()
+    reference = load_reference(reference_path)
     settings = reference["run"]
-    scene = build(resolution, overrides, per_radius)
+    radius = 0.5 * reference["test"]["initial_diameter"]
+    scene = build(resolution, overrides, per_radius, scene_path, radius, resolutions)
     dx = scene.bodies[0].dx
     (wall,) = [b for b in scene.boundaries if b.type == "wall"]
     wall_z = float(wall.point[2])
@@ -124,7 +131,7 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
             f"kinetic energy still {final['kinetic_fraction']:.3f} of the initial at "
             f"{end * 1e6:.0f} us (> {settings['stop_kinetic_fraction']}): the rod has not "
             "come to rest; the measurement is not final"],
-        "run": {"particles": sim.n, "dx": dx, "particles_across_radius": per_radius or RESOLUTIONS[resolution],
+        "run": {"particles": sim.n, "dx": dx, "particles_across_radius": per_radius or resolutions[resolution],
                 "steps": sim.step_count, "end_time": sim.time, "setup_s": setup_s,
                 "wall_s": wall_s, "arch": sim.arch,
                 "initial_mass_quarter": float(np.sum(sim.read_state()["mass"])),
