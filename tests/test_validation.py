@@ -139,67 +139,46 @@ def test_wave_reference_agrees_with_the_small_strain_closed_forms():
     assert exact["plastic_speed"] > math.sqrt(bulk / rho0)
 
 
-def test_taylor_reference_values_are_the_cited_ratios():
-    data = taylor.load_reference()
+@pytest.mark.parametrize("module, rel", [(taylor, 1e-4), (taylor_aluminium, 1e-3)],
+                         ids=["copper", "aluminium"])
+def test_taylor_reference_values_are_the_cited_ratios(module, rel):
+    """The values are the tabulated ratios times the initial size (to the ratios' digits)."""
+    data = module.load_reference()
     test, values, ratios = data["test"], data["values"], data["ratios"]
     assert values["final_length"] == pytest.approx(ratios["final_length_over_L0"]
-                                                   * test["initial_length"], rel=1e-4)
+                                                   * test["initial_length"], rel=rel)
     assert values["footprint_diameter"] == pytest.approx(ratios["footprint_diameter_over_D0"]
-                                                         * test["initial_diameter"], rel=1e-4)
-    assert test["initial_diameter"] == pytest.approx(2 * taylor.RADIUS)
+                                                         * test["initial_diameter"], rel=rel)
+    assert test["initial_diameter"] == pytest.approx(2 * module.RADIUS)
 
 
 # ------------------------------------------------------------------ scenes
 
+@pytest.mark.parametrize("module, length_rel", [(taylor, 1e-6), (taylor_aluminium, 1e-3)],
+                         ids=["copper", "aluminium"])
 @pytest.mark.parametrize("resolution", ["coarse", "fine"])
-def test_taylor_scene_loads_as_a_quarter_rod_on_a_wall(resolution):
-    scene = taylor.build(resolution)
+def test_taylor_scene_loads_as_a_quarter_rod_on_a_wall(resolution, module, length_rel):
+    """Each Taylor case's levels hold whole layers of its rod (the copper's exactly, the
+    aluminium's 23.47 mm to 0.1 %: validation/taylor_bar_aluminium/case.py), mass within 1 %."""
+    scene = module.build(resolution)
     assert not scene.warnings
     (rod,) = scene.bodies
     x = rod.positions
-    dx = taylor.spacing(resolution)
+    dx = module.spacing(resolution)
     assert rod.dx == pytest.approx(dx)
     assert np.all(x[:, 0] > 0) and np.all(x[:, 1] > 0)
-    ref = taylor.load_reference()
+    ref = module.load_reference()
     assert rod.velocity == pytest.approx((0, 0, -ref["test"]["impact_speed"]))
     assert [b.type for b in scene.boundaries] == ["symmetry", "symmetry", "wall"]
     # the lattice rod: as long as the test's, mass within 1 % of the cylinder's
-    assert taylor.final_length(x, dx) == pytest.approx(ref["test"]["initial_length"], rel=1e-6)
+    assert taylor.final_length(x, dx) == pytest.approx(ref["test"]["initial_length"], rel=length_rel)
     material = scene.materials[rod.material]
     mass = 4 * len(x) * material.density * dx ** 3
-    nominal = material.density * math.pi * taylor.RADIUS ** 2 * ref["test"]["initial_length"]
+    nominal = material.density * math.pi * module.RADIUS ** 2 * ref["test"]["initial_length"]
     assert mass == pytest.approx(nominal, rel=0.01)
     assert material.strength == "johnson-cook" and material.eos == "mie-gruneisen"
     assert material.failure_strain == math.inf
     assert scene.solver.scheme == "hybrid"
-
-
-@pytest.mark.parametrize("resolution", ["coarse", "fine"])
-def test_aluminium_taylor_scene_loads_as_a_quarter_rod_on_a_wall(resolution):
-    """The second Taylor test (Wilkins & Guinan 1973): its levels hold whole layers of the
-    23.47 mm rod to 0.1 % (validation/taylor_bar_aluminium/case.py), mass within 1 %."""
-    scene = taylor_aluminium.build(resolution)
-    assert not scene.warnings
-    (rod,) = scene.bodies
-    x = rod.positions
-    dx = taylor_aluminium.spacing(resolution)
-    assert rod.dx == pytest.approx(dx)
-    assert np.all(x[:, 0] > 0) and np.all(x[:, 1] > 0)
-    ref = taylor_aluminium.load_reference()
-    assert rod.velocity == pytest.approx((0, 0, -ref["test"]["impact_speed"]))
-    assert [b.type for b in scene.boundaries] == ["symmetry", "symmetry", "wall"]
-    assert taylor.final_length(x, dx) == pytest.approx(ref["test"]["initial_length"], rel=1e-3)
-    material = scene.materials[rod.material]
-    mass = 4 * len(x) * material.density * dx ** 3
-    nominal = material.density * math.pi * taylor_aluminium.RADIUS ** 2 * ref["test"]["initial_length"]
-    assert mass == pytest.approx(nominal, rel=0.01)
-    assert material.strength == "johnson-cook" and material.eos == "mie-gruneisen"
-    assert material.failure_strain == math.inf
-    values, ratios, test = ref["values"], ref["ratios"], ref["test"]
-    assert values["final_length"] == pytest.approx(ratios["final_length_over_L0"]
-                                                   * test["initial_length"], rel=1e-3)
-    assert values["footprint_diameter"] == pytest.approx(ratios["footprint_diameter_over_D0"]
-                                                         * test["initial_diameter"], rel=1e-3)
 
 
 @pytest.mark.parametrize("resolution", ["coarse", "fine"])

@@ -50,9 +50,10 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_f
     t_star_r = (z_l_k * t_i_r + z_l_i * t_k_r + z_l_i * z_l_k * (u_k_r - u_i_r)) * inv_sum
     if either_failed or contact:
         t_star_r = ti.min(t_star_r, 0.0)
-    limit = shear_limit
-    if contact:
-        limit = ti.min(limit, friction * (-t_star_r))     # Coulomb: |t*_t| <= mu_f |s^RR*|
+    # Coulomb: |t*_t| <= mu_f |s^RR*| for a contact; a select, not a branch: `friction` reaches
+    # here as a load of the params array, and a load under a branch keeps LLVM from
+    # vectorising the batched pair loop (docs/performance.md, "AVX2")
+    limit = ti.select(contact, ti.min(shear_limit, friction * (-t_star_r)), shear_limit)
     if either_failed:
         limit = 0.0
     u_i_t = u_i - u_i_r * e

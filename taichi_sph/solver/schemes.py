@@ -87,12 +87,14 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
             a = (ti.min(a_i.trace(), 0.0) + ti.min(a_k.trace(), 0.0)) * (1.0 / 3.0) * \
                 ti.Matrix.identity(float, 3)
         if ti.static(scheme == VISCOSITY):
-            approach = relative.dot(-dx)      # (u_i - u_k).(x_i - x_k)
-            if approach < 0.0:
-                mu_ik = h * approach / (r2 + 0.01 * h * h)
-                pi_ik = (-params[P_AV_ALPHA] * 0.5 * (c_i + c_k) * mu_ik
-                         + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (rho_i + rho_k))
-                a -= pi_ik * ti.Matrix.identity(float, 3)
+            # Monaghan's Pi_ik, 0 for a receding pair: branch-free (mu_ik = 0 then, so Pi_ik =
+            # +0 and a is unchanged to the bit), so that LLVM vectorises the batched pair loop
+            # (a load of params under a branch stops it: docs/performance.md, "AVX2")
+            approach = ti.min(relative.dot(-dx), 0.0)   # (u_i - u_k).(x_i - x_k), if < 0
+            mu_ik = h * approach / (r2 + 0.01 * h * h)
+            pi_ik = (-params[P_AV_ALPHA] * 0.5 * (c_i + c_k) * mu_ik
+                     + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (rho_i + rho_k))
+            a -= pi_ik * ti.Matrix.identity(float, 3)
         force = a @ grad_w
         d_rho = m_k * relative.dot(grad_w)
         d_u = m_k * force
