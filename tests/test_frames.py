@@ -1,8 +1,9 @@
-"""Frames (offscreen GGUI on Vulkan; lavapipe without a GPU): a frame of a known scene shows the
-map's colours where the bodies are, grey for failed particles, background elsewhere, the colour
-bar and the caption; a run with <frames> writes frames/frame_STEP.png and frames/VIEW/... at the
-scheduled steps; the field extraction on the device equals the host formulas; the contact
-sheet tool."""
+"""Frames, with both renderers (splat: Taichi kernels; ggui: offscreen GGUI on Vulkan, lavapipe
+without a GPU): a frame of a known scene shows the map's colours where the bodies are, grey for
+failed particles, background elsewhere, the colour bar and the caption; a run with <frames>
+writes frames/frame_STEP.png and frames/VIEW/... at the scheduled steps, without Vulkan unless a
+view asks for GGUI; the field extraction on the device equals the host formulas; the contact
+sheet tool. The splat rasteriser's geometry is tested in test_rasterise.py."""
 import json
 import subprocess
 import sys
@@ -22,6 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 needs_vulkan = needs_tool(vulkan_available(), VULKAN_MISSING)
 needs_matplotlib = needs_tool(importable("matplotlib"), MATPLOTLIB_MISSING)  # tools/contact_sheet.py
+RENDERERS = [pytest.param("splat"), pytest.param("ggui", marks=needs_vulkan)]
+renderers = pytest.mark.parametrize("renderer", RENDERERS)
 # one GGUI window per process (two crash it at exit): big enough for every view of these tests
 # and for test_preview's (400 x 300), whichever renders first
 render.reserve(400, 300)
@@ -64,11 +67,11 @@ def _columns_of_block(x):
     return int(centre - 0.6 * half), int(centre + 0.6 * half)
 
 
-@needs_vulkan
-def test_frame_shows_field_colours_where_the_bodies_are():
+@renderers
+def test_frame_shows_field_colours_where_the_bodies_are(renderer):
     sc = _three_blocks()
     sim = _sim(sc)
-    task = frames.FrameTask(_spec(), sc, "unused", frames.ParticleRenderer(sim))
+    task = frames.FrameTask(_spec(renderer=renderer), sc, "unused", frames.ParticleRenderer(sim))
     image, drawn = task.render(sim)
     assert image.shape == (H, W, 3) and image.dtype == np.uint8
     assert (drawn.low, drawn.high, drawn.automatic) == (0.0, 200.0, False)
@@ -105,13 +108,13 @@ def test_frame_shows_field_colours_where_the_bodies_are():
     assert (caption.max(axis=2) < 80).mean() > 0.03
 
 
-@needs_vulkan
-def test_section_cuts_away_the_near_side_and_automatic_range():
+@renderers
+def test_section_cuts_away_the_near_side_and_automatic_range(renderer):
     sc = _three_blocks()
     sim = _sim(sc)
     # keep x >= -4 mm: the resting block at x = -15 mm is cut away, the others stay
     spec = _spec(section=(1.0, 0.0, 0.0), section_point=(-0.004, 0.0, 0.0), range=None,
-                 field="velocity_z")
+                 field="velocity_z", renderer=renderer)
     task = frames.FrameTask(spec, sc, "unused", frames.ParticleRenderer(sim))
     image, drawn = task.render(sim)
     rows = slice(H // 2 - 8, H // 2 + 8)
@@ -124,21 +127,20 @@ def test_section_cuts_away_the_near_side_and_automatic_range():
     assert frames.ParticleRenderer(sim).prepare("velocity_z", task.view, cull=False).count == 2 * 512
 
 
-@needs_vulkan
-def test_particles_inside_the_bodies_are_skipped_without_changing_the_picture():
+@renderers
+def test_particles_inside_the_bodies_are_skipped_without_changing_the_picture(renderer):
     sc = _three_blocks()
     sim = _sim(sc)
-    renderer = frames.ParticleRenderer(sim)
+    particles = frames.ParticleRenderer(sim)
     view = frames.resolve_view(_spec(camera=(0.03, -0.07, 0.04)), sc)
-    culled, drawn = renderer.image("velocity_magnitude", view, W, H, (0.0, 200.0))
+    culled, drawn = particles.image("velocity_magnitude", view, W, H, (0.0, 200.0), renderer=renderer)
     assert drawn.count < 0.75 * sim.n  # 8^3 blocks: 6^3 inside
-    everything, all_drawn = renderer.image("velocity_magnitude", view, W, H, (0.0, 200.0),
-                                           cull=False)
+    everything, all_drawn = particles.image("velocity_magnitude", view, W, H, (0.0, 200.0),
+                                            cull=False, renderer=renderer)
     assert all_drawn.count == sim.n
     assert (np.abs(culled.astype(int) - everything).max(axis=2) > 10).mean() < 1e-3
 
 
-@needs_vulkan
 def test_device_fields_equal_host_formulas():
     sc = _three_blocks()
     sim = _sim(sc)
@@ -159,16 +161,17 @@ def test_device_fields_equal_host_formulas():
         assert np.allclose(np.sort(device), np.sort(host), rtol=1e-5, atol=1e-6 * scale), field
 
 
-def _tiny_run_scene(tmp_path):
+def _tiny_run_scene(tmp_path, cut_renderer="splat"):
     text = """<scene name="tiny">
   <solver scheme="hybrid" end_time="0.4 us" precision="f32"/>
 """ + TINY_IMPACT + """  <output every="0.2 us">
     <particles every="0.2 us"/>
     <frames every="0.2 us" field="velocity_magnitude" range="0 500 m/s" width="320" height="180"/>
-    <frames name="cut" every="0.4 us" field="pressure" width="240" height="180" section="0 1 0"/>
+    <frames name="cut" every="0.4 us" field="pressure" width="240" height="180" section="0 1 0"
+            renderer="RENDERER"/>
   </output>
 </scene>
-"""
+""".replace("RENDERER", cut_renderer)
     path = tmp_path / "tiny.xml"
     path.write_text(text)
     return path
@@ -184,26 +187,41 @@ def tiny_output(tmp_path_factory):
     return out
 
 
-def test_a_run_whose_frames_cannot_be_rendered_exits_2_before_any_work(tmp_path):
-    """No Vulkan driver (the loader pointed at none): the run says why and stops with exit 2
-    before t = 0, never a run that ends well with its frames missing."""
+def _run_without_vulkan(scene_path, out, tmp_path):
+    """The run in a child process whose Vulkan loader points at no driver."""
     import os
-    out = tmp_path / "out"
     env = dict(os.environ, VK_ICD_FILENAMES=str(tmp_path / "none.json"),
                VK_DRIVER_FILES=str(tmp_path / "none.json"),
                PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
-    result = subprocess.run([sys.executable, "-m", "taichi_sph", _tiny_run_scene(tmp_path),
-                             "--out", out], capture_output=True, text=True, env=env, cwd=tmp_path,
-                            timeout=300)
+    return subprocess.run([sys.executable, "-m", "taichi_sph", scene_path, "--out", out],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+
+
+def test_splat_frames_need_no_vulkan(tmp_path):
+    """The default renderer draws with Taichi kernels: with no Vulkan driver at all the run
+    writes every frame."""
+    out = tmp_path / "out"
+    result = _run_without_vulkan(_tiny_run_scene(tmp_path), out, tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert len(list((out / "frames").glob("frame_*.png"))) == 3
+    assert len(list((out / "frames" / "cut").glob("frame_*.png"))) == 2
+
+
+def test_a_run_whose_frames_cannot_be_rendered_exits_2_before_any_work(tmp_path):
+    """A view drawn with renderer="ggui" and no Vulkan driver (the loader pointed at none): the
+    run says why and stops with exit 2 before t = 0, never a run that ends well with its frames
+    missing."""
+    out = tmp_path / "out"
+    result = _run_without_vulkan(_tiny_run_scene(tmp_path, cut_renderer="ggui"), out, tmp_path)
     assert result.returncode == 2, result.stdout + result.stderr
     assert "needs Vulkan" in result.stderr and "mesa-vulkan-drivers" in result.stderr
+    assert "'cut'" in result.stderr and 'renderer="splat"' in result.stderr
     assert "Traceback" not in result.stderr
     assert not (out / "frames").exists() and not list(out.glob("particles/*.h5"))
     summary = out / "summary.json"
     assert not summary.exists() or json.loads(summary.read_text())["exit"] != "done"
 
 
-@needs_vulkan
 @needs_matplotlib
 def test_run_writes_frames_at_the_scheduled_steps(tiny_output):
     import h5py
@@ -229,7 +247,6 @@ def test_run_writes_frames_at_the_scheduled_steps(tiny_output):
     assert json.loads((out / "summary.json").read_text())["exit"] == "done"
 
 
-@needs_vulkan
 def test_resume_drops_frames_after_the_checkpoint(tiny_output, tmp_path):
     import shutil
     from taichi_sph.scene.reader import load_scene
@@ -244,7 +261,6 @@ def test_resume_drops_frames_after_the_checkpoint(tiny_output, tmp_path):
     assert len(times) == 2 and times[-1] == pytest.approx(0.2e-6)
 
 
-@needs_vulkan
 @needs_matplotlib
 def test_contact_sheet_tool(tiny_output, tmp_path):
     tool = ROOT / "tools" / "contact_sheet.py"
@@ -268,7 +284,6 @@ def test_contact_sheet_tool(tiny_output, tmp_path):
     assert result.returncode == 2 and "nope" in result.stderr
 
 
-@needs_vulkan
 @needs_matplotlib
 def test_contact_sheet_picks_the_frames_nearest_to_requested_times(tiny_output):
     """--times: the main view has frames at 0, 0.2 and 0.4 us."""
@@ -297,8 +312,8 @@ def test_colour_helpers():
     assert frames.frame_path("OUT", "side", 7) == Path("OUT/frames/side/frame_000007.png")
 
 
-@needs_vulkan
-def test_quarter_model_is_drawn_whole_with_mirrored_velocity():
+@renderers
+def test_quarter_model_is_drawn_whole_with_mirrored_velocity(renderer):
     """A block in x > 0 moving +x with a symmetry plane x = 0: its image fills x < 0, moving -x."""
     from taichi_sph.scene.description import Boundary
     from taichi_sph.solver.simulation import Simulation
@@ -308,7 +323,7 @@ def test_quarter_model_is_drawn_whole_with_mirrored_velocity():
                  velocity=(50.0, 0.0, 0.0))
     sc = scene([block], [m], [Boundary("symmetry", (0, 0, 0), (1, 0, 0))], precision="f32")
     sim = Simulation(sc, arch="cpu")
-    spec = _spec(field="velocity_x", range=(-50.0, 50.0))
+    spec = _spec(field="velocity_x", range=(-50.0, 50.0), renderer=renderer)
     task = frames.FrameTask(spec, sc, "unused", frames.ParticleRenderer(sim))
     image, drawn = task.render(sim)
     assert frames.ParticleRenderer(sim).prepare("velocity_x", task.view, cull=False).count == 2 * sim.n
@@ -322,13 +337,13 @@ def test_quarter_model_is_drawn_whole_with_mirrored_velocity():
                                                 cull=False).count == sim.n
 
 
-@needs_vulkan
-def test_failed_field_colours_failed_particles_like_the_others():
+@renderers
+def test_failed_field_colours_failed_particles_like_the_others(renderer):
     """<frames failed="field">: the failed block (100 m/s, range 0-200 m/s) is drawn in the
     map's colour at its speed, not grey; with the default it is grey (the test above)."""
     sc = _three_blocks()
     sim = _sim(sc)
-    task = frames.FrameTask(_spec(failed="field"), sc, "unused", frames.ParticleRenderer(sim))
+    task = frames.FrameTask(_spec(failed="field", renderer=renderer), sc, "unused", frames.ParticleRenderer(sim))
     image, drawn = task.render(sim)
     rows = slice(H // 2 - 8, H // 2 + 8)
     c0, c1 = _columns_of_block(0.015)
@@ -364,3 +379,27 @@ def test_frames_failed_attribute_reaches_the_spec_and_the_resolved_scene():
     sc = load_scene_string(text, source_name="f.xml")
     assert [f.failed for f in sc.output.frames] == ["grey", "field"]
     assert sc.resolved_xml.count('failed="field"') == 1 and 'failed="grey"' not in sc.resolved_xml
+
+
+def test_frames_renderer_attribute_reaches_the_spec_and_the_resolved_scene():
+    """<frames renderer> is read, checked and, at its default (splat), left out of the resolved
+    scene (which keeps the text, and the checkpoints the hash, of a scene of before)."""
+    from taichi_sph.errors import InputError
+    from taichi_sph.scene.reader import load_scene_string
+    text = """<scene name="f">
+  <solver end_time="1 us"/>
+  <material name="steel" density="7850 kg/m3" bulk_modulus="160 GPa"/>
+  <body name="block" material="steel" dx="1 mm"><box center="0 0 0" size="4 4 4 mm"/></body>
+  <output every="1 us">
+    <frames name="a" field="density"/>
+    <frames name="b" field="density" renderer="RENDERER"/>
+  </output>
+</scene>"""
+    sc = load_scene_string(text.replace("RENDERER", "ggui"), source_name="f.xml")
+    assert [f.renderer for f in sc.output.frames] == ["splat", "ggui"]
+    assert sc.resolved_xml.count('renderer="ggui"') == 1 and 'renderer="splat"' not in sc.resolved_xml
+    with pytest.raises(InputError) as error:
+        load_scene_string(text.replace("RENDERER", "vulkan"), source_name="f.xml")
+    message = str(error.value)
+    assert "f.xml:7" in message and "<frames name=\"b\">" in message and "renderer" in message
+    assert "splat" in message and "ggui" in message

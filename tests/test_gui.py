@@ -23,6 +23,7 @@ SCENE = """<scene name="tiny">
     <particles every="0.2 us"/>
     <frames every="0.2 us" field="velocity_magnitude" range="0 500 m/s" width="320" height="180"
             section="0 1 0"/>
+    <frames name="g" every="0.2 us" field="pressure" width="160" height="90" renderer="ggui"/>
   </output>
 </scene>
 """
@@ -128,8 +129,12 @@ def test_gui_runs_and_stops_cleanly_when_closed(tmp_path, xvfb):
     dumps = sorted((out / "particles").glob("particles_*.h5"))
     assert [p.name for p in dumps] == ["particles_000000.h5", "particles_000004.h5"]
     assert (out / "checkpoint").is_dir()
+    # the splat view is written beside the live window; the GGUI view cannot be (one window
+    # per process) and the run says so
+    frames = sorted(p.name for p in (out / "frames").glob("frame_*.png"))
+    assert frames == ["frame_000000.png", "frame_000004.png"]
     assert "not written while the interactive window is open" in result.stderr
-    assert not (out / "frames").exists()
+    assert not (out / "frames" / "g").exists()
 
 
 @needs_tool(shutil.which("xdotool") is not None,

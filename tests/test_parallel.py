@@ -19,7 +19,7 @@ import pytest
 
 from taichi_sph.parallel import decomposition
 
-from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice, importable,
+from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, box_lattice, importable,
                       needs_tool, tool_missing, vulkan_available)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,13 +99,15 @@ VULKAN = vulkan_available()
 
 @pytest.fixture(scope="module")
 def one_and_two(tmp_path_factory):
-    """The same scene run in one process and under mpirun -n 2 (frames only where Vulkan is)."""
+    """The same scene run in one process and under mpirun -n 2 (the main view drawn by the splat
+    renderer, the cut by GGUI where Vulkan is)."""
     if not _mpi_available():  # as needs_mpi
         tool_missing(MPI_MISSING)
     tmp_path = tmp_path_factory.mktemp("one_and_two")
-    frames = ("""    <frames field="velocity_z" every="1 us" width="240" height="180"/>
-    <frames name="cut" field="pressure" every="1 us" width="240" height="180" section="0 1 0"/>
-""" if VULKAN else "")
+    frames = f"""    <frames field="velocity_z" every="1 us" width="240" height="180"/>
+    <frames name="cut" field="pressure" every="1 us" width="240" height="180" section="0 1 0"
+            renderer="{'ggui' if VULKAN else 'splat'}"/>
+"""
     xml = tmp_path / "tiny.xml"
     xml.write_text(f"""<scene name="tiny">
   <solver scheme="hybrid" end_time="3 us" precision="f64"/>
@@ -179,7 +181,6 @@ def test_cli_run_on_two_processes_writes_the_single_process_outputs(one_and_two)
 
 
 @needs_mpi
-@needs_tool(VULKAN, VULKAN_MISSING)
 @needs_tool(importable("matplotlib"), MATPLOTLIB_MISSING)
 def test_frames_of_two_processes_are_the_single_process_pictures(one_and_two):
     """Each process marks its own visible particles, process 0 draws them all: the same

@@ -1,4 +1,7 @@
-"""Frames: particles coloured by a scalar field, rendered offscreen with GGUI on a schedule.
+"""Frames: particles coloured by a scalar field, rendered on a schedule: by Taichi kernels on the
+simulation's own device (<frames renderer="splat">, the default: output/rasterise.py, no Vulkan
+needed) or offscreen with GGUI on Vulkan (renderer="ggui"; Mesa's software Vulkan without a
+GPU); both draw the same picture, the first about 4x faster on a CPU (docs/performance.md).
 
 Each <frames> element of the scene (a description.FrameSpec) is one output task: at t = 0 and
 every `every` seconds it writes OUT/frames/frame_STEP.png (the unnamed first view, called
@@ -213,7 +216,8 @@ class FrameTask(OutputTask):
         spec = self.spec
         grey_failed = spec.failed == "grey"
         image, drawn = self.renderer.image(spec.field, self.view, spec.width, spec.height,
-                                           spec.range, grey_failed=grey_failed)
+                                           spec.range, grey_failed=grey_failed,
+                                           renderer=spec.renderer)
         if drawn is None:  # not process 0 of a decomposed run
             return None, None
         lines = caption_lines(self.scene_name, spec.name, sim.time, sim.step_count, spec.field,
@@ -252,17 +256,23 @@ class FrameTask(OutputTask):
 
 
 def tasks(scene, sim, out_dir) -> list:
-    """One FrameTask per <frames> of the scene; they share the window and the device buffers."""
+    """One FrameTask per <frames> of the scene; they share the device buffers (and GGUI's window:
+    opened here when a view is drawn with renderer="ggui", so that a missing Vulkan stops the run
+    before t = 0)."""
     specs = list(scene.output.frames) if scene.output is not None else []
     if not specs:
         return []
-    if render.window_is_visible():
-        print("note: <frames> are not written while the interactive window is open (GGUI "
-              "allows one window per process); run without --gui to write them", file=sys.stderr)
-        return []
+    if render.window_is_visible() and any(spec.renderer == "ggui" for spec in specs):
+        print('note: <frames renderer="ggui"> are not written while the interactive window is '
+              "open (GGUI allows one window per process); run without --gui to write them, or "
+              'draw them with renderer="splat"', file=sys.stderr)
+        specs = [spec for spec in specs if spec.renderer != "ggui"]
+        if not specs:
+            return []
     problem = None
-    if sim.processes.is_root:  # the process that draws (a decomposed run's others only mark particles)
-        for spec in specs:
+    ggui = [spec for spec in specs if spec.renderer == "ggui"]
+    if ggui and sim.processes.is_root:  # the process that draws (a decomposed run's others only mark particles)
+        for spec in ggui:
             render.reserve(spec.width, spec.height)
         try:
             render.open_window(1, 1)  # now (at the reserved size): a missing Vulkan shows before t = 0
@@ -271,9 +281,11 @@ def tasks(scene, sim, out_dir) -> list:
     problem = sim.processes.broadcast(problem)  # every process of a decomposed run stops alike
     if problem is not None:
         from taichi_sph.errors import BackendError
-        raise BackendError(f"the scene's <frames> are rendered with Taichi's GGUI, which needs "
-                           f"Vulkan ({problem}): install a GPU driver or Mesa's software Vulkan "
-                           f"(apt-get install mesa-vulkan-drivers), or remove the <frames>")
+        names = ", ".join(f"'{spec.name}'" for spec in ggui)
+        raise BackendError(f"the scene's <frames> {names} are rendered with Taichi's GGUI "
+                           f'(renderer="ggui"), which needs Vulkan ({problem}): install a GPU '
+                           f"driver or Mesa's software Vulkan (apt-get install mesa-vulkan-drivers), "
+                           f'or draw them with renderer="splat" (no Vulkan needed)')
     renderer = ParticleRenderer(sim)
     box = scene_box(scene)
     return [FrameTask(spec, scene, out_dir, renderer, box) for spec in specs]

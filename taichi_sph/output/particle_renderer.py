@@ -18,7 +18,7 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.solver import boundaries, materials, runtime
-from taichi_sph.output import fields, render
+from taichi_sph.output import fields, rasterise, render
 
 # colour maps: 17 samples at t = 0, 1/16, ..., 1 (RGB 0-255)
 VIRIDIS = np.array([
@@ -188,6 +188,7 @@ class ParticleRenderer:
         self.slots = 0
         self._allocate(max(sim.n, 1) * (1 + self.n_images))
         self._luts = {}
+        self.rasteriser = None  # made at the first splat-rendered picture
 
     def _allocate(self, slots: int):
         vec3 = ti.types.vector(3, ti.f32)
@@ -297,14 +298,24 @@ class ParticleRenderer:
         return widen(low, high, field in fields.SIGNED)
 
     def image(self, field, view: View, width, height, value_range=None, section=True,
-              mirror=True, cull=True, grey_failed=True):
+              mirror=True, cull=True, grey_failed=True, renderer="splat"):
         """(RGB uint8 image (height, width, 3), Drawn) of the particles, without caption
-        ((None, None) off process 0 of a decomposed run)."""
+        ((None, None) off process 0 of a decomposed run). `renderer`: "splat" (Taichi kernels
+        on the simulation's device, output/rasterise.py) or "ggui" (GGUI on Vulkan): the same
+        picture."""
         drawn = self.prepare(field, view, value_range, section, mirror, cull, grey_failed)
         if drawn is None:
             return None, None
-        image = render.render_image(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,
-                                    drawn.add, drawn.fov_degrees, LIGHTS)
+        if renderer == "splat":
+            if self.rasteriser is None:
+                self.rasteriser = rasterise.SplatRasteriser()
+            image = self.rasteriser.draw(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,
+                                         drawn.fov_degrees, drawn.slots, self.position,
+                                         self.radius, self.flag, self.colour, LIGHTS,
+                                         render.BACKGROUND)
+        else:
+            image = render.render_image(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,
+                                        drawn.add, drawn.fov_degrees, LIGHTS)
         return image, drawn
 
 

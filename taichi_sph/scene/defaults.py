@@ -109,6 +109,9 @@ FRAMES = {
     "fov": 0.6981317007977318,     # vertical field of view [rad] (40 degrees)
     "failed": "grey",              # failed particles: grey (dark grey, out of the automatic range)
                                    # | field (coloured by the field like the others: a debris cloud)
+    "renderer": "splat",           # splat (Taichi kernels on the run's device: output/rasterise.py;
+                                   # 4x faster than GGUI on software Vulkan, docs/performance.md)
+                                   # | ggui (GGUI on Vulkan: the same picture)
 }
 
 # the scene reader's checks (scene/reader.py)

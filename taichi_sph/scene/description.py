@@ -21,6 +21,7 @@ RECONSTRUCTIONS = ("linear", "none")
 GRADIENT_CORRECTIONS = ("off", "on")
 SMOOTHING_LENGTHS = ("constant", "adaptive")
 FAILED_DRAWINGS = ("grey", "field")   # <frames failed="...">: how failed particles are drawn
+FRAME_RENDERERS = ("splat", "ggui")   # <frames renderer="...">: Taichi kernels | GGUI on Vulkan
 BETA_MODES = ("constant", "adaptive")
 CONTACTS = ("sliding", "welded")
 PRECISIONS = ("f32", "f64")
@@ -207,7 +208,10 @@ class FrameSpec:
     points into the kept side), so a camera on the other side sees the cut. None = no cut.
     `failed`: "grey" draws failed particles dark grey and leaves them out of the automatic
     range; "field" colours them by the field like the others (a debris cloud, where every
-    particle has failed)."""
+    particle has failed).
+    `renderer`: "splat" draws the particles with Taichi kernels on the simulation's device
+    (output/rasterise.py; no Vulkan needed), "ggui" with GGUI on Vulkan (software Vulkan
+    without a GPU); the same picture."""
 
     name: str
     every: float
@@ -222,6 +226,7 @@ class FrameSpec:
     section: Optional[tuple] = None
     section_point: Optional[tuple] = None
     failed: str = defaults.FRAMES["failed"]   # grey | field (FAILED_DRAWINGS)
+    renderer: str = defaults.FRAMES["renderer"]   # splat | ggui (FRAME_RENDERERS)
 
 
 @dataclass

@@ -307,7 +307,8 @@ def _frame(node: Node, values: dict, every: float, problems: Problems, name: str
                      up=values.get("up", defaults.FRAMES["up"]),
                      fov=values.get("fov", defaults.FRAMES["fov"]),
                      section=values.get("section"), section_point=values.get("section_point"),
-                     failed=values.get("failed", defaults.FRAMES["failed"]))
+                     failed=values.get("failed", defaults.FRAMES["failed"]),
+                     renderer=values.get("renderer", defaults.FRAMES["renderer"]))
     if "range" in values:
         dimension = description.FIELD_DIMENSIONS[field]
         try:

@@ -29,7 +29,9 @@ from taichi_sph.scene.overrides import apply_overrides, find_or_add
 from taichi_sph.scene.xml_tree import Node, Problems, parse_xml, to_xml
 from taichi_sph.scene.units import format_quantity
 
-
+# <frames> attributes a resolved scene leaves out at their default (added after scenes and
+# checkpoints had been written without them)
+_UNWRITTEN_DEFAULTS = {"failed": defaults.FRAMES["failed"], "renderer": defaults.FRAMES["renderer"]}
 
 def load_scene(path, overrides=(), dx: Optional[float] = None, out_dir: Optional[str] = None,
                generate: bool = True) -> SceneDescription:
@@ -297,10 +299,11 @@ def _output_node(output: description.OutputSettings) -> Node:
         node.add(Node("particles", _attributes(schema["particles"].attributes,
                                                [("every", output.particles.every)])))
     for frame in output.frames:
-        # failed only when not the default (a scene resolved before it existed keeps its text,
-        # and its checkpoints their hash)
+        # failed and renderer only when not the default (a scene resolved before they existed
+        # keeps its text, and its checkpoints their hash)
         pairs = [(f.name, getattr(frame, f.name)) for f in dataclasses.fields(frame)
-                 if f.name != "range" and not (f.name == "failed" and frame.failed == "grey")]
+                 if f.name != "range" and not (f.name in _UNWRITTEN_DEFAULTS
+                                               and getattr(frame, f.name) == _UNWRITTEN_DEFAULTS[f.name])]
         attrs = _attributes(schema["frames"].attributes, pairs)
         if frame.range is not None:
             attrs["range"] = format_quantity(frame.range,

@@ -137,6 +137,7 @@ FRAMES = {
     "range": TEXT, "width": Attr("int", check="positive"), "height": Attr("int", check="positive"),
     "camera": V("length"), "look_at": V("length"), "up": V(), "fov": Q("angle", "positive"),
     "section": V(), "section_point": V("length"), "failed": C(description.FAILED_DRAWINGS),
+    "renderer": C(description.FRAME_RENDERERS),
 }
 SLICE = {
     "name": REQUIRED_TEXT, "type": C(description.SLICE_TYPES, True),
