@@ -228,17 +228,19 @@ def brute_force_average(state):
     return out
 
 
-def full_traversal(sim):
+def full_traversal(sim, pair_batch=None):
     """damage.average with every cell marked: the traversal runs for every intact particle (the
-    average as it was before the cell marks), on the grid damage.average just built."""
+    average as it was before the cell marks), on the grid damage.average just built; with the
+    run's batching (sim.model.pair_batch) or `pair_batch` = (batch, pad), (0, 1): direct."""
     g = sim.damage_grid
     everything = _array(np.arange(g.capacity + 1, dtype=np.int32), ti.i32)
     s = sim.state
     out = _array(np.full(s.n, np.nan))
     damage.average_plastic_increment(sim.n, sim.model.table, s.material, s.body, s.failed, s.position,
-                                     s.mass, s.density, s.plastic_strain_increment, g.grid_real,
-                                     g.grid_int, g.cell_start, g.order, everything, out,
-                                     s.process, sim.rank)
+                                     s.mass, s.density, s.plastic_strain_increment, s.pressure,
+                                     s.deviatoric_stress, g.grid_real, g.grid_int, g.cell_start,
+                                     g.order, everything, out, s.process, sim.rank,
+                                     *(pair_batch or sim.model.pair_batch))
     return out.to_numpy()[np.argsort(s.particle_id.to_numpy(), kind="stable")]   # by id
 
 
@@ -272,6 +274,48 @@ def test_average_skips_only_particles_without_plastic_flow_within_l():
     assert np.all(got[near] > 0.0)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
     assert np.array_equal(got, full_traversal(sim))
+    # the direct traversal (GPUs) sums the same terms unbatched; a small batch with padding
+    # (several batches per particle) sums them in lanes: both the brute-force average
+    assert sim.model.pair_batch[0] > 0       # the CPU default, the one tested above
+    for pair_batch in ((0, 1), (8, 4)):
+        np.testing.assert_allclose(full_traversal(sim, pair_batch), expected, rtol=1e-12,
+                                   atol=1e-15)
+
+
+def test_average_skips_particles_whose_stress_state_adds_no_damage():
+    """Below the triaxiality cut-off no increment adds damage (materials.damage_increment), so
+    the average is not computed there (left 0), and the damage is that of the full average: the band in compression (p = 1 GPa, sigma_eq = 0.1 GPa: sigma* = -10 <
+    -1/3) on one side of y = 0, in tension (sigma* = +1) on the other; the brute-force average
+    over all pairs (which knows nothing of the skip) is the reference."""
+    sim, x, band = band_simulation()
+    n = len(x)
+    compressed = x[:, 1] < 0.0
+    deviatoric = np.zeros((n, 6))
+    deviatoric[:, 3] = 1e8 / math.sqrt(3.0)        # pure shear S_xy: sigma_eq = sqrt(3) S_xy
+    pressure = np.where(compressed, 1e9, -1e8)
+    sim.write_state({"pressure": pressure, "deviatoric_stress": deviatoric})
+    damage.average(sim)
+    state = sim.read_state()
+    got = state["plastic_strain_increment_average"]
+    expected = brute_force_average(state)          # every intact particle, stress or not
+    assert np.all(got[compressed] == 0.0) and np.count_nonzero(expected[compressed]) > 0.1 * n
+    assert np.array_equal(got[~compressed], full_traversal(sim)[~compressed])
+    np.testing.assert_allclose(got[~compressed], expected[~compressed], rtol=1e-12, atol=1e-15)
+    assert np.count_nonzero(got[~compressed]) > 0.1 * n
+
+    def damage_from(average):
+        sim.write_state({"damage": np.zeros(n), "plastic_strain_increment_average": average,
+                         "pressure": pressure, "deviatoric_stress": deviatoric,
+                         "failed": np.zeros(n, dtype=np.int32)})
+        s = sim.state
+        damage.accumulate_damage(sim.n, sim.model.table, s.material, s.failed, s.pressure,
+                                 s.deviatoric_stress, s.strain_rate, s.internal_energy,
+                                 s.plastic_strain_increment_average, s.damage)
+        return sim.read_state()["damage"]
+    skipped, complete = damage_from(got), damage_from(expected)
+    assert np.all(skipped[compressed] == 0.0) and np.all(complete[compressed] == 0.0)
+    assert skipped[~compressed].max() > 0.0
+    np.testing.assert_allclose(skipped, complete, rtol=1e-12, atol=1e-15)
 
 
 def test_average_without_plastic_flow_is_zero_everywhere():

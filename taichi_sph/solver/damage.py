@@ -84,6 +84,25 @@ def mark_plastic_cells(n: ti.i32, failed: ti.types.ndarray(dtype=ti.i32, ndim=1)
             marked[particle_cell[i]] = 1
 
 
+@ti.func
+def _contributes(k, x, length, own_body, body: ti.template(), failed: ti.template(),
+                 position: ti.template()):
+    """1 when particle k is an intact particle of `own_body` closer than `length` to x (x's own
+    particle included), else 0."""
+    offset = position[k] - x
+    r2 = offset.dot(offset)
+    return ti.cast(body[k] == own_body, ti.i32) & ti.cast(failed[k] == 0, ti.i32) & \
+        ti.cast(r2 < length * length, ti.i32)
+
+
+@ti.func
+def _terms(k, x, h, factor, position: ti.template(), mass: ti.template(),
+           density: ti.template(), plastic_strain_increment: ti.template()):
+    """(V_k d eps_k W, V_k W) of a contributing particle k, times `factor` (0: a padding entry)."""
+    w = factor * mass[k] / density[k] * kernel.kernel_value((position[k] - x).norm(), h)
+    return w * plastic_strain_increment[k], w
+
+
 @ti.kernel
 def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
                               material: ti.types.ndarray(dtype=ti.i32, ndim=1),
@@ -93,27 +112,41 @@ def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, nd
                               mass: ti.types.ndarray(dtype=float, ndim=1),
                               density: ti.types.ndarray(dtype=float, ndim=1),
                               plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                              pressure: ti.types.ndarray(dtype=float, ndim=1),
+                              deviatoric_stress: ti.types.ndarray(ndim=1),
                               grid_real: ti.types.ndarray(dtype=float, ndim=1),
                               grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               order: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               plastic_cells: ti.types.ndarray(dtype=ti.i32, ndim=1),
                               average: ti.types.ndarray(dtype=float, ndim=1),
-                              process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
+                              process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32,
+                              batch: ti.template(), pad: ti.template()):
     """average[i] = the Shepard-normalised kernel average of d eps_p over the intact particles
     of i's body within l_i (module docstring), for intact owned particles of a material with
     l > 0 (0 elsewhere). `cell_start` and `order` are the cell lists of the current positions
     (slot j of the cell order holds particle order[j]); `plastic_cells[c]` the number of marked
     cells before cell c (mark_plastic_cells, then an exclusive scan; [cells] = all of them).
     Only particles with a neighbour that flowed plastically in the step get a nonzero average;
-    the traversal is skipped where l = 0, for failed particles, for halo copies, and where no
-    cell of the stencil is marked (the average is 0 there exactly: module docstring)."""
+    the traversal is skipped where l = 0, for failed particles, for halo copies, where no
+    cell of the stencil is marked (the average is 0 there exactly: module docstring), and where
+    the particle's own stress state adds no damage whatever the average (below the triaxiality
+    cut-off, or failure disabled: materials.accumulates_damage; the average is then left 0, which
+    gives accumulate_damage the same zero increment).
+
+    The contributors are visited row by row in slot order. batch == 0 (GPUs): each is added as
+    it is found. batch > 0 (CPUs, as pair_loop._visit): their particle indices are collected
+    (branch-free) into a local list of `batch`, padded to a multiple of `pad` with zero-weight
+    copies of its first entry, and summed in one loop that LLVM vectorises; the same terms in
+    the same order in every run and process (the lanes' partial sums make the last bits differ
+    from the direct sum)."""
     any_marked = plastic_cells[grid_int[3]] > 0
     for i in range(n):
         m = material[i]
         length = table[m, mat.FAIL_LENGTH]
         result = 0.0
-        if any_marked and length > 0.0 and failed[i] == 0 and process[i] == rank:
+        if any_marked and length > 0.0 and failed[i] == 0 and process[i] == rank and \
+                mat.accumulates_damage(table, m, pressure[i], deviatoric_stress[i]):
             x = position[i]
             radius = search_radius_cells(length, grid_real, grid_int)
             t = continuous_cell_coordinates(x, grid_real)
@@ -129,17 +162,51 @@ def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, nd
                 own_body = body[i]
                 weighted = 0.0
                 weights = 0.0
-                for cz in range(z0, z1 + 1):
-                    for cy in range(y0, y1 + 1):
-                        begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
-                        for j in range(begin, end):
-                            k = order[j]
-                            if body[k] == own_body and failed[k] == 0:
-                                r = (position[k] - x).norm()
-                                if r < length:
-                                    w = mass[k] / density[k] * kernel.kernel_value(r, h)
-                                    weighted += w * plastic_strain_increment[k]
+                if ti.static(batch == 0):
+                    for cz in range(z0, z1 + 1):
+                        for cy in range(y0, y1 + 1):
+                            begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                            for j in range(begin, end):
+                                k = order[j]
+                                if _contributes(k, x, length, own_body, body, failed, position) != 0:
+                                    w_increment, w = _terms(k, x, h, 1.0, position, mass, density,
+                                                            plastic_strain_increment)
+                                    weighted += w_increment
                                     weights += w
+                else:
+                    found = ti.Vector([0] * batch, ti.i32)
+                    ny = y1 - y0 + 1
+                    rows = ti.max(ny, 0) * ti.max(z1 - z0 + 1, 0)
+                    row = 0
+                    j = 0
+                    end = 0
+                    done = False
+                    while not done:
+                        count = 0
+                        while count < batch:          # collect up to `batch` contributors
+                            if j >= end:
+                                if row >= rows:
+                                    done = True
+                                    break
+                                j, end = row_slots_within(t, radius, y0 + row % ny, z0 + row // ny,
+                                                          grid_int, cell_start)
+                                row += 1
+                            else:
+                                k = order[j]
+                                found[count] = k
+                                count += _contributes(k, x, length, own_body, body, failed, position)
+                                j += 1
+                        accepted = count
+                        if count > 0:
+                            while count % pad != 0:
+                                found[count] = found[0]
+                                count += 1
+                        for q in range(count):
+                            w_increment, w = _terms(found[q], x, h, ti.cast(q < accepted, float),
+                                                    position, mass, density,
+                                                    plastic_strain_increment)
+                            weighted += w_increment
+                            weights += w
                 if weights > 0.0:
                     result = weighted / weights
         average[i] = result
@@ -202,6 +269,8 @@ def average(sim):
                        g.cell_count)
     scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
     average_plastic_increment(sim.n, sim.model.table, s.material, s.body, s.failed, s.position, s.mass,
-                              s.density, s.plastic_strain_increment, g.grid_real, g.grid_int,
+                              s.density, s.plastic_strain_increment, s.pressure,
+                              s.deviatoric_stress, g.grid_real, g.grid_int,
                               g.cell_start, g.order, plastic_cells,
-                              s.plastic_strain_increment_average, s.process, sim.rank)
+                              s.plastic_strain_increment_average, s.process, sim.rank,
+                              *sim.model.pair_batch)

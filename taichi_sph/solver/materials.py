@@ -283,6 +283,25 @@ def double_contraction(s):
 
 
 @ti.func
+def triaxiality(pressure, deviatoric_stress):
+    """sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S); 0 where sigma_eq = 0 (physics.md §1.1)."""
+    equivalent = ti.sqrt(1.5 * double_contraction(deviatoric_stress))
+    result = 0.0
+    if equivalent > 0.0:
+        result = -pressure / equivalent
+    return result
+
+
+@ti.func
+def accumulates_damage(table: ti.template(), m, pressure, deviatoric_stress):
+    """Whether a positive plastic increment adds damage in this stress state: failure enabled
+    (D1 finite) and sigma* at or above the cut-off (damage_increment; damage.py skips the
+    nonlocal average where it does not)."""
+    return table[m, FAIL_STRAIN] < HUGE and \
+        triaxiality(pressure, deviatoric_stress) >= table[m, FAIL_TRIAXIALITY_CUTOFF]
+
+
+@ti.func
 def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain_rate,
                     internal_energy):
     """Johnson & Cook (1985) fracture strain and the triaxiality (physics.md §1.1):
@@ -290,15 +309,12 @@ def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain
     sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S) (sigma* = 0 where sigma_eq = 0).
     The exponent D3 sigma* is capped at 60 (exp stays finite in f32; eps_f is then huge anyway).
     Returns (eps_f, sigma*)."""
-    equivalent = ti.sqrt(1.5 * double_contraction(deviatoric_stress))
-    triaxiality = 0.0
-    if equivalent > 0.0:
-        triaxiality = -pressure / equivalent
+    stress_triaxiality = triaxiality(pressure, deviatoric_stress)
     stress_state = table[m, FAIL_STRAIN] + table[m, FAIL_D2] * ti.exp(
-        ti.min(table[m, FAIL_D3] * triaxiality, 60.0))
+        ti.min(table[m, FAIL_D3] * stress_triaxiality, 60.0))
     rate_factor = 1.0 + table[m, FAIL_D4] * log_rate_ratio(table, m, strain_rate)
     thermal = 1.0 + table[m, FAIL_D5] * homologous_temperature(table, m, internal_energy)
-    return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate_factor * thermal), triaxiality
+    return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate_factor * thermal), stress_triaxiality
 
 
 @ti.func
@@ -309,11 +325,10 @@ def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plast
     failure_strain (D1) is inf (failure disabled). `plastic_increment` is the particle's own
     Delta eps_p (local rule, failure_length = 0) or its nonlocal average (damage.py)."""
     increment = 0.0
-    if plastic_increment > 0.0 and table[m, FAIL_STRAIN] < HUGE:
-        eps_f, triaxiality = fracture_strain(table, m, pressure, deviatoric_stress, strain_rate,
-                                             internal_energy)
-        if triaxiality >= table[m, FAIL_TRIAXIALITY_CUTOFF]:
-            increment = plastic_increment / eps_f
+    if plastic_increment > 0.0 and accumulates_damage(table, m, pressure, deviatoric_stress):
+        eps_f, _ = fracture_strain(table, m, pressure, deviatoric_stress, strain_rate,
+                                   internal_energy)
+        increment = plastic_increment / eps_f
     return increment
 
 
