@@ -21,6 +21,11 @@ a particle then runs the traversal only if one of the rows of its stencil holds 
 particle runs it when no cell is marked (before impact, elastic phases). A particle that runs it
 sums in the unchanged order; one that does not gets 0, which the traversal would give too
 (0 / weights, or 0 without weights): the result is bitwise that of the full traversal.
+Nor do particles whose own stress state adds no damage whatever the average (below the
+triaxiality cut-off, or failure disabled: materials.accumulates_damage): their average is left
+0, and accumulate_damage adds 0 for them either way, so the run is bitwise unchanged (the cube
+at 1.2 mm, f64, 700 steps: every state array equal). On CPUs the contributors of a particle are
+batched for LLVM's vectoriser as in the pair loop (average_plastic_increment).
 
 The grid of the step's rate evaluation was built at the mid-step positions; the average needs
 the end-of-step ones, so the cell lists are built again, without moving the particles (the
