@@ -8,6 +8,7 @@ from taichi_sph.scene import defaults
 from taichi_sph.scene.description import (GRADIENT_CORRECTIONS, INTEGRATORS, RECONSTRUCTIONS,
                                          SCHEMES, SMOOTHING_LENGTHS)
 from taichi_sph.solver import boundaries, damage, materials, runtime, schemes
+from taichi_sph.solver.state import reference_smoothing_length
 
 
 def validate(scene):
@@ -61,9 +62,9 @@ class Model:
         self.gradient_correction = settings.gradient_correction == "on"   # physics.md §2.1
         self.adaptive_smoothing = settings.smoothing_length == "adaptive"  # physics.md §2.2
         self.body_names = [b.name for b in scene.bodies]
-        # h0 = h_factor dx of each body: the initial h, and the reference of the adaptive one
+        # h0 of each body: the initial h, and the reference of the adaptive one
         self.reference_smoothing_length_np = np.array(
-            [settings.h_factor * b.dx for b in scene.bodies], dtype=np.float64)
+            [reference_smoothing_length(settings, b) for b in scene.bodies], dtype=np.float64)
         self.material_names = sorted({b.material for b in scene.bodies})
         self.materials = [scene.materials[name] for name in self.material_names]
         self.table_np = materials.material_table(self.materials)

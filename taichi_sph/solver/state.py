@@ -140,6 +140,12 @@ def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
     return total * n + size["v6"] * (n if artificial_stress else 1)
 
 
+def reference_smoothing_length(settings, body) -> float:
+    """h0 = h_factor dx of a body [m] (physics.md §2): every particle's initial h, and the
+    reference the adaptive h follows (physics.md §2.2)."""
+    return settings.h_factor * body.dx
+
+
 def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dict:
     """Every per-particle array (LAYOUT) of the initial state of `scene`, host side: all the
     scene's particles, in body order (slot == particle id), or only those where the boolean
@@ -164,7 +170,7 @@ def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dic
             arrays["velocity"].append(np.tile(np.asarray(body.velocity, dtype=np.float64), (count, 1)))
         arrays["mass"].append(np.full(count, m.density * body.dx ** 3))
         arrays["density"].append(np.full(count, m.density))
-        arrays["smoothing_length"].append(np.full(count, settings.h_factor * body.dx))
+        arrays["smoothing_length"].append(np.full(count, reference_smoothing_length(settings, body)))
         arrays["material"].append(np.full(count, material_names.index(body.material), np.int32))
         arrays["body"].append(np.full(count, index, np.int32))
         energy = 0.0
