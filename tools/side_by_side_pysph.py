@@ -116,12 +116,15 @@ class Balls(Application):
 
 
 app = Balls()
-app.run(["--disable-output", "--openmp"] if "--openmp" in sys.argv else ["--disable-output"])
+# --openmp: an option of compyle's argument parser, which PySPH's Application uses
+app.run(["--disable-output", "--quiet"] + (["--openmp"] if "--openmp" in sys.argv else []))
 (t0, c0, s0), (t1, c1, s1) = marks["start"], marks["end"]
 n = len(data["positions"])
 json.dump({"code": "pysph", "scheme": "ElasticSolidsScheme", "precision": "f64", "particles": n,
            "steps": c1 - c0, "seconds": t1 - t0, "particle_steps_per_second": n * (c1 - c0) / (t1 - t0),
-           "mean_dt": (s1 - s0) / max(c1 - c0, 1)}, open(result_path, "w"))
+           "mean_dt": (s1 - s0) / max(c1 - c0, 1),
+           "openmp": bool(__import__("compyle.config").config.get_config().use_openmp)},
+          open(result_path, "w"))
 '''
 
 
