@@ -2,8 +2,10 @@
 a sphere covers the pixels whose centres lie within its sprite radius around its projection,
 the nearer of two spheres hides the farther whatever their order, equal depths go to the later
 slot, shading is the colour times (ambient + light facing), undrawn and behind-camera slots
-leave the background; and, where Vulkan exists, it draws the picture GGUI draws."""
+leave the background; and, where Vulkan exists, it draws the picture GGUI draws, and Taichi's
+Vulkan backend still loses atomics in a thread's loop (why a --arch vulkan run uses GGUI)."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -110,10 +112,9 @@ def test_splat_and_ggui_draw_the_same_picture():
     """The same drawn buffers through both renderers (a sheet of particles and a sphere in front
     of it, as in a frame): the covered pixels agree and the colours agree to a few levels of 255
     except on sprite rims, where the two rasterisers round differently."""
-    from conftest import VULKAN_MISSING, needs_tool, vulkan_available
+    from conftest import VULKAN_MISSING, tool_missing, vulkan_available
     if not vulkan_available():
-        needs_tool(False, VULKAN_MISSING)  # skipped here, a failure in CI (conftest)
-        pytest.skip(VULKAN_MISSING)
+        tool_missing(VULKAN_MISSING)  # skipped here, a failure in CI (conftest)
     runtime.init("cpu", "f32")
     rng = np.random.default_rng(5)
     grid = np.stack(np.meshgrid(np.linspace(-0.6, 0.6, 25), np.linspace(-0.4, 0.4, 17)), -1)
@@ -139,3 +140,51 @@ def test_splat_and_ggui_draw_the_same_picture():
     assert (covered_splat != covered_ggui).mean() < 0.01
     difference = np.abs(splat.astype(int) - ggui.astype(int)).max(axis=2)
     assert (difference > 8).mean() < 0.02 and np.median(difference[covered_splat]) <= 2
+
+
+VULKAN_LOOP_ATOMICS = r"""
+import numpy as np, taichi as ti
+ti.init(arch=ti.vulkan)
+d = ti.ndarray(ti.i32, 300 * 400)
+@ti.kernel
+def in_one_thread(d: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    for k in range(1):
+        for i in range(184, 204):
+            for j in range(252, 266):
+                ti.atomic_min(d[i * 400 + j], i * 100 + j)
+@ti.kernel
+def one_per_thread(d: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+    for i, j in ti.ndrange((184, 204), (252, 266)):
+        ti.atomic_min(d[i * 400 + j], i * 100 + j)
+for kernel in (in_one_thread, one_per_thread):
+    d.from_numpy(np.full(300 * 400, 2 ** 31 - 1, np.int32))
+    kernel(d)
+    print(int((d.to_numpy() < 2 ** 31 - 1).sum()))
+from taichi_sph.solver import runtime
+runtime.init("vulkan", "f32")
+from taichi_sph.output import particle_renderer
+print(particle_renderer.effective_renderer("splat"), particle_renderer.effective_renderer("ggui"))
+"""
+
+
+def test_vulkan_loses_atomics_in_a_threads_loop_so_its_frames_use_ggui(tmp_path):
+    """Why a --arch vulkan run draws splat frames with GGUI (particle_renderer.effective_renderer):
+    on Taichi 1.7.4's Vulkan backend (lavapipe here) 280 atomic_min on distinct elements in one
+    thread's loop leave most elements untouched, the same 280 one per thread all land. When a
+    Taichi or driver fixes the first, this test fails: then the splat renderer can run there."""
+    import subprocess
+    import sys
+    from conftest import VULKAN_MISSING, tool_missing, vulkan_available
+    if not vulkan_available():
+        tool_missing(VULKAN_MISSING)
+    root = str(Path(__file__).resolve().parents[1])
+    script = tmp_path / "loop_atomics.py"     # Taichi reads a kernel's source from its file
+    script.write_text(VULKAN_LOOP_ATOMICS)
+    result = subprocess.run([sys.executable, str(script)], capture_output=True,
+                            text=True, timeout=300, cwd=root,
+                            env=dict(__import__("os").environ, PYTHONPATH=root))
+    assert result.returncode == 0, result.stderr
+    in_one_thread, one_per_thread, renderers = result.stdout.strip().splitlines()[-3:]
+    assert int(one_per_thread) == 280
+    assert int(in_one_thread) < 280
+    assert renderers == "ggui ggui"

@@ -43,7 +43,7 @@ import numpy as np
 from taichi_sph.output import fields, font, render
 from taichi_sph.output.particle_renderer import (  # noqa: F401  (the names frames.* has always offered)
     AUTO_PERCENTILES, COOLWARM, FAILED_COLOUR, LIGHTS, VIRIDIS, Drawn, ParticleRenderer, View,
-    colour_table, interior_count, map_colours, mirror_table, widen)
+    colour_table, effective_renderer, interior_count, map_colours, mirror_table, widen)
 from taichi_sph.output.tasks import OutputTask, schedule
 
 
@@ -262,15 +262,15 @@ def tasks(scene, sim, out_dir) -> list:
     specs = list(scene.output.frames) if scene.output is not None else []
     if not specs:
         return []
-    if render.window_is_visible() and any(spec.renderer == "ggui" for spec in specs):
+    if render.window_is_visible() and any(effective_renderer(spec.renderer) == "ggui" for spec in specs):
         print('note: <frames renderer="ggui"> are not written while the interactive window is '
               "open (GGUI allows one window per process); run without --gui to write them, or "
               'draw them with renderer="splat"', file=sys.stderr)
-        specs = [spec for spec in specs if spec.renderer != "ggui"]
+        specs = [spec for spec in specs if effective_renderer(spec.renderer) != "ggui"]
         if not specs:
             return []
     problem = None
-    ggui = [spec for spec in specs if spec.renderer == "ggui"]
+    ggui = [spec for spec in specs if effective_renderer(spec.renderer) == "ggui"]
     if ggui and sim.processes.is_root:  # the process that draws (a decomposed run's others only mark particles)
         for spec in ggui:
             render.reserve(spec.width, spec.height)

@@ -306,7 +306,7 @@ class ParticleRenderer:
         drawn = self.prepare(field, view, value_range, section, mirror, cull, grey_failed)
         if drawn is None:
             return None, None
-        if renderer == "splat":
+        if effective_renderer(renderer) == "splat":
             if self.rasteriser is None:
                 self.rasteriser = rasterise.SplatRasteriser()
             image = self.rasteriser.draw(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,
@@ -317,6 +317,16 @@ class ParticleRenderer:
             image = render.render_image(width, height, drawn.camera, (0.0, 0.0, 0.0), drawn.up,
                                         drawn.add, drawn.fov_degrees, LIGHTS)
         return image, drawn
+
+
+def effective_renderer(renderer: str) -> str:
+    """The renderer a frame is drawn with: `renderer`, but GGUI for "splat" on Taichi's Vulkan
+    backend, whose integer atomics inside a thread's loop lose updates (measured on lavapipe:
+    15 of 280 atomic_min/atomic_add in one thread's loop took effect; docs/outputs.md), while
+    GGUI draws the same picture and is there whenever that backend is."""
+    if renderer == "splat" and runtime.is_initialised() and runtime.obtained_arch() == "vulkan":
+        return "ggui"
+    return renderer
 
 
 def interior_count(h_factor) -> int:

@@ -6,7 +6,9 @@ particle pipeline shades every covered pixel of every drawn sprite before the de
 sprite writes its own depth): 0.3 s for the 10,112 visible particles of the README cube's
 1280 x 720 view, ~0.4 µs per covered pixel on the 2-vCPU AMD EPYC guest (docs/performance.md,
 "Frames"). The same picture as three passes of Taichi kernels over the particles' pixel disks
-costs a few milliseconds there, and runs wherever the solver runs (CPU, CUDA, Vulkan, Metal).
+costs a few milliseconds there, on the CPU or the run's CUDA GPU. On Taichi's Vulkan backend
+frames go to GGUI instead (particle_renderer.effective_renderer: integer atomics inside a
+thread's loop lose updates there, tests/test_rasterise.py pins it down).
 
 The picture is GGUI's (render.render_image): a pinhole camera at `camera` looking at `look_at`
 with `up`, vertical field of view `fov`, image rows from the top; particle k is a sphere of
@@ -40,6 +42,20 @@ MIN_RADIUS_PIXELS = 0.5          # a smaller disk still covers its centre pixel 
 Camera = ti.types.struct(origin=ti.math.vec3, right=ti.math.vec3, up=ti.math.vec3,
                          forward=ti.math.vec3, focal=ti.f32, sprite=ti.f32, depth_unit=ti.f32,
                          width=ti.i32, height=ti.i32)
+# The camera reaches the kernels as VIEW_SIZE floats (`view`, unpacked by _camera): a struct
+# kernel argument with vec3 members was misread on the Vulkan backend (lavapipe: every disk one
+# pixel), so only ndarrays and scalars cross the kernel boundary.
+VIEW_SIZE = 17
+
+
+@ti.func
+def _camera(view: ti.template()) -> Camera:
+    return Camera(origin=ti.Vector([view[0], view[1], view[2]]),
+                  right=ti.Vector([view[3], view[4], view[5]]),
+                  up=ti.Vector([view[6], view[7], view[8]]),
+                  forward=ti.Vector([view[9], view[10], view[11]]), focal=view[12],
+                  sprite=view[13], depth_unit=view[14], width=ti.cast(view[15], ti.i32),
+                  height=ti.cast(view[16], ti.i32))
 
 
 @ti.func
@@ -102,18 +118,19 @@ def _depth_key(camera: Camera, z: ti.f32, radius: ti.f32, x: ti.f32, pixel_radiu
 
 
 @ti.kernel
-def _clear(camera: Camera, depth: ti.types.ndarray(dtype=ti.i32, ndim=2),
+def _clear(height: ti.i32, width: ti.i32, depth: ti.types.ndarray(dtype=ti.i32, ndim=2),
            winner: ti.types.ndarray(dtype=ti.i32, ndim=2)):
-    for i, j in ti.ndrange(camera.height, camera.width):
+    for i, j in ti.ndrange(height, width):
         depth[i, j] = NO_DEPTH
         winner[i, j] = -1
 
 
 @ti.kernel
-def _depth_pass(count: ti.i32, camera: Camera, position: ti.types.ndarray(ndim=1),
+def _depth_pass(count: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1), position: ti.types.ndarray(ndim=1),
                 radius: ti.types.ndarray(ndim=1), flag: ti.types.ndarray(ndim=1),
                 depth: ti.types.ndarray(dtype=ti.i32, ndim=2)):
     for k in range(count):
+        camera = _camera(view)
         if flag[k] >= 0:
             x, y, z, pixel_radius = _disk(camera, position[k], radius[k])
             if z > 0.0:
@@ -127,11 +144,12 @@ def _depth_pass(count: ti.i32, camera: Camera, position: ti.types.ndarray(ndim=1
 
 
 @ti.kernel
-def _winner_pass(count: ti.i32, camera: Camera, position: ti.types.ndarray(ndim=1),
+def _winner_pass(count: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1), position: ti.types.ndarray(ndim=1),
                  radius: ti.types.ndarray(ndim=1), flag: ti.types.ndarray(ndim=1),
                  depth: ti.types.ndarray(dtype=ti.i32, ndim=2),
                  winner: ti.types.ndarray(dtype=ti.i32, ndim=2)):
     for k in range(count):
+        camera = _camera(view)
         if flag[k] >= 0:
             x, y, z, pixel_radius = _disk(camera, position[k], radius[k])
             if z > 0.0:
@@ -144,12 +162,13 @@ def _winner_pass(count: ti.i32, camera: Camera, position: ti.types.ndarray(ndim=
 
 
 @ti.kernel
-def _shade_pass(camera: Camera, position: ti.types.ndarray(ndim=1),
+def _shade_pass(height: ti.i32, width: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1), position: ti.types.ndarray(ndim=1),
                 radius: ti.types.ndarray(ndim=1), colour: ti.types.ndarray(ndim=1),
                 winner: ti.types.ndarray(dtype=ti.i32, ndim=2), ambient: ti.f32, light: ti.f32,
                 background: ti.math.vec3, image: ti.types.ndarray(dtype=ti.i32, ndim=2)):
     """image[i, j] = the pixel's RGB, 8 bits each (red lowest), of the winner or the background."""
-    for i, j in ti.ndrange(camera.height, camera.width):
+    for i, j in ti.ndrange(height, width):
+        camera = _camera(view)
         c = background
         k = winner[i, j]
         if k >= 0:
@@ -173,6 +192,7 @@ class SplatRasteriser:
 
     def __init__(self):
         self._buffers = {}
+        self.view = runtime.ndarray(ti.f32, VIEW_SIZE)
 
     def _ensure(self, height: int, width: int):
         if (height, width) not in self._buffers:
@@ -195,14 +215,13 @@ class SplatRasteriser:
         right /= np.linalg.norm(right) or 1.0
         true_up = np.cross(right, forward)
         focal = 0.5 * height / math.tan(0.5 * math.radians(fov_degrees))
-        vec = ti.math.vec3
-        frame = Camera(origin=vec(*camera), right=vec(*right), up=vec(*true_up),
-                       forward=vec(*forward), focal=focal, sprite=focal * width / height,
-                       depth_unit=DEPTH_RESOLUTION * distance, width=width, height=height)
-        _clear(frame, depth, winner)
-        _depth_pass(count, frame, position, radius, flag, depth)
-        _winner_pass(count, frame, position, radius, flag, depth, winner)
-        _shade_pass(frame, position, radius, colour, winner, float(lights[0]), float(lights[1]),
-                    vec(*background), image)
+        self.view.from_numpy(np.concatenate([
+            camera, right, true_up, forward,
+            [focal, focal * width / height, DEPTH_RESOLUTION * distance, width, height]]).astype(np.float32))
+        _clear(height, width, depth, winner)
+        _depth_pass(count, self.view, position, radius, flag, depth)
+        _winner_pass(count, self.view, position, radius, flag, depth, winner)
+        _shade_pass(height, width, self.view, position, radius, colour, winner, float(lights[0]),
+                    float(lights[1]), ti.math.vec3(*background), image)
         packed = image.to_numpy().astype("<i4", copy=False)
         return np.ascontiguousarray(packed.view(np.uint8).reshape(height, width, 4)[:, :, :3])
