@@ -108,6 +108,68 @@ def _terms(k, x, h, factor, position: ti.template(), mass: ti.template(),
     return w * plastic_strain_increment[k], w
 
 
+@ti.func
+def _contributions(t, radius, y0, y1, z0, z1, x, h, length, own_body, body: ti.template(),
+                   failed: ti.template(), position: ti.template(), mass: ti.template(),
+                   density: ti.template(), plastic_strain_increment: ti.template(),
+                   grid_int: ti.template(), cell_start: ti.template(), order: ti.template(),
+                   batch: ti.template(), pad: ti.template()):
+    """(sum V_k d eps_k W, sum V_k W) over the contributors of the point x (`_contributes`) in
+    the stencil rows y0..y1 x z0..z1 within `radius` cells of its cell coordinates t, visited row
+    by row in slot order. batch == 0 (GPUs): each is added as it is found. batch > 0 (CPUs, as
+    pair_loop._visit): their particle indices are collected (branch-free) into a local list of
+    `batch`, padded to a multiple of `pad` with zero-weight copies of its first entry, and
+    summed in one loop that LLVM vectorises; the same terms in the same order in every run and
+    process (the lanes' partial sums make the last bits differ from the direct sum)."""
+    weighted = 0.0
+    weights = 0.0
+    if ti.static(batch == 0):
+        for cz in range(z0, z1 + 1):
+            for cy in range(y0, y1 + 1):
+                begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                for j in range(begin, end):
+                    k = order[j]
+                    if _contributes(k, x, length, own_body, body, failed, position) != 0:
+                        w_increment, w = _terms(k, x, h, 1.0, position, mass, density,
+                                                plastic_strain_increment)
+                        weighted += w_increment
+                        weights += w
+    else:
+        found = ti.Vector([0] * batch, ti.i32)
+        ny = y1 - y0 + 1
+        rows = ti.max(ny, 0) * ti.max(z1 - z0 + 1, 0)
+        row = 0
+        j = 0
+        end = 0
+        done = False
+        while not done:
+            count = 0
+            while count < batch:          # collect up to `batch` contributors
+                if j >= end:
+                    if row >= rows:
+                        done = True
+                        break
+                    j, end = row_slots_within(t, radius, y0 + row % ny, z0 + row // ny,
+                                              grid_int, cell_start)
+                    row += 1
+                else:
+                    k = order[j]
+                    found[count] = k
+                    count += _contributes(k, x, length, own_body, body, failed, position)
+                    j += 1
+            accepted = count
+            if count > 0:
+                while count % pad != 0:
+                    found[count] = found[0]
+                    count += 1
+            for q in range(count):
+                w_increment, w = _terms(found[q], x, h, ti.cast(q < accepted, float), position,
+                                        mass, density, plastic_strain_increment)
+                weighted += w_increment
+                weights += w
+    return weighted, weights
+
+
 @ti.kernel
 def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
                               material: ti.types.ndarray(dtype=ti.i32, ndim=1),
@@ -139,12 +201,7 @@ def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, nd
     cut-off, or failure disabled: materials.accumulates_damage; the average is then left 0, which
     gives accumulate_damage the same zero increment).
 
-    The contributors are visited row by row in slot order. batch == 0 (GPUs): each is added as
-    it is found. batch > 0 (CPUs, as pair_loop._visit): their particle indices are collected
-    (branch-free) into a local list of `batch`, padded to a multiple of `pad` with zero-weight
-    copies of its first entry, and summed in one loop that LLVM vectorises; the same terms in
-    the same order in every run and process (the lanes' partial sums make the last bits differ
-    from the direct sum)."""
+    The sums: _contributions."""
     any_marked = plastic_cells[grid_int[3]] > 0
     for i in range(n):
         m = material[i]
@@ -163,55 +220,10 @@ def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, nd
                     if first < last:
                         marked += plastic_cells[last] - plastic_cells[first]
             if marked > 0:
-                h = 0.5 * length
-                own_body = body[i]
-                weighted = 0.0
-                weights = 0.0
-                if ti.static(batch == 0):
-                    for cz in range(z0, z1 + 1):
-                        for cy in range(y0, y1 + 1):
-                            begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
-                            for j in range(begin, end):
-                                k = order[j]
-                                if _contributes(k, x, length, own_body, body, failed, position) != 0:
-                                    w_increment, w = _terms(k, x, h, 1.0, position, mass, density,
-                                                            plastic_strain_increment)
-                                    weighted += w_increment
-                                    weights += w
-                else:
-                    found = ti.Vector([0] * batch, ti.i32)
-                    ny = y1 - y0 + 1
-                    rows = ti.max(ny, 0) * ti.max(z1 - z0 + 1, 0)
-                    row = 0
-                    j = 0
-                    end = 0
-                    done = False
-                    while not done:
-                        count = 0
-                        while count < batch:          # collect up to `batch` contributors
-                            if j >= end:
-                                if row >= rows:
-                                    done = True
-                                    break
-                                j, end = row_slots_within(t, radius, y0 + row % ny, z0 + row // ny,
-                                                          grid_int, cell_start)
-                                row += 1
-                            else:
-                                k = order[j]
-                                found[count] = k
-                                count += _contributes(k, x, length, own_body, body, failed, position)
-                                j += 1
-                        accepted = count
-                        if count > 0:
-                            while count % pad != 0:
-                                found[count] = found[0]
-                                count += 1
-                        for q in range(count):
-                            w_increment, w = _terms(found[q], x, h, ti.cast(q < accepted, float),
-                                                    position, mass, density,
-                                                    plastic_strain_increment)
-                            weighted += w_increment
-                            weights += w
+                weighted, weights = _contributions(
+                    t, radius, y0, y1, z0, z1, x, 0.5 * length, length, body[i], body, failed,
+                    position, mass, density, plastic_strain_increment, grid_int, cell_start,
+                    order, batch, pad)
                 if weights > 0.0:
                     result = weighted / weights
         average[i] = result
