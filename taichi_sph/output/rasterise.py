@@ -126,9 +126,13 @@ def _clear(height: ti.i32, width: ti.i32, depth: ti.types.ndarray(dtype=ti.i32, 
 
 
 @ti.kernel
-def _depth_pass(count: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1), position: ti.types.ndarray(ndim=1),
-                radius: ti.types.ndarray(ndim=1), flag: ti.types.ndarray(ndim=1),
-                depth: ti.types.ndarray(dtype=ti.i32, ndim=2)):
+def _disk_pass(count: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1),
+               position: ti.types.ndarray(ndim=1), radius: ti.types.ndarray(ndim=1),
+               flag: ti.types.ndarray(ndim=1), depth: ti.types.ndarray(dtype=ti.i32, ndim=2),
+               winner: ti.types.ndarray(dtype=ti.i32, ndim=2), pick: ti.template()):
+    """Every covered pixel of every drawn particle's disk: pick = False, pass 1 (atomic_min of
+    the depth key into `depth`); pick = True, pass 2 (atomic_max of the slot into `winner`
+    where the key equals the buffer's). One traversal, so both passes visit the same pixels."""
     for k in range(count):
         camera = _camera(view)
         if flag[k] >= 0:
@@ -139,26 +143,11 @@ def _depth_pass(count: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1), pos
                     j0, j1, dy2 = _row_span(camera, x, y, pixel_radius, i)
                     for j in range(j0, j1):
                         key = _depth_key(camera, z, radius[k], x, pixel_radius, j, dy2)
-                        if key < depth[i, j]:
+                        if ti.static(pick):
+                            if key == depth[i, j]:
+                                ti.atomic_max(winner[i, j], k)
+                        elif key < depth[i, j]:
                             ti.atomic_min(depth[i, j], key)
-
-
-@ti.kernel
-def _winner_pass(count: ti.i32, view: ti.types.ndarray(dtype=ti.f32, ndim=1), position: ti.types.ndarray(ndim=1),
-                 radius: ti.types.ndarray(ndim=1), flag: ti.types.ndarray(ndim=1),
-                 depth: ti.types.ndarray(dtype=ti.i32, ndim=2),
-                 winner: ti.types.ndarray(dtype=ti.i32, ndim=2)):
-    for k in range(count):
-        camera = _camera(view)
-        if flag[k] >= 0:
-            x, y, z, pixel_radius = _disk(camera, position[k], radius[k])
-            if z > 0.0:
-                i0, i1 = _rows(camera, y, pixel_radius)
-                for i in range(i0, i1):
-                    j0, j1, dy2 = _row_span(camera, x, y, pixel_radius, i)
-                    for j in range(j0, j1):
-                        if _depth_key(camera, z, radius[k], x, pixel_radius, j, dy2) == depth[i, j]:
-                            ti.atomic_max(winner[i, j], k)
 
 
 @ti.kernel
@@ -219,8 +208,8 @@ class SplatRasteriser:
             camera, right, true_up, forward,
             [focal, focal * width / height, DEPTH_RESOLUTION * distance, width, height]]).astype(np.float32))
         _clear(height, width, depth, winner)
-        _depth_pass(count, self.view, position, radius, flag, depth)
-        _winner_pass(count, self.view, position, radius, flag, depth, winner)
+        _disk_pass(count, self.view, position, radius, flag, depth, winner, False)
+        _disk_pass(count, self.view, position, radius, flag, depth, winner, True)
         _shade_pass(height, width, self.view, position, radius, colour, winner, float(lights[0]),
                     float(lights[1]), ti.math.vec3(*background), image)
         packed = image.to_numpy().astype("<i4", copy=False)
