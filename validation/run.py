@@ -15,7 +15,9 @@ Cases (each in validation/<name>/ with its reference.json):
 Prints measured vs reference with the relative error and the verdict against the tolerance
 (the tolerances are in each reference.json and explained in docs/validation.md), writes
 validation/results/<case>_<resolution>.json (with the commit it ran on and whether tracked files
-had uncommitted changes: "run_on"), and exits with status 1 if any quantity misses its
+had uncommitted changes: "run_on"; the Taylor bars' final particle arrays go to
+out/validation/<case>_<label>_final.npz, their interpolated outline to the JSON's "outline"),
+and exits with status 1 if any quantity misses its
 tolerance (2 if a run failed numerically). Cost on the 2-vCPU machine of docs/validation.md:
 coarse about 0.5 (Taylor bar) + 1 (wave) minutes, fine about 5 + 1.5 minutes. --resolution
 reduced runs only the wave, at the shorter level tests/test_validation_reduced.py asserts.
@@ -39,7 +41,10 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
+STATE_DIR = ROOT / "out" / "validation"   # final particle states (not tracked: out/ is ignored)
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
@@ -136,6 +141,17 @@ def print_table(case: str, resolution: str, rows: list, wall_s: float):
               f"{row['tolerance']:9.0%}  {'pass' if row['passed'] else 'FAIL'}")
 
 
+def save_final_state(arrays: dict, case: str, label: str, folder: Path = STATE_DIR) -> Path:
+    """The run's final particle arrays as out/validation/<case>_<label>_final.npz (written to a
+    temporary name and renamed), so a new measure can be taken without a rerun."""
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{case}_{label}_final.npz"
+    partial = path.with_suffix(".partial.npz")
+    np.savez_compressed(partial, **arrays)
+    os.replace(partial, path)
+    return path
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--case", choices=sorted(CASES) + ["all"], default="all")
@@ -201,6 +217,7 @@ def main(argv=None) -> int:
                 status = max(status, 2)
                 continue
             wall_s, cpu_s = time.time() - started, time.process_time() - cpu_started
+            final_state = result.pop("final_state", None)
             rows = compare(result["measured"], reference)
             passed = all(r["passed"] for r in rows) and not result.get("notes")
             record = {"case": name, "resolution": level if label == level else "custom",
@@ -214,6 +231,10 @@ def main(argv=None) -> int:
             path = out / f"{name}_{label}.json"
             path.write_text(json.dumps(record, indent=1, default=float) + "\n")
             print_table(name, label, rows, wall_s)
+            for quantity, value in result.get("outline", {}).items():
+                print(f"  outline (diagnostic): {quantity:18s} {value * 1e3:12.4f} mm")
+            if final_state is not None:
+                print(f"  wrote {save_final_state(final_state, name, label)}")
             for note in result.get("notes", []):
                 print(f"  note: {note}")
             print(f"  wrote {path}")

@@ -15,6 +15,8 @@ Measurement (from the particle state, no picture; the anvil is the plane z = z_w
   quarter (x > 0, y > 0), so r covers a full radius.
 Both are taken at `measure_at_us` of reference.json, a time at which the rod has come to rest
 (the run checks that its kinetic energy is below `stop_kinetic_fraction` of the initial one).
+Beside them, not toleranced: the footprint of the interpolated outline (outline.py: the face's
+and the foot's largest area-equivalent diameter), a measure that does not jump with the lattice.
 """
 from __future__ import annotations
 
@@ -23,6 +25,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from validation.taylor_bar import outline
 
 HERE = Path(__file__).resolve().parent
 SCENE = HERE / "scene.xml"
@@ -43,6 +47,9 @@ def spacing(resolution: str, per_radius: int | None = None, radius: float = RADI
 
 
 WALL_Z = 0.0                            # m, the anvil plane of scene.xml
+# the final particle arrays kept for re-measuring without a rerun (run.py: out/validation/*.npz)
+FINAL_STATE_ARRAYS = ("position", "velocity", "mass", "density", "smoothing_length",
+                      "plastic_strain", "temperature")
 
 
 def footprint_layer(position: np.ndarray, dx: float, wall_z: float = WALL_Z) -> np.ndarray:
@@ -119,6 +126,10 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
             f"L = {values['final_length'] * 1e3:6.3f} mm  D = {values['footprint_diameter'] * 1e3:6.3f} mm")
     wall_s = time.time() - started
     final = history[-1]
+    state = sim.read_state()
+    final_state = {name: state[name] for name in FINAL_STATE_ARRAYS}
+    interpolated = outline.measure(state["position"], state["mass"] / state["density"],
+                                   state["smoothing_length"], dx, wall_z)
     window = [h for h in history if h["time"] >= end - settings["settling_window_us"] * 1e-6]
     settled = final["kinetic_fraction"] <= settings["stop_kinetic_fraction"]
     return {
@@ -126,6 +137,7 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
                      "footprint_diameter": final["footprint_diameter"]},
         "settling_range": {k: [min(h[k] for h in window), max(h[k] for h in window)]
                            for k in ("final_length", "footprint_diameter")},
+        "outline": interpolated,   # diagnostics, not toleranced (outline.py)
         "settled": settled,
         "notes": [] if settled else [
             f"kinetic energy still {final['kinetic_fraction']:.3f} of the initial at "
@@ -137,4 +149,5 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
                 "initial_mass_quarter": float(np.sum(sim.read_state()["mass"])),
                 "overrides": list(overrides)},
         "history": history,
+        "final_state": final_state,   # arrays: run.py writes them to an .npz, not the JSON
     }

@@ -1,0 +1,67 @@
+"""The Taylor bars' interpolated outline (validation/taylor_bar/outline.py) against the known
+geometry of lattice-filled bodies: a straight rod, a rod on a wider foot, and a lip wider than
+the face (the widest section above the impact face).
+
+Exact reference: the radii the bodies were built with. The bound, 1 % of the diameter at 9
+particles across the rod's radius, is the lattice's own quantisation: the cells whose centres
+lie inside a circle of radius R cover an area whose equivalent diameter differs from 2R by
+up to 0.4 % at this spacing (computed in `test_lattice_quantisation_is_below_the_bound`), and
+the half-colour edge is located to a quarter spacing of the section grid."""
+import math
+
+import numpy as np
+import pytest
+
+from validation.taylor_bar import outline
+
+RADIUS = 3.81e-3
+DX = RADIUS / 9
+BOUND = 0.01
+
+
+def lattice_body(radius_at, height, dx=DX):
+    """Quarter body (x, y > 0) of lattice cells centred at (i + 1/2) dx whose centre lies within
+    radius_at(z) of the z axis; volumes dx^3 and h = 1.3 dx."""
+    reach = max(radius_at(z) for z in np.arange(0.5 * dx, height, dx))
+    ticks = (np.arange(int(reach / dx) + 1) + 0.5) * dx
+    z = (np.arange(int(round(height / dx))) + 0.5) * dx
+    x, y, zz = np.meshgrid(ticks, ticks, z, indexing="ij")
+    keep = np.hypot(x, y) < np.vectorize(radius_at)(zz)
+    position = np.column_stack([x[keep], y[keep], zz[keep]])
+    n = len(position)
+    return position, np.full(n, dx ** 3), np.full(n, 1.3 * dx)
+
+
+def test_lattice_quantisation_is_below_the_bound():
+    ticks = (np.arange(10) + 0.5) * DX
+    x, y = np.meshgrid(ticks, ticks)
+    cells = np.count_nonzero(np.hypot(x, y) < RADIUS)
+    equivalent = 2.0 * math.sqrt(4 * cells * DX * DX / math.pi)
+    assert abs(equivalent / (2 * RADIUS) - 1.0) < 0.4 * BOUND
+
+
+def test_straight_rod_gives_its_diameter():
+    position, volume, h = lattice_body(lambda z: RADIUS, 8e-3)
+    measured = outline.measure(position, volume, h, DX, 0.0)
+    assert measured["face_diameter"] == pytest.approx(2 * RADIUS, rel=BOUND)
+    assert measured["largest_diameter"] == pytest.approx(2 * RADIUS, rel=BOUND)
+
+
+def test_wide_foot_is_the_face_and_the_largest_section():
+    foot = 1.8 * RADIUS
+    position, volume, h = lattice_body(lambda z: foot if z < 1.5e-3 else RADIUS, 8e-3)
+    measured = outline.measure(position, volume, h, DX, 0.0)
+    assert measured["face_diameter"] == pytest.approx(2 * foot, rel=BOUND)
+    assert measured["largest_diameter"] == pytest.approx(2 * foot, rel=BOUND)
+
+
+def test_lip_above_the_face_is_the_largest_section():
+    face, lip = 1.4 * RADIUS, 1.8 * RADIUS
+
+    def radius_at(z):
+        return face if z < 1.0e-3 else lip if z < 2.0e-3 else RADIUS
+    position, volume, h = lattice_body(radius_at, 8e-3)
+    measured = outline.measure(position, volume, h, DX, 0.0)
+    assert measured["face_diameter"] == pytest.approx(2 * face, rel=BOUND)
+    assert measured["largest_diameter"] == pytest.approx(2 * lip, rel=BOUND)
+    assert 1.0e-3 < measured["largest_at_height"] < 2.0e-3
