@@ -211,7 +211,7 @@ COLUMNS = [  # (title, width, formatter)
     ("dE/E", 9, lambda r: f"{r['relative_energy_change']:+.2e}"),
 ]
 PROFILE_COLUMNS = [("build", "build_s"), ("build+reorder", "build_reorder_s"), ("rates", "rates_s"),
-                   ("other", "other_s"), ("step", "step_s")]
+                   ("floor", "rates_floor_s"), ("other", "other_s"), ("step", "step_s")]
 
 
 def format_table(rows) -> str:
@@ -230,14 +230,16 @@ def format_profile(rows) -> str:
     if not rows:
         return ""
     lines = ["profile, ms per call (build without / with reordering the particle arrays; rates = "
-             "compute_rates alone; other = step - build+reorder - rates):",
+             "compute_rates alone; floor = compute_rates with the continuity term alone, the "
+             "pair loop's floor; other = step - build+reorder - rates):",
              f"{'scheme':>9}  {'h/dx':>4}  " + "  ".join(f"{t:>13}" for t, _ in PROFILE_COLUMNS)
-             + "  rates share"]
+             + "  rates share  rates/floor"]
     for row in rows:
         p = row["profile"]
         lines.append(f"{row['scheme']:>9}  {row['h_factor']:>4g}  "
                      + "  ".join(f"{1e3 * p[key]:13.2f}" for _, key in PROFILE_COLUMNS)
-                     + f"  {100 * p['rates_s'] / p['step_s']:10.0f}%")
+                     + f"  {100 * p['rates_s'] / p['step_s']:10.0f}%"
+                     + f"  {p['rates_s'] / p['rates_floor_s']:11.2f}")
     return "\n".join(lines)
 
 

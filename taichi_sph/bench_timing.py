@@ -23,7 +23,9 @@ def _timed(function, calls: int) -> float:
 
 
 def _profile(sim, calls: int) -> dict:
-    """Seconds per call of: grid build (no reorder / with reorder), compute_rates alone, one step."""
+    """Seconds per call of: grid build (no reorder / with reorder), compute_rates alone, the
+    pair loop's floor (compute_rates with the continuity term alone: the same neighbours, the
+    same traversal and batching, schemes.DENSITY_ONLY), one step."""
     grid = sim.grid
     build_plain = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=False), calls)
     build_reorder = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=True), calls)
@@ -32,11 +34,20 @@ def _profile(sim, calls: int) -> dict:
     grid.build = lambda *args, **kwargs: None
     try:
         rates = _timed(sim.evaluate_rates, calls)
+        from taichi_sph.solver.schemes import DENSITY_ONLY
+        scheme_id = sim.model.scheme_id
+        sim.model.scheme_id = DENSITY_ONLY           # the floor: the same loop, continuity only
+        try:
+            sim.evaluate_rates()                     # compiles the floor's kernel
+            floor = _timed(sim.evaluate_rates, calls)
+        finally:
+            sim.model.scheme_id = scheme_id
     finally:
         del grid.build                               # back to the class's method
+    sim.evaluate_rates()                             # the scheme's own rates again
     step = _timed(sim.step, calls)
     return {"build_s": build_plain, "build_reorder_s": build_reorder, "rates_s": rates,
-            "step_s": step, "other_s": step - build_reorder - rates}
+            "rates_floor_s": floor, "step_s": step, "other_s": step - build_reorder - rates}
 
 
 def time_steps(sim, steps: int, profile_calls: int, base_kib: float, before: dict | None = None,

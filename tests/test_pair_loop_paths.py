@@ -177,3 +177,24 @@ def test_unbatched_start_check_finds_a_lonely_particle(monkeypatch):
     x = np.vstack([box_lattice([0, 0, 0], [0.04, 0.04, 0.04], 0.01), [[1.0, 1.0, 1.0]]])
     with pytest.raises(InputError, match="1 particle"):
         Simulation(scene([Body("a", m.name, x, 0.01)], [m]))
+
+
+@pytest.mark.parametrize("batched", [False, True], ids=["unbatched", "batched"])
+def test_density_only_floor_is_the_classic_continuity_term(batched, monkeypatch):
+    """The benchmark's floor (schemes.DENSITY_ONLY: the same loop with the continuity term
+    alone) sums the classic scheme's density rate over the same neighbours (physics.md §3.1,
+    the term is the same in both) and nothing else: a floor that skipped pairs or terms of the
+    traversal would time less than the loop it bounds."""
+    from taichi_sph.solver.schemes import DENSITY_ONLY
+    batch = (defaults.NEIGHBOURS["cpu_pair_batch"] or 128) if batched else 0
+    sim = _simulation("classic", batch, monkeypatch)
+    classic = sim.read_state()
+    sim.model.scheme_id = DENSITY_ONLY
+    sim.evaluate_rates()
+    floor = sim.read_state()
+    assert np.array_equal(floor["neighbour_count"], classic["neighbour_count"])
+    scale = np.abs(classic["density_rate"]).max()
+    assert scale > 0.0
+    assert np.allclose(floor["density_rate"], classic["density_rate"], rtol=0.0, atol=1e-12 * scale)
+    assert np.abs(classic["acceleration"]).max() > 0.0
+    assert not floor["acceleration"].any() and not floor["internal_energy_rate"].any()

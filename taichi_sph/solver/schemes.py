@@ -38,6 +38,9 @@ from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact, impedanc
 
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
+# Not a scheme (no scene can name it): the pair loop's floor that the benchmark times
+# (bench_timing.py, docs/performance.md): the same traversal with the continuity term alone.
+DENSITY_ONLY = 4
 # Entries of the scheme parameter array (model.Model.parameter_table), in order
 _entry = itertools.count()
 P_AV_ALPHA = next(_entry)           # Monaghan's alpha of the artificial viscosity (§3.3)
@@ -81,7 +84,9 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
     relative = u_i - u_k
-    if ti.static(scheme != RIEMANN):
+    if ti.static(scheme == DENSITY_ONLY):
+        d_rho = m_k * relative.dot(grad_w)
+    if ti.static(scheme != RIEMANN and scheme != DENSITY_ONLY):
         a = a_i + a_k                         # sigma_i / rho_i^2 + sigma_k / rho_k^2
         if pressure_only:                     # -(max(p_i, 0)/rho_i^2 + max(p_k, 0)/rho_k^2) I
             a = (ti.min(a_i.trace(), 0.0) + ti.min(a_k.trace(), 0.0)) * (1.0 / 3.0) * \
