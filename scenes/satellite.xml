@@ -16,20 +16,27 @@
   - the whole satellite (shells of 2.5 m radius) would need about 10^8 particles at the
     spacing below. Only the region around the impact axis is modelled: both shells are
     intersected with the box |x|, |y| < 1.5 m, 0.5 m < z < 3 m (a cap of lateral half-width
-    1.5 m = 5 ball radii). The cut edges are free surfaces; elastic waves (~2.3 km/s in
-    polycarbonate) reflected there return to the axis after about 1.3 ms, past the end time;
+    1.5 m = 5 ball radii). The cut edges are free surfaces. Elastic waves (longitudinal speed
+    sqrt((K + 4G/3)/rho) = 2.53 km/s in the polycarbonate preset) reflected there return to the
+    axis: in the outer shell (mid-radius 2.3 m, nearest cut 1.63 m of arc from the pole) at
+    about 1.3 ms, a millisecond after the ball has passed through it (its outcome is decided by
+    then; they cannot close its hole); in the inner shell (mid-radius 1.6 m, nearest cut at
+    |x| = 1.5 m, 1.94 m of arc) 1.54 ms after the ball reaches it (about 0.6 ms), so at about
+    2.1 ms, past the end time;
   - quarter model: symmetry planes x = 0 and y = 0; the reader keeps x > 0, y > 0;
   - dx = 8.5 mm: 47 layers across the outer shell, 23.5 across the inner one, 70 across the
     ball's diameter; about 2.7 million particles in the quarter model (one GPU;
     `dx=10 mm` gives 1.7 million, `dx=20 mm` about 210 000 for a quick look);
   - materials: the seed's model (Murnaghan + von Mises, failure at a plastic strain);
-  - end time 1.2 ms: the ball (slowing from 2 km/s) needs about 0.9 ms to pass the inner
-    shell (1.65 m of travel). It hits the outer shell at 5 cm / 2 km/s = 25 us and the inner
-    one before 0.9 ms, so the run ends more than 100 us after both impacts (physics.md §6,
-    revision 2: a plate outcome is judged no earlier than 100 us after impact).
+  - end time 1.6 ms: under contact (physics.md §1.2) the inner shell is pushed ahead of the
+    ball before it opens: at 1.2 ms, the former end time, the ball was still going through it
+    at 1.7 km/s (docs/results.md), and it was through by 1.6 ms. The ball hits the outer shell
+    at 5 cm / 2 km/s = 25 us and the inner one before 0.9 ms, so the run ends more than 100 us
+    after both impacts (physics.md §6, revision 2: a plate outcome is judged no earlier than
+    100 us after impact), before the inner shell's edge reflections return.
 -->
 <scene name="satellite">
-  <solver scheme="hybrid" beta="0.5" end_time="1.2 ms" cfl="0.3" h_factor="1.3"
+  <solver scheme="hybrid" beta="0.5" end_time="1.6 ms" cfl="0.3" h_factor="1.3"
           integrator="predictor-corrector" precision="f32" artificial_stress="off"/>
 
   <material name="iron" preset="armco_iron" model="seed"/>

@@ -102,7 +102,7 @@ def test_satellite_scene_fits_one_gpu():
     assert 2.1 <= r_outer.min() and r_outer.max() < 2.5
     assert 1.5 <= r_inner.min() and r_inner.max() < 1.7
     assert ball.velocity == (0.0, 0.0, -2000.0)
-    assert scene.solver.end_time == pytest.approx(1.2e-3)
+    assert scene.solver.end_time == pytest.approx(1.6e-3)
 
 
 @pytest.mark.parametrize("name", ["cube", "tile", "sphere", "satellite"])
