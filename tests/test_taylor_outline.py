@@ -19,14 +19,15 @@ DX = RADIUS / 9
 BOUND = 0.01
 
 
-def lattice_body(radius_at, height, dx=DX):
+def lattice_body(radius_at, height, dx=DX, hole_at=lambda z: 0.0):
     """Quarter body (x, y > 0) of lattice cells centred at (i + 1/2) dx whose centre lies within
-    radius_at(z) of the z axis; volumes dx^3 and h = 1.3 dx."""
+    radius_at(z) of the z axis (and not within hole_at(z)); volumes dx^3 and h = 1.3 dx."""
     reach = max(radius_at(z) for z in np.arange(0.5 * dx, height, dx))
     ticks = (np.arange(int(reach / dx) + 1) + 0.5) * dx
     z = (np.arange(int(round(height / dx))) + 0.5) * dx
     x, y, zz = np.meshgrid(ticks, ticks, z, indexing="ij")
-    keep = np.hypot(x, y) < np.vectorize(radius_at)(zz)
+    r = np.hypot(x, y)
+    keep = (r < np.vectorize(radius_at)(zz)) & (r >= np.vectorize(hole_at)(zz))
     position = np.column_stack([x[keep], y[keep], zz[keep]])
     n = len(position)
     return position, np.full(n, dx ** 3), np.full(n, 1.3 * dx)
@@ -65,3 +66,13 @@ def test_lip_above_the_face_is_the_largest_section():
     assert measured["face_diameter"] == pytest.approx(2 * face, rel=BOUND)
     assert measured["largest_diameter"] == pytest.approx(2 * lip, rel=BOUND)
     assert 1.0e-3 < measured["largest_at_height"] < 2.0e-3
+
+
+def test_hollow_face_keeps_its_outer_diameter():
+    """The deformed rod's face can be hollow on the axis (docs/validation.md): the outline is
+    the outer one (holes inside it count as inside), and the colour's plateau is not taken on
+    the axis."""
+    position, volume, h = lattice_body(lambda z: RADIUS, 8e-3,
+                                       hole_at=lambda z: 0.4 * RADIUS if z < 1.5e-3 else 0.0)
+    measured = outline.measure(position, volume, h, DX, 0.0)
+    assert measured["face_diameter"] == pytest.approx(2 * RADIUS, rel=BOUND)

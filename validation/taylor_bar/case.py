@@ -127,7 +127,8 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
     wall_s = time.time() - started
     final = history[-1]
     state = sim.read_state()
-    final_state = {name: state[name] for name in FINAL_STATE_ARRAYS}
+    final_state = {"dx": np.float64(dx), "wall_z": np.float64(wall_z),
+                   **{name: state[name] for name in FINAL_STATE_ARRAYS}}
     interpolated = outline.measure(state["position"], state["mass"] / state["density"],
                                    state["smoothing_length"], dx, wall_z)
     window = [h for h in history if h["time"] >= end - settings["settling_window_us"] * 1e-6]

@@ -33,6 +33,7 @@ from taichi_sph.solver.kernel import SUPPORT_RADIUS, kernel_value_np
 
 GRID_PER_DX = 4          # section sampling points per particle spacing
 SEARCH_HEIGHT = 4.0e-3   # m above the wall searched for the largest section (the foot)
+AZIMUTHS = 90            # rays of the quarter along which the outer outline is found
 
 
 def mirrored(position: np.ndarray, *per_particle: np.ndarray):
@@ -70,22 +71,56 @@ def section_colour(z: float, position: np.ndarray, volume: np.ndarray, h: np.nda
     return colour.reshape(n, n)
 
 
-def axis_colour(z: float, position: np.ndarray, volume: np.ndarray, h: np.ndarray) -> float:
-    """c at the point (0, 0, z) of the rod's axis."""
-    r = np.linalg.norm(position - np.array([0.0, 0.0, z]), axis=1)
-    return float(np.sum(volume * kernel_value_np(r, h)))
+def plateau(colour: np.ndarray) -> float:
+    """The section's interior value of c: the median over the points where c is at least half
+    its largest value in the plane (not the axis: the deformed rod's face can be hollow there,
+    docs/validation.md)."""
+    largest = float(colour.max())
+    return float(np.median(colour[colour >= 0.5 * largest])) if largest > 0.0 else 0.0
+
+
+def outer_radii(colour: np.ndarray, ticks: np.ndarray, threshold: float,
+                azimuths: int = AZIMUTHS) -> np.ndarray:
+    """Along each of `azimuths` rays of the quarter (0 < phi < pi/2, mid-angles), the outermost
+    radius at which c (bilinear between the grid points) is at least `threshold`, with the
+    crossing placed linearly between the samples; 0 where no point of the ray is."""
+    step = float(ticks[1] - ticks[0])
+    radii = np.arange(0.0, float(ticks[-1]), 0.25 * step)
+    phi = (np.arange(azimuths) + 0.5) * (0.5 * math.pi / azimuths)
+    gx = (np.outer(np.cos(phi), radii) - ticks[0]) / step
+    gy = (np.outer(np.sin(phi), radii) - ticks[0]) / step
+    i, j = np.floor(gx).astype(np.int64), np.floor(gy).astype(np.int64)
+    fx, fy = gx - i, gy - j
+    i1, j1 = np.minimum(i + 1, len(ticks) - 1), np.minimum(j + 1, len(ticks) - 1)
+    c = ((1 - fx) * (1 - fy) * colour[i, j] + fx * (1 - fy) * colour[i1, j]
+         + (1 - fx) * fy * colour[i, j1] + fx * fy * colour[i1, j1])
+    result = np.zeros(azimuths)
+    for ray in range(azimuths):
+        inside = np.nonzero(c[ray] >= threshold)[0]
+        if not len(inside):
+            continue
+        last = int(inside[-1])
+        if last + 1 < len(radii):
+            c0, c1 = c[ray, last], c[ray, last + 1]
+            result[ray] = radii[last] + (c0 - threshold) / (c0 - c1) * (radii[last + 1] - radii[last])
+        else:
+            result[ray] = radii[last]
+    return result
 
 
 def section_diameter(z: float, position: np.ndarray, volume: np.ndarray, h: np.ndarray,
                      dx: float, half_width: float) -> float:
-    """Area-equivalent diameter of the section {c >= c_axis / 2} of the plane z [m]."""
-    axis = axis_colour(z, position, volume, h)
-    if axis <= 0.0:
-        return 0.0
+    """Area-equivalent diameter of the section's outer outline in the plane z [m]:
+    2 sqrt(mean r_out^2), r_out the outermost radius along a ray where c >= plateau / 2
+    (the area inside the outline, holes included, is pi mean r_out^2)."""
     step = dx / GRID_PER_DX
     ticks = np.arange(-half_width, half_width + 0.5 * step, step)
-    inside = section_colour(z, position, volume, h, ticks) >= 0.5 * axis
-    return 2.0 * math.sqrt(np.count_nonzero(inside) * step * step / math.pi)
+    colour = section_colour(z, position, volume, h, ticks)
+    interior = plateau(colour)
+    if interior <= 0.0:
+        return 0.0
+    radii = outer_radii(colour, ticks, 0.5 * interior)
+    return 2.0 * math.sqrt(float(np.mean(radii ** 2)))
 
 
 def measure(position: np.ndarray, volume: np.ndarray, smoothing_length: np.ndarray,
