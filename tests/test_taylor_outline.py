@@ -76,3 +76,27 @@ def test_hollow_face_keeps_its_outer_diameter():
                                        hole_at=lambda z: 0.4 * RADIUS if z < 1.5e-3 else 0.0)
     measured = outline.measure(position, volume, h, DX, 0.0)
     assert measured["face_diameter"] == pytest.approx(2 * RADIUS, rel=BOUND)
+
+
+def test_remeasure_tool_reads_a_saved_state(tmp_path):
+    """tools/taylor_outline.py on a state saved as validation/run.py saves it: the straight rod
+    (a rod at rest: L_f = its length, both footprints its diameter), errors against the copper
+    reference."""
+    import json
+    import sys
+    from pathlib import Path
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import taylor_outline
+
+    length = 19 * DX                 # whole layers
+    position, volume, h = lattice_body(lambda z: RADIUS, length)
+    state = tmp_path / "taylor_bar_n9_final.npz"
+    np.savez(state, dx=DX, wall_z=0.0, position=position, mass=volume * 8960.0,
+             density=np.full(len(position), 8960.0), smoothing_length=h)
+    out = tmp_path / "rows.json"
+    assert taylor_outline.main([str(state), "--json", str(out)]) == 0
+    (row,) = json.loads(out.read_text())["rows"]
+    assert (row["case"], row["label"]) == ("taylor_bar", "n9")
+    assert row["final_length"] == pytest.approx(length, rel=1e-9)
+    assert row["face_diameter"] == pytest.approx(2 * RADIUS, rel=BOUND)
+    assert row["face_diameter_error"] == pytest.approx(row["face_diameter"] / 13.564e-3 - 1, rel=1e-9)
