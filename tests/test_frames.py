@@ -363,43 +363,34 @@ def test_failed_field_colours_failed_particles_like_the_others(renderer):
     assert abs(field.high - 400.0) < 1.0 and abs(grey.high - 200.0) < 1.0
 
 
-def test_frames_failed_attribute_reaches_the_spec_and_the_resolved_scene():
-    """The scene reader passes <frames failed>, and the resolved scene lists it only when it is
-    not the default (a scene of before keeps its resolved text, and its checkpoints' hash)."""
-    from taichi_sph.scene.reader import load_scene_string
-    text = """<scene name="f">
+BLOCK_WITH_FRAMES = """<scene name="f">
   <solver end_time="1 us"/>
   <material name="steel" density="7850 kg/m3" bulk_modulus="160 GPa"/>
   <body name="block" material="steel" dx="1 mm"><box center="0 0 0" size="4 4 4 mm"/></body>
   <output every="1 us">
     <frames name="a" field="density"/>
-    <frames name="b" field="density" failed="field"/>
+    <frames name="b" field="density" ATTRIBUTE/>
   </output>
 </scene>"""
-    sc = load_scene_string(text, source_name="f.xml")
-    assert [f.failed for f in sc.output.frames] == ["grey", "field"]
-    assert sc.resolved_xml.count('failed="field"') == 1 and 'failed="grey"' not in sc.resolved_xml
 
 
-def test_frames_renderer_attribute_reaches_the_spec_and_the_resolved_scene():
-    """<frames renderer> is read, checked and, at its default (splat), left out of the resolved
-    scene (which keeps the text, and the checkpoints the hash, of a scene of before)."""
+@pytest.mark.parametrize("attribute, default, chosen", [("failed", "grey", "field"),
+                                                        ("renderer", "splat", "ggui")])
+def test_frames_attribute_reaches_the_spec_and_the_resolved_scene(attribute, default, chosen):
+    """The scene reader passes <frames failed> and <frames renderer>, and the resolved scene
+    lists each only when it is not the default (a scene of before keeps its resolved text, and
+    its checkpoints' hash); a value out of the choices is an input error naming the file's
+    line, the element, the attribute and the choices."""
     from taichi_sph.errors import InputError
     from taichi_sph.scene.reader import load_scene_string
-    text = """<scene name="f">
-  <solver end_time="1 us"/>
-  <material name="steel" density="7850 kg/m3" bulk_modulus="160 GPa"/>
-  <body name="block" material="steel" dx="1 mm"><box center="0 0 0" size="4 4 4 mm"/></body>
-  <output every="1 us">
-    <frames name="a" field="density"/>
-    <frames name="b" field="density" renderer="RENDERER"/>
-  </output>
-</scene>"""
-    sc = load_scene_string(text.replace("RENDERER", "ggui"), source_name="f.xml")
-    assert [f.renderer for f in sc.output.frames] == ["splat", "ggui"]
-    assert sc.resolved_xml.count('renderer="ggui"') == 1 and 'renderer="splat"' not in sc.resolved_xml
+    sc = load_scene_string(BLOCK_WITH_FRAMES.replace("ATTRIBUTE", f'{attribute}="{chosen}"'),
+                           source_name="f.xml")
+    assert [getattr(f, attribute) for f in sc.output.frames] == [default, chosen]
+    assert sc.resolved_xml.count(f'{attribute}="{chosen}"') == 1
+    assert f'{attribute}="{default}"' not in sc.resolved_xml
     with pytest.raises(InputError) as error:
-        load_scene_string(text.replace("RENDERER", "vulkan"), source_name="f.xml")
+        load_scene_string(BLOCK_WITH_FRAMES.replace("ATTRIBUTE", f'{attribute}="vulkan"'),
+                          source_name="f.xml")
     message = str(error.value)
-    assert "f.xml:7" in message and "<frames name=\"b\">" in message and "renderer" in message
-    assert "splat" in message and "ggui" in message
+    assert "f.xml:7" in message and "<frames name=\"b\">" in message and attribute in message
+    assert default in message and chosen in message
