@@ -21,8 +21,9 @@
     axis: in the outer shell (mid-radius 2.3 m, nearest cut 1.63 m of arc from the pole) at
     about 1.3 ms, a millisecond after the ball has passed through it (its outcome is decided by
     then; they cannot close its hole); in the inner shell (mid-radius 1.6 m, nearest cut at
-    |x| = 1.5 m, 1.94 m of arc) 1.54 ms after the ball reaches it (about 0.6 ms), so at about
-    2.1 ms, past the end time;
+    |x| = 1.5 m, 1.94 m of arc) 1.54 ms after the debris ahead of the ball reaches it (0.40 ms
+    at the coarse level: the first pressure there in the axis slice), so at about 1.9 ms, past
+    the end time;
   - quarter model: symmetry planes x = 0 and y = 0; the reader keeps x > 0, y > 0;
   - dx = 8.5 mm: 47 layers across the outer shell, 23.5 across the inner one, 70 across the
     ball's diameter; about 2.7 million particles in the quarter model (one GPU;
