@@ -6,7 +6,9 @@ Each state is an .npz that `validation/run.py` writes for a Taylor-bar run
 (out/validation/<case>_<label>_final.npz). For each it prints the validation's measures
 (validation/taylor_bar/case.py: final length, footprint = 2 max r + dx of the face layer) and
 the interpolated outline's (validation/taylor_bar/outline.py: the face's and the foot's
-largest area-equivalent diameter), each with its error against the case's reference.json.
+largest area-equivalent diameter), each with its error against the case's reference.json,
+and (in the JSON) the outline's diameters at fixed heights above the anvil (HEIGHTS), which
+compare levels at the same place.
 States written before dx was stored in them take it from `--dx LABEL=METRES` or from the
 validation result JSON of the same label in `--results` (default validation/results)."""
 from __future__ import annotations
@@ -23,6 +25,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from validation.taylor_bar import case, outline  # noqa: E402
+
+HEIGHTS = (0.5e-3, 1.0e-3, 1.5e-3, 2.0e-3, 3.0e-3)   # m above the wall: sections at fixed heights
 
 
 def parse_name(path: Path) -> tuple[str, str]:
@@ -55,8 +59,11 @@ def remeasure(path: Path, given: dict, results: Path) -> dict:
     lattice = case.measure(state["position"], dx, wall_z)
     shape = outline.measure(state["position"], state["mass"] / state["density"],
                             state["smoothing_length"], dx, wall_z)
+    at = outline.section_diameters(state["position"], state["mass"] / state["density"],
+                                   state["smoothing_length"], dx, wall_z, np.array(HEIGHTS))
     row = {"case": name, "label": label, "dx": dx, "particles": int(len(state["position"])),
-           "state": str(path), **lattice, **shape}
+           "state": str(path), **lattice, **shape,
+           "section_diameters": {f"{z * 1e3:g} mm": float(d) for z, d in zip(HEIGHTS, at)}}
     for quantity, against in (("final_length", "final_length"),
                               ("footprint_diameter", "footprint_diameter"),
                               ("face_diameter", "footprint_diameter"),

@@ -123,16 +123,24 @@ def section_diameter(z: float, position: np.ndarray, volume: np.ndarray, h: np.n
     return 2.0 * math.sqrt(float(np.mean(radii ** 2)))
 
 
+def section_diameters(position: np.ndarray, volume: np.ndarray, smoothing_length: np.ndarray,
+                      dx: float, wall_z: float, heights: np.ndarray) -> np.ndarray:
+    """Area-equivalent diameters of the quarter rod's outline in the planes `heights` above
+    the wall [m] (module docstring)."""
+    reach = 2.0 * SUPPORT_RADIUS * float(smoothing_length.max())
+    low = position[:, 2] < wall_z + float(np.max(heights)) + reach
+    full, volume_full, h_full = mirrored(position[low], volume[low], smoothing_length[low])
+    half_width = float(np.abs(full[:, :2]).max()) + SUPPORT_RADIUS * float(h_full.max())
+    return np.array([section_diameter(wall_z + z, full, volume_full, h_full, dx, half_width)
+                     for z in heights])
+
+
 def measure(position: np.ndarray, volume: np.ndarray, smoothing_length: np.ndarray,
             dx: float, wall_z: float, search_height: float = SEARCH_HEIGHT) -> dict:
     """{"face_diameter", "largest_diameter", "largest_at_height"} of the quarter rod's
     interpolated outline [m] (module docstring)."""
-    low = position[:, 2] < wall_z + search_height + 2.0 * SUPPORT_RADIUS * smoothing_length.max()
-    full, volume_full, h_full = mirrored(position[low], volume[low], smoothing_length[low])
-    half_width = float(np.abs(full[:, :2]).max()) + SUPPORT_RADIUS * float(h_full.max())
     heights = np.arange(0.5 * dx, search_height + 1e-12, 0.5 * dx)
-    diameters = [section_diameter(wall_z + z, full, volume_full, h_full, dx, half_width)
-                 for z in heights]
+    diameters = section_diameters(position, volume, smoothing_length, dx, wall_z, heights)
     largest = int(np.argmax(diameters))
-    return {"face_diameter": diameters[0], "largest_diameter": diameters[largest],
+    return {"face_diameter": float(diameters[0]), "largest_diameter": float(diameters[largest]),
             "largest_at_height": float(heights[largest])}
