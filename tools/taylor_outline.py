@@ -14,6 +14,7 @@ validation result JSON of the same label in `--results` (default validation/resu
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import sys
 from pathlib import Path
@@ -93,9 +94,13 @@ def main(argv=None) -> int:
               f"{r['face_diameter'] * 1e3:8.3f} {r['face_diameter_error']:+7.2%} "
               f"{r['largest_diameter'] * 1e3:8.3f} {r['largest_diameter_error']:+7.2%}")
     if args.json:
-        args.json.write_text(json.dumps({"command": "python tools/taylor_outline.py "
-                                         + " ".join(argv if argv is not None else sys.argv[1:]),
-                                         "rows": rows}, indent=1) + "\n")
+        from validation.run import code_version
+        args.json.write_text(json.dumps({
+            "command": "python tools/taylor_outline.py "
+                       + " ".join(argv if argv is not None else sys.argv[1:]),
+            "run_on": code_version(),        # the measuring code's commit (the states' runs differ)
+            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "rows": rows}, indent=1) + "\n")
     return 0
 
 
