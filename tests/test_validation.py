@@ -340,3 +340,20 @@ def test_results_without_a_recorded_commit_name_the_commit_that_holds_their_numb
         started = (datetime.datetime.fromisoformat(data["date"])
                    - datetime.timedelta(seconds=data["wall_s"]))
         assert datetime.datetime.fromisoformat(commit_date) <= started, relative
+
+
+def test_final_state_is_saved_whole_and_read_back(tmp_path):
+    """validation/run.py keeps a Taylor run's final arrays (for tools/taylor_outline.py): the
+    file holds every array bitwise, under its <case>_<label>_final.npz name, and no temporary
+    file is left beside it."""
+    import numpy as np
+    from validation import run
+    arrays = {"dx": np.float64(2.1e-4), "position": np.arange(12.0).reshape(4, 3),
+              "mass": np.full(4, 1e-6, np.float32)}
+    path = run.save_final_state(arrays, "taylor_bar", "n6", folder=tmp_path)
+    assert path == tmp_path / "taylor_bar_n6_final.npz"
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]
+    saved = np.load(path)
+    for name, array in arrays.items():
+        assert saved[name].dtype == np.asarray(array).dtype
+        assert np.array_equal(saved[name], array)

@@ -142,13 +142,15 @@ def print_table(case: str, resolution: str, rows: list, wall_s: float):
 
 
 def save_final_state(arrays: dict, case: str, label: str, folder: Path = STATE_DIR) -> Path:
-    """The run's final particle arrays as out/validation/<case>_<label>_final.npz (written to a
-    temporary name and renamed), so a new measure can be taken without a rerun."""
-    folder.mkdir(parents=True, exist_ok=True)
+    """The run's final particle arrays as out/validation/<case>_<label>_final.npz (written
+    atomically: output.files.atomic_write), so a new measure can be taken without a rerun."""
+    from taichi_sph.output.files import atomic_write
+
+    def write(temporary):
+        with open(temporary, "wb") as handle:   # a handle: np.savez adds no suffix to it
+            np.savez_compressed(handle, **arrays)
     path = folder / f"{case}_{label}_final.npz"
-    partial = path.with_suffix(".partial.npz")
-    np.savez_compressed(partial, **arrays)
-    os.replace(partial, path)
+    atomic_write(path, write)
     return path
 
 
@@ -170,6 +172,7 @@ def main(argv=None) -> int:
                              "elastic-plastic wave only solver.NAME=VALUE (repeatable)")
     args = parser.parse_args(argv)
     from taichi_sph.errors import NumericalFailure
+    from taichi_sph.output.files import write_text
 
     cases = sorted(CASES) if args.case == "all" else [args.case]
     levels = ("coarse", "fine") if args.resolution == "both" else (args.resolution,)
@@ -229,7 +232,7 @@ def main(argv=None) -> int:
                       "run_on": code,
                       "reference_source": reference["source"], **result}
             path = out / f"{name}_{label}.json"
-            path.write_text(json.dumps(record, indent=1, default=float) + "\n")
+            write_text(path, json.dumps(record, indent=1, default=float) + "\n")
             print_table(name, label, rows, wall_s)
             for quantity, value in result.get("outline", {}).items():
                 print(f"  outline (diagnostic): {quantity:18s} {value * 1e3:12.4f} mm")
