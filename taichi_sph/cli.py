@@ -98,9 +98,54 @@ def _output_dir(scene, args):
 
 def cmd_scene(args):
     _check_gui(args)
+    if args.continue_run:
+        code = _continue(args)
+        if code is not None:
+            return code
     scene = _load(args, "run", args.arch)
     return _runner(args)(scene, _output_dir(scene, args), arch=args.arch, precision=args.precision,
                          quiet=args.quiet, max_steps=args.max_steps)
+
+
+def _continue(args):
+    """--continue: resume OUT from its checkpoint when OUT holds an unfinished run of exactly
+    this scene (the same resolved scene: file, --set, --dx, --out; the same precision), say
+    "finished already" when its summary.json says it ended at the end time, and return None (a
+    fresh run) otherwise: no checkpoint, a damaged one, or one of another scene. --max-steps
+    counts from step 0, as in a fresh run. Campaigns (sweep, ballistic-limit,
+    tools/reproduce_seed.py) run every case with it, so an interrupted campaign loses at most
+    the steps since each case's last checkpoint."""
+    import json
+    from taichi_sph import runner
+    from taichi_sph.output import checkpoint
+    from taichi_sph.scene.reader import load_scene
+    if getattr(args, "gui", False):
+        raise InputError(["--continue: not with --gui (resume the run, then watch its outputs)"])
+    scene = load_scene(args.scene, overrides=args.overrides, dx=parse_length_option(args.dx, "--dx"),
+                       out_dir=args.out, generate=False)
+    out = _output_dir(scene, args)
+    saved, why_not = checkpoint.resumable(out, scene.resolved_xml, args.precision)
+    if saved is None:
+        if not args.quiet:
+            print(f"--continue: {out}: {why_not}; starting afresh", file=sys.stderr)
+        return None
+    try:
+        summary = json.loads((out / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = {}
+    if summary.get("exit") == "done" and runner._reached(float(summary.get("time", 0.0)),
+                                                         scene.solver.end_time):
+        if not args.quiet:
+            print(f"--continue: {out}: finished already (summary.json); nothing to do",
+                  file=sys.stderr)
+        return 0
+    more = None if args.max_steps is None else args.max_steps - saved.step
+    if more is not None and more <= 0:
+        if not args.quiet:
+            print(f"--continue: {out}: the checkpoint is at step {saved.step}, at or past "
+                  f"--max-steps {args.max_steps}; nothing to do", file=sys.stderr)
+        return 0
+    return runner.resume(out, arch=args.arch, quiet=args.quiet, max_steps=more)
 
 
 def cmd_generate(args):
@@ -310,6 +355,9 @@ def main(argv=None):
         parser.add_argument("scene", help="scene XML file")
         _common(parser)
         _runtime(parser)
+        parser.add_argument("--continue", dest="continue_run", action="store_true",
+                            help="resume OUT from its checkpoint when it holds an unfinished run "
+                                 "of this same scene; otherwise start afresh")
     args = parser.parse_args(argv)
     command = getattr(args, "command", None)
     try:

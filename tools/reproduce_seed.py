@@ -10,7 +10,8 @@ resolutions, tabulate the outcomes, and regenerate the figures of docs/results.m
 Each run is `python -m taichi_sph SCENE --dx DX --out OUT/SCENE/LEVEL_SCHEME_MODEL --quiet
 --set solver.scheme=SCHEME [--set MATERIAL.model=johnson-cook ...]`; its summary.json (with
 `perforation`, docs/analysis.md) is the record. A run whose summary.json says it finished is not
-run again unless --force, so an interrupted campaign resumes where it stopped. The records go to
+run again unless --force, and one that stopped part-way goes on from its last checkpoint
+(`--continue`), so an interrupted campaign resumes where it stopped. The records go to
 OUT/runs.json; the table (markdown, one row per run, with the command of each row) goes to
 OUT/table.md and, with --docs, replaces the block between the markers in docs/results.md;
 figures (section-view frames at the seed's figure times, line-slice profiles along the impact
@@ -76,13 +77,20 @@ EXPERIMENTS = {
 }
 
 
+def overrides(name: str, scheme: str, model: str) -> list:
+    """The --set values of one run."""
+    sets = [f"solver.scheme={scheme}"]
+    if model != "seed":
+        sets += [f"{material}.model={model}" for material in EXPERIMENTS[name].materials]
+    return sets
+
+
 def command(name: str, level: str, scheme: str, model: str, out: Path) -> list:
     experiment = EXPERIMENTS[name]
     argv = [sys.executable, "-m", "taichi_sph", experiment.scene, "--dx", experiment.levels[level],
-            "--out", str(out), "--quiet", "--set", f"solver.scheme={scheme}"]
-    if model != "seed":
-        for material in experiment.materials:
-            argv += ["--set", f"{material}.model={model}"]
+            "--out", str(out), "--quiet"]
+    for value in overrides(name, scheme, model):
+        argv += ["--set", value]
     return argv
 
 
@@ -102,6 +110,24 @@ def finished(folder: Path) -> dict | None:
         return None
     summary = json.loads(path.read_text())
     return summary if summary.get("exit") == "done" else None
+
+
+def continuable(name: str, level: str, scheme: str, model: str, folder: Path) -> bool:
+    """Whether that run stopped in `folder` with a checkpoint of exactly its scene: then it goes
+    on from there (`python -m taichi_sph ... --continue`) instead of from step 0."""
+    from taichi_sph.output import checkpoint
+    from taichi_sph.scene.reader import load_scene
+    from taichi_sph.scene.units import parse_length_option
+    from taichi_sph.errors import InputError
+    experiment = EXPERIMENTS[name]
+    try:
+        scene = load_scene(ROOT / experiment.scene, overrides=overrides(name, scheme, model),
+                           dx=parse_length_option(experiment.levels[level], "--dx"),
+                           out_dir=str(folder), generate=False)
+    except InputError:
+        return False  # the run itself reports what is wrong
+    saved, _ = checkpoint.resumable(folder, scene.resolved_xml)
+    return saved is not None
 
 
 def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: list,
@@ -346,11 +372,12 @@ def main(argv=None) -> int:
                     name, level, scheme, model, folder, argv_run, summary, None, None, cache)}
             continue
         print(f"[{datetime.datetime.now():%H:%M:%S}] {key}: {shown(argv_run)}", flush=True)
-        if folder.exists():
-            shutil.rmtree(folder)
+        resume = not args.force and continuable(name, level, scheme, model, folder)
+        if folder.exists() and not resume:
+            shutil.rmtree(folder)  # a run from step 0 starts in an empty folder
         started = time.time()
         launcher = ["mpirun", "-n", str(args.processes)] if args.processes > 1 else []
-        result = subprocess.run(launcher + argv_run, cwd=ROOT)
+        result = subprocess.run(launcher + argv_run + (["--continue"] if resume else []), cwd=ROOT)
         wall = time.time() - started
         summary = finished(folder)
         records[key] = record(name, level, scheme, model, folder, argv_run, summary, wall,

@@ -146,9 +146,10 @@ def expand(scene_path: str, varies: list, sets: list, dx: str | None) -> list:
 # ---------------------------------------------------------------- one case (a Dask task)
 
 def case_command(scene_path: str, case: Case, sets: list, dx: str | None, out: Path,
-                 arch: str) -> list:
+                 arch: str, resume: bool = True) -> list:
+    """The case's run; `resume`: with --continue (an interrupted case goes on from its checkpoint)."""
     argv = [sys.executable, "-m", "taichi_sph", str(scene_path), "--out", str(out), "--quiet",
-            "--arch", arch]
+            "--arch", arch] + (["--continue"] if resume else [])
     if dx:
         argv += ["--dx", dx]
     for override in list(sets) + list(case.overrides):
@@ -311,7 +312,7 @@ def execute(scene_path, cases, sets, dx, sweep_dir: Path, arch, client, threads,
             rows[case.folder] = flatten(case, {"status": STATUS_DONE, "summary": summary,
                                                "wall_s": (known.get(case.folder) or {}).get("wall_s")})
             continue
-        argv = case_command(scene_path, case, sets, dx, out, arch)
+        argv = case_command(scene_path, case, sets, dx, out, arch, resume=not force)
         future = client.submit(run_case, argv, str(out), threads, gpu_per_worker, pure=False,
                                key=f"case-{case.folder}-{time.time_ns()}")
         futures[future] = case

@@ -268,6 +268,23 @@ def load(out_dir) -> Checkpoint:
     return Checkpoint(folder, meta, StoredArrays(data, list(shapes)))
 
 
+def resumable(out_dir, resolved_xml: str, precision: str | None = None):
+    """(the checkpoint, None) when OUT holds a checkpoint of exactly this resolved scene (and,
+    given, this precision) that `load` accepts; else (None, why not): no checkpoint, a damaged
+    one, or another scene's. What `--continue` and the campaigns decide with."""
+    if not (Path(out_dir) / FOLDER / MANIFEST).is_file():
+        return None, "no checkpoint"
+    try:
+        saved = load(out_dir)
+    except InputError as error:
+        return None, "its checkpoint cannot be resumed (" + "; ".join(error.messages) + ")"
+    if scene_hash(resolved_xml) != saved.meta.get("scene_hash"):
+        return None, "its checkpoint is of another scene (file, --set, --dx or --out differ)"
+    if precision and precision != saved.meta.get("precision"):
+        return None, f"its checkpoint is in {saved.meta.get('precision')}, not {precision}"
+    return saved, None
+
+
 class StoredArrays(Mapping):
     """The per-particle arrays of a checkpoint's data file, each read when first asked for
     (and kept); `rows` reads only some rows, in blocks, without keeping them: each process of a
