@@ -8,6 +8,7 @@ lie inside a circle of radius R cover an area whose equivalent diameter differs 
 up to 0.4 % at this spacing (computed in `test_lattice_quantisation_is_below_the_bound`), and
 the half-colour edge is located to a quarter spacing of the section grid."""
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -100,3 +101,20 @@ def test_remeasure_tool_reads_a_saved_state(tmp_path):
     assert row["final_length"] == pytest.approx(length, rel=1e-9)
     assert row["face_diameter"] == pytest.approx(2 * RADIUS, rel=BOUND)
     assert row["face_diameter_error"] == pytest.approx(row["face_diameter"] / 13.564e-3 - 1, rel=1e-9)
+
+
+def test_axis_column_is_the_lowest_layers_nearest_the_axis():
+    """tools/taylor_axis_column.py follows the particles within dx of the axis, lowest layers
+    first: on the quarter rod's lattice one per layer at r = dx / sqrt(2), on the full rod four."""
+    import sys
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    import taylor_axis_column
+    dx = 1.0
+    quarter = np.array([[(i + 0.5) * dx, (j + 0.5) * dx, (k + 0.5) * dx]
+                        for i in range(4) for j in range(4) for k in range(10)])
+    column = taylor_axis_column.axis_column(quarter, dx, layers=6)
+    assert np.allclose(np.hypot(quarter[column, 0], quarter[column, 1]), dx / np.sqrt(2))
+    assert np.allclose(quarter[column, 2], np.arange(6) + 0.5)
+    full = np.concatenate([quarter * [sx, sy, 1] for sx in (1, -1) for sy in (1, -1)])
+    column = taylor_axis_column.axis_column(full, dx, layers=3)
+    assert len(column) == 12 and np.all(np.diff(full[column, 2]) >= 0)
