@@ -20,6 +20,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.image  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 import numpy as np  # noqa: E402
 
 
@@ -113,7 +115,7 @@ def main(argv=None):
     suffix = "" if args.view in (None, "frames") else f"_{args.view}"
     dest = Path(args.dest) if args.dest else Path(args.out) / "plots" / f"contact_sheet{suffix}.png"
     dest.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(dest, dpi=100)
+    save_figure(figure, dest, dpi=100)
     plt.close(figure)
     print(f"wrote {dest}")
     return 0

@@ -17,6 +17,8 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -55,7 +57,7 @@ def main(argv=None):
     ax.grid(alpha=0.3)
     figure.tight_layout()
     dest = Path(args.dest) if args.dest else Path(args.dir) / "ballistic_limit.png"
-    figure.savefig(dest, dpi=120)
+    save_figure(figure, dest, dpi=120)
     print(f"wrote {dest}")
     return 0
 

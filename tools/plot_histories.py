@@ -19,6 +19,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import sys
+from pathlib import Path
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 import numpy as np  # noqa: E402
 
 
@@ -78,7 +82,7 @@ def _finish(fig, ax, path, ylabel, title):
     np.atleast_1d(ax)[0].set_ylabel(ylabel)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path)
+    save_figure(fig, path, dpi=fig.dpi)
     plt.close(fig)
 
 

@@ -16,6 +16,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from pathlib import Path
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -50,7 +53,7 @@ def main(argv=None):
     ax.legend(fontsize="small")
     fig.tight_layout()
     profiles = os.path.join(folder, f"{args.name}_{field}_profiles.png")
-    fig.savefig(profiles)
+    save_figure(fig, profiles, dpi=fig.dpi)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(8, 5), dpi=args.dpi)
@@ -69,7 +72,7 @@ def main(argv=None):
     ax.set_title(f"slice '{args.name}': {field} (x-t diagram; blank: no material)")
     fig.tight_layout()
     diagram = os.path.join(folder, f"{args.name}_{field}_xt.png")
-    fig.savefig(diagram)
+    save_figure(fig, diagram, dpi=fig.dpi)
     plt.close(fig)
     print(profiles)
     print(diagram)

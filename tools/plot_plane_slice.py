@@ -18,6 +18,9 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from pathlib import Path
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -89,7 +92,7 @@ def main(argv=None):
                      f"t = {times[index] * 1e6:.4g} us")
         fig.tight_layout()
         name = os.path.join(folder, f"{args.name}{suffix}_{field}_{int(steps[index]):06d}.png")
-        fig.savefig(name)
+        save_figure(fig, name, dpi=fig.dpi)
         plt.close(fig)
         written.append(name)
     print("\n".join(written))

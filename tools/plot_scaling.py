@@ -10,6 +10,9 @@ from collections import defaultdict
 import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from pathlib import Path
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 
 
 def main(source, target):
@@ -40,7 +43,7 @@ def main(source, target):
     right.set_ylabel("median ms per step (red: exchange, incl. waiting)")
     figure.suptitle("cube scene, 2-core CPU, f32: 1 process x 2 threads vs 2 processes x 1 thread")
     figure.tight_layout()
-    figure.savefig(target, dpi=100)
+    save_figure(figure, target, dpi=100)
 
 
 if __name__ == "__main__":
