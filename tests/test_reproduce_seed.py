@@ -130,3 +130,16 @@ def test_disagreement_gallery_lists_existing_sheets_of_disagreeing_runs(tmp_path
     assert "(results/tile_fine_riemann_seed_plastic.png)" in text
     assert "cube" not in text and "sphere" not in text     # agrees; no sheet
     assert reproduce_seed.disagreement_gallery(rows[1:], tmp_path) == ""
+
+
+def test_campaigns_side_by_side_keep_each_others_records(tmp_path):
+    """Two reproduce_seed.py processes writing one OUT/runs.json (one per core) each merge their
+    runs into what is there now: neither overwrites the other's (the bug: the last to finish
+    wrote only the records it had read at its start plus its own)."""
+    path = tmp_path / "runs.json"
+    reproduce_seed.save_records(path, {"cube/fine/hybrid/seed": {"status": "done"}})
+    merged = reproduce_seed.save_records(path, {"satellite/fine/hybrid/seed": {"status": "done"}})
+    assert set(merged) == {"cube/fine/hybrid/seed", "satellite/fine/hybrid/seed"}
+    assert reproduce_seed.load_records(path) == merged
+    again = reproduce_seed.save_records(path, {"cube/fine/hybrid/seed": {"status": "failed"}})
+    assert again["cube/fine/hybrid/seed"] == {"status": "failed"} and len(again) == 2

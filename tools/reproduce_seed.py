@@ -130,6 +130,25 @@ def continuable(name: str, level: str, scheme: str, model: str, folder: Path) ->
     return saved is not None
 
 
+def load_records(path: Path) -> dict:
+    """OUT/runs.json as it is now ({} before the first run)."""
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def save_records(path: Path, updates: dict) -> dict:
+    """Merge `updates` into the records in `path` as they are now and write them back, under an
+    exclusive lock: campaigns running side by side into one OUT (say one per core) each add
+    their runs instead of overwriting the others'. Returns the merged records."""
+    import fcntl
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_name(path.name + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        merged = load_records(path)
+        merged.update(updates)
+        output.write_json(path, merged)
+    return merged
+
+
 def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: list,
            summary: dict | None, wall_s: float | None, returncode: int | None,
            cache: dict | None = None) -> dict:
@@ -358,7 +377,7 @@ def main(argv=None) -> int:
               for sc in (["hybrid"] if args.default_only else args.scheme)
               for m in (["seed"] if args.default_only else args.model)]
     records_path = out / "runs.json"
-    records = json.loads(records_path.read_text()) if records_path.exists() else {}
+    touched = {}  # the records of this invocation's runs (merged into runs.json: save_records)
     cache_path = out / "timelines.json"
     cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
     for name, level, scheme, model in combos:
@@ -367,8 +386,9 @@ def main(argv=None) -> int:
         summary = finished(folder)
         key = f"{name}/{level}/{scheme}/{model}"
         if args.table_only or (summary is not None and not args.force):
-            if key not in records or summary is not None:
-                records[key] = {**records.get(key, {}), **record(
+            known = load_records(records_path).get(key)
+            if known is None or summary is not None:
+                touched[key] = {**(known or {}), **record(
                     name, level, scheme, model, folder, argv_run, summary, None, None, cache)}
             continue
         print(f"[{datetime.datetime.now():%H:%M:%S}] {key}: {shown(argv_run)}", flush=True)
@@ -380,18 +400,17 @@ def main(argv=None) -> int:
         result = subprocess.run(launcher + argv_run + (["--continue"] if resume else []), cwd=ROOT)
         wall = time.time() - started
         summary = finished(folder)
-        records[key] = record(name, level, scheme, model, folder, argv_run, summary, wall,
-                              result.returncode, cache)
-        records[key].update({"machine": machine(), "date": datetime.datetime.now(datetime.timezone.utc)
-                             .isoformat(timespec="seconds")})
-        r = records[key]
+        r = touched[key] = record(name, level, scheme, model, folder, argv_run, summary, wall,
+                                  result.returncode, cache)
+        r.update({"machine": machine(), "date": datetime.datetime.now(datetime.timezone.utc)
+                  .isoformat(timespec="seconds")})
         print(f"    {r['status']}: perforated={r.get('perforated')} residual={r.get('residual_velocity')} "
               f"wall={wall:.0f} s", flush=True)
-        output.write_json(records_path, records)
+        save_records(records_path, {key: r})
     order = {k: i for i, k in enumerate(
         f"{s}/{lv}/{sc}/{m}" for s in EXPERIMENTS for lv in LEVELS for sc in SCHEMES for m in MODELS)}
+    records = save_records(records_path, touched)
     rows = [records[k] for k in sorted(records, key=lambda k: order.get(k, 1 << 30))]
-    output.write_json(records_path, records)
     output.write_json(cache_path, cache)
     block = (table(rows) + "\nThe target in the last particle dump at or before the seed's last "
              "figure time (`python -m taichi_sph analyze FOLDER --history`):\n\n" +
