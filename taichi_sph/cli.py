@@ -133,7 +133,7 @@ def _continue(args):
         summary = json.loads((out / "summary.json").read_text())
     except (OSError, ValueError):
         summary = {}
-    if summary.get("exit") == "done" and runner._reached(float(summary.get("time", 0.0)),
+    if summary.get("exit") == "done" and runner.reached(float(summary.get("time", 0.0)),
                                                          scene.solver.end_time):
         if not args.quiet:
             print(f"--continue: {out}: finished already (summary.json); nothing to do",

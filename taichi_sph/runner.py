@@ -27,7 +27,7 @@ def output_tasks(scene, sim, out_dir) -> list:
     return tasks
 
 
-def _reached(time, target) -> bool:
+def reached(time, target) -> bool:
     """Whether `time` is at `target` (the tolerance of Simulation.advance_to)."""
     return time >= target * (1.0 - 1e-12)
 
@@ -116,12 +116,12 @@ class Run:
         due = {}  # stop time -> tasks to write then (only those after the current time)
         for task in self.tasks:
             for when in task.times(end_time):
-                if not _reached(start, when):
+                if not reached(start, when):
                     due.setdefault(when, []).append(task)
         checkpoints = [t for t in checkpoint.checkpoint_times(scene.output, end_time)
-                       if not _reached(start, t)]
+                       if not reached(start, t)]
         for when in checkpoints + [end_time]:
-            if not _reached(start, when):
+            if not reached(start, when):
                 due.setdefault(when, [])
         stops = sorted(due)  # the same on every process of a decomposed run: the same tasks
         progress = Progress(sim, end_time, self.quiet)
@@ -139,7 +139,7 @@ class Run:
                 stopping = sim.processes.agree(stopping)
                 if stopping and not stop.reason:
                     stop.reason = "another process was interrupted"
-            if stopping and not _reached(sim.time, target[0]):
+            if stopping and not reached(sim.time, target[0]):
                 raise Interrupted(stop.reason)  # at a step boundary: the state is consistent
         try:
             for target[0] in stops:
@@ -147,7 +147,7 @@ class Run:
                     raise Interrupted(stop.reason)
                 remaining = None if self.max_steps is None else self.max_steps - sim.step_count
                 sim.advance_to(target[0], max_steps=remaining, callback=after_step)
-                if _reached(sim.time, target[0]):
+                if reached(sim.time, target[0]):
                     for task in due[target[0]]:
                         with sim.phases.phase(f"output:{task.kind}"):
                             task.write(sim)
@@ -166,7 +166,7 @@ class Run:
         finally:
             progress(sim, force=True)
             progress.close()
-        if exit_name != "numerical-failure" and not _reached(sim.time, end_time):
+        if exit_name != "numerical-failure" and not reached(sim.time, end_time):
             # stopped early: the state where the run stopped, and a checkpoint to resume from
             dumped = output.particle_dump_path(self.out_dir, sim.step_count).exists()
             if not sim.processes.broadcast(dumped):  # process 0's file system decides
@@ -269,7 +269,7 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
         if comm is None or comm.Get_rank() == 0:
             output.write_text(scene_file, scene.resolved_xml)
     end_time = scene.solver.end_time
-    if _reached(saved.time, end_time):
+    if reached(saved.time, end_time):
         if not quiet:
             print(f"{out_dir}: the checkpoint is at the end time already; nothing to do",
                   file=sys.stderr)
