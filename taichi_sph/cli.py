@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import warnings
 from pathlib import Path
 
 from taichi_sph.errors import EXIT_BAD_INPUT, InputError, TaichiSphError
@@ -332,6 +333,21 @@ def _add_subcommands(parser):
     sub.add_parser("bench", help="the performance benchmark (see python -m taichi_sph bench --help)")
 
 
+def _solver_warnings(quiet, previous):
+    """warnings.showwarning for a command: the package's own warnings (a failure length below
+    the kernel support, an enlarged frame size) as one line `warning: ...`, like the scene's
+    warnings, and none under --quiet; any other warning as Python shows it."""
+    package = str(Path(__file__).resolve().parent)
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, UserWarning) and str(Path(filename).resolve()).startswith(package):
+            if not quiet:
+                print(f"warning: {message}", file=sys.stderr)
+            return
+        previous(message, category, filename, lineno, file, line)
+    return show
+
+
 def main(argv=None):
     as_program = argv is None  # python -m taichi_sph / taichi-sph: the process ends with the run
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -360,6 +376,8 @@ def main(argv=None):
                                  "of this same scene; otherwise start afresh")
     args = parser.parse_args(argv)
     command = getattr(args, "command", None)
+    previous_show = warnings.showwarning
+    warnings.showwarning = _solver_warnings(getattr(args, "quiet", False), previous_show)
     try:
         if as_program and command in (None, "run", "resume"):
             from taichi_sph import runner
@@ -378,6 +396,7 @@ def main(argv=None):
         print("\ninterrupted", file=sys.stderr)
         return 130
     finally:
+        warnings.showwarning = previous_show
         if as_program and command in (None, "run", "resume"):
             # the outputs are complete: a late signal must not kill the exit and change its code
             # (the interpreter restores default handlers while it shuts down, except SIG_IGN)

@@ -72,3 +72,23 @@ def test_unavailable_arch_is_an_error(tmp_path):
     result = _cli(scene, "--arch", "cuda", "--out", tmp_path / "out")
     assert result.returncode == 2
     assert "not available" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_solver_warnings_are_one_line_each_and_none_with_quiet(tmp_path, capsys):
+    """A warning the solver raises while it sets up (here: a failure length below the kernel
+    support) reads `warning: ...` like the scene's own, without Python's file, line and source
+    line, and --quiet silences it as it silences every other warning."""
+    from taichi_sph import cli
+    scene = tmp_path / "w.xml"
+    scene.write_text('<scene name="w">\n  <solver scheme="hybrid" end_time="1 us"/>\n'
+                     + TINY_IMPACT.replace('yield_stress="1 GPa"',
+                                           'yield_stress="1 GPa" failure_strain="0.5" '
+                                           'failure_length="1 mm"')
+                     + "</scene>\n")
+    assert cli.main([str(scene), "--out", str(tmp_path / "a"), "--max-steps", "1"]) == 0
+    err = capsys.readouterr().err
+    assert ("warning: body 'plate', material 'steel': failure_length 0.001 m is below the kernel "
+            "support") in err
+    assert "UserWarning" not in err and "warnings.warn" not in err
+    assert cli.main([str(scene), "--out", str(tmp_path / "b"), "--max-steps", "1", "--quiet"]) == 0
+    assert "failure_length" not in capsys.readouterr().err

@@ -208,16 +208,17 @@ def _task(sim, tmp_path, spec):
     return slices.SliceTask(spec, sim, tmp_path, "test")
 
 
-def test_too_dense_slice_warns_once_and_is_stored(cube_sim, tmp_path, capsys):
-    """Against the rule spacing < h/20 -> warning (not an error), printed once at set-up and
-    kept in the file's `warnings` attribute; an ordinary slice gives none."""
+def test_too_dense_slice_warns_once_and_is_stored(cube_sim, tmp_path):
+    """Against the rule spacing < h/20 -> warning (not an error), raised once at set-up (the
+    command line prints it as `warning: ...`, none with --quiet: test_cli.py) and kept in the
+    file's `warnings` attribute; an ordinary slice gives none."""
     dense = SliceSpec("dense", "line", ((0, 0, 0), (0.01, 0, 0)), (1000,), ("density",), 1e-6)
-    task = _task(cube_sim, tmp_path, dense)
+    with pytest.warns(UserWarning, match=r"slice 'dense'.*h/20") as raised:
+        task = _task(cube_sim, tmp_path, dense)
+        task.write(cube_sim)
+        task.write(cube_sim)
+    assert sum("slice 'dense'" in str(w.message) for w in raised) == 1
     assert len(task.warnings) == 1 and "dense" in task.warnings[0] and "h/20" in task.warnings[0]
-    task.write(cube_sim)
-    task.write(cube_sim)
-    err = capsys.readouterr().err
-    assert err.count("warning: slice 'dense'") == 1
     with h5py.File(task.path) as f:
         assert "h/20" in f.attrs["warnings"]
     sparse = SliceSpec("ok", "line", ((0, 0, 0), (0.1, 0, 0)), (50,), ("density",), 1e-6)

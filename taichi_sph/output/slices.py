@@ -56,6 +56,7 @@ equals the single-process one to the round-off of the reordered sum.
 """
 
 import sys
+import warnings
 
 import numpy as np
 import taichi as ti
@@ -337,7 +338,7 @@ class SliceTask(OutputTask):
         h_min = sim.processes.allreduce(float(own.min()) if len(own) else float("inf"), "min")
         self.warnings = density_warnings(spec, h_min)
         for warning in self.warnings if sim.processes.is_root else ():
-            print(f"warning: {warning}", file=sys.stderr)
+            warnings.warn(warning, stacklevel=2)  # `warning: ...` on the command line, none with --quiet
         dimensions = description.FIELD_DIMENSIONS
         from taichi_sph.scene.units import SI_UNIT
         self.header = output.SliceHeader(
