@@ -32,3 +32,24 @@ def test_docs_figures_are_palette_pngs():
     assert figures
     wide = [str(p.relative_to(ROOT)) for p in figures if Image.open(p).mode != "P"]
     assert not wide, f"not palette PNGs (save through tools/figure_output.py): {wide}"
+
+
+def test_tools_save_figures_as_palette_pngs(tmp_path):
+    """tools/figure_output.save_figure (what every plotting tool calls) writes a palette PNG of
+    the figure's size, smaller than matplotlib's own RGBA file of the same figure."""
+    import sys
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from PIL import Image
+    sys.path.insert(0, str(ROOT / "tools"))
+    import figure_output
+    figure, axes = plt.subplots(figsize=(4, 3))
+    axes.imshow([[i * j for i in range(64)] for j in range(64)], cmap="viridis")
+    figure.savefig(tmp_path / "rgba.png", dpi=100)
+    figure_output.save_figure(figure, tmp_path / "small.png", dpi=100)
+    plt.close(figure)
+    small, rgba = Image.open(tmp_path / "small.png"), Image.open(tmp_path / "rgba.png")
+    assert small.mode == "P" and small.size == rgba.size == (400, 300)
+    assert (tmp_path / "small.png").stat().st_size < (tmp_path / "rgba.png").stat().st_size
+    assert not list(tmp_path.glob(".*.tmp"))   # written atomically: no temporary left

@@ -43,17 +43,11 @@ def palette_png(png: bytes) -> bytes:
     return buffer.getvalue()
 
 
-def write_png(dest, png: bytes):
-    """Write the palette form of `png` to `dest` atomically."""
-    small = palette_png(png)
-    output.atomic_write(Path(dest), lambda temporary: Path(temporary).write_bytes(small))
-
-
 def save_figure(figure, dest, dpi: int = 100):
-    """matplotlib's `figure.savefig(dest, dpi=dpi)`, written as a palette PNG."""
+    """matplotlib's `figure.savefig(dest, dpi=dpi)`, written (atomically) as a palette PNG."""
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=dpi)
-    write_png(dest, buffer.getvalue())
+    output.write_bytes(dest, palette_png(buffer.getvalue()))
 
 
 def main(argv=None) -> int:
@@ -67,10 +61,8 @@ def main(argv=None) -> int:
         small = palette_png(original)
         before += len(original)
         if len(small) < len(original):
-            output.atomic_write(path, lambda temporary: Path(temporary).write_bytes(small))
-            after += len(small)
-        else:
-            after += len(original)
+            output.write_bytes(path, small)
+        after += min(len(small), len(original))
     print(f"{len(paths)} PNGs: {before} -> {after} bytes")
     return 0
 

@@ -49,6 +49,10 @@ def write_text(path, text: str):
     atomic_write(path, lambda tmp: Path(tmp).write_text(text))
 
 
+def write_bytes(path, data: bytes):
+    atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+
+
 def write_json(path, data):
     write_text(path, json.dumps(data, indent=2, default=_json_default) + "\n")
 
