@@ -54,6 +54,7 @@ class Run:
         self.tasks = output_tasks(scene, sim, self.out_dir)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
+        self.resumed_at = None  # (step, time) of the checkpoint a resumed run started from
         self.on_step = None  # on_step(sim, stop) after every step (the interactive window)
 
     def wall_seconds(self) -> float:
@@ -84,11 +85,26 @@ class Run:
             "wall_seconds_by_phase": sim.phases.summary(wall),
             "exit": exit_name,
         }
+        if self.resumed_at is not None:
+            summary["since_resume"] = self.since_resume(wall)
         if parallel is not None:
             summary["parallel"] = parallel
         if message:
             summary["message"] = message
         return summary
+
+    def since_resume(self, wall: float) -> dict:
+        """The part of a resumed run made in this process, from its checkpoint on: its steps,
+        wall seconds, particle-steps/s and phases (the rest of summary.json counts from step 0,
+        over every earlier part too, which may have run on other machines or threads)."""
+        sim = self.sim
+        step, time = self.resumed_at
+        seconds = wall - self.wall_before
+        steps = sim.step_count - step
+        return {"from_step": step, "from_time": time, "steps": steps, "wall_seconds": seconds,
+                "particle_steps_per_second": sim.total_particles * steps / seconds
+                if seconds > 0 else 0.0,
+                "wall_seconds_by_phase": sim.phases.summary(seconds, self.phases_before)}
 
     def write_checkpoint(self):
         """OUT/checkpoint at the current step, then summary.json as of it (exit "interrupted":
@@ -288,6 +304,7 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
                       wall_before=meta["wall_seconds"], arch_request=arch,
                       phases_before=meta.get("phase_seconds"))
         the_run.checkpoint_step = saved.step
+        the_run.resumed_at = (saved.step, sim.time)
         for task in the_run.tasks:
             task.resume(sim.time)
         if not the_run.quiet:

@@ -104,8 +104,19 @@ def test_max_steps_of_resume_counts_more_steps(tmp_path):
     out = tmp_path / "out"
     assert _run(scene_file, out, max_steps=3) == 0
     assert runner.resume(out, quiet=True, max_steps=2) == 0
-    assert json.loads((out / "summary.json").read_text())["steps"] == 5
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] == 5
     assert checkpoint.load(out).step == 5
+    # the resumed part alone: its two steps, its own wall time and phases (they add up to it)
+    part = summary["since_resume"]
+    assert part["from_step"] == 3 and part["steps"] == 2
+    assert 0.0 < part["wall_seconds"] < summary["wall_seconds"]
+    assert part["particle_steps_per_second"] == pytest.approx(
+        summary["particles"] * 2 / part["wall_seconds"])
+    split, whole = part["wall_seconds_by_phase"], summary["wall_seconds_by_phase"]
+    total = sum(split["solver"].values()) + sum(split["outputs"].values()) + split["other"]
+    assert total == pytest.approx(part["wall_seconds"], rel=1e-6)
+    assert 0.0 < split["solver"]["rates"] < whole["solver"]["rates"]
 
 
 CHILD = """

@@ -51,3 +51,4 @@ def test_a_run_reports_where_its_time_went(tmp_path):
     assert {"particles", "slices", "checkpoint"} <= set(split["outputs"])
     total = sum(split["solver"].values()) + sum(split["outputs"].values()) + split["other"]
     assert abs(total - summary["wall_seconds"]) < 1e-6 * summary["wall_seconds"] + 1e-9
+    assert "since_resume" not in summary   # only a resumed run has a part since its resume

@@ -43,14 +43,18 @@ class PhaseTimes:
         """Start counting again (from `seconds`, e.g. a resumed run's times so far)."""
         self.seconds = defaultdict(float, seconds or {})
 
-    def summary(self, wall_seconds: float) -> dict:
+    def summary(self, wall_seconds: float, before: dict | None = None) -> dict:
         """{"solver": {phase: s}, "outputs": {kind: s}, "other": s}: the outputs are the phases
         named "output:KIND"; other = wall - everything timed (host work between phases, the
-        progress line, the window)."""
-        solver = {name: self.seconds[name] for name in SOLVER_PHASES if name in self.seconds}
-        solver.update({name: s for name, s in self.seconds.items()
+        progress line, the window). `before`: seconds per phase to leave out (a resumed run's
+        times up to its checkpoint, for the resumed part alone; `wall_seconds` is then that
+        part's too)."""
+        before = before or {}
+        seconds = {name: s - before.get(name, 0.0) for name, s in self.seconds.items()}
+        solver = {name: seconds[name] for name in SOLVER_PHASES if name in seconds}
+        solver.update({name: s for name, s in seconds.items()
                        if name not in solver and not name.startswith("output:")})
-        outputs = {name.split(":", 1)[1]: s for name, s in self.seconds.items()
+        outputs = {name.split(":", 1)[1]: s for name, s in seconds.items()
                    if name.startswith("output:")}
         timed = sum(solver.values()) + sum(outputs.values())
         return {"solver": solver, "outputs": outputs, "other": max(wall_seconds - timed, 0.0)}
