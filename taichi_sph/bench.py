@@ -27,7 +27,6 @@ import datetime
 import json
 import math
 import os
-import platform
 import subprocess
 import sys
 import tempfile
@@ -36,6 +35,7 @@ import time
 import numpy as np
 
 from taichi_sph.bench_timing import rss_kib, time_steps
+from taichi_sph.output.provenance import machine_description
 from taichi_sph.scene.description import INTEGRATORS, PRECISIONS, SCHEMES, Body, Material, SceneDescription, \
     SolverSettings
 
@@ -322,20 +322,6 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
     parser.add_argument("--json", metavar="FILE",
                         help="also write the rows (with machine and settings) to FILE as JSON")
     return parser
-
-
-def machine_description() -> dict:
-    info = {"platform": platform.platform(), "python": platform.python_version(),
-            "cpus": os.cpu_count(), "cpu_model": platform.processor() or platform.machine()}
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    info["cpu_model"] = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return info
 
 
 def main(argv=None, prog=None) -> int:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.jobs import analysis
-from taichi_sph.output import checkpoint, files as output, frames, slices
+from taichi_sph.output import checkpoint, files as output, frames, provenance, slices
 from taichi_sph.output.tasks import ParticleDumps
 from taichi_sph.parallel.process_output import ProcessDumps
 from taichi_sph.solver import footprint
@@ -37,7 +37,8 @@ class Run:
     `run` (fresh start) and `resume` (state from OUT/checkpoint)."""
 
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
-                 initial_bodies=None, wall_before=0.0, arch_request="cpu", phases_before=None):
+                 initial_bodies=None, wall_before=0.0, arch_request="cpu", phases_before=None,
+                 run_on_earlier=None):
         """`sim`: a Simulation, or in a decomposed run this process's DistributedSimulation
         (parallel/distributed.py): then every process makes the same Run, the collective steps (outputs,
         checkpoints, summary) run on all of them and process 0 writes the merged files."""
@@ -51,6 +52,9 @@ class Run:
         self.initial_bodies = initial_bodies
         self.wall_before, self.arch_request = wall_before, arch_request
         self.phases_before = phases_before or {}   # a resumed run's wall seconds per phase
+        # the code and machine of this part (process 0), then of the parts before a resume
+        self.run_on = dict(provenance.run_on(), from_step=sim.step_count) if self.root else None
+        self.run_on_earlier = list(run_on_earlier or [])
         self.tasks = output_tasks(scene, sim, self.out_dir)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
@@ -84,7 +88,10 @@ class Run:
             # where the wall time went (solver/phases.py; process 0's in a decomposed run)
             "wall_seconds_by_phase": sim.phases.summary(wall),
             "exit": exit_name,
+            "run_on": self.run_on,   # the code and machine of this part (output/provenance.py)
         }
+        if self.run_on_earlier:
+            summary["run_on_earlier"] = self.run_on_earlier
         if self.resumed_at is not None:
             summary["since_resume"] = self.since_resume(wall)
         if parallel is not None:
@@ -115,7 +122,7 @@ class Run:
         with sim.phases.phase("output:checkpoint"):
             checkpoint.write(self.out_dir, sim, checkpoint.run_meta(  # collective when decomposed
                 self.scene, self.initial, self.initial_bodies, self.wall_seconds(),
-                self.arch_request, sim.phases.seconds))
+                self.arch_request, sim.phases.seconds, self.run_on_earlier + [self.run_on]))
         self.checkpoint_step = sim.step_count
         summary = self.summary(  # collective in a decomposed run; None off process 0
             "interrupted", f"running: summary as of the checkpoint at step {sim.step_count}, "
@@ -302,7 +309,8 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
         the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=limit,
                       initial=meta["initial"], initial_bodies=meta["initial_bodies"],
                       wall_before=meta["wall_seconds"], arch_request=arch,
-                      phases_before=meta.get("phase_seconds"))
+                      phases_before=meta.get("phase_seconds"),
+                      run_on_earlier=meta.get("run_on_parts"))
         the_run.checkpoint_step = saved.step
         the_run.resumed_at = (saved.step, sim.time)
         for task in the_run.tasks:

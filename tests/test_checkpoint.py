@@ -117,6 +117,11 @@ def test_max_steps_of_resume_counts_more_steps(tmp_path):
     total = sum(split["solver"].values()) + sum(split["outputs"].values()) + split["other"]
     assert total == pytest.approx(part["wall_seconds"], rel=1e-6)
     assert 0.0 < split["solver"]["rates"] < whole["solver"]["rates"]
+    # what made each part: this part from the checkpoint's step, the first part kept by the
+    # checkpoint (output/provenance.py)
+    assert summary["run_on"]["from_step"] == 3
+    assert [earlier["from_step"] for earlier in summary["run_on_earlier"]] == [0]
+    assert summary["run_on_earlier"][0]["commit"] == summary["run_on"]["commit"]
 
 
 CHILD = """

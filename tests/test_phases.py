@@ -1,6 +1,7 @@
 """Wall time per phase (solver/phases.py; summary.json's wall_seconds_by_phase, issue 19):
 nested phases are exclusive, and a run's phases and outputs add up to its wall time."""
 import json
+import os
 import subprocess
 import sys
 import time
@@ -52,3 +53,11 @@ def test_a_run_reports_where_its_time_went(tmp_path):
     total = sum(split["solver"].values()) + sum(split["outputs"].values()) + split["other"]
     assert abs(total - summary["wall_seconds"]) < 1e-6 * summary["wall_seconds"] + 1e-9
     assert "since_resume" not in summary   # only a resumed run has a part since its resume
+    # what made it (output/provenance.py): this checkout's commit, this Taichi, this machine
+    run_on = summary["run_on"]
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True,
+                          text=True)
+    expected = head.stdout.strip() if head.returncode == 0 else None
+    assert run_on["commit"] == expected and run_on["from_step"] == 0
+    assert run_on["taichi"] == "1.7.4" and run_on["cpus"] == os.cpu_count()
+    assert "run_on_earlier" not in summary

@@ -113,21 +113,10 @@ def solver_options(overrides) -> dict:
 
 
 def code_version(root: Path = ROOT) -> dict:
-    """The commit the working tree is on and whether tracked files differ from it (git).
-
-    {"commit": None, ...} outside a git checkout or without git."""
-    import subprocess
-
-    def git(*arguments):
-        return subprocess.run(["git", "-C", str(root), *arguments], capture_output=True,
-                              text=True, check=True).stdout
-    try:
-        commit = git("rev-parse", "HEAD").strip()
-        changed = [line[3:] for line in git("status", "--porcelain", "--untracked-files=no")
-                   .splitlines() if line.strip()]
-    except (OSError, subprocess.CalledProcessError):
-        return {"commit": None, "uncommitted_changes": None, "changed_files": []}
-    return {"commit": commit, "uncommitted_changes": bool(changed), "changed_files": changed}
+    """The commit the working tree is on and whether tracked files differ from it (git):
+    taichi_sph.output.provenance.code_version of this checkout."""
+    from taichi_sph.output.provenance import code_version as version_of
+    return version_of(root)
 
 
 def print_table(case: str, resolution: str, rows: list, wall_s: float):

@@ -165,6 +165,14 @@ def finished_summary(out: Path) -> dict | None:
     return summary if summary.get("exit") == "done" else None
 
 
+def made_by_other_code(folder: str, summary: dict) -> list:
+    """[a warning] when the finished case `folder` was made by other code than this checkout's
+    (provenance.code_differs), else []: a reused case keeps the physics of the code that ran it."""
+    from taichi_sph.output.provenance import code_differs
+    why = code_differs(summary.get("run_on"))
+    return [f"{folder}: reused; {why} (--force reruns it)"] if why else []
+
+
 def run_case(argv: list, out: str, threads: int, gpu_from_worker: bool) -> dict:
     """Run one case in its own process (its own Taichi runtime); never raises for a failed run.
     On a LocalCluster with GPUs, worker number g runs its cases on GPU g."""
@@ -191,7 +199,8 @@ def run_case(argv: list, out: str, threads: int, gpu_from_worker: bool) -> dict:
         row["error"] = (stderr.strip() or f"exit status {code}")[-STDERR_TAIL:]
     if summary:
         row["summary"] = {k: summary.get(k) for k in ("particles", "steps", "time", "perforation",
-                                                      "bodies", "particle_steps_per_second", "exit")}
+                                                      "bodies", "particle_steps_per_second", "exit",
+                                                      "run_on")}
     return row
 
 
@@ -206,6 +215,7 @@ def flatten(case: Case, result: dict) -> dict:
     summary = result.get("summary") or {}
     row["particles"] = summary.get("particles")
     row["steps"] = summary.get("steps")
+    row["commit"] = (summary.get("run_on") or {}).get("commit")   # the code that made it
     bodies = summary.get("bodies") or {}
     for body, values in bodies.items():
         if values.get("velocity") is not None:
@@ -300,7 +310,7 @@ def execute(scene_path, cases, sets, dx, sweep_dir: Path, arch, client, threads,
     after each, and return the rows of these cases."""
     from distributed import as_completed
     known = read_results(sweep_dir)
-    rows, futures, unreadable = {}, {}, 0
+    rows, futures, unreadable, other_code = {}, {}, 0, []
     for case in cases:
         out = sweep_dir / case.folder
         if case.error:
@@ -311,6 +321,7 @@ def execute(scene_path, cases, sets, dx, sweep_dir: Path, arch, client, threads,
         if summary and not force:
             rows[case.folder] = flatten(case, {"status": STATUS_DONE, "summary": summary,
                                                "wall_s": (known.get(case.folder) or {}).get("wall_s")})
+            other_code += made_by_other_code(case.folder, summary)
             continue
         argv = case_command(scene_path, case, sets, dx, out, arch, resume=not force)
         future = client.submit(run_case, argv, str(out), threads, gpu_per_worker, pure=False,
@@ -322,6 +333,8 @@ def execute(scene_path, cases, sets, dx, sweep_dir: Path, arch, client, threads,
     if not quiet:
         print(f"sweep: {len(cases)} cases: {unreadable} with bad input, "
               f"{len(rows) - unreadable} finished before, {total} to run", flush=True)
+    for line in other_code:
+        print(f"sweep: warning: {line}", file=sys.stderr, flush=True)
     for done, future in enumerate(as_completed(futures), 1):
         case = futures[future]
         try:

@@ -119,15 +119,17 @@ def capture_clock(sim) -> dict:
 
 
 def run_meta(scene, initial: dict, initial_bodies, wall_seconds: float, arch_request,
-             phase_seconds: dict | None = None) -> dict:
+             phase_seconds: dict | None = None, run_on_parts: list | None = None) -> dict:
     """The run metadata a checkpoint keeps (for `write`): the scene's name and hashes (resume
     refuses a changed scene; `any_end_time` lets `resume --end-time` extend it), the initial
-    diagnostics and bodies, the wall time so far (and per phase: solver/phases.py) and the
-    arch asked for."""
+    diagnostics and bodies, the wall time so far (and per phase: solver/phases.py), the
+    arch asked for and the code and machine of each part of the run so far (summary.json's
+    `run_on`, oldest first; a resumed run reports the earlier ones as `run_on_earlier`)."""
     return {"scene": scene.name, "scene_hash": scene_hash(scene.resolved_xml),
             "scene_hash_any_end_time": scene_hash(scene.resolved_xml, any_end_time=True),
             "initial": initial, "initial_bodies": initial_bodies, "wall_seconds": wall_seconds,
-            "phase_seconds": dict(phase_seconds or {}), "arch_request": arch_request}
+            "phase_seconds": dict(phase_seconds or {}), "arch_request": arch_request,
+            "run_on_parts": [part for part in (run_on_parts or []) if part]}
 
 
 def write(out_dir, sim, meta: dict) -> Path:
