@@ -5,6 +5,7 @@ known constants, and the bracketing search on a synthetic monotone outcome."""
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,8 @@ from taichi_sph.jobs import ballistic, sweep
 from taichi_sph.errors import InputError
 
 from conftest import TINY_IMPACT
+
+ROOT = Path(__file__).resolve().parents[1]
 
 TINY = f"""<scene name="tiny">
   <solver scheme="hybrid" end_time="0.3 us" precision="f32"/>
@@ -78,6 +81,20 @@ def test_sweep_on_a_local_cluster_with_a_bad_case_and_a_rerun(tmp_path):
     assert "3 cases: 1 with bad input, 2 finished before, 0 to run" in again.stdout, again.stdout
     for folder, stamp in stamps.items():
         assert (out / folder / "summary.json").stat().st_mtime == stamp   # not rerun
+    # each row says which code made it (summary.json's run_on: output/provenance.py)
+    from taichi_sph.output.provenance import code_version
+    assert all(r["commit"] == code_version()["commit"] for r in done)
+    # the docs' table of the runs, read from the cases' summaries (tools/ballistic_limit_table.py)
+    table = subprocess.run([sys.executable, str(ROOT / "tools" / "ballistic_limit_table.py"),
+                            str(out)], capture_output=True, text=True, timeout=120)
+    assert table.returncode == 0, table.stderr
+    lines = [line for line in table.stdout.splitlines() if line.startswith("| ")]
+    assert [line.split(" | ")[0] for line in lines[1:]] == ["| 100", "| 300"]
+    steps = {r["fragment.velocity"]: r["steps"] for r in done}
+    for line, speed in zip(lines[1:], ("100 m/s", "300 m/s")):
+        cells = line.strip("| ").split(" | ")
+        assert len(cells) == 12 and cells[1].startswith("not perforated (penetration ")
+        assert cells[8] == str(steps[speed])
 
 
 def test_lambert_jonas_fit_recovers_known_constants():
