@@ -143,3 +143,20 @@ def test_campaigns_side_by_side_keep_each_others_records(tmp_path):
     assert reproduce_seed.load_records(path) == merged
     again = reproduce_seed.save_records(path, {"cube/fine/hybrid/seed": {"status": "failed"}})
     assert again["cube/fine/hybrid/seed"] == {"status": "failed"} and len(again) == 2
+
+
+@pytest.mark.parametrize("name", [n for n, e in sorted(reproduce_seed.EXPERIMENTS.items())
+                                  if "third" in e.levels])
+def test_the_third_level_keeps_whole_fragment_layers(name):
+    """The third level (issue 16, target 2) is at least 1.5x finer than `fine`, and its fragment
+    is made of whole layers: the same fragment volume (count x dx^3) as at the fine level."""
+    experiment = reproduce_seed.EXPERIMENTS[name]
+    volumes = {}
+    for level in ("fine", "third"):
+        dx = parse_quantity(experiment.levels[level], "length")
+        scene = load_scene(ROOT / experiment.scene, dx=dx)
+        [fragment] = [b for b in scene.bodies if b.role == "projectile"]
+        volumes[level] = len(fragment.positions) * dx ** 3
+    fine, third = (parse_quantity(experiment.levels[k], "length") for k in ("fine", "third"))
+    assert fine >= 1.5 * third * (1 - 1e-9)
+    assert volumes["third"] == pytest.approx(volumes["fine"], rel=1e-9)

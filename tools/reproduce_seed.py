@@ -6,6 +6,7 @@ resolutions, tabulate the outcomes, and regenerate the figures of docs/results.m
     python tools/reproduce_seed.py --default-only       # hybrid + seed model, both levels (8 runs)
     python tools/reproduce_seed.py --scene cube --level coarse --scheme riemann
     python tools/reproduce_seed.py --table-only         # rebuild table and figures from OUT
+    python tools/reproduce_seed.py --scene cube tile --level third --default-only   # GPU-sized
 
 Each run is `python -m taichi_sph SCENE --dx DX --out OUT/SCENE/LEVEL_SCHEME_MODEL --quiet
 --set solver.scheme=SCHEME [--set MATERIAL.model=johnson-cook ...]`; its summary.json (with
@@ -41,7 +42,8 @@ from validation.run import machine  # noqa: E402  (the machine record of the val
 TOOLS = ROOT / "tools"
 SCHEMES = ("hybrid", "riemann", "viscosity")
 MODELS = ("seed", "johnson-cook")
-LEVELS = ("coarse", "fine")
+LEVELS = ("coarse", "fine")        # what a campaign runs unless --level says otherwise
+ALL_LEVELS = LEVELS + ("third",)   # third: the finer level of issue 16 (cube and tile; GPU-sized)
 DEFAULT = ("hybrid", "seed")
 MARK_BEGIN = "<!-- reproduce_seed: table begin -->"
 MARK_END = "<!-- reproduce_seed: table end -->"
@@ -61,12 +63,16 @@ class Experiment:
 # Levels: `fine` is the scene's own spacing for the plate experiments (16 fragment layers,
 # docs/scene-format.md), `coarse` 1.5-1.6x coarser, chosen so that the fragment or the plate
 # keeps whole layers. The satellite's own spacing (8.5 mm, 2.7 million particles) needs a GPU:
-# both of its levels here are coarser.
+# both of its levels here are coarser. `third` is 1.5x (cube: 24 layers, 0.24 mm, about 183,000
+# particles) and 2x (tile: 56 x 56 x 18 layers, 0.15 mm, about 1.34 million) finer than `fine`,
+# the spacings the scenes' comments name; a GPU run (docs/results.md gives the CPU estimate).
 EXPERIMENTS = {
-    "cube": Experiment("scenes/cube.xml", True, {"coarse": "0.576 mm", "fine": "0.36 mm"},
+    "cube": Experiment("scenes/cube.xml", True, {"coarse": "0.576 mm", "fine": "0.36 mm",
+                                                 "third": "0.24 mm"},
                        ("steel20", "steel09g2s"),
                        (1.7, 12.9, 19.3, 25.8, 32.3, 38.8, 45.3, 51.8), "5.1"),
-    "tile": Experiment("scenes/tile.xml", False, {"coarse": "0.45 mm", "fine": "0.3 mm"},
+    "tile": Experiment("scenes/tile.xml", False, {"coarse": "0.45 mm", "fine": "0.3 mm",
+                                                  "third": "0.15 mm"},
                        ("steel20", "steel09g2s"),
                        (0.59, 3.9, 7.8, 10.4, 13.0, 15.6, 18.2, 20.8), "5.2"),
     "sphere": Experiment("scenes/sphere.xml", True, {"coarse": "0.6 mm", "fine": "0.375 mm"},
@@ -302,7 +308,7 @@ def last_figure_table(rows: list) -> str:
     lines = [head, "|" + "---|" * (3 + len(combos))]
     by_key = {(r["scene"], r["level"], r["scheme"], r["model"]): r for r in rows}
     for name, experiment in EXPERIMENTS.items():
-        for level in LEVELS:
+        for level in ALL_LEVELS:
             cells = []
             for sc, m in combos:
                 at = (by_key.get((name, level, sc, m)) or {}).get("at_last_figure")
@@ -357,7 +363,8 @@ def replace_block(path: Path, block: str):
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="tools/reproduce_seed.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", nargs="+", choices=sorted(EXPERIMENTS), default=list(EXPERIMENTS))
-    parser.add_argument("--level", nargs="+", choices=LEVELS, default=list(LEVELS))
+    parser.add_argument("--level", nargs="+", choices=ALL_LEVELS, default=list(LEVELS),
+                        help="default coarse fine; third (cube, tile only) is GPU-sized")
     parser.add_argument("--scheme", nargs="+", choices=SCHEMES, default=list(SCHEMES))
     parser.add_argument("--model", nargs="+", choices=MODELS, default=list(MODELS))
     parser.add_argument("--default-only", action="store_true", help="only hybrid + seed model")
@@ -373,7 +380,11 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    combos = [(s, lv, sc, m) for s in args.scene for lv in args.level
+    lacking = [f"{s} has no level '{lv}'" for s in args.scene for lv in args.level
+               if lv not in EXPERIMENTS[s].levels]
+    if lacking and len(args.scene) == 1:
+        parser.error("; ".join(lacking) + f" (its levels: {', '.join(EXPERIMENTS[args.scene[0]].levels)})")
+    combos = [(s, lv, sc, m) for s in args.scene for lv in args.level if lv in EXPERIMENTS[s].levels
               for sc in (["hybrid"] if args.default_only else args.scheme)
               for m in (["seed"] if args.default_only else args.model)]
     records_path = out / "runs.json"
@@ -408,7 +419,7 @@ def main(argv=None) -> int:
               f"wall={wall:.0f} s", flush=True)
         save_records(records_path, {key: r})
     order = {k: i for i, k in enumerate(
-        f"{s}/{lv}/{sc}/{m}" for s in EXPERIMENTS for lv in LEVELS for sc in SCHEMES for m in MODELS)}
+        f"{s}/{lv}/{sc}/{m}" for s in EXPERIMENTS for lv in ALL_LEVELS for sc in SCHEMES for m in MODELS)}
     records = save_records(records_path, touched)
     rows = [records[k] for k in sorted(records, key=lambda k: order.get(k, 1 << 30))]
     output.write_json(cache_path, cache)

@@ -36,7 +36,6 @@ import datetime
 import json
 import math
 import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -77,21 +76,12 @@ def compare(measured: dict, reference: dict) -> list:
 
 
 def machine() -> dict:
-    model = platform.processor() or ""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    try:
-        import taichi
-        taichi_version = ".".join(str(v) for v in taichi.__version__)
-    except Exception:  # pragma: no cover - reporting only
-        taichi_version = "unknown"
-    return {"cpu": model, "cpus": os.cpu_count(), "platform": platform.platform(),
-            "python": platform.python_version(), "taichi": taichi_version}
+    """The machine record of the validation files (the keys they have always had), from
+    taichi_sph.output.provenance."""
+    from taichi_sph.output.provenance import machine_description, taichi_version
+    info = machine_description()
+    return {"cpu": info["cpu_model"], "cpus": info["cpus"], "platform": info["platform"],
+            "python": info["python"], "taichi": taichi_version() or "unknown"}
 
 
 def solver_options(overrides) -> dict:
