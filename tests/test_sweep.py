@@ -95,6 +95,18 @@ def test_sweep_on_a_local_cluster_with_a_bad_case_and_a_rerun(tmp_path):
         cells = line.strip("| ").split(" | ")
         assert len(cells) == 12 and cells[1].startswith("not perforated (penetration ")
         assert cells[8] == str(steps[speed])
+    # the plate's flow, damage and heating in each case (tools/compare_levels.py); the energy
+    # the plate took up is part of the fragment's initial kinetic energy (energy conservation)
+    folders = {r["fragment.velocity"]: out / r["folder"] for r in done}
+    compared = subprocess.run([sys.executable, str(ROOT / "tools" / "compare_levels.py"),
+                               "--time", "0.3 us"] + [f"v{speed[:3]}={folders[speed]}"
+                                                      for speed in ("100 m/s", "300 m/s")],
+                              capture_output=True, text=True, timeout=120)
+    assert compared.returncode == 0, compared.stderr
+    rows_out = [line.strip("| ").split(" | ") for line in compared.stdout.splitlines()[2:]]
+    assert [cells[0] for cells in rows_out] == ["v100", "v300"]
+    absorbed = [float(cells[-1]) for cells in rows_out]
+    assert all(0.0 < value < 1.0 for value in absorbed), absorbed
 
 
 def test_lambert_jonas_fit_recovers_known_constants():
