@@ -8,7 +8,10 @@ For each run folder OUT (a run or a sweep case: its scene.xml and particle dumps
 dump at or before --time is read and one Markdown row is printed: the fractions of the
 target's mass with plastic strain above 0.5 and 1.0, with damage above 0.5, failed, and at or
 above its material's melt temperature (Johnson-Cook's thermal softening is complete there:
-physics.md §1), the largest plastic strain and temperature, and the target's internal energy
+physics.md §1), the largest plastic strain in the whole target and in its middle layer (the
+particles whose initial position, from the first dump, lies in the lattice layer nearest the
+target's mid-depth along z: the plate's mid-thickness, away from the crater's surface), the
+largest temperature, and the target's internal energy
 as a fraction of the projectiles' initial kinetic energy (the energy the plate took up; the
 fractions do not depend on a symmetry model's quarter). Reads only files: no Taichi.
 """
@@ -27,7 +30,7 @@ from taichi_sph.scene.units import parse_quantity  # noqa: E402
 FIELDS = ("body", "mass", "plastic_strain", "damage", "failed", "internal_energy", "velocity",
           "temperature")
 HEADER = ("| run | t [µs] | ε_p > 0.5 | ε_p > 1 | D > 0.5 | failed | T ≥ T_melt | ε_p max | "
-          "T max [K] | internal energy / initial KE |")
+          "ε_p max, middle layer | T max [K] | internal energy / initial KE |")
 
 
 def last_dump(folder: Path, time: float):
@@ -44,6 +47,19 @@ def last_dump(folder: Path, time: float):
     return best
 
 
+def middle_layer(folder: Path, index: int, ids) -> np.ndarray:
+    """Whether each particle (of the dump whose particle ids are `ids`) belongs to body `index`'s
+    lattice layer nearest its mid-depth in z, by the initial positions (the first dump)."""
+    first = sorted(glob.glob(str(folder / "particles" / "particles_*.h5")))[0]
+    with h5py.File(first, "r") as f:
+        initial_id, z, body = f["id"][...], f["position"][:, 2], f["body"][...]
+    z_of = dict(zip(initial_id.tolist(), np.where(body == index, z, np.nan).tolist()))
+    z_now = np.array([z_of.get(i, np.nan) for i in ids.tolist()])
+    layers = np.unique(np.round(z_now[np.isfinite(z_now)], 9))
+    middle = layers[np.argmin(np.abs(layers - 0.5 * (layers.min() + layers.max())))]
+    return np.isfinite(z_now) & (np.abs(z_now - middle) < 1e-9 + 1e-6 * abs(middle))
+
+
 def row(label: str, folder: Path, time: float, target: str) -> str:
     scene = load_scene(folder / "scene.xml", generate=False)
     names = [b.name for b in scene.bodies]
@@ -55,7 +71,7 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
     projectiles = [i for i, b in enumerate(scene.bodies) if b.role == "projectile"]
     path, t = last_dump(folder, time)
     with h5py.File(path, "r") as f:
-        a = {name: f[name][...] for name in FIELDS}
+        a = {name: f[name][...] for name in FIELDS + ("id",)}
     body, mass = a["body"], a["mass"].astype(np.float64)
     plate = body == index
     plate_mass = mass[plate].sum()
@@ -69,6 +85,7 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
     cells = [label, f"{t * 1e6:.0f}", share(a["plastic_strain"] > 0.5),
              share(a["plastic_strain"] > 1.0), share(a["damage"] > 0.5), share(a["failed"] > 0),
              share(a["temperature"] >= melt), f"{a['plastic_strain'][plate].max():.2f}",
+             f"{a['plastic_strain'][middle_layer(folder, index, a['id'])].max():.2f}",
              f"{a['temperature'][plate].max():.0f}",
              f"{internal / initial_ke:.3f}" if initial_ke > 0 else "–"]
     return "| " + " | ".join(cells) + " |"
