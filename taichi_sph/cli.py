@@ -11,6 +11,7 @@ import warnings
 from pathlib import Path
 
 from taichi_sph.errors import EXIT_BAD_INPUT, InputError, TaichiSphError
+from taichi_sph.run_control import add_checkpoint_wall_option, checkpoint_wall_seconds
 from taichi_sph.scene.units import parse_length_option
 
 COMMANDS = ("generate", "run", "resume", "export", "analyze", "preview", "bench")
@@ -36,6 +37,7 @@ def _runtime(parser):
     parser.add_argument("--precision", choices=["f32", "f64"],
                         help="floating point precision (default: the scene's <solver precision>)")
     parser.add_argument("--max-steps", type=int, help="stop after this many steps")
+    add_checkpoint_wall_option(parser)
     parser.add_argument("--gui", action="store_true",
                         help="show the run in a live window (orbit: left drag, zoom: right drag, "
                              "space: pause, n: step, f/b: field, s: section); needs a display")
@@ -105,7 +107,8 @@ def cmd_scene(args):
             return code
     scene = _load(args, "run", args.arch)
     return _runner(args)(scene, _output_dir(scene, args), arch=args.arch, precision=args.precision,
-                         quiet=args.quiet, max_steps=args.max_steps)
+                         quiet=args.quiet, max_steps=args.max_steps,
+                         checkpoint_wall=checkpoint_wall_seconds(args))
 
 
 def _continue(args):
@@ -146,7 +149,8 @@ def _continue(args):
             print(f"--continue: {out}: the checkpoint is at step {saved.step}, at or past "
                   f"--max-steps {args.max_steps}; nothing to do", file=sys.stderr)
         return 0
-    return runner.resume(out, arch=args.arch, quiet=args.quiet, max_steps=more)
+    return runner.resume(out, arch=args.arch, quiet=args.quiet, max_steps=more,
+                         checkpoint_wall=checkpoint_wall_seconds(args))
 
 
 def cmd_generate(args):
@@ -207,7 +211,7 @@ def cmd_run(args):
         body.positions = positions[body.name]
     out = Path(args.out) if args.out else _output_dir(scene, args)
     return _runner(args)(scene, out, arch=args.arch, precision=args.precision, quiet=args.quiet,
-                         max_steps=args.max_steps)
+                         max_steps=args.max_steps, checkpoint_wall=checkpoint_wall_seconds(args))
 
 
 def cmd_resume(args):
@@ -220,6 +224,7 @@ def cmd_resume(args):
         except ValueError as error:
             raise InputError([f"--end-time {args.end_time!r}: {error}"]) from None
     return runner.resume(args.out_dir, arch=args.arch, quiet=args.quiet, max_steps=args.max_steps,
+                         checkpoint_wall=checkpoint_wall_seconds(args),
                          end_time=end_time)
 
 
@@ -307,6 +312,7 @@ def _add_subcommands(parser):
     res.add_argument("--arch", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
                      help="Taichi backend (default: the one the run was started with)")
     res.add_argument("--max-steps", type=int, help="stop after this many more steps")
+    add_checkpoint_wall_option(res)
     res.add_argument("--end-time", help="run on to this time instead of the scene's end time, "
                                         "e.g. '100 us' (rewrites OUT/scene.xml with it)")
     exp = sub.add_parser("export", help="write the particle dumps of OUT as a ParaView time "

@@ -1,11 +1,14 @@
-"""Control of a run in progress (runner.Run.loop): the progress line, and stop requests by
-signal or by a caller (the window), honoured at step boundaries."""
+"""Control of a run in progress (runner.Run.loop): the progress line, stop requests by signal or
+by a caller (the window), honoured at step boundaries, and the --checkpoint-wall option (the
+interval of the wall-clock checkpoints, runner.Run.checkpoint_wall_due)."""
 from __future__ import annotations
 
 import signal
 import sys
 import threading
 import time as clock
+
+from taichi_sph.scene import defaults
 
 
 class Interrupted(Exception):
@@ -78,3 +81,31 @@ class StopRequest:
         for s, handler in self._previous.items():
             signal.signal(s, handler)
         self._previous = {}
+
+
+def add_checkpoint_wall_option(parser):
+    """--checkpoint-wall DURATION of the commands that run (a scene, `run`, `resume`)."""
+    default = defaults.RUNTIME["checkpoint_wall"]
+    parser.add_argument("--checkpoint-wall", default=None, metavar="DURATION",
+                        help="also write a checkpoint whenever this much wall time has passed since "
+                             f"the last one, e.g. '10 min' (default {default / 60:g} min; 'off': "
+                             "only the scene's checkpoint_every)")
+
+
+def checkpoint_wall_seconds(args):
+    """--checkpoint-wall in seconds (None: off; the default when not given); InputError when it
+    is not a positive time."""
+    from taichi_sph.errors import InputError
+    from taichi_sph.scene.units import parse_quantity
+    text = getattr(args, "checkpoint_wall", None)
+    if text is None:
+        return defaults.RUNTIME["checkpoint_wall"]
+    if text.strip().lower() in ("off", "none", "0"):
+        return None
+    try:
+        seconds = parse_quantity(text, "time")
+    except ValueError as error:
+        raise InputError([f"--checkpoint-wall {text!r}: {error}"]) from None
+    if not seconds > 0:
+        raise InputError([f"--checkpoint-wall {text!r}: expected a positive time, or 'off'"])
+    return seconds

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from taichi_sph.jobs import analysis
+from taichi_sph.scene import defaults
 from taichi_sph.output import checkpoint, files as output, frames, provenance, slices
 from taichi_sph.output.tasks import ParticleDumps
 from taichi_sph.parallel.process_output import ProcessDumps
@@ -38,7 +39,7 @@ class Run:
 
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
                  initial_bodies=None, wall_before=0.0, arch_request="cpu", phases_before=None,
-                 run_on_earlier=None):
+                 run_on_earlier=None, checkpoint_wall=defaults.RUNTIME["checkpoint_wall"]):
         """`sim`: a Simulation, or in a decomposed run this process's DistributedSimulation
         (parallel/distributed.py): then every process makes the same Run, the collective steps (outputs,
         checkpoints, summary) run on all of them and process 0 writes the merged files."""
@@ -55,6 +56,10 @@ class Run:
         # the code and machine of this part (process 0), then of the parts before a resume
         self.run_on = dict(provenance.run_on(), from_step=sim.step_count) if self.root else None
         self.run_on_earlier = list(run_on_earlier or [])
+        # a checkpoint at the first step boundary this many wall seconds after the last one
+        # (of either kind), besides the scene's checkpoint_every (None or 0: none)
+        self.checkpoint_wall = checkpoint_wall or None
+        self.last_checkpoint_wall = clock.perf_counter()
         self.tasks = output_tasks(scene, sim, self.out_dir)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
@@ -124,12 +129,23 @@ class Run:
                 self.scene, self.initial, self.initial_bodies, self.wall_seconds(),
                 self.arch_request, sim.phases.seconds, self.run_on_earlier + [self.run_on]))
         self.checkpoint_step = sim.step_count
+        self.last_checkpoint_wall = clock.perf_counter()
         summary = self.summary(  # collective in a decomposed run; None off process 0
             "interrupted", f"running: summary as of the checkpoint at step {sim.step_count}, "
             f"t = {sim.time:.6e} s (if the run was killed: python -m taichi_sph resume "
             f"{self.out_dir})")
         if summary is not None:
             output.write_json(self.out_dir / "summary.json", summary)
+
+    def checkpoint_wall_due(self) -> bool:
+        """Whether --checkpoint-wall seconds have passed since the last checkpoint (process 0's
+        clock decides for every process of a decomposed run: the checkpoint is collective).
+        Writing one reads the state and changes nothing in it, nor the time steps: a run with
+        wall checkpoints is bitwise the run without them."""
+        if self.checkpoint_wall is None:
+            return False
+        due = clock.perf_counter() - self.last_checkpoint_wall >= self.checkpoint_wall
+        return bool(self.sim.processes.broadcast(due)) if self.distributed else due
 
     def loop(self) -> int:
         """Step from the current state to the end time writing what is due; returns the exit code."""
@@ -149,7 +165,7 @@ class Run:
         stops = sorted(due)  # the same on every process of a decomposed run: the same tasks
         progress = Progress(sim, end_time, self.quiet)
         exit_name, message, code = "done", None, EXIT_DONE
-        self.started = clock.perf_counter()
+        self.started = self.last_checkpoint_wall = clock.perf_counter()
         sim.phases.reset(self.phases_before)   # the set-up's kernels are not the run's phases
         target = [end_time]
 
@@ -164,6 +180,8 @@ class Run:
                     stop.reason = "another process was interrupted"
             if stopping and not reached(sim.time, target[0]):
                 raise Interrupted(stop.reason)  # at a step boundary: the state is consistent
+            if self.checkpoint_wall_due():
+                self.write_checkpoint()         # at a step boundary, between scheduled stops
         try:
             for target[0] in stops:
                 if stop.reason:
@@ -226,7 +244,7 @@ class Run:
 
 
 def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
-        on_step=None) -> int:
+        on_step=None, checkpoint_wall=defaults.RUNTIME["checkpoint_wall"]) -> int:
     """Run `scene` to its end time writing into `out_dir`; returns the process exit code.
     `on_step(sim, stop)` is called after every step (gui.py: draws, waits while paused, and
     asks the run to stop through `stop.request(reason)`)."""
@@ -246,7 +264,8 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
         footprint.admit_indices(scene)  # past int32 indices the set-up would crash
         sim = _simulation(scene, comm, arch, precision)
         max_steps = max_steps if max_steps is not None else scene.solver.max_steps
-        the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch)
+        the_run = Run(scene, out_dir, sim, stop, quiet=quiet, max_steps=max_steps, arch_request=arch,
+                      checkpoint_wall=checkpoint_wall)
         the_run.on_step = on_step
         if not the_run.quiet:
             processes = f" in {comm.Get_size()} processes" if comm is not None else ""
@@ -261,7 +280,8 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
         stop.uninstall()
 
 
-def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> int:
+def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None,
+           checkpoint_wall=defaults.RUNTIME["checkpoint_wall"]) -> int:
     """Continue the run in `out_dir` from OUT/checkpoint with OUT/scene.xml (InputError when
     either is missing, damaged or they do not belong together). `max_steps`: at most this many
     more steps. `end_time` [s]: run to this time instead of the scene's end time (it must be
@@ -310,7 +330,7 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None) -> in
                       initial=meta["initial"], initial_bodies=meta["initial_bodies"],
                       wall_before=meta["wall_seconds"], arch_request=arch,
                       phases_before=meta.get("phase_seconds"),
-                      run_on_earlier=meta.get("run_on_parts"))
+                      run_on_earlier=meta.get("run_on_parts"), checkpoint_wall=checkpoint_wall)
         the_run.checkpoint_step = saved.step
         the_run.resumed_at = (saved.step, sim.time)
         for task in the_run.tasks:

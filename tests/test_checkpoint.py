@@ -80,6 +80,46 @@ def test_resumed_run_is_bitwise_equal_to_uninterrupted(tmp_path, precision):
     assert json.loads((again / "summary.json").read_text())["wall_seconds"] > 0
 
 
+def test_wall_clock_checkpoints_change_nothing_and_resume_bitwise(tmp_path):
+    """--checkpoint-wall: a checkpoint at the first step boundary after the wall interval,
+    between the scene's own. With an interval shorter than a step one is written after every
+    step: the run is bitwise the run without them (writing one reads the state, and the time
+    steps do not stop at them), and a run stopped after 7 steps resumes from the last one
+    bitwise equal to an uninterrupted run."""
+    scene_file = _scene_file(tmp_path)
+    plain, walled, split = tmp_path / "plain", tmp_path / "walled", tmp_path / "split"
+    assert _run(scene_file, plain, checkpoint_wall=None) == 0
+    assert _run(scene_file, walled, checkpoint_wall=1e-12) == 0
+    _assert_same_end(plain, walled)
+    assert _run(scene_file, split, max_steps=7, checkpoint_wall=1e-12) == 0
+    manifest = json.loads((split / "checkpoint" / "manifest.json").read_text())
+    assert manifest["sequence"] == 7        # one after each of the 7 steps (none twice)
+    assert runner.resume(split, quiet=True, checkpoint_wall=None) == 0
+    _assert_same_end(plain, split)
+
+
+def test_checkpoint_wall_option_takes_durations_and_refuses_others(tmp_path, capsys):
+    from taichi_sph.errors import InputError
+    from taichi_sph.run_control import checkpoint_wall_seconds
+    from taichi_sph.scene import defaults
+
+    class Args:
+        def __init__(self, text):
+            self.checkpoint_wall = text
+    assert checkpoint_wall_seconds(Args(None)) == defaults.RUNTIME["checkpoint_wall"]
+    assert checkpoint_wall_seconds(Args("10 min")) == 600.0
+    assert checkpoint_wall_seconds(Args("1.5 h")) == 5400.0
+    assert checkpoint_wall_seconds(Args("off")) is None
+    for bad in ("-5 s", "ten minutes", "3 mm"):
+        with pytest.raises(InputError, match="--checkpoint-wall"):
+            checkpoint_wall_seconds(Args(bad))
+    # on the command line: a clear error, exit 2, nothing run
+    code = cli.main([str(_scene_file(tmp_path)), "--out", str(tmp_path / "out"), "--quiet",
+                     "--checkpoint-wall", "3 mm"])
+    assert code == 2 and "--checkpoint-wall '3 mm': expected a time" in capsys.readouterr().err
+    assert not (tmp_path / "out" / "summary.json").exists()
+
+
 @pytest.mark.parametrize("extra", [' beta_mode="adaptive" beta_gain="20"',
                                    ' gradient_correction="on" smoothing_length="adaptive"'])
 def test_resume_with_an_option_is_bitwise_equal(tmp_path, extra):

@@ -301,7 +301,8 @@ class LiveWindow:
             self.camera.zoom(math.exp(2.0 * (y0 - y)))
 
 
-def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None) -> int:
+def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
+        checkpoint_wall=None) -> int:
     """runner.run with the live window (the caller checked `display_problem()` first)."""
     from taichi_sph.solver import runtime
     close_after = os.environ.get(CLOSE_AFTER_ENV)
@@ -311,7 +312,7 @@ def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None)
     live = LiveWindow(scene, spec.width if spec else 1280, spec.height if spec else 720,
                       int(close_after) if close_after else None, quiet)
     code = runner.run(scene, out_dir, arch=arch, precision=precision, quiet=quiet,
-                      max_steps=max_steps, on_step=live.on_step)
+                      max_steps=max_steps, on_step=live.on_step, checkpoint_wall=checkpoint_wall)
     live.linger()
     if code == runner.EXIT_INTERRUPTED and live.closed:
         return 0  # the user closed the window: a requested stop, outputs written

@@ -91,6 +91,8 @@ NEIGHBOURS = {
 RUNTIME = {
     "arch": "cpu",                 # cpu | gpu | cuda | vulkan | metal
     "precision": "f32",            # default floating point precision
+    "checkpoint_wall": 1800.0,     # wall seconds between the checkpoints a run writes besides the
+                                   # scene's (--checkpoint-wall; None: none): a killed run loses less
 }
 
 # <output> of a scene file (scene/reader.py)
