@@ -224,7 +224,8 @@ def test_generator_writes_one_metadata_and_particle_file_per_process(tmp_path):
 @needs_mpi
 def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
     """Stopped at --max-steps (a checkpoint of every particle), resumed under mpirun -n 2 and,
-    from a copy, in a single process: both end bitwise equal to an uninterrupted run. With
+    from a copy, in a single process: both end bitwise equal to an uninterrupted run, the
+    2-process one writing a wall-clock checkpoint after every step (--checkpoint-wall). With
     nonlocal damage (l = 3 mm > 2h = 2.6 mm, physics.md §1.1), which accumulates."""
     xml = tmp_path / "tiny.xml"
     nonlocal_impact = TINY_IMPACT.replace(
@@ -244,8 +245,13 @@ def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
     assert first.returncode == 0, first.stdout + first.stderr
     assert (tmp_path / "two" / "checkpoint" / "manifest.json").is_file()
     shutil.copytree(tmp_path / "two", tmp_path / "one")
-    again = _mpirun(2, "-m", "taichi_sph", "resume", tmp_path / "two", "--quiet")
+    # resumed with a wall-clock checkpoint after every step (collective): bitwise neutral too
+    again = _mpirun(2, "-m", "taichi_sph", "resume", tmp_path / "two", "--quiet",
+                    "--checkpoint-wall", "1 ns")
     assert again.returncode == 0, again.stdout + again.stderr
+    steps = json.loads((tmp_path / "whole" / "summary.json").read_text())["steps"]
+    manifest = json.loads((tmp_path / "two" / "checkpoint" / "manifest.json").read_text())
+    assert manifest["sequence"] == 1 + steps - 17   # the first part's, then one per step
     single = subprocess.run(run + ["resume", str(tmp_path / "one"), "--quiet"],
                             capture_output=True, text=True, cwd=ROOT, timeout=600)
     assert single.returncode == 0, single.stderr
