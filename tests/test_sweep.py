@@ -145,6 +145,32 @@ def test_search_refuses_a_range_that_does_not_bracket():
         ballistic.bracket_search(lambda s: [True for _ in s], 500.0, 1500.0, 10.0)
 
 
+@pytest.mark.parametrize("parallel", [1, 2])
+@pytest.mark.parametrize("low, high, threshold", [(700.0, 900.0, 612.4),    # both ends perforate
+                                                  (300.0, 500.0, 873.3),    # neither perforates
+                                                  (100.0, 400.0, 37.0)])    # down towards 0 m/s
+def test_widening_finds_a_threshold_outside_the_range(low, high, threshold, parallel):
+    """--widen N: the side that lacks its outcome is extended, doubling the width each round,
+    until the ends bracket the threshold; then the bisection goes on to the tolerance."""
+    calls = []
+
+    def evaluate(speeds):
+        calls.append(list(speeds))
+        assert all(v > 0 for v in speeds) and len(speeds) <= max(2, parallel)
+        return [v >= threshold for v in speeds]
+
+    found = ballistic.bracket_search(evaluate, low, high, 10.0, parallel, widen=6)
+    assert found["low"] < threshold <= found["high"] and found["high"] - found["low"] <= 10.0
+    assert 1 <= found["widened"] <= 6 and found["non_monotone"] == []
+    # a widening round evaluates only speeds outside what was evaluated before
+    for round_speeds in calls[1:1 + found["widened"]]:
+        assert all(v < low or v > high for v in round_speeds)
+    # too few rounds: the error says how far it got and how to go on
+    with pytest.raises(InputError, match=r"nor after 1 widening rounds.*--widen N"):
+        ballistic.bracket_search(lambda s: [v >= 5000.0 for v in s], low, high, 10.0, parallel,
+                                 widen=1)
+
+
 def test_summary_flags_runs_that_ended_before_their_outcome(tmp_path):
     """Not perforated while the fragment still moves into the (free) plate faster than 5 % of the
     impact speed, or the plate's bulge apex still moves out that fast: undecided. A fragment

@@ -84,19 +84,55 @@ def fit_lambert_jonas(v, v_r, v_bl_bounds=None, p_bounds=(1.0, 10.0), rounds=6, 
 
 # ---------------------------------------------------------------- the search
 
-def bracket_search(evaluate, low: float, high: float, tolerance: float, parallel: int = 1) -> dict:
+def _bracket(outcomes: dict):
+    """(low, high) of the evaluated speeds: high the slowest perforating one, low the fastest
+    non-perforating one below it; either None when there is none."""
+    hits = [v for v, hit in outcomes.items() if hit]
+    high = min(hits) if hits else None
+    misses = [v for v, hit in outcomes.items() if not hit and (high is None or v < high)]
+    return (max(misses) if misses else None), high
+
+
+def _widened_speeds(outcomes: dict, width: float, count: int) -> list:
+    """`count` speeds beyond the evaluated ones on the side that lacks its outcome: above the
+    fastest (nothing perforated yet) over the next `width`, or below the slowest (it perforated)
+    over the previous `width`, or, where that would reach 0 m/s, between 0 and it."""
+    low, high = _bracket(outcomes)
+    if high is None:
+        top = max(outcomes)
+        return [top + width * k / count for k in range(1, count + 1)]
+    bottom = min(outcomes)
+    if bottom - width > 0:
+        return [bottom - width * k / count for k in range(1, count + 1)]
+    return [bottom * k / (count + 1) for k in range(1, count + 1)]
+
+
+def bracket_search(evaluate, low: float, high: float, tolerance: float, parallel: int = 1,
+                   widen: int = 0) -> dict:
     """Find the speed where `evaluate` (a list of speeds -> a list of bools, perforated) switches
     from False to True, to within `tolerance`. Returns the bracket, V50 = its midpoint, every
-    evaluation, and the speeds whose outcome contradicts a monotone threshold."""
+    evaluation, and the speeds whose outcome contradicts a monotone threshold.
+
+    When the range's ends do not bracket the limit (the low end perforates, or the high end does
+    not), up to `widen` rounds extend it on that side, each over twice the previous width (the
+    first: the range's width), with `parallel` speeds a round; 0 stops at once with an error."""
     if not (0 < tolerance) or not (low < high):
         raise ValueError("need low < high and tolerance > 0")
     outcomes = dict(zip((low, high), evaluate([low, high])))
-    if outcomes[low] or not outcomes[high]:
-        raise InputError([f"the range {low:g}..{high:g} does not bracket the ballistic limit: "
-                          f"{'perforated' if outcomes[low] else 'not perforated'} at {low:g}, "
-                          f"{'perforated' if outcomes[high] else 'not perforated'} at {high:g}; "
-                          "widen --range"])
-    rounds = 1
+    rounds, widened, width = 1, 0, high - low
+    count = max(1, parallel)
+    while None in _bracket(outcomes):
+        if widened >= widen:
+            raise InputError([f"the range {low:g}..{high:g} does not bracket the ballistic limit: "
+                              f"{'perforated' if outcomes[low] else 'not perforated'} at {low:g}, "
+                              f"{'perforated' if outcomes[high] else 'not perforated'} at {high:g}"
+                              + (f" (nor after {widened} widening rounds, to "
+                                 f"{min(outcomes):g}..{max(outcomes):g})" if widened else "")
+                              + "; widen --range, or pass --widen N"])
+        speeds = _widened_speeds(outcomes, width, count)
+        outcomes.update(zip(speeds, evaluate(speeds)))
+        rounds, widened, width = rounds + 1, widened + 1, 2.0 * width
+    low, high = _bracket(outcomes)
     while high - low > tolerance:
         count = max(1, parallel)
         # as few speeds as reach the tolerance this round, at most `count`
@@ -109,7 +145,8 @@ def bracket_search(evaluate, low: float, high: float, tolerance: float, parallel
         low = max(v for v, hit in outcomes.items() if not hit and v < high)
     contradicting = sorted(v for v, hit in outcomes.items() if (hit and v < low) or (not hit and v > high))
     return {"low": low, "high": high, "v50": 0.5 * (low + high), "rounds": rounds,
-            "evaluated": sorted(outcomes.items()), "non_monotone": contradicting}
+            "widened": widened, "evaluated": sorted(outcomes.items()),
+            "non_monotone": contradicting}
 
 
 # ---------------------------------------------------------------- the command
@@ -134,6 +171,10 @@ def main(argv=None, prog="python -m taichi_sph ballistic-limit") -> int:
     parser.add_argument("--target", help="the target body whose perforation counts "
                                          "(default: the scene's first body with role target)")
     parser.add_argument("--parallel", type=int, help="speeds per round (default: the workers)")
+    parser.add_argument("--widen", type=int, default=0, metavar="N",
+                        help="when --range does not bracket V50, extend it for up to N rounds on "
+                             "the side that lacks its outcome, doubling the width each round "
+                             "(default 0: stop and say so)")
     sweep.add_cluster_arguments(parser)
     args = parser.parse_args(argv)
     try:
@@ -142,6 +183,8 @@ def main(argv=None, prog="python -m taichi_sph ballistic-limit") -> int:
         if len(bounds) != 2 or not bounds[0] < bounds[1] or tolerance <= 0:
             raise InputError([f"--range '{args.range}' / --tolerance '{args.tolerance}': expected "
                               "LOW:HIGH with LOW < HIGH and a tolerance > 0"])
+        if args.widen < 0:
+            raise InputError([f"--widen {args.widen}: expected a number of rounds >= 0"])
         target = args.target or _first_target(args)
         sweep_dir = Path(args.out)
         sweep_dir.mkdir(parents=True, exist_ok=True)
@@ -165,7 +208,8 @@ def main(argv=None, prog="python -m taichi_sph ballistic-limit") -> int:
 
         cluster = sweep.Cluster(args.scheduler, workers, args.quiet)
         try:
-            found = bracket_search(evaluate, bounds[0], bounds[1], tolerance, args.parallel or workers)
+            found = bracket_search(evaluate, bounds[0], bounds[1], tolerance, args.parallel or workers,
+                                   args.widen)
         finally:
             cluster.close()
     except InputError as error:
@@ -248,6 +292,7 @@ def summarize(found: dict, runs: dict, target: str, args) -> dict:
     result = {"scene": str(args.scene), "vary": args.vary, "target": target,
               "overrides": args.overrides, "tolerance": float(_speeds(args.tolerance, "--tolerance")[0]),
               "v50": found["v50"], "bracket": [found["low"], found["high"]], "rounds": found["rounds"],
+              "widened": found.get("widened", 0),
               "non_monotone": found["non_monotone"], "undecided": undecided,
               "runs": [{"speed": v, "perforated": bool(runs[v][f"{target}.perforated"]),
                         "residual_velocity": r, "folder": runs[v]["folder"]}
