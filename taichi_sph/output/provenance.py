@@ -99,7 +99,7 @@ def taichi_version() -> str | None:
 
 def run_on() -> dict:
     """The code and machine of this process: summary.json's `run_on` (docs/outputs.md)."""
-    from taichi_sph import __version__
-    return {"taichi_sph": __version__, **code_version(), "taichi": taichi_version(),
+    import taichi_sph
+    return {"taichi_sph": taichi_sph.__version__, **code_version(), "taichi": taichi_version(),
             **machine_description(),
             "cpu_threads": os.environ.get("TI_CPU_MAX_NUM_THREADS")}   # None: all cores
