@@ -333,8 +333,8 @@ def execute(scene_path, cases, sets, dx, sweep_dir: Path, arch, client, threads,
     if not quiet:
         print(f"sweep: {len(cases)} cases: {unreadable} with bad input, "
               f"{len(rows) - unreadable} finished before, {total} to run", flush=True)
-    for line in other_code:
-        print(f"sweep: warning: {line}", file=sys.stderr, flush=True)
+        for line in other_code:
+            print(f"sweep: warning: {line}", file=sys.stderr, flush=True)
     for done, future in enumerate(as_completed(futures), 1):
         case = futures[future]
         try:
