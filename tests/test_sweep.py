@@ -292,3 +292,14 @@ def test_a_plate_in_rigid_drift_analysed_and_judged_is_decided(tmp_path):
         rows[speed] = _row_of(speed, bodies_summary, analysis)
     assert rows[500.0]["plate.bulge_velocity"] == pytest.approx(40.0)   # absolute: it moves
     assert _summarize_undecided(tmp_path, rows) == [501.0]
+
+
+def test_ballistic_limit_refuses_a_negative_widen(tmp_path, capsys):
+    """--widen N counts rounds: a negative count is bad input (exit 2), found before any run."""
+    scene = tmp_path / "tiny.xml"
+    scene.write_text(TINY)
+    code = ballistic.main([str(scene), "--vary", "fragment.velocity", "--range", "100:300 m/s",
+                           "--tolerance", "10 m/s", "--out", str(tmp_path / "out"),
+                           "--widen", "-1"])
+    assert code == 2 and "--widen -1: expected a number of rounds >= 0" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
