@@ -59,7 +59,7 @@ class Run:
         # a checkpoint at the first step boundary this many wall seconds after the last one
         # (of either kind), besides the scene's checkpoint_every (None or 0: none)
         self.checkpoint_wall = checkpoint_wall or None
-        self.last_checkpoint_wall = clock.perf_counter()
+        self.last_checkpoint_wall = None   # the loop's start, then each checkpoint's time
         self.tasks = output_tasks(scene, sim, self.out_dir)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
@@ -138,14 +138,13 @@ class Run:
             output.write_json(self.out_dir / "summary.json", summary)
 
     def checkpoint_wall_due(self) -> bool:
-        """Whether --checkpoint-wall seconds have passed since the last checkpoint (process 0's
-        clock decides for every process of a decomposed run: the checkpoint is collective).
-        Writing one reads the state and changes nothing in it, nor the time steps: a run with
-        wall checkpoints is bitwise the run without them."""
-        if self.checkpoint_wall is None:
-            return False
-        due = clock.perf_counter() - self.last_checkpoint_wall >= self.checkpoint_wall
-        return bool(self.sim.processes.broadcast(due)) if self.distributed else due
+        """Whether --checkpoint-wall seconds have passed on this process's clock since the last
+        checkpoint (in a decomposed run the processes agree in the step's one collective: any
+        process's clock makes it due for all; the checkpoint is collective). Writing one reads
+        the state and changes nothing in it, nor the time steps: a run with wall checkpoints
+        is bitwise the run without them."""
+        return (self.checkpoint_wall is not None
+                and clock.perf_counter() - self.last_checkpoint_wall >= self.checkpoint_wall)
 
     def loop(self) -> int:
         """Step from the current state to the end time writing what is due; returns the exit code."""
@@ -173,14 +172,15 @@ class Run:
             progress(sim)
             if self.on_step is not None:
                 self.on_step(sim, stop)  # may wait (paused) or call stop.request(reason)
-            stopping = bool(stop.reason)
-            if self.distributed:  # every process stops at the same step
-                stopping = sim.processes.agree(stopping)
+            stopping, wall_due = bool(stop.reason), self.checkpoint_wall_due()
+            if self.distributed:  # every process stops (and checkpoints) at the same step
+                stopping, wall_due = (bool(flag) for flag in
+                                      sim.processes.sum_everywhere([stopping, wall_due]) > 0)
                 if stopping and not stop.reason:
                     stop.reason = "another process was interrupted"
             if stopping and not reached(sim.time, target[0]):
                 raise Interrupted(stop.reason)  # at a step boundary: the state is consistent
-            if self.checkpoint_wall_due():
+            if wall_due:
                 self.write_checkpoint()         # at a step boundary, between scheduled stops
         try:
             for target[0] in stops:

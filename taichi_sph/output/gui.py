@@ -39,7 +39,7 @@ import time as clock
 import numpy as np
 import taichi as ti
 
-from taichi_sph.scene import description
+from taichi_sph.scene import defaults, description
 from taichi_sph.output import fields, frames, render
 from taichi_sph import runner
 
@@ -302,7 +302,7 @@ class LiveWindow:
 
 
 def run(scene, out_dir, arch="cpu", precision=None, quiet=False, max_steps=None,
-        checkpoint_wall=None) -> int:
+        checkpoint_wall=defaults.RUNTIME["checkpoint_wall"]) -> int:
     """runner.run with the live window (the caller checked `display_problem()` first)."""
     from taichi_sph.solver import runtime
     close_after = os.environ.get(CLOSE_AFTER_ENV)

@@ -39,13 +39,10 @@ def code_version(root: Path | None = None) -> dict:
     return {"commit": commit, "uncommitted_changes": bool(changed), "changed_files": changed}
 
 
-def solver_changes_since(commit: str, root: Path | None = None) -> list | None:
+def _package_changes_since(commit: str, root: Path) -> list | None:
     """The files of the package (taichi_sph/) that differ between `commit` and the working tree
-    of the checkout `root` ([] when none: a result of `commit` is one of this code), or None
-    when that cannot be told (no git, not a checkout, a commit this checkout does not have)."""
-    root = SOURCE_ROOT if root is None else root
-    if code_version(root)["commit"] is None:
-        return None
+    of the checkout `root` ([] when none), or None when git cannot tell (a commit this checkout
+    does not have). `root` must be a checkout's top level (code_differs checks)."""
     try:
         return _git(root, "diff", "--name-only", commit, "--", "taichi_sph").split()
     except (OSError, subprocess.SubprocessError):
@@ -64,7 +61,7 @@ def code_differs(run_on: dict | None, root: Path | None = None) -> str | None:
     made = (run_on or {}).get("commit")
     if made is None:
         return "it records no commit (made before summary.json had run_on): its code may differ"
-    changed = solver_changes_since(made, root)
+    changed = _package_changes_since(made, root)
     if changed is None:
         return f"made by commit {made[:10]}, which this checkout does not have"
     if changed:
