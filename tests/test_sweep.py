@@ -99,14 +99,42 @@ def test_sweep_on_a_local_cluster_with_a_bad_case_and_a_rerun(tmp_path):
     # the plate took up is part of the fragment's initial kinetic energy (energy conservation)
     folders = {r["fragment.velocity"]: out / r["folder"] for r in done}
     compared = subprocess.run([sys.executable, str(ROOT / "tools" / "compare_levels.py"),
-                               "--time", "0.3 us"] + [f"v{speed[:3]}={folders[speed]}"
-                                                      for speed in ("100 m/s", "300 m/s")],
+                               "--time", "0.3 us", "--layers", "2"]
+                              + [f"v{speed[:3]}={folders[speed]}" for speed in ("100 m/s", "300 m/s")],
                               capture_output=True, text=True, timeout=120)
     assert compared.returncode == 0, compared.stderr
-    rows_out = [line.strip("| ").split(" | ") for line in compared.stdout.splitlines()[2:]]
+    tables = compared.stdout.split("\n\n")
+    rows_out = [line.strip("| ").split(" | ") for line in tables[0].splitlines()[2:]]
     assert [cells[0] for cells in rows_out] == ["v100", "v300"]
-    absorbed = [float(cells[-1]) for cells in rows_out]
+    absorbed = [float(cells[-3]) for cells in rows_out]
     assert all(0.0 < value < 1.0 for value in absorbed), absorbed
+    # the plastic work (constant yield stress) is part of the internal energy: the rest >= 0
+    for cells in rows_out:
+        internal, work, other = (float(v) for v in cells[-3:])
+        assert 0.0 <= work <= internal and other == pytest.approx(internal - work, abs=1.5e-3)
+    # the heat by layer from the impact faces: target and projectile, layers + rest = all, and
+    # the target's "all" is the first table's other heat
+    layered = [line.strip("| ").split(" | ") for line in tables[-1].splitlines()
+               if line.startswith("| v")]
+    assert [(cells[0], cells[1]) for cells in layered] == [
+        ("v100", "plate"), ("v100", "fragment"), ("v300", "plate"), ("v300", "fragment")]
+    for cells in layered:
+        assert cells[3] == "other heat"
+        parts = [float(v) for v in cells[4:7]]
+        assert sum(parts) == pytest.approx(float(cells[7]), abs=3e-4)
+    assert [float(c[7]) for c in layered if c[1] == "plate"] == pytest.approx(
+        [float(c[-1]) for c in rows_out], abs=1.5e-3)
+
+
+def test_plastic_work_of_a_constant_yield_stress_by_hand():
+    """tools/compare_levels.plastic_work: sum m Y eps_p / rho0 (two particles, by hand)."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("compare_levels", ROOT / "tools" / "compare_levels.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    # 2 g at eps_p 0.5 and 1 g at 0.2, Y = 300 MPa, rho0 = 7500 kg/m3:
+    # (2e-3 * 0.5 + 1e-3 * 0.2) * 3e8 / 7500 = 1.2e-3 * 4e4 = 48 J
+    assert module.plastic_work([2e-3, 1e-3], [0.5, 0.2], 3.0e8, 7500.0) == pytest.approx(48.0)
 
 
 def test_lambert_jonas_fit_recovers_known_constants():

@@ -2,7 +2,7 @@
 """How the target's plastic flow, damage and heating compare between runs (typically the same
 impact at two lattice spacings): the evidence behind a V50 that moves with refinement.
 
-    python tools/compare_levels.py [--time '101 us'] [--target plate] LABEL=OUT [LABEL=OUT ...]
+    python tools/compare_levels.py [--time '101 us'] [--target plate] [--layers N] LABEL=OUT [LABEL=OUT ...]
 
 For each run folder OUT (a run or a sweep case: its scene.xml and particle dumps), the last
 dump at or before --time is read and one Markdown row is printed: the fractions of the
@@ -11,9 +11,30 @@ above its material's melt temperature (Johnson-Cook's thermal softening is compl
 physics.md §1), the largest plastic strain in the whole target and in its middle layer (the
 particles whose initial position, from the first dump, lies in the lattice layer nearest the
 target's mid-depth along z: the plate's mid-thickness, away from the crater's surface), the
-largest temperature, and the target's internal energy
-as a fraction of the projectiles' initial kinetic energy (the energy the plate took up; the
-fractions do not depend on a symmetry model's quarter). Reads only files: no Taichi.
+largest temperature, the target's mass-weighted mean plastic strain, and the target's
+internal energy as a fraction of the projectiles' initial kinetic energy (the energy the plate
+took up; the fractions do not depend on a symmetry model's quarter), split, for a target of
+constant yield stress (strength="von-mises", the seed model), into its plastic work and the
+rest (`plastic_work`). Reads only files: no Taichi.
+
+The split: with a constant yield stress Y the radial return dissipates Y d eps_p per unit volume
+(physics.md §1), so the plastic work is sum_i m_i Y eps_p,i / rho0 (the reference density for
+the current volume: the plate is back near rho0 after the impact, a few per cent at most). The
+rest of the internal energy is the elastic energy of the deviatoric stress (S:S / 4G per unit
+volume, about 2 J in a steel plate at yield), the compression energy left in the body, and the
+heating by the scheme's dissipative terms (the Riemann contact's and the artificial viscosity's,
+physics.md §3): the Murnaghan EOS of the seed model is barotropic, so shock heating is the
+dissipation the scheme gives the shock. For Johnson-Cook strength Y varies along each particle's
+history, which the dumps do not keep: the split is "–" there.
+
+--layers N adds a second table: where that heat sits, by lattice layer counted from each
+body's impact face (the target's face towards the projectiles and each projectile's face
+towards the target, along the projectiles' initial momentum; layer k holds the particles whose
+initial position lies k spacings from it), as fractions of the initial kinetic energy:
+the heat other than plastic work (constant yield stress) or the whole internal energy
+(Johnson-Cook, marked "E_int"). A dissipation confined to a few particle layers at the faces
+(the wall heating of shock-capturing schemes: Noh 1987, J. Comput. Phys. 72, 78) takes an amount
+of energy proportional to the spacing, and shows as first layers whose heat scales with dx.
 """
 import argparse
 import glob
@@ -30,7 +51,15 @@ from taichi_sph.scene.units import parse_quantity  # noqa: E402
 FIELDS = ("body", "mass", "plastic_strain", "damage", "failed", "internal_energy", "velocity",
           "temperature")
 HEADER = ("| run | t [µs] | ε_p > 0.5 | ε_p > 1 | D > 0.5 | failed | T ≥ T_melt | ε_p max | "
-          "ε_p max, middle layer | T max [K] | internal energy / initial KE |")
+          "ε_p max, middle layer | T max [K] | mean ε_p | internal energy / initial KE | "
+          "plastic work / initial KE | other heat / initial KE |")
+
+
+def plastic_work(mass, plastic_strain, yield_stress: float, density: float) -> float:
+    """sum_i m_i Y eps_p,i / rho0 [J]: the work the radial return dissipated in particles of
+    constant yield stress Y [Pa] and reference density rho0 [kg/m3] (module docstring)."""
+    return float(np.dot(np.asarray(mass, np.float64), np.asarray(plastic_strain, np.float64))
+                 * yield_stress / density)
 
 
 def last_dump(folder: Path, time: float):
@@ -67,7 +96,8 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
         raise SystemExit(f"tools/compare_levels.py: {folder}: no body '{target}' "
                          f"(bodies: {', '.join(names)})")
     index = names.index(target)
-    melt = scene.materials[scene.bodies[index].material].melt_temperature
+    material = scene.materials[scene.bodies[index].material]
+    melt = material.melt_temperature
     projectiles = [i for i, b in enumerate(scene.bodies) if b.role == "projectile"]
     path, t = last_dump(folder, time)
     with h5py.File(path, "r") as f:
@@ -82,13 +112,68 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
                                                                  scene.bodies[i].velocity))
                      for i in projectiles)
     internal = float((mass[plate] * a["internal_energy"][plate]).sum())
+    mean_strain = float((mass[plate] * a["plastic_strain"][plate]).sum() / plate_mass)
+    work = None
+    if material.strength == "von-mises":
+        work = plastic_work(mass[plate], a["plastic_strain"][plate], material.yield_stress,
+                            material.density)
+
+    def of_initial(energy):
+        return f"{energy / initial_ke:.3f}" if initial_ke > 0 and energy is not None else "–"
     cells = [label, f"{t * 1e6:.0f}", share(a["plastic_strain"] > 0.5),
              share(a["plastic_strain"] > 1.0), share(a["damage"] > 0.5), share(a["failed"] > 0),
              share(a["temperature"] >= melt), f"{a['plastic_strain'][plate].max():.2f}",
              f"{a['plastic_strain'][middle_layer(folder, index, a['id'])].max():.2f}",
-             f"{a['temperature'][plate].max():.0f}",
-             f"{internal / initial_ke:.3f}" if initial_ke > 0 else "–"]
+             f"{a['temperature'][plate].max():.0f}", f"{mean_strain:.3f}",
+             of_initial(internal), of_initial(work),
+             of_initial(None if work is None else internal - work)]
     return "| " + " | ".join(cells) + " |"
+
+
+def face_layers(label: str, folder: Path, time: float, target: str, count: int) -> list:
+    """Rows of the --layers table for the target and each projectile of run `folder`."""
+    scene = load_scene(folder / "scene.xml", generate=False)
+    names = [b.name for b in scene.bodies]
+    projectiles = [i for i, b in enumerate(scene.bodies) if b.role == "projectile"]
+    first = sorted(glob.glob(str(folder / "particles" / "particles_*.h5")))[0]
+    with h5py.File(first, "r") as f:
+        initial_id, initial_position = f["id"][...], f["position"][...].astype(np.float64)
+    path, _ = last_dump(folder, time)
+    with h5py.File(path, "r") as f:
+        a = {name: f[name][...] for name in ("id", "body", "mass", "plastic_strain",
+                                             "internal_energy")}
+    sort = np.argsort(initial_id)
+    x0 = initial_position[sort][np.searchsorted(initial_id[sort], a["id"])]
+    mass = a["mass"].astype(np.float64)
+    momentum = sum(mass[a["body"] == i].sum() * np.asarray(scene.bodies[i].velocity, float)
+                   for i in projectiles)
+    initial_ke = sum(0.5 * mass[a["body"] == i].sum() *
+                     float(np.dot(scene.bodies[i].velocity, scene.bodies[i].velocity))
+                     for i in projectiles)
+    if not projectiles or initial_ke <= 0.0:
+        raise SystemExit(f"tools/compare_levels.py: {folder}: --layers needs a moving projectile")
+    direction = momentum / np.linalg.norm(momentum)
+    rows = []
+    for index in [names.index(target)] + projectiles:
+        body = scene.bodies[index]
+        material = scene.materials[body.material]
+        mine = a["body"] == index
+        along = x0 @ direction
+        # depth from the face: the target's face is its least advanced side, a projectile's its most
+        depth = along - along[mine].min() if index == names.index(target) else \
+            along[mine].max() - along
+        layer = np.rint(depth / body.dx).astype(np.int64)
+        heat = mass * a["internal_energy"].astype(np.float64)
+        quantity = "E_int"
+        if material.strength == "von-mises":
+            heat = heat - mass * material.yield_stress * a["plastic_strain"] / material.density
+            quantity = "other heat"
+        cells = [label, body.name, f"{body.dx * 1e3:.3f}", quantity]
+        cells += [f"{heat[mine & (layer == k)].sum() / initial_ke:.4f}" for k in range(count)]
+        cells += [f"{heat[mine & (layer >= count)].sum() / initial_ke:.4f}",
+                  f"{heat[mine].sum() / initial_ke:.4f}"]
+        rows.append("| " + " | ".join(cells) + " |")
+    return rows
 
 
 def main(argv=None) -> int:
@@ -97,6 +182,8 @@ def main(argv=None) -> int:
     parser.add_argument("runs", nargs="+", metavar="LABEL=OUT")
     parser.add_argument("--time", default="101 us", help="dump time to compare (default 101 us)")
     parser.add_argument("--target", default="plate", help="the target body (default plate)")
+    parser.add_argument("--layers", type=int, default=0, metavar="N",
+                        help="also tabulate the heat in the first N layers from each impact face")
     args = parser.parse_args(argv)
     time = parse_quantity(args.time, "time")
     lines = [HEADER, "|" + "---|" * (HEADER.count(" | ") + 1)]
@@ -105,6 +192,14 @@ def main(argv=None) -> int:
         if not equals:
             parser.error(f"'{item}': expected LABEL=OUT")
         lines.append(row(label, Path(folder), time, args.target))
+    if args.layers > 0:
+        header = ["run", "body", "dx [mm]", "heat"] + [f"layer {k}" for k in range(args.layers)] \
+            + [f"layers ≥ {args.layers}", "all"]
+        lines += ["", "Heat by layer from the impact face, / initial KE:", "",
+                  "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for item in args.runs:
+            label, _, folder = item.partition("=")
+            lines += face_layers(label, Path(folder), time, args.target, args.layers)
     print("\n".join(lines))
     return 0
 
