@@ -9,6 +9,7 @@ uniaxial strain everywhere (a slice of an infinite plate impact).
   C_l, then the plastic wave at the bulk speed sqrt(K/ρ) (asserted within 10%).
 """
 import numpy as np
+import pytest
 
 from taichi_sph.scene.description import Body, Boundary
 from taichi_sph.solver.simulation import Simulation
@@ -94,3 +95,30 @@ def test_elastic_plastic_impact_has_precursor_and_plastic_wave():
         assert abs(plateau / u_hel - 1.0) < 0.10, (plateau, u_hel)
     plastic_speed = (plastic_fronts[1] - plastic_fronts[0]) / (times[1] - times[0])
     assert abs(plastic_speed / C_BULK - 1.0) < 0.10, (plastic_speed, C_BULK)
+
+
+def test_internal_energy_behind_the_plastic_wave_converges_to_the_rankine_hugoniot_value():
+    """The flyer-plate impact of validation/elastic_plastic_wave (steel columns at 300 m/s,
+    linear EOS, von Mises) with tools/face_heating.py: behind the plastic wave the internal
+    energy is the Lagrangian jump conditions' e_final = e_HEL + (σ_HEL + σ_final)(F_HEL −
+    F_final)/(2ρ₀) (analytic, Meyers 1994 ch. 4; 12.17 kJ/kg), and the plastic strain radial
+    return's 2/3 |ln F_final − ln F_HEL|. The plateau's energy error must fall with the spacing
+    (the smeared fronts and the face's start-up heating both shrink with dx) and be within 5 % at
+    1 mm; the plastic strain within 2 % (it depends only on the final stretch)."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "tools" / "face_heating.py"
+    spec = importlib.util.spec_from_file_location("face_heating", path)
+    face_heating = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(face_heating)
+    from validation.elastic_plastic_wave import case
+    reference = case.load_reference()
+    exact = face_heating.exact_state(reference)
+    assert exact["e_final"] == pytest.approx(12167.0, rel=1e-3)      # the number by hand
+    errors = []
+    for dx in (1.0e-3, 0.5e-3):
+        row = face_heating.run_level(dx, "hybrid", 8.0e-6, 9.0e-3, reference)
+        errors.append(row["e_plateau"] / exact["e_final"] - 1.0)
+        assert row["plastic_strain_plateau"] == pytest.approx(exact["plastic_strain"], rel=0.02)
+        assert row["face_excess"] > 0.0          # the face layers are hotter than the plateau
+    assert abs(errors[0]) < 0.05 and abs(errors[1]) < abs(errors[0]), errors

@@ -79,13 +79,16 @@ def _lattice(z_low: float, length: float, dx: float) -> np.ndarray:
     return np.stack([x.ravel(), y.ravel(), z.ravel()], axis=1)
 
 
-def build(resolution: str, scheme: str = "hybrid", precision: str = "f32", solver_options=None):
+def build(resolution: str, scheme: str = "hybrid", precision: str = "f32", solver_options=None,
+          level: dict | None = None):
     """The SceneDescription at one resolution level (solver defaults otherwise; `solver_options`:
-    SolverSettings fields to change, a diagnostic: name -> value)."""
+    SolverSettings fields to change, a diagnostic: name -> value; `level`: the level_settings-
+    style dict to use instead of `resolution`'s, for studies at other spacings and lengths such
+    as tools/face_heating.py)."""
     from taichi_sph.scene.description import Body, Boundary, Material, SceneDescription, SolverSettings
     from taichi_sph.scene.presets import preset_attributes
 
-    level = level_settings(resolution)
+    level = level or level_settings(resolution)
     dx = level["dx"]
     reference = load_reference()
     attributes = preset_attributes(reference["material"]["preset"], reference["material"]["model"])
