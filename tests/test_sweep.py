@@ -134,7 +134,8 @@ def test_plastic_work_of_a_constant_yield_stress_by_hand():
     spec.loader.exec_module(module)
     # 2 g at eps_p 0.5 and 1 g at 0.2, Y = 300 MPa, rho0 = 7500 kg/m3:
     # (2e-3 * 0.5 + 1e-3 * 0.2) * 3e8 / 7500 = 1.2e-3 * 4e4 = 48 J
-    assert module.plastic_work([2e-3, 1e-3], [0.5, 0.2], 3.0e8, 7500.0) == pytest.approx(48.0)
+    work = module.plastic_work([2e-3, 1e-3], [0.5, 0.2], 3.0e8, 7500.0)
+    assert work.tolist() == pytest.approx([40.0, 8.0]) and work.sum() == pytest.approx(48.0)
 
 
 def test_lambert_jonas_fit_recovers_known_constants():

@@ -34,7 +34,8 @@ initial position lies k spacings from it), as fractions of the initial kinetic e
 the heat other than plastic work (constant yield stress) or the whole internal energy
 (Johnson-Cook, marked "E_int"). A dissipation confined to a few particle layers at the faces
 (the wall heating of shock-capturing schemes: Noh 1987, J. Comput. Phys. 72, 78) takes an amount
-of energy proportional to the spacing, and shows as first layers whose heat scales with dx.
+of energy that falls with the spacing, and shows as first layers whose heat falls with dx
+(tools/face_heating.py measures the order in a flyer-plate impact).
 """
 import argparse
 import glob
@@ -55,11 +56,19 @@ HEADER = ("| run | t [µs] | ε_p > 0.5 | ε_p > 1 | D > 0.5 | failed | T ≥ T_
           "plastic work / initial KE | other heat / initial KE |")
 
 
-def plastic_work(mass, plastic_strain, yield_stress: float, density: float) -> float:
-    """sum_i m_i Y eps_p,i / rho0 [J]: the work the radial return dissipated in particles of
-    constant yield stress Y [Pa] and reference density rho0 [kg/m3] (module docstring)."""
-    return float(np.dot(np.asarray(mass, np.float64), np.asarray(plastic_strain, np.float64))
-                 * yield_stress / density)
+def plastic_work(mass, plastic_strain, yield_stress: float, density: float) -> np.ndarray:
+    """m_i Y eps_p,i / rho0 [J] of each particle: the work the radial return dissipated in
+    particles of constant yield stress Y [Pa] and reference density rho0 [kg/m3] (module
+    docstring)."""
+    return np.asarray(mass, np.float64) * np.asarray(plastic_strain, np.float64) * \
+        (yield_stress / density)
+
+
+def initial_kinetic_energy(scene, mass, body) -> float:
+    """The projectiles' kinetic energy at the start [J], from their bodies' initial velocities
+    and the particles' masses (`mass`, `body`: per particle)."""
+    return sum(0.5 * mass[body == i].sum() * float(np.dot(b.velocity, b.velocity))
+               for i, b in enumerate(scene.bodies) if b.role == "projectile")
 
 
 def last_dump(folder: Path, time: float):
@@ -98,7 +107,6 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
     index = names.index(target)
     material = scene.materials[scene.bodies[index].material]
     melt = material.melt_temperature
-    projectiles = [i for i, b in enumerate(scene.bodies) if b.role == "projectile"]
     path, t = last_dump(folder, time)
     with h5py.File(path, "r") as f:
         a = {name: f[name][...] for name in FIELDS + ("id",)}
@@ -108,15 +116,13 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
 
     def share(selection):
         return f"{100.0 * mass[plate & selection].sum() / plate_mass:.2f} %"
-    initial_ke = sum(0.5 * mass[body == i].sum() * float(np.dot(scene.bodies[i].velocity,
-                                                                 scene.bodies[i].velocity))
-                     for i in projectiles)
+    initial_ke = initial_kinetic_energy(scene, mass, body)
     internal = float((mass[plate] * a["internal_energy"][plate]).sum())
     mean_strain = float((mass[plate] * a["plastic_strain"][plate]).sum() / plate_mass)
     work = None
     if material.strength == "von-mises":
-        work = plastic_work(mass[plate], a["plastic_strain"][plate], material.yield_stress,
-                            material.density)
+        work = float(plastic_work(mass[plate], a["plastic_strain"][plate],
+                                  material.yield_stress, material.density).sum())
 
     def of_initial(energy):
         return f"{energy / initial_ke:.3f}" if initial_ke > 0 and energy is not None else "–"
@@ -147,9 +153,7 @@ def face_layers(label: str, folder: Path, time: float, target: str, count: int) 
     mass = a["mass"].astype(np.float64)
     momentum = sum(mass[a["body"] == i].sum() * np.asarray(scene.bodies[i].velocity, float)
                    for i in projectiles)
-    initial_ke = sum(0.5 * mass[a["body"] == i].sum() *
-                     float(np.dot(scene.bodies[i].velocity, scene.bodies[i].velocity))
-                     for i in projectiles)
+    initial_ke = initial_kinetic_energy(scene, mass, a["body"])
     if not projectiles or initial_ke <= 0.0:
         raise SystemExit(f"tools/compare_levels.py: {folder}: --layers needs a moving projectile")
     direction = momentum / np.linalg.norm(momentum)
@@ -166,7 +170,8 @@ def face_layers(label: str, folder: Path, time: float, target: str, count: int) 
         heat = mass * a["internal_energy"].astype(np.float64)
         quantity = "E_int"
         if material.strength == "von-mises":
-            heat = heat - mass * material.yield_stress * a["plastic_strain"] / material.density
+            heat = heat - plastic_work(mass, a["plastic_strain"], material.yield_stress,
+                                       material.density)
             quantity = "other heat"
         cells = [label, body.name, f"{body.dx * 1e3:.3f}", quantity]
         cells += [f"{heat[mine & (layer == k)].sum() / initial_ke:.4f}" for k in range(count)]

@@ -30,7 +30,6 @@ The flyer's rear release reaches the face at 2 L_flyer / C_l; --end must come be
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
