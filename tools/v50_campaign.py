@@ -43,17 +43,19 @@ class Search:
     note: str = ""
 
 
-# ranges: from the runs of docs/results.md (the coarse Johnson-Cook tile holds at 1500 m/s, the
-# fine seed-model tile perforates at 1200 m/s, ...)
+# ranges: from the runs of docs/results.md (the fine seed-model tile perforates at 1200 m/s; the
+# fine Johnson-Cook tile's: around its coarse V50 less the cube's 9.5 % fall with refinement, ...)
 SEARCHES = {
     "cube_jc_coarse": Search("scenes/cube.xml", "0.576 mm", "1200:1800 m/s", JOHNSON_COOK,
                              note="session 12: 1378.1 m/s"),
     "cube_jc_fine": Search("scenes/cube.xml", "0.36 mm", "1150:1309 m/s", JOHNSON_COOK,
                            coarse="cube_jc_coarse", note="sessions 14-15: 1247.2 m/s"),
-    "tile_seed_coarse": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s"),
+    "tile_seed_coarse": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
+                               note="session 15: 1122.2 m/s"),
     "tile_seed_fine": Search("scenes/tile.xml", "0.3 mm", "900:1200 m/s", coarse="tile_seed_coarse"),
-    "tile_jc_coarse": Search("scenes/tile.xml", "0.45 mm", "1500:1800 m/s", JOHNSON_COOK),
-    "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1200:1500 m/s", JOHNSON_COOK,
+    "tile_jc_coarse": Search("scenes/tile.xml", "0.45 mm", "1500:1800 m/s", JOHNSON_COOK,
+                             note="session 16: 1762.5 m/s"),
+    "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1500:1800 m/s", JOHNSON_COOK,
                            coarse="tile_jc_coarse"),
     "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
                                     _both_steels("failure_length", "0.8 mm")),
