@@ -85,14 +85,22 @@ def last_dump(folder: Path, time: float):
     return best
 
 
+def initial_state(folder: Path, ids) -> tuple:
+    """(initial position (N, 3), initial body (N,)) of the particles whose ids are `ids`, from
+    the first particle dump of `folder` (every particle is in it: ids only disappear later)."""
+    first = sorted(glob.glob(str(folder / "particles" / "particles_*.h5")))[0]
+    with h5py.File(first, "r") as f:
+        initial_id, position, body = f["id"][...], f["position"][...], f["body"][...]
+    order = np.argsort(initial_id)
+    slot = order[np.searchsorted(initial_id[order], np.asarray(ids))]
+    return position[slot].astype(np.float64), body[slot]
+
+
 def middle_layer(folder: Path, index: int, ids) -> np.ndarray:
     """Whether each particle (of the dump whose particle ids are `ids`) belongs to body `index`'s
     lattice layer nearest its mid-depth in z, by the initial positions (the first dump)."""
-    first = sorted(glob.glob(str(folder / "particles" / "particles_*.h5")))[0]
-    with h5py.File(first, "r") as f:
-        initial_id, z, body = f["id"][...], f["position"][:, 2], f["body"][...]
-    z_of = dict(zip(initial_id.tolist(), np.where(body == index, z, np.nan).tolist()))
-    z_now = np.array([z_of.get(i, np.nan) for i in ids.tolist()])
+    position, body = initial_state(folder, ids)
+    z_now = np.where(body == index, position[:, 2], np.nan)
     layers = np.unique(np.round(z_now[np.isfinite(z_now)], 9))
     middle = layers[np.argmin(np.abs(layers - 0.5 * (layers.min() + layers.max())))]
     return np.isfinite(z_now) & (np.abs(z_now - middle) < 1e-9 + 1e-6 * abs(middle))
@@ -141,15 +149,11 @@ def face_layers(label: str, folder: Path, time: float, target: str, count: int) 
     scene = load_scene(folder / "scene.xml", generate=False)
     names = [b.name for b in scene.bodies]
     projectiles = [i for i, b in enumerate(scene.bodies) if b.role == "projectile"]
-    first = sorted(glob.glob(str(folder / "particles" / "particles_*.h5")))[0]
-    with h5py.File(first, "r") as f:
-        initial_id, initial_position = f["id"][...], f["position"][...].astype(np.float64)
     path, _ = last_dump(folder, time)
     with h5py.File(path, "r") as f:
         a = {name: f[name][...] for name in ("id", "body", "mass", "plastic_strain",
                                              "internal_energy")}
-    sort = np.argsort(initial_id)
-    x0 = initial_position[sort][np.searchsorted(initial_id[sort], a["id"])]
+    x0, _ = initial_state(folder, a["id"])
     mass = a["mass"].astype(np.float64)
     momentum = sum(mass[a["body"] == i].sum() * np.asarray(scene.bodies[i].velocity, float)
                    for i in projectiles)
