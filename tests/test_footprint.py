@@ -232,6 +232,32 @@ def test_device_bytes_is_what_a_simulation_holds(artificial_stress):
     assert abs(held / sim.memory_bytes() - 1) < 1e-3, (held, sim.memory_bytes())
 
 
+def test_device_bytes_counts_the_nonlocal_averages_cell_lists():
+    """With a failure length the run holds a second grid and its marked-cell sums
+    (damage.average): the estimate counts them before they exist, memory_bytes() after."""
+    import taichi as ti
+
+    from conftest import box_lattice, elastic_material, scene
+    from taichi_sph.scene.description import Body
+    from taichi_sph.solver.simulation import Simulation
+    material = elastic_material(failure_length=0.03)
+    dx = 0.01
+    blocks = scene([Body(name, material.name, box_lattice([0, 0, z * dx], [8 * dx, 8 * dx, 6 * dx], dx),
+                         dx, velocity=(0, 0, -z * 2.0)) for name, z in (("lower", -3.5), ("upper", 3.5))],
+                   [material])
+    sim = Simulation(blocks, arch="cpu")
+    estimate = footprint.device_bytes(sim.n, "f64", False, nonlocal_damage=True)
+    assert estimate == sim.memory_bytes() > footprint.device_bytes(sim.n, "f64", False)
+    sim.step()
+    assert sim.damage_grid is not None and sim.memory_bytes() == estimate
+    held = sum(array.to_numpy().nbytes for part in (sim.state, sim.grid, sim.damage_grid)
+               for array in vars(part).values() if isinstance(array, ti.lang._ndarray.Ndarray))
+    held += sim.damage_plastic_cells.to_numpy().nbytes
+    assert abs(held / sim.memory_bytes() - 1) < 1e-3, (held, sim.memory_bytes())
+    with_length = footprint.scene_footprint(blocks, counts={"lower": 384, "upper": 384})
+    assert with_length.device_bytes == estimate
+
+
 def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch):
     """The widest per-particle arrays, the velocity gradients (3x3 matrices), hold 9 scalars per
     particle: (2^31 - 1) // 9 = 238 609 294 particles at most (a vector ndarray past 2^31 scalars

@@ -45,8 +45,8 @@ import warnings
 import taichi as ti
 
 from taichi_sph.solver import kernel, materials as mat, runtime
-from taichi_sph.solver.neighbours import NeighbourGrid, scan_blocks, continuous_cell_coordinates, row_cells_within, \
-    row_slots_within, search_radius_cells, stencil_rows_within
+from taichi_sph.solver.neighbours import NeighbourGrid, scan_blocks, cell_capacity, continuous_cell_coordinates, \
+    grid_bytes, row_cells_within, row_slots_within, search_radius_cells, stencil_rows_within
 
 
 def check_failure_lengths(scene) -> bool:
@@ -66,6 +66,15 @@ def check_failure_lengths(scene) -> bool:
                           f"{length:.4g} m is below the kernel support 2h = {support:.4g} m; "
                           "the average only controls the band when l >= 2h", stacklevel=4)
     return nonlocal_any
+
+
+def average_bytes(particles: int, grid=None, plastic_cells=None) -> int:
+    """Device bytes of the nonlocal average's own arrays (average()): its cell lists (a second
+    NeighbourGrid, not reordered) and their marked-cell prefix sums, for `particles` slots; of
+    `grid` and `plastic_cells` where they are allocated (their cells may have grown)."""
+    capacity = cell_capacity(particles) if grid is None else grid.capacity
+    cells = grid_bytes(particles, capacity) if grid is None else grid.nbytes()
+    return cells + 4 * (capacity + 1 if plastic_cells is None else int(plastic_cells.shape[0]))
 
 
 def max_failure_length(table_np) -> float:

@@ -146,16 +146,19 @@ def float_bytes(precision: str) -> int:
     return 8 if precision == "f64" else 4
 
 
-def device_bytes(particles: float, precision: str, artificial_stress: bool) -> float:
+def device_bytes(particles: float, precision: str, artificial_stress: bool,
+                 nonlocal_damage: bool = False) -> float:
     """Device memory [bytes] of a single-process Simulation of `particles` particles: what its
-    memory_bytes() reports (particle arrays of state.py + the neighbour grid)."""
+    memory_bytes() reports (particle arrays of state.py + the neighbour grid, + the nonlocal
+    average's cell lists where a material has a failure length)."""
+    from taichi_sph.solver.damage import average_bytes
     from taichi_sph.solver.neighbours import cell_capacity, grid_bytes
     from taichi_sph.solver.state import state_bytes
     if not math.isfinite(particles):
         return math.inf
     n = int(math.ceil(particles))
     return float(state_bytes(n, float_bytes(precision), artificial_stress)
-                 + grid_bytes(n, cell_capacity(n)))
+                 + grid_bytes(n, cell_capacity(n)) + (average_bytes(n) if nonlocal_damage else 0))
 
 
 def host_bytes(particles: float, stage: str) -> float:
@@ -246,9 +249,10 @@ def case_counts(case_dir) -> dict:
 
 
 def make_footprint(source: str, spacings, body_particles: dict, stage: str, arch: str,
-                   precision: str, artificial_stress: bool, exact: bool = False) -> Footprint:
+                   precision: str, artificial_stress: bool, exact: bool = False,
+                   nonlocal_damage: bool = False) -> Footprint:
     particles = float(sum(body_particles.values()))
-    device = device_bytes(particles, precision, artificial_stress)
+    device = device_bytes(particles, precision, artificial_stress, nonlocal_damage)
     if arch != "cpu" and stage != "generate":
         device += defaults.FOOTPRINT["gpu_fixed_bytes"]
     return Footprint(source=source, spacings=list(spacings), body_particles=dict(body_particles),
@@ -265,7 +269,9 @@ def scene_footprint(scene, stage: str = "run", arch: str = "cpu",
                       else {body.name: counts.get(body.name, 0) for body in scene.bodies})
     return make_footprint(scene.source, [b.dx for b in scene.bodies], body_particles, stage,
                           arch, precision or scene.solver.precision,
-                          bool(scene.solver.artificial_stress), exact=counts is not None)
+                          bool(scene.solver.artificial_stress), exact=counts is not None,
+                          nonlocal_damage=any(scene.materials[body.material].failure_length > 0.0
+                                              for body in scene.bodies))
 
 
 def headline(estimate: Footprint) -> str:

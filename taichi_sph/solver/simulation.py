@@ -410,5 +410,10 @@ class Simulation:
         return None
 
     def memory_bytes(self) -> int:
-        """Bytes of device memory held by particle and grid arrays."""
-        return self.state.nbytes() + self.grid.nbytes()
+        """Bytes of device memory held by particle and grid arrays, the nonlocal average's
+        included where a material has a failure length (allocated at its first call: counted
+        from the start, damage.average_bytes)."""
+        total = self.state.nbytes() + self.grid.nbytes()
+        if self.model.nonlocal_damage:
+            total += damage.average_bytes(self.state.n, self.damage_grid, self.damage_plastic_cells)
+        return total
