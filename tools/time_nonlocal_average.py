@@ -9,7 +9,8 @@ there; `bench --case impact` makes the same checkpoint), resumed, stepped 3 time
 cells per particle) of the damage grid (neighbours.NeighbourGrid settings; the solver's are
 those of defaults.NEIGHBOURS: 1, 1). Each line: the grid's cell edge and cells, ms per average,
 particles with a nonzero average, and the largest difference from the first variant relative
-to the largest average (the sums run in another order: round-off)."""
+to the largest average (the sums run in another order: round-off). First, how far the solver's
+damage grid's cell order is from the slot order its gathers read (session 17)."""
 from __future__ import annotations
 
 import argparse
@@ -48,6 +49,12 @@ def main(argv=None) -> int:
     sim = bench_impact.resume_impact_checkpoint(folder)
     for _ in range(3):
         sim.step()
+    damage.average(sim)
+    order = sim.damage_grid.order.to_numpy()[:sim.n]
+    apart = np.abs(order - np.arange(sim.n))
+    print(f"the solver's damage grid: slot j holds particle order[j]; |order[j] - j| = 0 for "
+          f"{np.mean(apart == 0):.1%}, <= 8 for {np.mean(apart <= 8):.1%}, <= 64 for "
+          f"{np.mean(apart <= 64):.1%} of the slots (median {np.median(apart):.0f})", flush=True)
     reference = None
     for per_support, per_particle in VARIANTS:
         sim.damage_grid = NeighbourGrid(sim.state.n, settings={
