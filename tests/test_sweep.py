@@ -152,6 +152,23 @@ def test_lambert_jonas_fit_recovers_known_constants():
     assert exact["v_bl"] == pytest.approx(640.0, abs=0.5) and exact["rms"] < 0.5
 
 
+def test_one_point_limit_inverts_the_lambert_jonas_curve():
+    """tools/lambert_jonas_estimate.implied_limit: a point of a known curve gives back its v_bl
+    (a = 0.9, p = 2.4, v_bl = 640 m/s); a residual velocity the curve cannot have is refused."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("lambert_jonas_estimate",
+                                                  ROOT / "tools" / "lambert_jonas_estimate.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for speed in (700.0, 1000.0, 1500.0):
+        v_r = float(ballistic.lambert_jonas(speed, 0.9, 2.4, 640.0))
+        assert module.implied_limit(speed, v_r, 0.9, 2.4) == pytest.approx(640.0, rel=1e-9)
+    # a slower residual velocity at the same speed: a higher limit
+    assert module.implied_limit(1000.0, 200.0, 0.9, 2.4) > 640.0
+    with pytest.raises(ValueError, match="beyond the curve"):
+        module.implied_limit(1000.0, 0.95 * 1000.0, 0.9, 2.4)
+
+
 @pytest.mark.parametrize("parallel", [1, 2, 4])
 def test_bracketing_search_finds_a_monotone_threshold(parallel):
     threshold, calls = 873.3, []
