@@ -13,7 +13,7 @@ import pytest
 from taichi_sph.jobs import ballistic, sweep
 from taichi_sph.errors import InputError
 
-from conftest import TINY_IMPACT
+from conftest import MATPLOTLIB_MISSING, TINY_IMPACT, importable, needs_tool
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -167,6 +167,33 @@ def test_one_point_limit_inverts_the_lambert_jonas_curve():
     assert module.implied_limit(1000.0, 200.0, 0.9, 2.4) > 640.0
     with pytest.raises(ValueError, match="beyond the curve"):
         module.implied_limit(1000.0, 0.95 * 1000.0, 0.9, 2.4)
+
+
+@needs_tool(importable("matplotlib"), MATPLOTLIB_MISSING)
+def test_plot_of_several_searches_overlays_them(tmp_path):
+    """tools/plot_ballistic_limit.py LABEL=DIR LABEL=DIR --dest PNG: one figure of both searches
+    (here two hand-made ballistic_limit.json); several folders without --dest are refused."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("plot_ballistic_limit",
+                                                  ROOT / "tools" / "plot_ballistic_limit.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    folders = []
+    for name, low in (("a", 900.0), ("b", 1000.0)):
+        runs = [{"speed": low, "perforated": False, "residual_velocity": 0.0},
+                {"speed": low + 25.0, "perforated": True, "residual_velocity": 40.0},
+                {"speed": low + 100.0, "perforated": True, "residual_velocity": 90.0}]
+        result = {"scene": "scenes/tile.xml", "target": "plate", "v50": low + 12.5, "rounds": 2,
+                  "bracket": [low, low + 25.0], "runs": runs,
+                  "fit": {"a": 0.2, "p": 2.2, "v_bl": low + 10.0}}
+        (tmp_path / name).mkdir()
+        (tmp_path / name / ballistic.RESULT).write_text(json.dumps(result))
+        folders.append(f"label {name}={tmp_path / name}")
+    dest = tmp_path / "both.png"
+    assert module.main(folders + ["--dest", str(dest)]) == 0
+    assert dest.stat().st_size > 1000
+    with pytest.raises(SystemExit):
+        module.main(folders)
 
 
 @pytest.mark.parametrize("parallel", [1, 2, 4])

@@ -4,6 +4,7 @@ ballistic-limit`): residual velocity against impact speed for every run, the Lam
 and V50 with its bracket.
 
     python tools/plot_ballistic_limit.py DIR [--dest PNG]
+    python tools/plot_ballistic_limit.py LABEL=DIR LABEL=DIR ... --dest PNG   # overlaid
 
 Writes DIR/ballistic_limit.png (or --dest). Needs matplotlib (pip install taichi_sph[tools]);
 runs headless (Agg).
@@ -25,21 +26,25 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from taichi_sph.jobs.ballistic import RESULT, lambert_jonas  # noqa: E402
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog="tools/plot_ballistic_limit.py", description=__doc__.split("\n\n")[0])
-    parser.add_argument("dir", metavar="DIR", help="the ballistic-limit output folder")
-    parser.add_argument("--dest", help="PNG to write (default DIR/ballistic_limit.png)")
-    args = parser.parse_args(argv)
-    path = Path(args.dir) / RESULT
+def _read(parser, folder):
+    path = Path(folder) / RESULT
     try:
-        result = json.loads(path.read_text())
+        return json.loads(path.read_text())
     except (OSError, ValueError) as error:
         parser.error(f"cannot read {path}: {error}")
+
+
+def _runs(result):
     runs = result["runs"]
     speed = np.array([r["speed"] for r in runs])
     residual = np.array([r["residual_velocity"] for r in runs])
     hit = np.array([r["perforated"] for r in runs])
-    figure, ax = plt.subplots(figsize=(7, 4.5))
+    return speed, residual, hit
+
+
+def plot_one(ax, result):
+    """One search: its runs, bracket, V50 and fit."""
+    speed, residual, hit = _runs(result)
     low, high = result["bracket"]
     ax.axvspan(low, high, color="0.85", label=f"bracket {low:.0f}-{high:.0f} m/s")
     ax.axvline(result["v50"], color="k", lw=1, label=f"V50 = {result['v50']:.0f} m/s")
@@ -50,13 +55,51 @@ def main(argv=None):
         grid = np.linspace(speed.min(), speed.max(), 300)
         ax.plot(grid, lambert_jonas(grid, fit["a"], fit["p"], fit["v_bl"]), "-", color="tab:red",
                 lw=1, label=f"Lambert-Jonas a={fit['a']:.2f}, p={fit['p']:.2f}, v_bl={fit['v_bl']:.0f}")
+    ax.set_title(f"{Path(result['scene']).name}: {len(result['runs'])} runs, {result['rounds']} rounds")
+
+
+def plot_many(ax, labelled):
+    """Several searches on one axis, a colour each: perforating runs filled, holding runs open
+    (at 0 m/s), V50 a dashed line, each fit drawn over its own runs' speeds."""
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for (label, result), colour in zip(labelled, colours * 4):
+        speed, residual, hit = _runs(result)
+        ax.plot(speed[hit], residual[hit], "o", color=colour)
+        ax.plot(speed[~hit], residual[~hit], "o", mfc="none", color=colour)
+        ax.axvline(result["v50"], color=colour, lw=1, ls="--",
+                   label=f"{label}: V50 = {result['v50']:.1f} m/s")
+        fit = result.get("fit")
+        if fit:
+            grid = np.linspace(fit["v_bl"], speed.max(), 200)
+            ax.plot(grid, lambert_jonas(grid, fit["a"], fit["p"], fit["v_bl"]), "-", color=colour, lw=1)
+    ax.set_title(f"{Path(labelled[0][1]['scene']).name}: {len(labelled)} searches "
+                 "(filled: perforated, open: held)")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="tools/plot_ballistic_limit.py", description=__doc__.split("\n\n")[0])
+    parser.add_argument("dirs", metavar="DIR", nargs="+",
+                        help="ballistic-limit output folder(s); LABEL=DIR names one in the legend "
+                             "(several: overlaid, --dest needed)")
+    parser.add_argument("--dest", help="PNG to write (default DIR/ballistic_limit.png)")
+    args = parser.parse_args(argv)
+    labelled = []
+    for entry in args.dirs:
+        label, _, folder = entry.partition("=") if "=" in entry and not Path(entry).exists() else ("", "", entry)
+        labelled.append((label or Path(folder).name, _read(parser, folder)))
+    if len(labelled) > 1 and not args.dest:
+        parser.error("several folders need --dest")
+    figure, ax = plt.subplots(figsize=(7, 4.5))
+    if len(labelled) == 1:
+        plot_one(ax, labelled[0][1])
+    else:
+        plot_many(ax, labelled)
     ax.set_xlabel("impact speed [m/s]")
-    ax.set_ylabel(f"residual velocity behind {result['target']} [m/s]")
-    ax.set_title(f"{Path(result['scene']).name}: {len(runs)} runs, {result['rounds']} rounds")
+    ax.set_ylabel(f"residual velocity behind {labelled[0][1]['target']} [m/s]")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     figure.tight_layout()
-    dest = Path(args.dest) if args.dest else Path(args.dir) / "ballistic_limit.png"
+    dest = Path(args.dest) if args.dest else Path(args.dirs[0]) / "ballistic_limit.png"
     save_figure(figure, dest, dpi=120)
     print(f"wrote {dest}")
     return 0
