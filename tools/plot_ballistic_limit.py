@@ -56,6 +56,7 @@ def plot_one(ax, result):
         ax.plot(grid, lambert_jonas(grid, fit["a"], fit["p"], fit["v_bl"]), "-", color="tab:red",
                 lw=1, label=f"Lambert-Jonas a={fit['a']:.2f}, p={fit['p']:.2f}, v_bl={fit['v_bl']:.0f}")
     ax.set_title(f"{Path(result['scene']).name}: {len(result['runs'])} runs, {result['rounds']} rounds")
+    return {}
 
 
 def plot_many(ax, labelled):
@@ -74,29 +75,27 @@ def plot_many(ax, labelled):
             ax.plot(grid, lambert_jonas(grid, fit["a"], fit["p"], fit["v_bl"]), "-", color=colour, lw=1)
     ax.set_title(f"{Path(labelled[0][1]['scene']).name}: {len(labelled)} searches "
                  "(filled: perforated, open: held)")
+    return {"loc": "upper center", "bbox_to_anchor": (0.5, -0.15), "ncol": 2}   # below the axes
 
 
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="tools/plot_ballistic_limit.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("dirs", metavar="DIR", nargs="+",
-                        help="ballistic-limit output folder(s); LABEL=DIR names one in the legend "
+                        help="ballistic-limit output folder(s); LABEL=DIR (split at the last =) names one in the legend "
                              "(several: overlaid, --dest needed)")
     parser.add_argument("--dest", help="PNG to write (default DIR/ballistic_limit.png)")
     args = parser.parse_args(argv)
     labelled = []
     for entry in args.dirs:
-        label, _, folder = entry.partition("=") if "=" in entry and not Path(entry).exists() else ("", "", entry)
+        label, _, folder = entry.rpartition("=") if "=" in entry and not Path(entry).exists() else ("", "", entry)
         labelled.append((label or Path(folder).name, _read(parser, folder)))
     if len(labelled) > 1 and not args.dest:
         parser.error("several folders need --dest")
-    figure, ax = plt.subplots(figsize=(7, 4.5))
-    if len(labelled) == 1:
-        plot_one(ax, labelled[0][1])
-    else:
-        plot_many(ax, labelled)
+    figure, ax = plt.subplots(figsize=(7, 4.5 if len(labelled) == 1 else 5.5))
+    legend = plot_one(ax, labelled[0][1]) if len(labelled) == 1 else plot_many(ax, labelled)
     ax.set_xlabel("impact speed [m/s]")
     ax.set_ylabel(f"residual velocity behind {labelled[0][1]['target']} [m/s]")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, **legend)
     ax.grid(alpha=0.3)
     figure.tight_layout()
     dest = Path(args.dest) if args.dest else Path(args.dirs[0]) / "ballistic_limit.png"

@@ -57,14 +57,20 @@ SEARCHES = {
                              note="session 16: 1762.5 m/s"),
     "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1500:1800 m/s", JOHNSON_COOK,
                            coarse="tile_jc_coarse"),
-    "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
-                                    _both_steels("failure_length", "0.8 mm")),
-    "tile_seed_coarse_l2.4": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
-                                    _both_steels("failure_length", "2.4 mm")),
-    "tile_seed_coarse_no_cutoff": Search("scenes/tile.xml", "0.45 mm", "900:1200 m/s",
-                                         _both_steels("failure_triaxiality_cutoff", "-inf")),
-    "tile_seed_coarse_friction0.1": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
-                                           ("--set", "solver.contact_friction=0.1")),
+    # the sensitivity searches' ranges: session 17's (first guesses from the 1200 m/s runs by
+    # tools/lambert_jonas_estimate.py; the cut-off's widened once, to 910)
+    "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1088.89:1111.11 m/s",
+                                    _both_steels("failure_length", "0.8 mm"),
+                                    note="session 17: 1100.0 m/s"),
+    "tile_seed_coarse_l2.4": Search("scenes/tile.xml", "0.45 mm", "1125:1175 m/s",
+                                    _both_steels("failure_length", "2.4 mm"),
+                                    note="session 17: 1162.5 m/s"),
+    "tile_seed_coarse_no_cutoff": Search("scenes/tile.xml", "0.45 mm", "960:1010 m/s",
+                                         _both_steels("failure_triaxiality_cutoff", "-inf"),
+                                         note="session 17: 947.5 m/s"),
+    "tile_seed_coarse_friction0.1": Search("scenes/tile.xml", "0.45 mm", "1111.11:1133.33 m/s",
+                                           ("--set", "solver.contact_friction=0.1"),
+                                           note="session 17: 1122.2 m/s"),
 }
 
 
