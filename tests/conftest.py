@@ -18,6 +18,17 @@ TINY_IMPACT = """  <material name="steel" density="7850 kg/m3" eos="murnaghan" b
 """
 
 
+def tool_module(name):
+    """The module tools/NAME.py (tools/ is not a package), loaded once per call."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def box_lattice(center, size, dx):
     """Cubic lattice filling a box: points at centre + (i + 1/2 - n/2) dx."""
     counts = np.maximum(np.round(np.asarray(size, dtype=float) / dx).astype(int), 1)

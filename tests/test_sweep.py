@@ -13,7 +13,7 @@ import pytest
 from taichi_sph.jobs import ballistic, sweep
 from taichi_sph.errors import InputError
 
-from conftest import MATPLOTLIB_MISSING, TINY_IMPACT, importable, needs_tool
+from conftest import MATPLOTLIB_MISSING, TINY_IMPACT, importable, needs_tool, tool_module
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -128,10 +128,7 @@ def test_sweep_on_a_local_cluster_with_a_bad_case_and_a_rerun(tmp_path):
 
 def test_plastic_work_of_a_constant_yield_stress_by_hand():
     """tools/compare_levels.plastic_work: sum m Y eps_p / rho0 (two particles, by hand)."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("compare_levels", ROOT / "tools" / "compare_levels.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = tool_module("compare_levels")
     # 2 g at eps_p 0.5 and 1 g at 0.2, Y = 300 MPa, rho0 = 7500 kg/m3:
     # (2e-3 * 0.5 + 1e-3 * 0.2) * 3e8 / 7500 = 1.2e-3 * 4e4 = 48 J
     work = module.plastic_work([2e-3, 1e-3], [0.5, 0.2], 3.0e8, 7500.0)
@@ -155,11 +152,7 @@ def test_lambert_jonas_fit_recovers_known_constants():
 def test_one_point_limit_inverts_the_lambert_jonas_curve():
     """tools/lambert_jonas_estimate.implied_limit: a point of a known curve gives back its v_bl
     (a = 0.9, p = 2.4, v_bl = 640 m/s); a residual velocity the curve cannot have is refused."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("lambert_jonas_estimate",
-                                                  ROOT / "tools" / "lambert_jonas_estimate.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = tool_module("lambert_jonas_estimate")
     for speed in (700.0, 1000.0, 1500.0):
         v_r = float(ballistic.lambert_jonas(speed, 0.9, 2.4, 640.0))
         assert module.implied_limit(speed, v_r, 0.9, 2.4) == pytest.approx(640.0, rel=1e-9)
@@ -173,11 +166,7 @@ def test_one_point_limit_inverts_the_lambert_jonas_curve():
 def test_plot_of_several_searches_overlays_them(tmp_path):
     """tools/plot_ballistic_limit.py LABEL=DIR LABEL=DIR --dest PNG: one figure of both searches
     (here two hand-made ballistic_limit.json); several folders without --dest are refused."""
-    import importlib.util
-    spec = importlib.util.spec_from_file_location("plot_ballistic_limit",
-                                                  ROOT / "tools" / "plot_ballistic_limit.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = tool_module("plot_ballistic_limit")
     folders = []
     for name, low in (("a", 900.0), ("b", 1000.0)):
         runs = [{"speed": low, "perforated": False, "residual_velocity": 0.0},

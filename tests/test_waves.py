@@ -14,7 +14,7 @@ import pytest
 from taichi_sph.scene.description import Body, Boundary
 from taichi_sph.solver.simulation import Simulation
 
-from conftest import box_lattice, elastic_material, scene
+from conftest import box_lattice, elastic_material, scene, tool_module
 
 DX = 1.0e-3
 K, MU, RHO = 160.0e9, 80.0e9, 7850.0
@@ -105,12 +105,7 @@ def test_internal_energy_behind_the_plastic_wave_converges_to_the_rankine_hugoni
     return's 2/3 |ln F_final − ln F_HEL|. The plateau's energy error must fall with the spacing
     (the smeared fronts and the face's start-up heating both shrink with dx) and be within 5 % at
     1 mm; the plastic strain within 2 % (it depends only on the final stretch)."""
-    import importlib.util
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "tools" / "face_heating.py"
-    spec = importlib.util.spec_from_file_location("face_heating", path)
-    face_heating = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(face_heating)
+    face_heating = tool_module("face_heating")
     from validation.elastic_plastic_wave import case
     reference = case.load_reference()
     exact = face_heating.exact_state(reference)

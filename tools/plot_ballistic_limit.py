@@ -87,7 +87,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     labelled = []
     for entry in args.dirs:
-        label, _, folder = entry.rpartition("=") if "=" in entry and not Path(entry).exists() else ("", "", entry)
+        label, _, folder = ("", "", entry) if Path(entry).exists() else entry.rpartition("=")
         labelled.append((label or Path(folder).name, _read(parser, folder)))
     if len(labelled) > 1 and not args.dest:
         parser.error("several folders need --dest")
