@@ -31,7 +31,6 @@ import shutil
 import subprocess
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -40,47 +39,12 @@ if str(ROOT) not in sys.path:
 from taichi_sph.output import files as output  # noqa: E402  (atomic JSON writes, as for the run outputs)
 from validation.run import machine  # noqa: E402  (the machine record of the validation files)
 TOOLS = ROOT / "tools"
-SCHEMES = ("hybrid", "riemann", "viscosity")
-MODELS = ("seed", "johnson-cook")
-LEVELS = ("coarse", "fine")        # what a campaign runs unless --level says otherwise
-ALL_LEVELS = LEVELS + ("third",)   # third: the finer level of issue 16 (cube and tile; GPU-sized)
-DEFAULT = ("hybrid", "seed")
-MARK_BEGIN = "<!-- reproduce_seed: table begin -->"
-MARK_END = "<!-- reproduce_seed: table end -->"
-
-
-@dataclass(frozen=True)
-class Experiment:
-    scene: str                 # scene file, relative to the repository root
-    perforated: bool           # the seed's outcome (LS-DYNA, the experiment, the seed's SPH)
-    levels: dict               # level -> lattice spacing (the --dx of the run)
-    materials: tuple           # material names whose model is switched
-    figure_times_us: tuple     # the times of the seed's figures
-    seed_section: str
-    target: str = "plate"      # the body whose perforation decides the outcome
-
-
-# Levels: `fine` is the scene's own spacing for the plate experiments (16 fragment layers,
-# docs/scene-format.md), `coarse` 1.5-1.6x coarser, chosen so that the fragment or the plate
-# keeps whole layers. The satellite's own spacing (8.5 mm, 2.7 million particles) needs a GPU:
-# both of its levels here are coarser. `third` is 1.5x (cube: 24 layers, 0.24 mm, about 183,000
-# particles) and 2x (tile: 56 x 56 x 18 layers, 0.15 mm, about 1.34 million) finer than `fine`,
-# the spacings the scenes' comments name; a GPU run (docs/results.md gives the CPU estimate).
-EXPERIMENTS = {
-    "cube": Experiment("scenes/cube.xml", True, {"coarse": "0.576 mm", "fine": "0.36 mm",
-                                                 "third": "0.24 mm"},
-                       ("steel20", "steel09g2s"),
-                       (1.7, 12.9, 19.3, 25.8, 32.3, 38.8, 45.3, 51.8), "5.1"),
-    "tile": Experiment("scenes/tile.xml", False, {"coarse": "0.45 mm", "fine": "0.3 mm",
-                                                  "third": "0.15 mm"},
-                       ("steel20", "steel09g2s"),
-                       (0.59, 3.9, 7.8, 10.4, 13.0, 15.6, 18.2, 20.8), "5.2"),
-    "sphere": Experiment("scenes/sphere.xml", True, {"coarse": "0.6 mm", "fine": "0.375 mm"},
-                         ("steel20", "steel09g2s"),
-                         (0.0, 11.7, 13.0, 24.7, 37.6, 44.1, 55.9, 65.0), "5.3"),
-    "satellite": Experiment("scenes/satellite.xml", True, {"coarse": "30 mm", "fine": "20 mm"},
-                            ("iron", "plastic"), (417.0, 814.0), "5.4", target="inner_shell"),
-}
+if str(TOOLS) not in sys.path:  # the experiments and tables beside this script
+    sys.path.insert(0, str(TOOLS))
+from seed_experiments import (ALL_LEVELS, DEFAULT, EXPERIMENTS, LEVELS, MODELS,  # noqa: E402,F401
+                              SCHEMES, Experiment)
+from seed_tables import (disagreement_gallery, last_figure_table, replace_block,  # noqa: E402,F401
+                         table)
 
 
 def overrides(name: str, scheme: str, model: str) -> list:
@@ -247,117 +211,6 @@ def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: 
                            check=True, stdout=subprocess.DEVNULL)
         made += sorted((dest / stem).glob("*_profiles.png"))
     return made
-
-
-def fmt(value, scale=1.0, digits=1, unit=""):
-    if value is None:
-        return "–"
-    return f"{value * scale:.{digits}f}{unit}"
-
-
-def apex_speed(row: dict) -> str:
-    """" (+68)": the bulge apex's speed along the plate normal in the last dump [m/s], relative
-    to the plate's centre of mass (absolute for a record made before that existed); empty for
-    a curved shell (its "bulge" is the cap itself, docs/analysis.md) or when unknown."""
-    speed = row.get("final_bulge_velocity_relative")
-    if speed is None:
-        speed = row.get("final_bulge_velocity")
-    if speed is None or EXPERIMENTS[row["scene"]].target != "plate":
-        return ""
-    return f" ({speed:+.0f})"
-
-
-def table(rows: list) -> str:
-    lines = ["| scene | level (dx) | scheme | model | outcome | seed | residual velocity [m/s] | "
-             "hole [mm] | penetration [mm] | bulge [mm] (apex speed [m/s]) | first perforated [µs] | "
-             "particles | steps | wall [s] | dE/E₀ |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    commands = []
-    for i, r in enumerate(rows, 1):
-        seed = "perforated" if r["expected_perforated"] else "not perforated"
-        if r["status"] != "done":
-            outcome = r["status"]
-            cells = ["–"] * 9
-        else:
-            outcome = ("**perforated**" if r["perforated"] else "**not perforated**")
-            outcome += "" if r["agrees_with_seed"] else " ✗"
-            cells = [fmt(r["residual_velocity"], 1.0, 0) if r["perforated"] else "–",
-                     fmt(r["hole_diameter"], 1e3, 1) if r["perforated"] else "–",
-                     "–" if r["perforated"] else fmt(r["penetration_depth"], 1e3, 2),
-                     fmt(r["bulge_height"], 1e3, 2) + apex_speed(r),
-                     fmt(r.get("first_perforated_time"), 1e6, 0), str(r["particles"]), str(r["steps"]),
-                     fmt(r["wall_s"], 1.0, 0) + (f" ({r['processes']} MPI processes)"
-                                                 if r.get("processes", 1) > 1 else ""),
-                     fmt(r["energy_drift"], 1.0, 6) if r["energy_drift"] is not None else "–"]
-        lines.append(f"| {r['scene']} | {r['level']} ({r['dx']}) | {r['scheme']} | {r['model']} | "
-                     f"{outcome} [{i}] | {seed} | " + " | ".join(cells) + " |")
-        commands.append(f"[{i}] `{r['command']}`")
-    note = ("Commands (then `python -m taichi_sph analyze FOLDER`, which the run's summary.json "
-            "already holds; \"first perforated\" is the time of the first particle dump (every "
-            "5 µs; satellite 50 µs) that `python -m taichi_sph analyze FOLDER --history` finds "
-            "perforated):")
-    return "\n".join(lines) + "\n\n" + note + "\n\n" + "\n".join(f"- {c}" for c in commands) + "\n"
-
-
-def last_figure_table(rows: list) -> str:
-    """Each run's target in the last dump at or before the seed's last figure time: what a run
-    stopped there would conclude (the seed's tile figures stop at 20.8 µs, the cube's at 51.8)."""
-    combos = [(sc, m) for sc in SCHEMES for m in MODELS]
-    head = ("| scene | level | seed's last figure | " +
-            " | ".join(f"{sc} + {m}" for sc, m in combos) + " |")
-    lines = [head, "|" + "---|" * (3 + len(combos))]
-    by_key = {(r["scene"], r["level"], r["scheme"], r["model"]): r for r in rows}
-    for name, experiment in EXPERIMENTS.items():
-        for level in ALL_LEVELS:
-            cells = []
-            for sc, m in combos:
-                at = (by_key.get((name, level, sc, m)) or {}).get("at_last_figure")
-                if not at:
-                    cells.append("–")
-                elif at["perforated"]:
-                    cells.append(f"perforated ({at['time'] * 1e6:.0f} µs)")
-                elif experiment.target != "plate":  # a curved shell: no flat-plate bulge
-                    cells.append(f"not ({at['time'] * 1e6:.0f} µs)")
-                else:
-                    cells.append(f"not, bulge {at['bulge_height'] * 1e3:.1f} mm "
-                                 f"({at['time'] * 1e6:.0f} µs)")
-            if any(c != "–" for c in cells):
-                lines.append(f"| {name} | {level} | {experiment.figure_times_us[-1]} µs | " +
-                             " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
-def disagreement_gallery(rows: list, dest: Path) -> str:
-    """Markdown for the plastic-strain (or failed) sheet of every run whose outcome is not the
-    seed's (8 frames over the whole run), for those sheets that exist in `dest` (docs/results)."""
-    entries = []
-    for i, r in enumerate(rows, 1):
-        if r["status"] != "done" or r.get("agrees_with_seed", True):
-            continue
-        for view in ("plastic", "failed"):
-            sheet = dest / f"{r['scene']}_{r['level']}_{r['scheme']}_{r['model']}_{view}.png"
-            if sheet.exists():
-                outcome = "perforated" if r["perforated"] else "not perforated"
-                entries.append(f"[{i}] {r['scene']}, {r['level']}, {r['scheme']} + {r['model']}: "
-                               f"{outcome} (seed: the opposite), {view}, 8 frames from 0 to "
-                               "the end of the run"
-                               f"\n\n![{r['scene']} {r['level']} {r['scheme']} {r['model']}]"
-                               f"(results/{sheet.name})\n")
-                break
-    if not entries:
-        return ""
-    return ("\nRuns whose outcome is not the seed's (section y = 0; grey: failed; made with the "
-            "table by `python tools/reproduce_seed.py --table-only --docs`):\n\n" +
-            "\n".join(entries))
-
-
-def replace_block(path: Path, block: str):
-    text = path.read_text()
-    if MARK_BEGIN not in text or MARK_END not in text:
-        raise SystemExit(f"{path}: the markers {MARK_BEGIN!r} and {MARK_END!r} are missing")
-    head, rest = text.split(MARK_BEGIN, 1)
-    _, tail = rest.split(MARK_END, 1)
-    path.write_text(head + MARK_BEGIN + "\n" + block + MARK_END + tail)
 
 
 def main(argv=None) -> int:
