@@ -1,7 +1,8 @@
 """The layout rules of issue 17, checked on the source: the public API from the package root
 without starting Taichi, no import cycles between the package's modules, no module importing
 another's private names, modules of at most ~400 lines and functions of at most 80 lines
-unless one kernel whose length is the physics says so in its docstring."""
+unless one kernel whose length is the physics says so in its docstring; the same sizes for the
+scripts in tools/ and validation/."""
 import ast
 import functools
 import subprocess
@@ -94,6 +95,22 @@ def test_module_and_function_sizes(name):
             and LONG_KERNEL_NOTE not in (ast.get_docstring(node) or "")]
     assert not long, f"{path.relative_to(PACKAGE)}: {', '.join(long)}"
 
+
+
+SCRIPTS = sorted(path for folder in ("tools", "validation")
+                 for path in (PACKAGE.parent / folder).rglob("*.py"))
+
+
+@pytest.mark.parametrize("path", SCRIPTS, ids=lambda p: str(p.relative_to(PACKAGE.parent)))
+def test_script_sizes(path):
+    """The same limits for the scripts beside the package (tools/, validation/): a campaign or
+    a figure script is read and extended like the package, so it is split the same way."""
+    tree = ast.parse(path.read_text())
+    lines = len(path.read_text().splitlines())
+    assert lines <= MODULE_LINES, f"{path.relative_to(PACKAGE.parent)}: {lines} lines"
+    long = [f"{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
+            if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES]
+    assert not long, f"{path.relative_to(PACKAGE.parent)}: {', '.join(long)}"
 
 def test_every_import_of_the_package_in_the_repository_resolves():
     """Scripts outside the package (tests, tools, validation) name modules that exist: a

@@ -213,6 +213,21 @@ def figures(name: str, level: str, scheme: str, model: str, folder: Path, dest: 
     return made
 
 
+def write_figures(rows: list, dest: Path, docs: bool):
+    """The figures of every finished run into `dest`; for docs/ (`docs`) everything of the
+    default runs and one sheet of each run that disagrees with the seed."""
+    dest.mkdir(parents=True, exist_ok=True)
+    for r in rows:
+        if r["status"] != "done":
+            continue
+        default = (r["scheme"], r["model"]) == DEFAULT
+        if default or not docs or not r.get("agrees_with_seed", True):
+            full = default or not docs
+            for path in figures(r["scene"], r["level"], r["scheme"], r["model"],
+                                Path(r["folder"]), dest, full, r.get("time")):
+                print(f"figure {path}")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="tools/reproduce_seed.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", nargs="+", choices=sorted(EXPERIMENTS), default=list(EXPERIMENTS))
@@ -282,18 +297,7 @@ def main(argv=None) -> int:
     (out / "table.md").write_text(block)
     print(block)
     if not args.no_figures:
-        dest = ROOT / "docs" / "results" if args.docs else out / "figures"
-        dest.mkdir(parents=True, exist_ok=True)
-        for r in rows:
-            if r["status"] != "done":
-                continue
-            default = (r["scheme"], r["model"]) == DEFAULT
-            if default or not args.docs or not r.get("agrees_with_seed", True):
-                # in docs/: everything of the default runs, one sheet of each run that disagrees
-                full = default or not args.docs
-                for path in figures(r["scene"], r["level"], r["scheme"], r["model"],
-                                    Path(r["folder"]), dest, full, r.get("time")):
-                    print(f"figure {path}")
+        write_figures(rows, ROOT / "docs" / "results" if args.docs else out / "figures", args.docs)
     if args.docs:
         block += disagreement_gallery(rows, ROOT / "docs" / "results")
         replace_block(ROOT / "docs" / "results.md", block)

@@ -133,6 +133,29 @@ def save_final_state(arrays: dict, case: str, label: str, folder: Path = STATE_D
     return path
 
 
+def case_options(name: str, args) -> tuple:
+    """(keyword options of the case's run(), the words of its variant label) from the
+    diagnostic flags --scheme, --set and --particles-across-radius."""
+    options, variant = {}, []
+    if args.scheme:
+        variant.append(args.scheme)
+        if name in TAYLOR_CASES:
+            options["overrides"] = [f"solver.scheme={args.scheme}"]
+        else:
+            options["scheme"] = args.scheme
+    if args.set and name in TAYLOR_CASES:
+        options.setdefault("overrides", []).extend(args.set)
+    elif args.set:
+        options["solver_options"] = solver_options(args.set)
+    if args.set:
+        variant.extend("set-" + "".join(c if c.isalnum() or c in ".-" else "-" for c in o)
+                       for o in args.set)
+    if args.particles_across_radius and name in TAYLOR_CASES:
+        variant.insert(0, f"n{args.particles_across_radius}")
+        options["per_radius"] = args.particles_across_radius
+    return options, variant
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--case", choices=sorted(CASES) + ["all"], default="all")
@@ -164,23 +187,7 @@ def main(argv=None) -> int:
     for name in cases:
         module = CASES[name]
         reference = module.load_reference()
-        options, variant = {}, []
-        if args.scheme:
-            variant.append(args.scheme)
-            if name in TAYLOR_CASES:
-                options["overrides"] = [f"solver.scheme={args.scheme}"]
-            else:
-                options["scheme"] = args.scheme
-        if args.set and name in TAYLOR_CASES:
-            options.setdefault("overrides", []).extend(args.set)
-        elif args.set:
-            options["solver_options"] = solver_options(args.set)
-        if args.set:
-            variant.extend("set-" + "".join(c if c.isalnum() or c in ".-" else "-" for c in o)
-                           for o in args.set)
-        if args.particles_across_radius and name in TAYLOR_CASES:
-            variant.insert(0, f"n{args.particles_across_radius}")
-            options["per_radius"] = args.particles_across_radius
+        options, variant = case_options(name, args)
         for level in levels:
             if "per_radius" in options and level != levels[0]:
                 continue   # one explicit resolution: run it once
