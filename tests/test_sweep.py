@@ -162,6 +162,22 @@ def test_one_point_limit_inverts_the_lambert_jonas_curve():
         module.implied_limit(1000.0, 0.95 * 1000.0, 0.9, 2.4)
 
 
+
+def test_curve_through_runs_at_several_speeds_keeps_p():
+    """tools/lambert_jonas_estimate.limit_through: points of a known curve (a = 0.9, p = 2.4,
+    v_bl = 640 m/s) give back its a and v_bl, through two points and by least squares through
+    four; one speed, or residual velocities falling with the speed, are refused."""
+    module = tool_module("lambert_jonas_estimate")
+    speeds = [700.0, 850.0, 1000.0, 1500.0]
+    residual = [float(ballistic.lambert_jonas(v, 0.9, 2.4, 640.0)) for v in speeds]
+    for count in (2, 4):
+        a, v_bl = module.limit_through(speeds[:count], residual[:count], 2.4)
+        assert a == pytest.approx(0.9, rel=1e-9) and v_bl == pytest.approx(640.0, rel=1e-9)
+    with pytest.raises(ValueError, match="two or more speeds"):
+        module.limit_through([1000.0, 1000.0], [200.0, 210.0], 2.4)
+    with pytest.raises(ValueError, match="do not fall on"):
+        module.limit_through([1000.0, 1200.0], [200.0, 100.0], 2.4)
+
 @needs_tool(importable("matplotlib"), MATPLOTLIB_MISSING)
 def test_plot_of_several_searches_overlays_them(tmp_path):
     """tools/plot_ballistic_limit.py LABEL=DIR LABEL=DIR --dest PNG: one figure of both searches
