@@ -54,7 +54,7 @@ C0 = math.sqrt(BULK / DENSITY)
 PYSPH_REFERENCE = 1.0e5      # particle-steps/s, PySPH 1.0b2 elastic-solid scheme, 2-core CPU, h = 1.5 dx
 CPU_TARGETS = {"classic": 5.0e5, "hybrid": 3.0e5}   # particle-steps/s, predictor-corrector, CPU
 MEMORY_TARGET = 400.0        # device bytes per particle, f32
-GPU_TARGET = ("hybrid", "f32", 1.0e8)  # H100, dx = 0.0005
+GPU_TARGET = ("hybrid", "f32", 3.0e8)  # H100, dx = 0.0005 (~2.5M): issue 19 (the solver-core issue had 1e8)
 TARGET_H_FACTOR = 1.5        # the h of the PySPH reference figure
 
 HEADER = f"""\
@@ -66,7 +66,7 @@ Reference and targets (issue "Solver core"):
   CPU, default predictor-corrector integrator: classic >= {CPU_TARGETS['classic']:.0e}, \
 hybrid >= {CPU_TARGETS['hybrid']:.0e} particle-steps/s
   memory: <= {MEMORY_TARGET:.0f} device bytes per particle in f32
-  GPU (H100, --dx 0.0005, ~2.5M particles): hybrid f32 >= {GPU_TARGET[2]:.0e} particle-steps/s
+  GPU (H100, --dx 0.0005, ~2.5M particles; issue 19): hybrid f32 >= {GPU_TARGET[2]:.0e} particle-steps/s
 particle-steps/s = particles * timed steps / seconds (set-up and warm-up, hence compile time,
 excluded). neigh = mean neighbours per particle at the end; dev B/p = sim.memory_bytes() / n;
 RSS B/p = peak process RSS (ru_maxrss) / n, which at small n is dominated by the fixed cost of
