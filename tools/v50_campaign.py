@@ -52,12 +52,13 @@ SEARCHES = {
                            coarse="cube_jc_coarse", note="sessions 14-15: 1247.2 m/s"),
     "tile_seed_coarse": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
                                note="session 15: 1122.2 m/s"),
-    "tile_seed_fine": Search("scenes/tile.xml", "0.3 mm", "950:1066 m/s", coarse="tile_seed_coarse",
-                             note="session 17: perforated at 1066 m/s (76.2 m/s)"),
+    "tile_seed_fine": Search("scenes/tile.xml", "0.3 mm", "1000:1066 m/s", coarse="tile_seed_coarse",
+                             note="session 18: 1033.0 m/s (975, 1000 held first)"),
     "tile_jc_coarse": Search("scenes/tile.xml", "0.45 mm", "1500:1800 m/s", JOHNSON_COOK,
                              note="session 16: 1762.5 m/s"),
-    "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1500:1800 m/s", JOHNSON_COOK,
-                           coarse="tile_jc_coarse"),
+    "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1575:1650 m/s", JOHNSON_COOK,
+                           coarse="tile_jc_coarse",
+                           note="first guess: 1762.5 x 0.905-0.921 (the cube's and seed tile's fine/coarse)"),
     # the sensitivity searches' ranges: session 17's (first guesses from the 1200 m/s runs by
     # tools/lambert_jonas_estimate.py; the cut-off's widened once, to 910)
     "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1088.89:1111.11 m/s",
