@@ -85,15 +85,22 @@ def test_no_module_imports_another_modules_private_names():
     assert not offences, offences
 
 
+def assert_sizes(path: Path, tree, kernel_note: bool):
+    """At most MODULE_LINES lines in the module, FUNCTION_LINES in each function (in the
+    package, `kernel_note`: unless its docstring says LONG_KERNEL_NOTE)."""
+    shown = path.relative_to(PACKAGE.parent)
+    lines = len(path.read_text().splitlines())
+    assert lines <= MODULE_LINES, f"{shown}: {lines} lines"
+    long = [f"{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
+            if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES
+            and not (kernel_note and LONG_KERNEL_NOTE in (ast.get_docstring(node) or ""))]
+    assert not long, f"{shown}: {', '.join(long)}"
+
+
 @pytest.mark.parametrize("name", sorted(modules()))
 def test_module_and_function_sizes(name):
     path, tree = modules()[name]
-    lines = len(path.read_text().splitlines())
-    assert lines <= MODULE_LINES, f"{path.relative_to(PACKAGE)}: {lines} lines"
-    long = [f"{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
-            if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES
-            and LONG_KERNEL_NOTE not in (ast.get_docstring(node) or "")]
-    assert not long, f"{path.relative_to(PACKAGE)}: {', '.join(long)}"
+    assert_sizes(path, tree, kernel_note=True)
 
 
 
@@ -105,12 +112,7 @@ SCRIPTS = sorted(path for folder in ("tools", "validation")
 def test_script_sizes(path):
     """The same limits for the scripts beside the package (tools/, validation/): a campaign or
     a figure script is read and extended like the package, so it is split the same way."""
-    tree = ast.parse(path.read_text())
-    lines = len(path.read_text().splitlines())
-    assert lines <= MODULE_LINES, f"{path.relative_to(PACKAGE.parent)}: {lines} lines"
-    long = [f"{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
-            if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES]
-    assert not long, f"{path.relative_to(PACKAGE.parent)}: {', '.join(long)}"
+    assert_sizes(path, ast.parse(path.read_text()), kernel_note=False)
 
 def test_every_import_of_the_package_in_the_repository_resolves():
     """Scripts outside the package (tests, tools, validation) name modules that exist: a

@@ -94,7 +94,11 @@ def main(argv=None) -> int:
     a, p, baseline = fit["a"], fit["p"], fit["v_bl"]
     if args.run:
         print(f"baseline {args.fit}: a = {a:.4g}, p = {p:.4g}, v_bl = {baseline:.1f} m/s")
-        _refit(args.run, args.target, a, p, baseline)
+        try:
+            _refit(args.run, args.target, a, p, baseline)
+        except ValueError as error:   # fewer than two perforating speeds, or no such curve
+            print(f"error: {error}", file=sys.stderr)
+            return 2
         return 0
     if not (args.speed and args.summaries):
         parser.error("--speed needs summaries, and summaries need --speed")
