@@ -59,7 +59,7 @@ SEARCHES = {
     "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1575:1650 m/s", JOHNSON_COOK,
                            coarse="tile_jc_coarse",
                            note="first guess: 1762.5 x 0.905-0.921 (the cube's and seed tile's fine/coarse); "
-                                "session 19: 1575, 1650 held, 1687.5, 1725 perforated; 1668.75 left running"),
+                                "sessions 19-20: 1659.4 m/s (1575, 1650 held; 1668.75, 1687.5, 1725 perforated)"),
     # the sensitivity searches' ranges: session 17's (first guesses from the 1200 m/s runs by
     # tools/lambert_jonas_estimate.py; the cut-off's widened once, to 910)
     "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1088.89:1111.11 m/s",
