@@ -6,7 +6,7 @@ resolutions, tabulate the outcomes, and regenerate the figures of docs/results.m
     python tools/reproduce_seed.py --default-only       # hybrid + seed model, both levels (8 runs)
     python tools/reproduce_seed.py --scene cube --level coarse --scheme riemann
     python tools/reproduce_seed.py --table-only         # rebuild table and figures from OUT
-    python tools/reproduce_seed.py --scene cube tile --level third --default-only   # GPU-sized
+    python tools/reproduce_seed.py --scene cube tile --level third --default-only   # cube ~1 h on 2 threads; tile GPU-sized
 
 Each run is `python -m taichi_sph SCENE --dx DX --out OUT/SCENE/LEVEL_SCHEME_MODEL --quiet
 --set solver.scheme=SCHEME [--set MATERIAL.model=johnson-cook ...]`; its summary.json (with
@@ -232,7 +232,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="tools/reproduce_seed.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", nargs="+", choices=sorted(EXPERIMENTS), default=list(EXPERIMENTS))
     parser.add_argument("--level", nargs="+", choices=ALL_LEVELS, default=list(LEVELS),
-                        help="default coarse fine; third (cube, tile only) is GPU-sized")
+                        help="default coarse fine; third (cube, tile only): the tile's is GPU-sized")
     parser.add_argument("--scheme", nargs="+", choices=SCHEMES, default=list(SCHEMES))
     parser.add_argument("--model", nargs="+", choices=MODELS, default=list(MODELS))
     parser.add_argument("--default-only", action="store_true", help="only hybrid + seed model")
