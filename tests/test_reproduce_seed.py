@@ -68,6 +68,15 @@ def test_command_switches_the_model_of_the_experiment_materials(tmp_path):
     assert ".model=" not in seed
 
 
+def test_command_names_the_backend_only_off_the_cpu(tmp_path):
+    """The CPU runs' commands stay as the docs quote them; a GPU run says its backend."""
+    cpu = reproduce_seed.command("tile", "third", "hybrid", "seed", tmp_path)
+    cuda = reproduce_seed.command("tile", "third", "hybrid", "seed", tmp_path, "cuda")
+    assert "--arch" not in cpu
+    at = cuda.index("--arch")
+    assert cuda[at + 1] == "cuda" and cuda[:at] + cuda[at + 2:] == cpu
+
+
 def test_table_rows_for_done_and_missing_runs(tmp_path):
     summary = {"exit": "done", "particles": 100, "steps": 10, "time": 6e-5, "wall_seconds": 12.0,
                "energy": {"initial": 10.0, "final": 10.001},

@@ -7,6 +7,7 @@ resolutions, tabulate the outcomes, and regenerate the figures of docs/results.m
     python tools/reproduce_seed.py --scene cube --level coarse --scheme riemann
     python tools/reproduce_seed.py --table-only         # rebuild table and figures from OUT
     python tools/reproduce_seed.py --scene cube tile --level third --default-only   # cube ~1 h on 2 threads; tile GPU-sized
+    python tools/reproduce_seed.py --scene tile --level third --default-only --arch cuda
 
 Each run is `python -m taichi_sph SCENE --dx DX --out OUT/SCENE/LEVEL_SCHEME_MODEL --quiet
 --set solver.scheme=SCHEME [--set MATERIAL.model=johnson-cook ...]`; its summary.json (with
@@ -55,10 +56,13 @@ def overrides(name: str, scheme: str, model: str) -> list:
     return sets
 
 
-def command(name: str, level: str, scheme: str, model: str, out: Path) -> list:
+def command(name: str, level: str, scheme: str, model: str, out: Path, arch: str = "cpu") -> list:
+    """The run's argv; `--arch` only where it is not the CLI's default, cpu (docs/performance.md)."""
     experiment = EXPERIMENTS[name]
     argv = [sys.executable, "-m", "taichi_sph", experiment.scene, "--dx", experiment.levels[level],
             "--out", str(out), "--quiet"]
+    if arch != "cpu":
+        argv += ["--arch", arch]
     for value in overrides(name, scheme, model):
         argv += ["--set", value]
     return argv
@@ -241,6 +245,8 @@ def main(argv=None) -> int:
     parser.add_argument("--processes", type=int, default=1,
                         help="run each case under mpirun -n P, 1 thread per process on the CPU "
                              "(docs/parallel.md; default 1: no MPI)")
+    parser.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
+                        help="the runs' Taichi backend (default cpu; the tile's third level wants cuda)")
     parser.add_argument("--table-only", action="store_true", help="run nothing; tabulate what is there")
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument("--docs", action="store_true",
@@ -261,7 +267,7 @@ def main(argv=None) -> int:
     cache = json.loads(cache_path.read_text()) if cache_path.exists() else {}
     for name, level, scheme, model in combos:
         folder = run_dir(out, name, level, scheme, model)
-        argv_run = command(name, level, scheme, model, folder)
+        argv_run = command(name, level, scheme, model, folder, args.arch)
         summary = finished(folder)
         key = f"{name}/{level}/{scheme}/{model}"
         if args.table_only or (summary is not None and not args.force):
