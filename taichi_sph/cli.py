@@ -12,6 +12,7 @@ from pathlib import Path
 
 from taichi_sph.errors import EXIT_BAD_INPUT, InputError, TaichiSphError
 from taichi_sph.run_control import add_checkpoint_wall_option, checkpoint_wall_seconds
+from taichi_sph.scene import defaults
 from taichi_sph.scene.units import parse_length_option
 
 COMMANDS = ("generate", "run", "resume", "export", "analyze", "preview", "bench")
@@ -32,7 +33,7 @@ def _common(parser, scene=True):
 
 
 def _runtime(parser):
-    parser.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
+    parser.add_argument("--arch", default="cpu", choices=defaults.ARCH_CHOICES,
                         help="Taichi backend (default cpu); an unavailable one is an error")
     parser.add_argument("--precision", choices=["f32", "f64"],
                         help="floating point precision (default: the scene's <solver precision>)")
@@ -309,7 +310,7 @@ def _add_subcommands(parser):
     res = sub.add_parser("resume", help="continue a run from OUT/checkpoint (with OUT/scene.xml)")
     res.add_argument("out_dir", metavar="OUT")
     res.add_argument("--quiet", action="store_true", help="print only errors")
-    res.add_argument("--arch", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
+    res.add_argument("--arch", choices=defaults.ARCH_CHOICES,
                      help="Taichi backend (default: the one the run was started with)")
     res.add_argument("--max-steps", type=int, help="stop after this many more steps")
     add_checkpoint_wall_option(res)

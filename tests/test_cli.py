@@ -92,3 +92,11 @@ def test_solver_warnings_are_one_line_each_and_none_with_quiet(tmp_path, capsys)
     assert "UserWarning" not in err and "warnings.warn" not in err
     assert cli.main([str(scene), "--out", str(tmp_path / "b"), "--max-steps", "1", "--quiet"]) == 0
     assert "failure_length" not in capsys.readouterr().err
+
+
+def test_arch_choices_are_the_backends_the_runtime_knows():
+    """--arch (run, resume, sweep, tools/reproduce_seed.py) offers exactly solver/runtime.ARCHES."""
+    from taichi_sph.scene import defaults
+    from taichi_sph.solver import runtime
+    assert set(defaults.ARCH_CHOICES) == set(runtime.ARCHES)
+    assert defaults.RUNTIME["arch"] in defaults.ARCH_CHOICES

@@ -39,6 +39,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 from taichi_sph.output import files as output  # noqa: E402  (atomic JSON writes, as for the run outputs)
 from validation.run import machine  # noqa: E402  (the machine record of the validation files)
+from taichi_sph.scene.defaults import ARCH_CHOICES  # noqa: E402  (the CLI's --arch values)
 TOOLS = ROOT / "tools"
 if str(TOOLS) not in sys.path:  # the experiments and tables beside this script
     sys.path.insert(0, str(TOOLS))
@@ -245,7 +246,7 @@ def main(argv=None) -> int:
     parser.add_argument("--processes", type=int, default=1,
                         help="run each case under mpirun -n P, 1 thread per process on the CPU "
                              "(docs/parallel.md; default 1: no MPI)")
-    parser.add_argument("--arch", default="cpu", choices=["cpu", "gpu", "cuda", "vulkan", "metal"],
+    parser.add_argument("--arch", default="cpu", choices=ARCH_CHOICES,
                         help="the runs' Taichi backend (default cpu; the tile's third level wants cuda)")
     parser.add_argument("--table-only", action="store_true", help="run nothing; tabulate what is there")
     parser.add_argument("--no-figures", action="store_true")

@@ -88,8 +88,10 @@ NEIGHBOURS = {
                                    # (LLVM's vector width x interleave for this loop, 8 x 4)
 }
 
+ARCH_CHOICES = ("cpu", "gpu", "cuda", "vulkan", "metal")  # every --arch value (solver/runtime.ARCHES)
+
 RUNTIME = {
-    "arch": "cpu",                 # cpu | gpu | cuda | vulkan | metal
+    "arch": "cpu",                 # one of ARCH_CHOICES
     "precision": "f32",            # default floating point precision
     "checkpoint_wall": 1800.0,     # wall seconds between the checkpoints a run writes besides the
                                    # scene's (--checkpoint-wall; None: none): a killed run loses less
