@@ -33,7 +33,7 @@ def _common(parser, scene=True):
 
 
 def _runtime(parser):
-    parser.add_argument("--arch", default="cpu", choices=defaults.ARCH_CHOICES,
+    parser.add_argument("--arch", default=defaults.RUNTIME["arch"], choices=defaults.ARCH_CHOICES,
                         help="Taichi backend (default cpu); an unavailable one is an error")
     parser.add_argument("--precision", choices=["f32", "f64"],
                         help="floating point precision (default: the scene's <solver precision>)")

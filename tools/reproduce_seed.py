@@ -39,7 +39,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 from taichi_sph.output import files as output  # noqa: E402  (atomic JSON writes, as for the run outputs)
 from validation.run import machine  # noqa: E402  (the machine record of the validation files)
-from taichi_sph.scene.defaults import ARCH_CHOICES  # noqa: E402  (the CLI's --arch values)
+from taichi_sph.scene.defaults import ARCH_CHOICES, RUNTIME  # noqa: E402  (the CLI's --arch values, default)
 TOOLS = ROOT / "tools"
 if str(TOOLS) not in sys.path:  # the experiments and tables beside this script
     sys.path.insert(0, str(TOOLS))
@@ -57,12 +57,13 @@ def overrides(name: str, scheme: str, model: str) -> list:
     return sets
 
 
-def command(name: str, level: str, scheme: str, model: str, out: Path, arch: str = "cpu") -> list:
-    """The run's argv; `--arch` only where it is not the CLI's default, cpu (docs/performance.md)."""
+def command(name: str, level: str, scheme: str, model: str, out: Path,
+            arch: str = RUNTIME["arch"]) -> list:
+    """The run's argv; `--arch` only where it is not the CLI's default (cpu, docs/performance.md)."""
     experiment = EXPERIMENTS[name]
     argv = [sys.executable, "-m", "taichi_sph", experiment.scene, "--dx", experiment.levels[level],
             "--out", str(out), "--quiet"]
-    if arch != "cpu":
+    if arch != RUNTIME["arch"]:
         argv += ["--arch", arch]
     for value in overrides(name, scheme, model):
         argv += ["--set", value]
@@ -246,7 +247,7 @@ def main(argv=None) -> int:
     parser.add_argument("--processes", type=int, default=1,
                         help="run each case under mpirun -n P, 1 thread per process on the CPU "
                              "(docs/parallel.md; default 1: no MPI)")
-    parser.add_argument("--arch", default="cpu", choices=ARCH_CHOICES,
+    parser.add_argument("--arch", default=RUNTIME["arch"], choices=ARCH_CHOICES,
                         help="the runs' Taichi backend (default cpu; the tile's third level wants cuda)")
     parser.add_argument("--table-only", action="store_true", help="run nothing; tabulate what is there")
     parser.add_argument("--no-figures", action="store_true")

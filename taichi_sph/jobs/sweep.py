@@ -370,7 +370,7 @@ def add_cluster_arguments(parser):
                                                     "on a GPU arch, else CPU cores // 2)")
     parser.add_argument("--threads-per-case", type=int,
                         help="CPU threads of each case (default: the cores shared by the workers)")
-    parser.add_argument("--arch", default="cpu", choices=defaults.ARCH_CHOICES,
+    parser.add_argument("--arch", default=defaults.RUNTIME["arch"], choices=defaults.ARCH_CHOICES,
                         help="Taichi backend of every case (default cpu)")
     parser.add_argument("--force", action="store_true", help="rerun cases that finished")
     parser.add_argument("--quiet", action="store_true", help="print only errors")
