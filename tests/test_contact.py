@@ -8,12 +8,8 @@ paragraph, §1.2, §3).
   separate again under contact="sliding", since the interface can carry no tension once the
   compression wave has come back (about 2 L / C_l after impact, 93 us here); welded, the
   interface holds the tension and the blocks stay one (revision 1's behaviour).
-- Coulomb friction of the Riemann contact traction (§1.2): sigma^RR* <= 0 and
-  |shear| <= mu_f |sigma^RR*| for random pairs, 0 for mu_f = 0, equal to the pair-frame
-  reference of tests/test_riemann_solver.py with the rule applied.
-- A contact pair's velocity gradient L has no tangential slip part (§1.2): classic
-  L = V_k ((u_k - u_i).e_R) e_R (x) grad W, Riemann 2 V_k ((u* - u_i).e_R) e_R (x) grad W; and
-  its classic/viscosity forces use -max(p, 0) I for both stresses; hybrid blends the two.
+- The pair terms of contact pairs (revision 3: classic and Riemann forms, friction, no
+  dissipation before touching) are tested one pair at a time in tests/test_contact_pairs.py.
 - Conservation (§3): the oblique collision of unequal bodies with sliding, frictional contact
   keeps momentum to round-off and energy within 1 %.
 - Scene input: contact is one of two words, contact_friction a finite number >= 0, friction
@@ -31,9 +27,6 @@ from taichi_sph.solver.simulation import Simulation
 
 from conftest import box_lattice, elastic_material, scene
 from test_conservation import _assert_conserved_in_a_real_collision, _run_oblique
-from test_pair_terms import (BETA, CONTACT, FAILED_I, FAILED_K, H, M_K, RHO_I, RHO_K, ZL_I,
-                             ZL_K, ZT_I, ZT_K, _frame, _geometry, production, random_pairs)
-from test_riemann_solver import _random_case, _run, reference
 
 SCHEMES = ["classic", "riemann", "viscosity", "hybrid"]
 DX = 0.01
@@ -189,147 +182,6 @@ def test_friction_on_a_symmetry_plane_is_an_error():
 </scene>"""
     with pytest.raises(InputError, match=r"bad.xml:5.*<boundary>.*friction"):
         load_scene_string(text, source_name="bad.xml")
-
-
-# ----------------------------------------------------------------- Coulomb friction (§1.2)
-@pytest.mark.parametrize("friction", [0.0, 0.3])
-def test_riemann_contact_traction_obeys_coulomb(friction):
-    """Random pairs as contact pairs: sigma^RR* <= 0, |t*_t| <= mu_f |sigma^RR*| (0 for
-    mu_f = 0), the contact velocity that of the acoustic solution, and the whole traction equal
-    to the pair-frame reference with the rule of physics.md §1.2 (the limit acted in most pairs,
-    and in at least one pair sigma^RR* was tension that the contact cut)."""
-    rng = np.random.default_rng(21)
-    cases = [_random_case(rng) for _ in range(30)]
-    for c in cases:
-        c.update(contact=True, friction=friction)
-    u_star, t_star = _run(cases)
-    cut = limited = 0
-    for c, us, ts in zip(cases, u_star, t_star):
-        e = c["e"]
-        normal = ts @ e
-        shear = np.linalg.norm(ts - normal * e)
-        free_u, free_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
-                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], False)
-        assert normal <= 0.0
-        # (the shear is split off t* here: round-off of 1e-15 |t*|, where it is exactly 0)
-        assert shear <= friction * abs(normal) * (1 + 1e-12) + 1e-15 * np.linalg.norm(ts)
-        assert np.allclose(us, free_u, rtol=1e-12, atol=1e-9)
-        want_u, want_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
-                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], False,
-                                   contact=True, friction=friction)
-        assert np.allclose(ts, want_t, rtol=1e-12, atol=1e-3)
-        cut += free_t @ e > 0.0
-        limited += np.linalg.norm(free_t - (free_t @ e) * e) > friction * abs(normal)
-    assert cut > 0 and limited > 15
-
-
-def test_failed_pair_in_riemann_carries_no_shear():
-    """physics.md §1.1: across a pair with a failed particle, sigma^RR* <= 0 and no shear."""
-    rng = np.random.default_rng(22)
-    cases = [_random_case(rng, failed=True) for _ in range(20)]
-    _, t_star = _run(cases)
-    for c, ts in zip(cases, t_star):
-        e = c["e"]
-        assert ts @ e <= 0.0
-        assert np.linalg.norm(ts - (ts @ e) * e) <= 1e-15 * np.linalg.norm(ts)   # split-off round-off
-
-
-# ----------------------------------------------------------------- pair rates (§1.2, §3)
-def _contact_pairs(n, seed, kind="contact"):
-    rng = np.random.default_rng(seed)
-    pairs = random_pairs(rng, n)
-    flags = np.zeros((n, 3), np.int32)
-    if kind == "contact":
-        flags[:, CONTACT] = 1
-    else:
-        flags[:, FAILED_K] = 1
-    return pairs, flags
-
-
-def _pressure_only_classic(pairs, c):
-    """physics.md §1.2 (and §1.1): classic rates of a pair whose stresses are both
-    -max(p, 0) I, p = -tr(sigma)/3; L with the normal part of u_k - u_i for a contact pair."""
-    dx, u_i, u_k = pairs["dx"][c], pairs["u_i"][c], pairs["u_k"][c]
-    s = pairs["scalars"][c]
-    e, abs_dw, _ = _geometry(dx, s[H])
-    grad_w = abs_dw * e
-    p_i = -np.trace(pairs["sigma_i"][c]) / 3.0
-    p_k = -np.trace(pairs["sigma_k"][c]) / 3.0
-    a = -(max(p_i, 0.0) / s[RHO_I] ** 2 + max(p_k, 0.0) / s[RHO_K] ** 2) * np.eye(3)
-    rel = u_i - u_k
-    force = s[M_K] * a @ grad_w
-    normal = ((u_k - u_i) @ e) * e
-    return (s[M_K] * rel @ grad_w, force, -0.5 * rel @ force,
-            s[M_K] / s[RHO_K] * np.outer(normal, grad_w))
-
-
-def _scale(pairs, c):
-    s = pairs["scalars"][c]
-    _, abs_dw, _ = _geometry(pairs["dx"][c], s[H])
-    stress = max(np.abs(pairs["sigma_i"][c]).max(), np.abs(pairs["sigma_k"][c]).max())
-    speed = np.abs(pairs["u_i"][c]).max() + np.abs(pairs["u_k"][c]).max()
-    force = s[M_K] * abs_dw * (stress + max(s[ZL_I], s[ZL_K]) * speed) / min(s[RHO_I], s[RHO_K]) ** 2
-    return (s[M_K] * abs_dw * speed, force, force * speed, s[M_K] / s[RHO_K] * abs_dw * speed)
-
-
-def _close(got, want, scales, rtol=1e-12):
-    for g, w, scale in zip(got, want, scales):
-        assert np.allclose(g, w, rtol=0.0, atol=rtol * scale), (g, w)
-
-
-def test_classic_contact_and_failed_pairs_carry_pressure_only():
-    """Classic rates of contact pairs (random states, tension and shear on both sides) against
-    the hand formula with -max(p, 0) I for both stresses; a failed pair the same, with its full
-    L (only contact pairs drop the slip)."""
-    for kind, seed in (("contact", 31), ("failed", 32)):
-        pairs, flags = _contact_pairs(30, seed, kind)
-        got = production("classic", pairs, flags)
-        for c in range(30):
-            want = list(_pressure_only_classic(pairs, c))
-            if kind == "failed":
-                s = pairs["scalars"][c]
-                e, abs_dw, _ = _geometry(pairs["dx"][c], s[H])
-                want[3] = s[M_K] / s[RHO_K] * np.outer(pairs["u_k"][c] - pairs["u_i"][c], abs_dw * e)
-            _close([g[c] for g in got], want, _scale(pairs, c))
-
-
-def test_contact_pair_velocity_gradient_has_no_slip_part():
-    """physics.md §1.2: in every scheme a contact pair's L is e_R-normal: (I - e e^T) L = 0
-    (its rows' directions: only e_R (x) grad W remains), and in Riemann it is
-    2 V_k ((u* - u_i).e_R) e_R (x) grad W with u* of the pair-frame reference; the same pairs as
-    ordinary pairs do have a slip part (the check has teeth)."""
-    pairs, flags = _contact_pairs(30, 33)
-    for scheme in SCHEMES:
-        contact = production(scheme, pairs, flags, friction=0.2)[3]
-        ordinary = production(scheme, pairs)[3]
-        for c in range(30):
-            e, _, _ = _geometry(pairs["dx"][c], pairs["scalars"][c, H])
-            across = np.eye(3) - np.outer(e, e)
-            scale = _scale(pairs, c)[3]
-            assert np.abs(across @ contact[c]).max() <= 1e-12 * scale
-            assert np.abs(across @ ordinary[c]).max() > 1e-3 * scale
-    riemann = production("riemann", pairs, flags, friction=0.2)[3]
-    for c in range(30):
-        s = pairs["scalars"][c]
-        e, abs_dw, _ = _geometry(pairs["dx"][c], s[H])
-        u_star, _ = reference(e, pairs["u_i"][c], pairs["sigma_i"][c], s[ZL_I], s[ZT_I],
-                              pairs["u_k"][c], pairs["sigma_k"][c], s[ZL_K], s[ZT_K], False,
-                              contact=True, friction=0.2)
-        want = 2.0 * s[M_K] / s[RHO_K] * np.outer(((u_star - pairs["u_i"][c]) @ e) * e, abs_dw * e)
-        assert np.allclose(riemann[c], want, rtol=0.0, atol=1e-12 * _scale(pairs, c)[3])
-
-
-def test_hybrid_contact_pair_blends_the_two_contact_terms():
-    """In hybrid both halves follow the contact rules (docs/numerics.md): (1 - beta) classic
-    contact + beta Riemann contact, each computed on its own through pair_rates."""
-    pairs, flags = _contact_pairs(30, 34)
-    hybrid = production("hybrid", pairs, flags, friction=0.4)
-    classic = production("classic", pairs, flags, friction=0.4)
-    riemann = production("riemann", pairs, flags, friction=0.4)
-    for c in range(30):
-        beta = pairs["scalars"][c, BETA]
-        want = [(1 - beta) * a[c] + beta * b[c] for a, b in zip(classic, riemann)]
-        _close([h[c] for h in hybrid], want, _scale(pairs, c))
 
 
 # ----------------------------------------------------------------- conservation (§3)

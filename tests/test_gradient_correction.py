@@ -34,7 +34,7 @@ def _velocity_gradient_under(sim, a):
     state = sim.read_state()
     sim.write_state({"velocity": state["position"] @ a.T})
     sim.refresh()
-    return sim.read_state()["velocity_gradient_new"]
+    return sim.read_state()["slopes_new"][:, :3, :]   # L: rows 0-2 of the slopes (slopes.py)
 
 
 def _surface(positions):

@@ -32,7 +32,7 @@ RATES = ("density_rate", "acceleration", "internal_energy_rate", "deviatoric_str
          "strain_rate")
 # stored only where the contact reconstruction reads it (Riemann, hybrid); elsewhere L shows in
 # the Jaumann rate (strain and spin, the initial S being non-zero) and the strain rate
-GRADIENTS = ("velocity_gradient",)
+GRADIENTS = ("slopes",)
 
 
 def _bodies(rng, material):

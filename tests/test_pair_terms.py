@@ -22,9 +22,10 @@ from taichi_sph.solver.kernel import kernel_derivative_np
 from taichi_sph.solver.riemann import NO_SHEAR_LIMIT
 
 # columns of the per-pair scalar table
-RHO_I, RHO_K, M_K, C_I, C_K, ZL_I, ZT_I, ZL_K, ZT_K, H, BETA = range(11)
-N_SCALARS = 11
-# columns of the per-pair flag table: failed_i, failed_k, contact (different bodies)
+RHO_I, RHO_K, M_K, C_I, C_K, ZL_I, ZT_I, ZL_K, ZT_K, H, BETA, LIMIT = range(12)
+N_SCALARS = 12
+# columns of the per-pair flag table: failed_i, failed_k, contact (the pair's schemes.CONTACT_*
+# bits: different bodies, touching, wall)
 FAILED_I, FAILED_K, CONTACT = range(3)
 AV_ALPHA, AV_BETA = 1.0, 2.0      # physics.md §3.3 defaults a = 1, b = 2
 
@@ -44,6 +45,7 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
         rho_k = scalars[c, RHO_K]
         m_k = scalars[c, M_K]
         zero = ti.Matrix.zero(float, 3, 3)
+        no_slope = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         p_rho, p_u, p_e, p_grad = schemes.pair_rates(
             scheme, False, False, params, dx[c], dx[c].dot(dx[c]),
             u_i[c], rho_i, 1.0 / rho_i, s / (rho_i * rho_i), s, scalars[c, C_I],
@@ -51,7 +53,7 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
             u_k[c], rho_k, m_k, m_k / rho_k, t / (rho_k * rho_k), t, scalars[c, C_K],
             scalars[c, ZL_K], scalars[c, ZT_K], flags[c, FAILED_K], zero, flags[c, CONTACT],
             scalars[c, H], scalars[c, BETA],
-            NO_SHEAR_LIMIT, zero, zero, 1.0)
+            scalars[c, LIMIT], no_slope, no_slope, 1.0)
         d_rho[c] = p_rho
         d_u[c] = p_u
         d_e[c] = p_e
@@ -174,6 +176,7 @@ def random_pairs(rng, n, uniform=False, relative_velocity=True):
     scalars[:, M_K] = scalars[:, RHO_K] * (h / 1.3) ** 3
     scalars[:, H] = h
     scalars[:, BETA] = rng.uniform(0.05, 0.95, n)
+    scalars[:, LIMIT] = NO_SHEAR_LIMIT
     return {"dx": dx, "u_i": u_i, "u_k": u_k, "sigma_i": sigma_i, "sigma_k": sigma_k,
             "scalars": scalars}
 
@@ -327,7 +330,7 @@ def test_viscosity_of_a_head_on_pair():
     e = np.array([0.0, 0.6, 0.8])
     pairs = {"dx": (r * e)[None], "u_i": (0.5 * v * e)[None], "u_k": (-0.5 * v * e)[None],
              "sigma_i": np.zeros((1, 3, 3)), "sigma_k": np.zeros((1, 3, 3)),
-             "scalars": np.array([[rho, rho, rho * 1e-9, c0, c0, 4e7, 2e7, 4e7, 2e7, h, 0.5]])}
+             "scalars": np.array([[rho, rho, rho * 1e-9, c0, c0, 4e7, 2e7, 4e7, 2e7, h, 0.5, NO_SHEAR_LIMIT]])}
     mu = -h * v * r / (r * r + 0.01 * h * h)
     pi = (-AV_ALPHA * c0 * mu + AV_BETA * mu * mu) / rho
     abs_dw = -float(kernel_derivative_np(r, h))

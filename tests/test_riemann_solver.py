@@ -1,8 +1,8 @@
 """The acoustic contact (Riemann) solver of Parshikov & Medin (2002), physics.md §3.2, against a
 NumPy reference written in the explicit pair frame (e_R, e_S, e_T), and its analytic limits.
-Revision 2 (physics.md §1.1, last paragraph): a pair with a failed particle carries no shear
-either (the reference here encoded revision 1's tension cut only, until the contact work);
-the contact rules of §1.2 are tested in tests/test_contact.py on this reference and `_run`."""
+The pairs here are ordinary ones (one body, both intact); the contact pairs of physics.md §1.2
+(revision 3: closed or open, Coulomb friction) are tested in tests/test_contact.py and
+tests/test_pair_terms.py through schemes.pair_rates."""
 import numpy as np
 import taichi as ti
 
@@ -10,19 +10,17 @@ from taichi_sph.solver import runtime
 from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact
 
 
-def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SHEAR_LIMIT,
-              contact=False, friction=0.0):
+def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, limit=NO_SHEAR_LIMIT):
     """physics.md §3.2 component by component in the frame (e_R, e_S, e_T); then the shear
     traction (S and T components together) scaled back to at most `limit` (docs/numerics.md).
-    A failed pair: sigma^{RR*} <= 0 and no shear (§1.1); a contact pair (§1.2): sigma^{RR*} <= 0
-    and the shear scaled back to at most friction |sigma^{RR*}| too."""
+    An ordinary pair: contact pairs (§1.1, §1.2) are tested in tests/test_contact.py."""
     helper = np.array([1.0, 0, 0]) if abs(e[0]) < 0.9 else np.array([0, 1.0, 0])
     e_s = np.cross(e, helper)
     e_s /= np.linalg.norm(e_s)
     e_t = np.cross(e, e_s)
     u_star = np.zeros(3)
     t_star = np.zeros(3)
-    for axis, basis, zi, zk in ((0, e, zl_i, zl_k), (1, e_s, zt_i, zt_k), (2, e_t, zt_i, zt_k)):
+    for basis, zi, zk in ((e, zl_i, zl_k), (e_s, zt_i, zt_k), (e_t, zt_i, zt_k)):
         ui, uk = u_i @ basis, u_k @ basis
         si, sk = basis @ s_i @ e, basis @ s_k @ e   # sigma^{RR}, sigma^{SR}, sigma^{TR}
         if zi + zk > 0:
@@ -30,15 +28,9 @@ def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SH
             ss = (zk * si + zi * sk + zi * zk * (uk - ui)) / (zi + zk)
         else:
             us, ss = 0.5 * (ui + uk), 0.0
-        if axis == 0 and (failed or contact):
-            ss = min(ss, 0.0)
         u_star += us * basis
         t_star += ss * basis
     shear = t_star - (t_star @ e) * e
-    if contact:
-        limit = min(limit, friction * abs(t_star @ e))
-    if failed:
-        limit = 0.0
     if np.linalg.norm(shear) > limit:
         t_star = (t_star @ e) * e + shear * (limit / np.linalg.norm(shear))
     return u_star, t_star
@@ -48,13 +40,11 @@ def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, failed, limit=NO_SH
 def _solve(e: ti.types.ndarray(ndim=1), u_i: ti.types.ndarray(ndim=1), s_i: ti.types.ndarray(ndim=1),
            z_i: ti.types.ndarray(ndim=2), u_k: ti.types.ndarray(ndim=1),
            s_k: ti.types.ndarray(ndim=1), z_k: ti.types.ndarray(ndim=2),
-           failed: ti.types.ndarray(dtype=ti.i32, ndim=1), limit: ti.types.ndarray(ndim=1),
-           contact: ti.types.ndarray(dtype=ti.i32, ndim=1), friction: ti.types.ndarray(ndim=1),
+           limit: ti.types.ndarray(ndim=1),
            u_out: ti.types.ndarray(ndim=1), t_out: ti.types.ndarray(ndim=1)):
     for c in range(e.shape[0]):
         u_star, t_star = acoustic_contact(e[c], u_i[c], s_i[c] @ e[c], z_i[c, 0], z_i[c, 1],
-                                          u_k[c], s_k[c] @ e[c], z_k[c, 0], z_k[c, 1], failed[c] != 0,
-                                          contact[c] != 0, friction[c], limit[c])
+                                          u_k[c], s_k[c] @ e[c], z_k[c, 0], z_k[c, 1], limit[c])
         u_out[c] = u_star
         t_out[c] = t_star
 
@@ -72,38 +62,30 @@ def _run(cases):
     z_i.from_numpy(np.array([c["z_i"] for c in cases]))
     z_k = runtime.ndarray(ti.f64, (n, 2))
     z_k.from_numpy(np.array([c["z_k"] for c in cases]))
-    failed = runtime.ndarray(ti.i32, n)
-    failed.from_numpy(np.array([c["failed"] for c in cases], dtype=np.int32))
     limit = runtime.ndarray(ti.f64, n)
     limit.from_numpy(np.array([c.get("limit", NO_SHEAR_LIMIT) for c in cases]))
-    contact = runtime.ndarray(ti.i32, n)
-    contact.from_numpy(np.array([c.get("contact", False) for c in cases], dtype=np.int32))
-    friction = runtime.ndarray(ti.f64, n)
-    friction.from_numpy(np.array([c.get("friction", 0.0) for c in cases], dtype=np.float64))
     u_out, t_out = runtime.ndarray(vec, n), runtime.ndarray(vec, n)
-    _solve(arrays["e"], arrays["u_i"], arrays["s_i"], z_i, arrays["u_k"], arrays["s_k"], z_k, failed,
-           limit, contact, friction, u_out, t_out)
+    _solve(arrays["e"], arrays["u_i"], arrays["s_i"], z_i, arrays["u_k"], arrays["s_k"], z_k,
+           limit, u_out, t_out)
     return u_out.to_numpy(), t_out.to_numpy()
 
 
-def _random_case(rng, failed=False, fluid=False):
+def _random_case(rng, fluid=False):
     e = rng.normal(size=3)
     e /= np.linalg.norm(e)
     sym = lambda: (lambda a: a + a.T)(rng.normal(size=(3, 3)) * 1e8)
     zt = (0.0, 0.0) if fluid else (rng.uniform(1e6, 3e7), rng.uniform(1e6, 3e7))
     return {"e": e, "u_i": rng.normal(size=3) * 300, "s_i": sym(), "u_k": rng.normal(size=3) * 300,
-            "s_k": sym(), "z_i": (rng.uniform(2e7, 5e7), zt[0]), "z_k": (rng.uniform(2e7, 5e7), zt[1]),
-            "failed": failed}
+            "s_k": sym(), "z_i": (rng.uniform(2e7, 5e7), zt[0]), "z_k": (rng.uniform(2e7, 5e7), zt[1])}
 
 
 def test_matches_numpy_reference_in_the_pair_frame():
     rng = np.random.default_rng(7)
-    cases = [_random_case(rng) for _ in range(20)] + [_random_case(rng, failed=True) for _ in range(10)] \
-        + [_random_case(rng, fluid=True) for _ in range(5)]
+    cases = [_random_case(rng) for _ in range(20)] + [_random_case(rng, fluid=True) for _ in range(5)]
     u_star, t_star = _run(cases)
     for c, us, ts in zip(cases, u_star, t_star):
         ref_u, ref_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
-                                 c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], c["failed"])
+                                 c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1])
         assert np.allclose(us, ref_u, rtol=1e-12, atol=1e-9)
         assert np.allclose(ts, ref_t, rtol=1e-12, atol=1e-3)
 
@@ -123,21 +105,10 @@ def test_symmetric_head_on_collision():
     z, v = 4.0e7, 250.0
     e = np.array([0.0, 0.6, 0.8])
     c = {"e": e, "u_i": v * e, "u_k": -v * e, "s_i": np.zeros((3, 3)), "s_k": np.zeros((3, 3)),
-         "z_i": (z, 1e7), "z_k": (z, 1e7), "failed": False}
+         "z_i": (z, 1e7), "z_k": (z, 1e7)}
     u_star, t_star = _run([c])
     assert np.allclose(u_star[0], 0.0, atol=1e-12)
     assert np.allclose(t_star[0], -z * v * e, rtol=1e-12)
-
-
-def test_failed_pair_carries_no_tension():
-    """Separating particles pull on each other unless one has failed (σ^{RR*} ≤ 0 then)."""
-    e = np.array([1.0, 0.0, 0.0])
-    c = {"e": e, "u_i": -100 * e, "u_k": 100 * e, "s_i": np.zeros((3, 3)), "s_k": np.zeros((3, 3)),
-         "z_i": (4e7, 0.0), "z_k": (4e7, 0.0), "failed": False}
-    intact = _run([c])[1][0]
-    assert intact @ e > 0
-    c["failed"] = True
-    assert np.allclose(_run([c])[1][0], 0.0)
 
 
 def test_shear_traction_is_scaled_back_to_the_shear_yield():
@@ -152,7 +123,7 @@ def test_shear_traction_is_scaled_back_to_the_shear_yield():
     limited = 0
     for c, us, ts in zip(cases, u_star, t_star):
         free_u, free_t = reference(c["e"], c["u_i"], c["s_i"], c["z_i"][0], c["z_i"][1],
-                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1], False)
+                                   c["u_k"], c["s_k"], c["z_k"][0], c["z_k"][1])
         e = c["e"]
         shear, free_shear = ts - (ts @ e) * e, free_t - (free_t @ e) * e
         assert np.allclose(us, free_u, rtol=1e-12, atol=1e-9)

@@ -87,7 +87,7 @@ class DistributedSimulation(ProcessState, Simulation):
         self.exchanges = 0
         self.rebalances = 0
         self.average_halo_particles = 0   # halo copies of the last nonlocal damage average
-        self._spare_m3 = None             # the permutation target of velocity_gradient_new
+        self._spare_slopes = None             # the permutation target of slopes_new
         self._farthest = None             # farthest_outside's result (refresh_halo_for_average)
         super().__init__(scene, arch=arch, precision=precision, check_neighbours=check_neighbours,
                          processes=MPIProcesses(comm), cpu_threads=cpu_threads)
@@ -229,17 +229,17 @@ class DistributedSimulation(ProcessState, Simulation):
 
     def _permute_every_array(self, order):
         """Slot s of every array of state.LAYOUT receives the particle of slot order[s] (first
-        n slots): the non-rate arrays as a sort moves them, then the rates, the 'm3' rate
-        velocity_gradient_new through an array of its own (the sort's 'm3' scratch is
-        velocity_gradient_new itself)."""
+        n slots): the non-rate arrays as a sort moves them, then the rates, the 'm93' rate
+        slopes_new through an array of its own (the sort's 'm93' scratch is
+        slopes_new itself)."""
         s = self.state
-        if self._spare_m3 is None or self._spare_m3.shape[0] != self.capacity:
-            self._spare_m3 = runtime.ndarray(element_type("m3"), self.capacity)
-        gather(s.velocity_gradient_new, order, self._spare_m3, self.n)
-        self.grid.apply_order(s, order, self.n)   # overwrites velocity_gradient_new (scratch)
-        s.velocity_gradient_new, self._spare_m3 = self._spare_m3, s.velocity_gradient_new
+        if self._spare_slopes is None or self._spare_slopes.shape[0] != self.capacity:
+            self._spare_slopes = runtime.ndarray(element_type("m93"), self.capacity)
+        gather(s.slopes_new, order, self._spare_slopes, self.n)
+        self.grid.apply_order(s, order, self.n)   # overwrites slopes_new (scratch)
+        s.slopes_new, self._spare_slopes = self._spare_slopes, s.slopes_new
         for name, (kind, group) in LAYOUT.items():
-            if group == "rate" and kind != "m3":
+            if group == "rate" and kind != "m93":
                 scratch_name = SCRATCH[kind]
                 gather(getattr(s, name), order, getattr(s, scratch_name), self.n)
                 s.swap(name, scratch_name)

@@ -11,7 +11,7 @@ from taichi_sph.solver import runtime
 from taichi_sph.parallel.exchange_kernels import pack_columns, unpack_columns
 from taichi_sph.solver.state import LAYOUT
 
-WIDTHS = {"f": 0, "i": 0, "v3": 3, "v6": 6, "m3": 9}   # columns (0: a scalar); m3 row after row
+WIDTHS = {"f": 0, "i": 0, "v3": 3, "v6": 6, "m93": 27}   # columns (0: a scalar); m93 row after row
 PARTS = ("float", "int")
 
 

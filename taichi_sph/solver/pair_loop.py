@@ -10,10 +10,12 @@ test_pair_loop_paths.py checks both against brute force."""
 import taichi as ti
 
 from taichi_sph.scene import defaults
-from taichi_sph.solver import boundaries, materials as mat
+from taichi_sph.solver import boundaries
 from taichi_sph.solver.kernel import kernel_derivative
+from taichi_sph.solver.slopes import increments, joined, stacked, velocity_rows, voigt
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
-from taichi_sph.solver.schemes import pair_rates, symmetric_matrix
+from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, pair_rates,
+                                      symmetric_matrix)
 
 
 @ti.func
@@ -26,22 +28,20 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 
 
 @ti.func
-def _wall_friction(friction, push, u_i, wall_normal, r2, support, weight, volume_k, inv_rho_i,
-                   z_l_i):
-    """The Coulomb friction of a rigid wall on particle i from one of its wall-ghost pairs
-    (boundaries.py), as an acceleration against i's sliding velocity (the wall is at rest):
-    magnitude min(mu_f * push, stick), push = the pair's normal acceleration. stick is the
-    acoustic traction that stops the sliding at a rigid wall, Z_l,i |u_t| (the rigid limit of
-    the contact of physics.md §3.2, whose normal traction the same pair carries), in the
-    Riemann term's pair scale 2 m_k |W'| / (rho_i rho_k): so a slow particle is brought to rest,
-    not pushed backwards. Zero when i does not slide."""
+def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, k_i):
+    """The Coulomb friction of a rigid wall on particle i from one of its wall-image pairs
+    (physics.md §1.2, last paragraph; boundaries.py), as an acceleration against i's sliding
+    velocity u_t (the wall is at rest): magnitude min(mu_f push, scale k_i, scale Z_t,i |u_t|),
+    push = the pair's normal acceleration away from the wall, scale = 2 m_k |W'|/(rho_i rho_k):
+    the contact's t_f = min(mu_f |sigma_n|, k, Z_t_bar |s|) with Z_t_bar = Z_t,i for a rigid
+    wall, so a slow particle is brought to rest, not pushed backwards. Zero when i does not
+    slide or the pair does not push."""
     slide = u_i - u_i.dot(wall_normal) * wall_normal
     speed = slide.norm()
     result = ti.Vector([0.0, 0.0, 0.0])
-    if speed > 0.0:
-        abs_dw = -kernel_derivative(ti.sqrt(r2), 0.5 * support) * weight
-        stick = 2.0 * abs_dw * volume_k * inv_rho_i * z_l_i * speed
-        result = ti.min(friction * push, stick) / speed * slide
+    if speed > 0.0 and push > 0.0:
+        magnitude = ti.min(ti.min(friction * push, scale * k_i), scale * z_t_i * speed)
+        result = -magnitude / speed * slide
     return result
 
 
@@ -51,11 +51,17 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                gradient: ti.template(), hot: ti.template(), pairs: ti.template(),
                k, weight, query, reflection, shift, is_wall, wall_normal, wall_friction,
                x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
-               k_i, grad_i):
-    """Rates contributed to particle i by the accepted neighbour k (by its ghost when `mirrored`),
-    times `weight` (1; 0 gives exact zeros, for padding), and (`correct`) its term of the
-    moment matrix of physics.md §2.1, V_k (x_k - x_i) (x) grad_i W_ik (0 where the pair adds
-    nothing to L: a wall that does not push)."""
+               k_i, d_i, grad_i):
+    """Rates contributed to particle i by the accepted neighbour k (by its image when
+    `mirrored`), times `weight` (1; 0 gives exact zeros, for padding), and (`correct`) its term
+    of the moment matrix of physics.md §2.1, V_k (x_k - x_i) (x) grad_i W_ik.
+    The pair's contact bits (schemes.CONTACT_*, physics.md §1.2): different bodies (by the
+    pair tags; a rigid wall's image always), touching when r < (d_i + d_k)/2 with the particle
+    sizes d of pair_inputs, and the wall, whose friction is added here.
+    With `reconstruct` grad_i and the neighbour's `gradient` are 9x3 slopes (L and the stress
+    gradient, physics.md §3.5): the pair terms get them applied to dx (an image's rotated by
+    its reflection), and the pair's own term of i's slopes, the stress gradient's
+    V_k (sigma_k - sigma_i) (x) grad_i W_ik over ordinary pairs, is returned below L's."""
     x_k = hot.position[k]
     dx = x_k - query                                  # = x_k - x_i for a real neighbour
     r2 = dx.dot(dx)
@@ -65,9 +71,7 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     r_k = ti.Matrix.zero(float, 3, 3)
     if ti.static(artificial_stress):
         r_k = symmetric_matrix(pairs.artificial_stress_tensor[k])
-    grad_k = ti.Matrix.zero(float, 3, 3)
-    if ti.static(reconstruct):
-        grad_k = gradient[k]
+    offset_k = dx
     if ti.static(mirrored):                           # neighbour seen through the mirror
         dx = reflection @ x_k + shift - x_i
         r2 = dx.dot(dx)
@@ -75,38 +79,55 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         sigma_k = reflection @ sigma_k @ reflection.transpose()
         if ti.static(artificial_stress):
             r_k = reflection @ r_k @ reflection.transpose()
-        if ti.static(reconstruct):
-            grad_k = reflection @ grad_k @ reflection.transpose()
+        offset_k = reflection.transpose() @ dx        # dx in the frame of the real particle k
+    r = ti.sqrt(r2)
+    e = dx * (1.0 / r)
+    increment_i = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    increment_k = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    if ti.static(reconstruct):
+        du_i, ds_i = increments(grad_i, dx)
+        du_k, ds_k = increments(gradient[k], offset_k)
+        if ti.static(mirrored):
+            du_k = reflection @ du_k
+            ds_k = reflection @ ds_k @ reflection.transpose()
+        increment_i = joined(du_i, ds_i @ e)
+        increment_k = joined(du_k, ds_k @ e)
     iv_k = pairs.impedance_volume[k]
     tag_k = pairs.pair_tag[k]                               # failed + 2 body (pair_inputs)
-    contact = ti.cast((tag_k >> 1) != (tag_i >> 1), ti.i32)   # different bodies: physics.md §1.2
+    different = (tag_k >> 1) != (tag_i >> 1)
+    wall = False
+    if ti.static(mirrored):
+        wall = is_wall != 0
+    different = different or wall
+    touching = r < 0.5 * (d_i + pairs.particle_size[k])          # r < r_c (physics.md §1.2)
+    contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
+        ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + ti.cast(wall, ti.i32) * CONTACT_WALL
     p_rho, p_u, p_e, p_grad = pair_rates(
         scheme, artificial_stress, reconstruct, params,
         dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
         u_k, hot.density[k], hot.mass[k], iv_k[2], sigma_k * pairs.inverse_density_squared[k], sigma_k,
         hot.sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
-        0.5 * (beta_i + hot.beta[k]), ti.min(k_i, pairs.shear_strength[k]), grad_i, grad_k, weight)
+        0.5 * (beta_i + hot.beta[k]), ti.min(k_i, pairs.shear_strength[k]), increment_i,
+        increment_k, weight)
+    abs_dw = -kernel_derivative(r, 0.5 * support) * weight      # |W'|, as pair_rates
     p_moment = ti.Matrix.zero(float, 3, 3)
     if ti.static(correct):
-        r = ti.sqrt(r2)
-        abs_dw = -kernel_derivative(r, 0.5 * support) * weight      # |W'|, as pair_rates
-        p_moment = iv_k[2] * abs_dw / r * dx.outer_product(dx)       # V_k dx (x) |W'| e_R
+        p_moment = iv_k[2] * abs_dw * r * e.outer_product(e)       # V_k dx (x) |W'| e_R
     if ti.static(mirrored):
-        if is_wall:
-            push = p_u.dot(wall_normal)
-            if push > 0.0:        # a wall only pushes (boundaries.py), and does no work
-                p_u = push * wall_normal
-                if wall_friction > 0.0:
-                    p_u -= _wall_friction(wall_friction, push, u_i, wall_normal, r2, support,
-                                          weight, iv_k[2], inv_rho_i, z_l_i)
-                p_e = -u_i.dot(p_u)
-            else:
-                p_rho = 0.0
-                p_u = ti.Vector([0.0, 0.0, 0.0])
-                p_e = 0.0
-                p_grad = ti.Matrix.zero(float, 3, 3)
-                p_moment = ti.Matrix.zero(float, 3, 3)
-    return p_rho, p_u, p_e, p_grad, p_moment
+        if wall and wall_friction > 0.0:
+            scale = 2.0 * abs_dw * iv_k[2] * inv_rho_i
+            friction = _wall_friction(wall_friction, p_u.dot(wall_normal), u_i, wall_normal,
+                                      scale, z_t_i, k_i)
+            p_u += friction
+            p_e -= u_i.dot(friction)              # the wall does no work: all of it is heat
+    p_slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
+    if ti.static(reconstruct):
+        ordinary = ti.cast(not different and (tag_i & 1) == 0 and (tag_k & 1) == 0, float)
+        jump = voigt(sigma_k - sigma_i) * (ordinary * iv_k[2])
+        p_slopes = stacked(p_grad, jump.outer_product(abs_dw * e))
+    else:
+        p_slopes = p_grad
+    return p_rho, p_u, p_e, p_slopes, p_moment
 
 
 @ti.func
@@ -117,7 +138,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
            hot: ti.template(), pairs: ti.template(),
            query, reflection, shift, is_wall, wall_normal, wall_friction,
            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
-           k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count):
+           k_i, d_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count):
     """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
     image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
     are visited row by row (z, then y), each row in slot order: x, then particle id.
@@ -141,7 +162,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                             scheme, artificial_stress, reconstruct, correct, mirrored, params,
                             gradient, hot, pairs, k, 1.0, query, reflection,
                             shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
-                            c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
+                            c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, d_i, grad_i)
                         d_rho += p_rho
                         d_u += p_u
                         d_e += p_e
@@ -182,7 +203,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                     scheme, artificial_stress, reconstruct, correct, mirrored, params, gradient,
                     hot, pairs, found[j], ti.cast(j < accepted, float),
                     query, reflection, shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i,
-                    a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, grad_i)
+                    a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, d_i, grad_i)
                 d_rho += p_rho
                 d_u += p_u
                 d_e += p_e
@@ -225,7 +246,8 @@ PairInputs = ti.types.argpack(
     stress=ti.types.ndarray(ndim=1),                          # Cauchy sigma, v6
     impedance_volume=ti.types.ndarray(ndim=1),                # (Z_l, Z_t, V = m / rho)
     inverse_density_squared=ti.types.ndarray(dtype=float, ndim=1),
-    shear_strength=ti.types.ndarray(dtype=float, ndim=1))
+    shear_strength=ti.types.ndarray(dtype=float, ndim=1),
+    particle_size=ti.types.ndarray(dtype=float, ndim=1))     # d = V^(1/3), physics.md §1.2
 # the neighbour grid's arrays the traversal reads (neighbours.NeighbourGrid)
 GridArrays = ti.types.argpack(
     grid_real=ti.types.ndarray(dtype=float, ndim=1),
@@ -238,7 +260,6 @@ GRID_ARRAYS = tuple(GridArrays.members)
 def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                   correct: ti.template(), has_images: ti.template(), batch: ti.template(), pad: ti.template(), n: ti.i32,
                   hot: HotInputs, pairs: PairInputs,
-                  table: ti.types.ndarray(dtype=float, ndim=2),
                   params: ti.types.ndarray(dtype=float, ndim=1),
                   grid: GridArrays,
                   images: ti.types.ndarray(dtype=float, ndim=2), n_images: ti.i32,
@@ -269,36 +290,37 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         h_i = hot.smoothing_length[i]
         tag_i = pairs.pair_tag[i]
         failed_i = tag_i & 1
-        mu_i = table[hot.material[i], mat.SHEAR] * ti.cast(failed_i == 0, float)
         s_i = symmetric_matrix(hot.deviatoric_stress[i])
         sigma_i = symmetric_matrix(pairs.stress[i])
         a_i = sigma_i * pairs.inverse_density_squared[i]
         iv_i = pairs.impedance_volume[i]
+        mu_i = iv_i[1] * iv_i[1] / rho_i              # Z_t^2 / rho (0 for a failed particle)
+        d_i = pairs.particle_size[i]
         c_i = hot.sound_speed[i]
         r_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(artificial_stress):
             r_i = symmetric_matrix(pairs.artificial_stress_tensor[i])
         beta_i = hot.beta[i]
         k_i = pairs.shear_strength[i]
-        grad_i = ti.Matrix.zero(float, 3, 3)
+        grad_i = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)   # slopes.py
         if ti.static(reconstruct):
             grad_i = gradient[i]
+        slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
         inv_rho_i = 1.0 / rho_i
         identity = ti.Matrix.identity(float, 3)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
-        d_rho, d_u, d_e, grad_u, moment, count = _visit(
+        d_rho, d_u, d_e, slopes, moment, count = _visit(
             scheme, artificial_stress, reconstruct, correct, False, batch, pad, params, gradient,
             grid, hot, pairs, x_i, identity, zero3, False, zero3, 0.0,
             x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
-            k_i, grad_i, 0.0, zero3, 0.0, ti.Matrix.zero(float, 3, 3), ti.Matrix.zero(float, 3, 3),
-            0)
+            k_i, d_i, grad_i, 0.0, zero3, 0.0, slopes, ti.Matrix.zero(float, 3, 3), 0)
         if ti.static(has_images):
             for g in range(n_images):         # mirror images, in table order
                 reflection = boundaries.image_reflection(images, g)
                 shift = boundaries.image_shift(images, g)
                 query = reflection @ x_i + shift
                 if (query - x_i).norm() < 2.0 * support:
-                    d_rho, d_u, d_e, grad_u, moment, count = _visit(
+                    d_rho, d_u, d_e, slopes, moment, count = _visit(
                         scheme, artificial_stress, reconstruct, correct, True, batch, pad, params,
                         gradient,
                         grid, hot, pairs, query,
@@ -306,7 +328,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                         boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
                         boundaries.image_wall_friction(images, g),
                         x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
-                        r_i, h_i, beta_i, k_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count)
+                        r_i, h_i, beta_i, k_i, d_i, grad_i, d_rho, d_u, d_e, slopes, moment,
+                        count)
         rates.density_rate[i] = d_rho
         rates.acceleration[i] = d_u
         rates.internal_energy_rate[i] = d_e
@@ -315,9 +338,13 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
             trace = moment.trace()
             smallest = 4.0 * moment.determinant() / ti.max(trace * trace, 1.0e-30)  # <= lambda_min
             if smallest >= ti.static(defaults.SOLVER["gradient_correction_min_eigenvalue"]):
-                grad_u = grad_u @ moment.inverse()
+                slopes = slopes @ moment.inverse()
+        grad_u = ti.Matrix.zero(float, 3, 3)
         if ti.static(reconstruct):
-            gradient_new[i] = grad_u
+            gradient_new[i] = slopes
+            grad_u = velocity_rows(slopes)
+        else:
+            grad_u = slopes
         strain = 0.5 * (grad_u + grad_u.transpose())
         spin = 0.5 * (grad_u - grad_u.transpose())
         deviatoric_strain = strain - strain.trace() / 3.0 * ti.Matrix.identity(float, 3)
@@ -335,8 +362,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
 
 
 @ti.kernel
-def store_velocity_gradient(n: ti.i32, gradient: ti.types.ndarray(ndim=1),
-                            gradient_new: ti.types.ndarray(ndim=1)):
-    """velocity_gradient <- velocity_gradient_new (the slopes of the next evaluation)."""
+def store_slopes(n: ti.i32, gradient: ti.types.ndarray(ndim=1),
+                 gradient_new: ti.types.ndarray(ndim=1)):
+    """slopes <- slopes_new (the reconstruction's slopes of the next evaluation)."""
     for i in range(n):
         gradient[i] = gradient_new[i]

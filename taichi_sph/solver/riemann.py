@@ -1,9 +1,9 @@
 """The inter-particle contact of the Riemann and hybrid schemes (physics.md §3.2): impedances,
 the acoustic contact solution of Parshikov & Medin (2002) with the plastic limit on its shear
-traction, and the linear reconstruction of the contact's velocities (docs/numerics.md).
-The no-tension and Coulomb rules of failed pairs and of contacts between bodies (physics.md
-§1.1, §1.2) act on the acoustic solution here. Pure ti.funcs of one pair; the pair loop that
-calls them is in schemes.py."""
+traction, its normal part for the contact pairs of physics.md §1.2 (closed or open), the Coulomb
+friction of contacts between bodies (§1.2, the same in the classic and the Riemann form), and
+the limited linear reconstruction of the contact's velocities and tractions at the pair's
+midpoint (§3.5, docs/numerics.md). Pure ti.funcs of one pair; schemes.pair_rates calls them."""
 
 import taichi as ti
 
@@ -21,45 +21,27 @@ def impedances(density, sound_speed, shear_modulus):
 
 
 @ti.func
-def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_failed, contact,
-                     friction, shear_limit):
+def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, shear_limit):
     """Acoustic solution of the contact problem between i (left) and k (right) along e = e_R
-    (Parshikov & Medin 2002; physics.md §3.2). `t_i = sigma_i e` is particle i's traction.
+    (Parshikov & Medin 2002; physics.md §3.2) for an ordinary pair (one body, both intact).
+    `t_i = sigma_i e` is particle i's traction (reconstructed at the midpoint, or not).
 
         u^R*    = (Z_l,i u_i^R + Z_l,k u_k^R + s_k^RR - s_i^RR) / (Z_l,i + Z_l,k)
         s^RR*   = (Z_l,k s_i^RR + Z_l,i s_k^RR + Z_l,i Z_l,k (u_k^R - u_i^R)) / (Z_l,i + Z_l,k)
     and the same across e_R with Z_t; Z_t,i + Z_t,k = 0 gives averaged transverse velocity and
     no shear traction.
-    A pair with a failed particle (`either_failed`) carries pressure only: s^RR* <- min(s^RR*, 0)
-    and no shear traction (physics.md §1.1, last paragraph).
-    A pair of particles of different bodies (`contact`, physics.md §1.2) carries no tension,
-    s^RR* <- min(s^RR*, 0), and a shear traction of at most friction * |s^RR*| (Coulomb with
-    mu_f = `friction`, the shear vector (S and T together) scaled back, its direction kept).
     Plastic limit (not in physics.md; docs/numerics.md): the shear traction is scaled back to
     |t*_t| <= shear_limit = min(k_i, k_k), k = Y/sqrt(3) the shear yield stress, the largest shear
-    traction a von Mises material transmits on any plane. The limits combine: the smallest acts.
-    The contact velocity u* stays the acoustic one in every case (a limited traction changes
-    how the pair's heat is shared between i and k, not the pair's total energy).
+    traction a von Mises material transmits on any plane. The contact velocity u* stays the
+    acoustic one (a limited traction changes how the pair's heat is shared between i and k,
+    not the pair's total energy). Contact pairs (physics.md §1.2) use `normal_contact` and
+    `friction_traction` instead.
     Returns (contact velocity u*, contact traction t*)."""
-    u_i_r = u_i.dot(e)
-    u_k_r = u_k.dot(e)
-    t_i_r = t_i.dot(e)
-    t_k_r = t_k.dot(e)
-    inv_sum = 1.0 / (z_l_i + z_l_k)          # one division, several products (no arcp in Taichi)
-    u_star_r = (z_l_i * u_i_r + z_l_k * u_k_r + t_k_r - t_i_r) * inv_sum
-    t_star_r = (z_l_k * t_i_r + z_l_i * t_k_r + z_l_i * z_l_k * (u_k_r - u_i_r)) * inv_sum
-    if either_failed or contact:
-        t_star_r = ti.min(t_star_r, 0.0)
-    # Coulomb: |t*_t| <= mu_f |s^RR*| for a contact; a select, not a branch: `friction` reaches
-    # here as a load of the params array, and a load under a branch keeps LLVM from
-    # vectorising the batched pair loop (docs/performance.md, "AVX2")
-    limit = ti.select(contact, ti.min(shear_limit, friction * (-t_star_r)), shear_limit)
-    if either_failed:
-        limit = 0.0
-    u_i_t = u_i - u_i_r * e
-    u_k_t = u_k - u_k_r * e
-    t_i_t = t_i - t_i_r * e
-    t_k_t = t_k - t_k_r * e
+    u_star_r, t_star_r = normal_contact(e, u_i, t_i, z_l_i, u_k, t_k, z_l_k)
+    u_i_t = u_i - u_i.dot(e) * e
+    u_k_t = u_k - u_k.dot(e) * e
+    t_i_t = t_i - t_i.dot(e) * e
+    t_k_t = t_k - t_k.dot(e) * e
     u_star_t = 0.5 * (u_i_t + u_k_t)
     t_star_t = ti.Vector([0.0, 0.0, 0.0])
     zt_sum = z_t_i + z_t_k
@@ -68,10 +50,42 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, either_f
         u_star_t = (z_t_i * u_i_t + z_t_k * u_k_t + t_k_t - t_i_t) * inv_t
         t_star_t = (z_t_k * t_i_t + z_t_i * t_k_t + z_t_i * z_t_k * (u_k_t - u_i_t)) * inv_t
         shear2 = t_star_t.dot(t_star_t)
-        if shear2 > limit * limit:
-            t_star_t *= limit / ti.sqrt(shear2)
+        if shear2 > shear_limit * shear_limit:
+            t_star_t *= shear_limit / ti.sqrt(shear2)
     return u_star_r * e + u_star_t, t_star_r * e + t_star_t
 
+
+@ti.func
+def normal_contact(e, u_i, t_i, z_l_i, u_k, t_k, z_l_k):
+    """The normal part of the acoustic solution (physics.md §3.2): (u^R*, sigma^RR*) from the
+    two sides' normal velocities and normal tractions along e = e_R. A contact pair (physics.md
+    §1.2) is closed when sigma^RR* < 0 (the acoustic solution presses the two sides together)
+    and open otherwise."""
+    u_i_r = u_i.dot(e)
+    u_k_r = u_k.dot(e)
+    t_i_r = t_i.dot(e)
+    t_k_r = t_k.dot(e)
+    inv_sum = 1.0 / (z_l_i + z_l_k)          # one division, several products (no arcp in Taichi)
+    u_star_r = (z_l_i * u_i_r + z_l_k * u_k_r + t_k_r - t_i_r) * inv_sum
+    t_star_r = (z_l_k * t_i_r + z_l_i * t_k_r + z_l_i * z_l_k * (u_k_r - u_i_r)) * inv_sum
+    return u_star_r, t_star_r
+
+
+@ti.func
+def friction_traction(friction, normal_traction, shear_limit, z_t_i, z_t_k, slip):
+    """Coulomb friction of a contact pair of two bodies (physics.md §1.2), the same in the
+    classic and the Riemann form: t_f = min(mu_f |sigma_n|, k_ik, Z_t_bar |s|) s/|s|, with
+    sigma_n the pair's normal traction (<= 0), k_ik = min(k_i, k_k) (`shear_limit`),
+    Z_t_bar = Z_t,i Z_t,k / (Z_t,i + Z_t,k) (the traction that stops the slip acoustically) and
+    s = the tangential part of u_k - u_i (`slip`). t_f acts on i towards k's sliding velocity;
+    its heat, |t_f| |s| per unit of the pair's scale, is shared equally (pair_rates). Returns
+    (t_f, |t_f| |s|). Select-only (no branch on a load) so that the batched loop vectorises."""
+    speed = ti.sqrt(slip.dot(slip))
+    z_sum = z_t_i + z_t_k
+    z_bar = z_t_i * z_t_k / ti.max(z_sum, 1.0e-30)
+    magnitude = ti.min(ti.min(friction * ti.abs(normal_traction), shear_limit), z_bar * speed)
+    scale = ti.select(speed > 0.0, magnitude / ti.max(speed, 1.0e-30), 0.0)
+    return scale * slip, magnitude * speed
 
 
 @ti.func
@@ -95,7 +109,16 @@ def reconstructed_velocities(dx, u_i, grad_i, u_k, grad_k):
     L the particle's velocity gradient of the last rate evaluation and dx = x_k - x_i. In a
     linear velocity field u_R = u_L: the contact adds no dissipation there. Swapping i and k
     swaps u_L and u_R, so the pair terms stay antisymmetric."""
-    jump = u_k - u_i
-    phi_i = limited_slope(grad_i @ dx, jump)
-    phi_k = limited_slope(grad_k @ dx, jump)
-    return u_i + 0.5 * phi_i, u_k - 0.5 * phi_k
+    left, right = reconstructed(u_i, grad_i @ dx, u_k, grad_k @ dx)
+    return left, right
+
+
+@ti.func
+def reconstructed(value_i, increment_i, value_k, increment_k):
+    """The limited linear reconstruction of one quantity (a velocity or a traction vector) at the
+    pair's midpoint: value_i + phi_i / 2 and value_k - phi_k / 2, phi = limited_slope(increment,
+    value_k - value_i), `increment` the particle's gradient applied to dx = x_k - x_i."""
+    jump = value_k - value_i
+    phi_i = limited_slope(increment_i, jump)
+    phi_k = limited_slope(increment_k, jump)
+    return value_i + 0.5 * phi_i, value_k - 0.5 * phi_k

@@ -6,22 +6,23 @@ All four share the kernel, neighbour grid, EOS and strength; they differ only in
   energy conserve pairwise);
 - riemann: Parshikov & Medin (2002) inter-particle contact — the acoustic Riemann solution in the
   pair frame (e_R, e_S, e_T) with longitudinal impedances along e_R and transverse ones across it
-  (physics.md §3.2; riemann.py), with the plastic limit on its shear traction and the linear
-  reconstruction of its velocities (docs/numerics.md; solver `contact_shear_limit`, `reconstruction`);
+  (physics.md §3.2; riemann.py), with the plastic limit on its shear traction and the limited
+  linear reconstruction of its velocities and tractions at the pair's midpoint (physics.md §3.5;
+  docs/numerics.md; solver `contact_shear_limit`, `reconstruction`);
 - viscosity: classic plus Monaghan's (1992) artificial viscosity Pi_ik (physics.md §3.3);
 - hybrid: (1 - beta) classic + beta Riemann for every rate (physics.md §3.4); beta is a per-particle
   field and the pair uses beta_ik = (beta_i + beta_k)/2 so that the pair terms stay antisymmetric.
 Optionally Monaghan-Gray artificial stress (Gray, Monaghan & Swift 2001, eq. 24-30).
 
-Pairs that carry pressure only (physics.md revision 2): a pair with a failed particle (§1.1, last
-paragraph) and a contact pair, two particles of different bodies (§1.2, solver contact="sliding";
-"welded" makes every pair an ordinary one). In the classic and viscosity terms both stresses of
-such a pair are -max(p, 0) I; in the Riemann term riemann.acoustic_contact drops the tension and
-the shear (failed pair) or limits the shear to Coulomb friction (contact pair); a contact pair's
-velocity gradient L keeps only the normal part of its velocity difference. In hybrid these rules
-act on both halves (docs/numerics.md). The body of each particle reaches the pair loop packed
-with its failed flag in one int, pair_tag = failed + 2 body (see `pair_inputs`): compute_rates
-takes no extra array for it (lavapipe/Vulkan breaks at ~32 array arguments per kernel).
+Contact pairs (physics.md §1.2 revision 3, `contact_pair_rates`): a pair of particles of
+different bodies (solver contact="sliding"; "welded" makes every pair of intact particles an
+ordinary one), a particle and a rigid wall's image, or a pair with a failed particle (§1.1, last
+paragraph). Only the normal traction crosses, clamped to compression; the Riemann form is closed
+or open; Coulomb friction between intact bodies, the same in both forms; two bodies that do not
+touch yet interact through the classic form without viscosity (no dissipation before touching).
+The body of each particle reaches the pair loop packed with its failed flag in one int,
+pair_tag = failed + 2 body (see `pair_inputs`): compute_rates takes no extra array for it
+(lavapipe/Vulkan breaks at ~32 array arguments per kernel).
 
 Pairs use h_ik = (h_i + h_k)/2. Every pair term is antisymmetric, so linear momentum is conserved
 to round-off and total energy sum m (u^2/2 + e) up to time-integration error.
@@ -34,7 +35,8 @@ import taichi as ti
 from taichi_sph.solver import materials as mat
 from taichi_sph.solver.kernel import kernel_derivative, kernel_value
 from taichi_sph.solver.linalg import symmetric_eigen
-from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact, impedances, reconstructed_velocities
+from taichi_sph.solver.riemann import (NO_SHEAR_LIMIT, acoustic_contact, friction_traction, impedances,
+                                      normal_contact, reconstructed)
 
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
@@ -49,6 +51,12 @@ P_AS_EXPONENT = next(_entry)        # artificial-stress exponent n (Gray, Monagh
 P_AS_Q0 = next(_entry)              # W(dx)/W(0) argument q0 = 1/h_factor
 P_CONTACT_FRICTION = next(_entry)   # Coulomb friction mu_f of contacts between bodies (§1.2)
 N_PARAMS = next(_entry)
+# the contact bits of a pair (pair_loop._neighbour sets them; physics.md §1.2): different bodies
+# (a wall's image counts as one), touching (r < r_c = (d_i + d_k)/2), and a rigid wall's image
+# (whose friction pair_loop applies, with the wall's coefficient)
+CONTACT_BODIES = 1
+CONTACT_TOUCHING = 2
+CONTACT_WALL = 4
 
 
 @ti.func
@@ -61,90 +69,172 @@ def symmetric_matrix(s):
 def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
                u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, contact, h,
-               beta, shear_limit, grad_i, grad_k, weight):
+               beta, shear_limit, increment_i, increment_k, weight):
     """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
     dx = x_k - x_i, r2 = |dx|^2 > 0; a = sigma / rho^2; volume_k = m_k / rho_k. Every term is
-    proportional to |W'|, which `weight` multiplies; shear_limit bounds the contact shear traction;
-    grad_i, grad_k are the velocity gradients of the contact's reconstruction (`reconstruct`).
-    failed_i, failed_k, contact: 0 or 1; contact = 1 for particles of different bodies in contact
-    (physics.md §1.2), whose Coulomb coefficient is params[P_CONTACT_FRICTION]. A pair with a
-    failed particle or a contact pair carries pressure only (module docstring):
-    -max(p, 0) I / rho^2 = min(tr(a)/3, 0) I, and no artificial stress (it counters tension,
-    which such a pair does not carry).
-    One function whose length is the physics: the four schemes' pair terms of physics.md §3
-    side by side, so that the hybrid blends exactly the classic and Riemann terms."""
+    proportional to |W'|, which `weight` multiplies; shear_limit = min(k_i, k_k) bounds the
+    Riemann shear traction and the friction; increment_i, increment_k: the two particles'
+    gradients applied to dx (`reconstruct`): (L dx, (grad sigma . dx) e_R) as one 6-vector each.
+    failed_i, failed_k: 0 or 1; contact: the pair's CONTACT_* bits (pair_loop._neighbour).
+    An ordinary pair (one body, both intact) takes each scheme's terms of physics.md §3; a
+    contact pair (different bodies, or either particle failed) the rules of §1.2 revision 3
+    (`contact_pair_rates`). Artificial stress acts on ordinary pairs only (it counters tension,
+    which a contact pair does not carry)."""
     r = ti.sqrt(r2)
     e = dx * (1.0 / r)
     either_failed = failed_i != 0 or failed_k != 0
-    pressure_only = either_failed or contact != 0
+    different = (contact & CONTACT_BODIES) != 0
     abs_dw = -kernel_derivative(r, h) * weight
     grad_w = abs_dw * e                       # nabla_i W_ik = |W'| e_R
+    relative = u_i - u_k
+    scale = 2.0 * abs_dw * volume_k * inv_rho_i   # 2 m_k |W'| / (rho_i rho_k)
+    # loads of params outside any branch, so that LLVM vectorises the batched pair loop
+    # (docs/performance.md, "AVX2")
+    friction = ti.select((contact & CONTACT_WALL) != 0, 0.0, params[P_CONTACT_FRICTION])
+    pi_ik = 0.0
+    if ti.static(scheme == VISCOSITY):
+        # Monaghan's Pi_ik (physics.md §3.3), +0 for a receding pair (branch-free)
+        approach = ti.min(relative.dot(-dx), 0.0)   # (u_i - u_k).(x_i - x_k), if < 0
+        mu_ik = h * approach / (r2 + 0.01 * h * h)
+        pi_ik = (-params[P_AV_ALPHA] * 0.5 * (c_i + c_k) * mu_ik
+                 + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (rho_i + rho_k))
+    # the Riemann term's left and right states: reconstructed at the midpoint (§3.5)
+    u_left = u_i
+    u_right = u_k
+    t_left = sigma_i @ e
+    t_right = sigma_k @ e
+    if ti.static(reconstruct and (scheme == RIEMANN or scheme == HYBRID)):
+        u_left, u_right = reconstructed(u_i, _head(increment_i), u_k, _head(increment_k))
+        t_left, t_right = reconstructed(t_left, _tail(increment_i), t_right, _tail(increment_k))
     d_rho = 0.0
     d_u = ti.Vector([0.0, 0.0, 0.0])
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
-    relative = u_i - u_k
     if ti.static(scheme == DENSITY_ONLY):
         d_rho = m_k * relative.dot(grad_w)
-    if ti.static(scheme != RIEMANN and scheme != DENSITY_ONLY):
-        a = a_i + a_k                         # sigma_i / rho_i^2 + sigma_k / rho_k^2
-        if pressure_only:                     # -(max(p_i, 0)/rho_i^2 + max(p_k, 0)/rho_k^2) I
-            a = (ti.min(a_i.trace(), 0.0) + ti.min(a_k.trace(), 0.0)) * (1.0 / 3.0) * \
-                ti.Matrix.identity(float, 3)
-        if ti.static(scheme == VISCOSITY):
-            # Monaghan's Pi_ik, 0 for a receding pair: branch-free (mu_ik = 0 then, so Pi_ik =
-            # +0 and a is unchanged to the bit), so that LLVM vectorises the batched pair loop
-            # (a load of params under a branch stops it: docs/performance.md, "AVX2")
-            approach = ti.min(relative.dot(-dx), 0.0)   # (u_i - u_k).(x_i - x_k), if < 0
-            mu_ik = h * approach / (r2 + 0.01 * h * h)
-            pi_ik = (-params[P_AV_ALPHA] * 0.5 * (c_i + c_k) * mu_ik
-                     + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (rho_i + rho_k))
-            a -= pi_ik * ti.Matrix.identity(float, 3)
-        force = a @ grad_w
-        d_rho = m_k * relative.dot(grad_w)
-        d_u = m_k * force
-        d_e = -0.5 * m_k * relative.dot(force)
-        difference = -relative                # u_k - u_i; a contact pair: its normal part only
-        if contact != 0:
-            difference = difference.dot(e) * e
-        grad_u = volume_k * difference.outer_product(grad_w)
-    if ti.static(scheme == RIEMANN or scheme == HYBRID):
-        u_left = u_i
-        u_right = u_k
-        if ti.static(reconstruct):
-            u_left, u_right = reconstructed_velocities(dx, u_i, grad_i, u_k, grad_k)
-        u_star, t_star = acoustic_contact(e, u_left, sigma_i @ e, z_l_i, z_t_i,
-                                          u_right, sigma_k @ e, z_l_k, z_t_k,
-                                          either_failed, contact != 0,
-                                          params[P_CONTACT_FRICTION], shear_limit)
-        scale = 2.0 * abs_dw * volume_k * inv_rho_i   # 2 m_k |W'| / (rho_i rho_k)
-        slip = u_i - u_star
-        rho_r = 2.0 * m_k * slip.dot(grad_w)
-        u_r = scale * t_star
-        e_r = -scale * slip.dot(t_star)
-        difference_r = -slip                  # u*_ik - u_i; a contact pair: its normal part only
-        if contact != 0:
-            difference_r = difference_r.dot(e) * e
-        grad_u_r = 2.0 * volume_k * difference_r.outer_product(grad_w)
-        if ti.static(scheme == HYBRID):
-            d_rho = (1.0 - beta) * d_rho + beta * rho_r
-            d_u = (1.0 - beta) * d_u + beta * u_r
-            d_e = (1.0 - beta) * d_e + beta * e_r
-            grad_u = (1.0 - beta) * grad_u + beta * grad_u_r
-        else:
-            d_rho = rho_r
-            d_u = u_r
-            d_e = e_r
-            grad_u = grad_u_r
-    if ti.static(artificial_stress):
-        # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
-        f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
-        force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
-        if pressure_only:
-            force_as = ti.Vector([0.0, 0.0, 0.0])
-        d_u += m_k * force_as
-        d_e += -0.5 * m_k * relative.dot(force_as)
+    elif either_failed or different:
+        d_rho, d_u, d_e, grad_u = contact_pair_rates(
+            scheme, e, abs_dw, scale, m_k, volume_k, rho_i, rho_k, u_i, u_k, sigma_i, sigma_k,
+            u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik, friction,
+            shear_limit, beta, either_failed, contact)
+    else:
+        if ti.static(scheme != RIEMANN):
+            a = a_i + a_k - pi_ik * ti.Matrix.identity(float, 3)
+            force = a @ grad_w
+            d_rho = m_k * relative.dot(grad_w)
+            d_u = m_k * force
+            d_e = -0.5 * m_k * relative.dot(force)
+            grad_u = volume_k * (-relative).outer_product(grad_w)
+        if ti.static(scheme == RIEMANN or scheme == HYBRID):
+            u_star, t_star = acoustic_contact(e, u_left, t_left, z_l_i, z_t_i,
+                                              u_right, t_right, z_l_k, z_t_k, shear_limit)
+            slip = u_i - u_star
+            rho_r = 2.0 * m_k * slip.dot(grad_w)
+            u_r = scale * t_star
+            e_r = -scale * slip.dot(t_star)
+            grad_u_r = 2.0 * volume_k * (-slip).outer_product(grad_w)
+            if ti.static(scheme == HYBRID):
+                d_rho = (1.0 - beta) * d_rho + beta * rho_r
+                d_u = (1.0 - beta) * d_u + beta * u_r
+                d_e = (1.0 - beta) * d_e + beta * e_r
+                grad_u = (1.0 - beta) * grad_u + beta * grad_u_r
+            else:
+                d_rho = rho_r
+                d_u = u_r
+                d_e = e_r
+                grad_u = grad_u_r
+        if ti.static(artificial_stress):
+            # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
+            f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
+            force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
+            d_u += m_k * force_as
+            d_e += -0.5 * m_k * relative.dot(force_as)
     return d_rho, d_u, d_e, grad_u
+
+
+@ti.func
+def contact_pair_rates(scheme: ti.template(), e, abs_dw, scale, m_k, volume_k, rho_i, rho_k,
+                       u_i, u_k, sigma_i, sigma_k, u_left, t_left, z_l_i, z_t_i, u_right,
+                       t_right, z_l_k, z_t_k, pi_ik, friction, shear_limit, beta,
+                       either_failed, contact):
+    """Rates of i from a contact pair, physics.md §1.2 (revision 3): a pair of different bodies
+    or with a failed particle pushes, never pulls, carries shear only up to Coulomb friction
+    (different intact bodies only) and creates no energy.
+
+    Classic form (classic, viscosity, the classic half of hybrid), w = (u_k - u_i).e_R,
+    sigma^R_j = e_R.sigma_j.e_R, sigma_hat_j = min(sigma^R_j, 0),
+    A = sigma_hat_i/rho_i^2 + sigma_hat_k/rho_k^2 - Pi_ik:
+        du_i = m_k A |W'| e_R,  de_i = m_k A w |W'| / 2,  d rho_i = -chi_i m_k w |W'|,
+        L_i = chi_i V_k w |W'| e_R (x) e_R,   chi_i = 0 if sigma^R_i >= 0 and w > 0, else 1.
+    Riemann form (Riemann, the Riemann half of hybrid): the normal acoustic solution of the
+    reconstructed states gives (u^R*, sigma^RR*); closed (sigma^RR* < 0): t* = sigma^RR* e_R +
+    t_f, d rho_i = 2 m_k ((u_i - u*).e_R) |W'|, L_i = 2 V_k ((u* - u_i).e_R) |W'| e_R (x) e_R,
+    momentum and energy as §3.2 with this t* (the tangential u* the mean of the two sides);
+    open: nothing.
+    Friction t_f (riemann.friction_traction) in both forms with the form's normal traction
+    (classic: rho_i rho_k (sigma_hat_i/rho_i^2 + sigma_hat_k/rho_k^2)/2, Pi excluded; Riemann:
+    sigma^RR* when closed), its heat shared equally between i and k.
+    No dissipation before touching: two bodies apart (r >= r_c, CONTACT_TOUCHING unset) take the
+    classic form with Pi = 0 in every scheme, beta = 0 in hybrid. A failed pair of one body is
+    never gated (§1.1). Every heat term is >= 0 (tests/test_pair_terms.py)."""
+    different = (contact & CONTACT_BODIES) != 0
+    apart = different and (contact & CONTACT_TOUCHING) == 0
+    frictional = different and not either_failed
+    mu_f = ti.select(frictional, friction, 0.0)
+    w = (u_k - u_i).dot(e)                    # < 0: closing
+    slip = (u_k - u_i) - w * e                # s: tangential part of u_k - u_i
+    normal = e.outer_product(e)
+    d_rho = 0.0
+    d_u = ti.Vector([0.0, 0.0, 0.0])
+    d_e = 0.0
+    grad_u = ti.Matrix.zero(float, 3, 3)
+    # classic form (every scheme needs it: for pairs apart in Riemann, and hybrid's half)
+    sigma_r_i = e.dot(sigma_i @ e)
+    sigma_r_k = e.dot(sigma_k @ e)
+    a_elastic = ti.min(sigma_r_i, 0.0) / (rho_i * rho_i) + ti.min(sigma_r_k, 0.0) / (rho_k * rho_k)
+    a = a_elastic - ti.select(apart, 0.0, pi_ik)
+    chi = ti.select(sigma_r_i >= 0.0 and w > 0.0, 0.0, 1.0)
+    t_f, heat_f = friction_traction(mu_f, 0.5 * rho_i * rho_k * a_elastic, shear_limit,
+                                    z_t_i, z_t_k, slip)
+    c_rho = -chi * m_k * w * abs_dw
+    c_u = m_k * a * abs_dw * e + scale * t_f
+    c_e = 0.5 * m_k * a * w * abs_dw + 0.5 * scale * heat_f
+    c_grad = chi * volume_k * w * abs_dw * normal
+    if ti.static(scheme == RIEMANN or scheme == HYBRID):
+        u_star_r, t_star_r = normal_contact(e, u_left, t_left, z_l_i, u_right, t_right, z_l_k)
+        closed = ti.select(t_star_r < 0.0, 1.0, 0.0)
+        gap = (u_i.dot(e) - u_star_r) * closed        # (u_i - u*).e_R of a closed pair, else 0
+        sigma_star = t_star_r * closed
+        t_f_r, heat_f_r = friction_traction(mu_f, sigma_star, shear_limit, z_t_i, z_t_k, slip)
+        r_rho = 2.0 * m_k * gap * abs_dw
+        r_u = scale * (sigma_star * e + t_f_r)
+        r_e = -scale * gap * sigma_star + 0.5 * scale * heat_f_r
+        r_grad = -2.0 * volume_k * gap * abs_dw * normal
+        weight_r = ti.select(apart, 0.0, 1.0)
+        if ti.static(scheme == HYBRID):
+            weight_r *= beta
+        d_rho = (1.0 - weight_r) * c_rho + weight_r * r_rho
+        d_u = (1.0 - weight_r) * c_u + weight_r * r_u
+        d_e = (1.0 - weight_r) * c_e + weight_r * r_e
+        grad_u = (1.0 - weight_r) * c_grad + weight_r * r_grad
+    else:
+        d_rho = c_rho
+        d_u = c_u
+        d_e = c_e
+        grad_u = c_grad
+    return d_rho, d_u, d_e, grad_u
+
+
+@ti.func
+def _head(v6):
+    """The first three components of a 6-vector (the velocity increment L dx)."""
+    return ti.Vector([v6[0], v6[1], v6[2]])
+
+
+@ti.func
+def _tail(v6):
+    """The last three components of a 6-vector (the traction increment (grad sigma . dx) e_R)."""
+    return ti.Vector([v6[3], v6[4], v6[5]])
 
 
 @ti.kernel
@@ -165,7 +255,8 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
                 inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
                 shear_strength: ti.types.ndarray(dtype=float, ndim=1),
                 artificial_stress_tensor: ti.types.ndarray(ndim=1),
-                pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1)):
+                pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                particle_size: ti.types.ndarray(dtype=float, ndim=1)):
     """Per-particle values every pair needs, computed once per rate evaluation (after the sort):
     sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of physics.md §1 (mu = 0 for a
     failed particle), 1/rho^2, the shear yield stress k = Y/sqrt(3) that bounds the contact shear
@@ -175,7 +266,8 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
     where sigma'_aa > 0 (tension), else 0; and pair_tag = failed + 2 body (body 0 for every
     particle unless `separate_bodies`, i.e. solver contact="welded" has no contact pairs), which
     compute_rates reads in place of the failed flags: two particles are a contact pair of
-    physics.md §1.2 when their tags differ beyond the lowest bit."""
+    physics.md §1.2 when their tags differ beyond the lowest bit; and the particle size
+    d = (m/rho)^(1/3) of the touching test of §1.2."""
     for i in range(n):
         rho = density[i]
         mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
@@ -184,6 +276,7 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
         s = deviatoric_stress[i]
         stress[i] = ti.Vector([s[0] - p, s[1] - p, s[2] - p, s[3], s[4], s[5]])
         impedance_volume[i] = ti.Vector([z_l, z_t, mass[i] / rho])
+        particle_size[i] = ti.pow(mass[i] / rho, 1.0 / 3.0)
         inverse_density_squared[i] = 1.0 / (rho * rho)
         k = NO_SHEAR_LIMIT
         if ti.static(shear_limited):

@@ -152,23 +152,23 @@ class Simulation(StateIO):
                             s.internal_energy, s.body, int(self.settings.contact == "sliding"),
                             self.model.table, self.settings.artificial_stress_epsilon,
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
-                            s.artificial_stress, pair_tag)
+                            s.artificial_stress, pair_tag, s.particle_size)
         reconstruct = self.model.reconstruct
         pairs = {"pair_tag": pair_tag, "artificial_stress_tensor": s.artificial_stress,
                  "stress": stress, "impedance_volume": impedance_volume,
                  "inverse_density_squared": inverse_density_squared,
-                 "shear_strength": s.shear_strength}
+                 "shear_strength": s.shear_strength, "particle_size": s.particle_size}
         pair_loop.compute_rates(
             self.model.scheme_id, self.model.artificial_stress_on, reconstruct,
             self.model.gradient_correction, self.model.n_images > 0, *self.model.pair_batch,
             self.n, self._pack(pair_loop.HotInputs, {k: getattr(s, k) for k in pair_loop.HOT_INPUTS}),
-            self._pack(pair_loop.PairInputs, pairs), self.model.table, self.model.params,
+            self._pack(pair_loop.PairInputs, pairs), self.model.params,
             self._pack(pair_loop.GridArrays, {k: getattr(g, k) for k in pair_loop.GRID_ARRAYS}),
             self.model.images, self.model.n_images,
             self._pack(pair_loop.Rates, {k: getattr(s, k) for k in pair_loop.RATES}),
-            s.velocity_gradient, s.velocity_gradient_new, s.process, self.rank)
+            s.slopes, s.slopes_new, s.process, self.rank)
         if reconstruct:
-            pair_loop.store_velocity_gradient(self.n, s.velocity_gradient, s.velocity_gradient_new)
+            pair_loop.store_slopes(self.n, s.slopes, s.slopes_new)
 
     def _pack(self, pack_type, arrays: dict):
         """An argument pack of compute_rates (pair_loop.HotInputs, PairInputs, GridArrays,

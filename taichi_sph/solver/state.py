@@ -19,7 +19,7 @@ from taichi_sph.solver import materials, runtime
 # Vector element types are made at allocation time: a type made at import would keep the
 # precision Taichi had then. Kernels annotate vector arrays without dtype for the same reason.
 
-# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6' vectors, 'm3' 3x3 matrix
+# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6' vectors, 'm93' 9x3 matrix
 LAYOUT = {
     # hot: read by the pair loop for neighbours
     "position": ("v3", "hot"),
@@ -33,11 +33,12 @@ LAYOUT = {
     "material": ("i", "hot"),
     "failed": ("i", "hot"),
     "beta": ("f", "hot"),                 # hybrid blending coefficient (per particle)
-    # velocity gradient L (L[a, b] = dU_a/dx_b) of the last rate evaluation: the slopes of the
-    # Riemann contact's linear reconstruction (schemes.reconstructed_velocities). One array of
-    # matrices, not three of rows: compute_rates must stay under lavapipe's limit on array
-    # arguments (tests/test_kernel_arguments.py)
-    "velocity_gradient": ("m3", "hot"),
+    # the slopes of the Riemann term's linear reconstruction (physics.md §3.5, slopes.py) from the
+    # last rate evaluation: the velocity gradient L (L[a, b] = dU_a/dx_b) on rows 0-2 and the
+    # stress components' gradients on rows 3-8 of one 9x3 matrix. One array, not several:
+    # compute_rates must stay under lavapipe's limit on array arguments
+    # (tests/test_kernel_arguments.py)
+    "slopes": ("m93", "hot"),
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
     "plastic_strain": ("f", "cold"),
@@ -67,21 +68,21 @@ LAYOUT = {
     # nonlocal average of plastic_strain_increment (damage.py), written and read in one step
     "plastic_strain_increment_average": ("f", "rate"),
     "neighbour_count": ("i", "rate"),
-    # L of this evaluation, copied to velocity_gradient once every particle's pairs are done
-    "velocity_gradient_new": ("m3", "rate"),
+    # the slopes of this evaluation, copied to slopes once every particle's pairs are done
+    "slopes_new": ("m93", "rate"),
 }
-# the array each kind is gathered into by a sort. The one 'm3' array that is sorted uses the
-# 'm3' rate array: rates are recomputed after a sort, so it is free then (and no scratch array
-# of 9 floats per particle is allocated for it)
+# the array each kind is gathered into by a sort. The one 'm93' array that is sorted uses the
+# 'm93' rate array: rates are recomputed after a sort, so it is free then (and no scratch array
+# of 27 floats per particle is allocated for it)
 SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratch_v6",
-           "m3": "velocity_gradient_new"}
+           "m93": "slopes_new"}
 
 
 def element_type(kind):
     """Element type of an array kind under the current Taichi precision."""
     fp = ti.lang.impl.get_runtime().default_fp
     return {"f": fp, "i": ti.i32, "v3": ti.types.vector(3, fp), "v6": ti.types.vector(6, fp),
-            "m3": ti.types.matrix(3, 3, fp)}[kind]
+            "m93": ti.types.matrix(9, 3, fp)}[kind]
 
 
 class ParticleState:
@@ -98,6 +99,8 @@ class ParticleState:
                 setattr(self, name, runtime.ndarray(element_type(kind), n))
         # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
         self.shear_strength = runtime.ndarray(element_type("f"), n)
+        # particle size d = (m/rho)^(1/3) of the touching test (physics.md §1.2), likewise
+        self.particle_size = runtime.ndarray(element_type("f"), n)
         # artificial stress tensor R_i (Gray, Monaghan & Swift 2001): only allocated when used
         self.artificial_stress = runtime.ndarray(element_type("v6"), n if artificial_stress else 1)
 
@@ -126,17 +129,17 @@ class ParticleState:
                            bool(self.artificial_stress.shape[0] == self.n))
 
 
-SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "m3": (3, 3)}   # per particle, as NumPy has it
+SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "m93": (9, 3)}   # per particle, as NumPy has it
 COMPONENTS = {kind: int(np.prod(shape)) for kind, shape in SHAPES.items()}   # scalars per particle
 
 
 def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
-    """Bytes of a ParticleState of `n` particles (LAYOUT, scratch, shear strength, artificial
+    """Bytes of a ParticleState of `n` particles (LAYOUT, scratch, shear strength, particle size, artificial
     stress: n or 1 elements) with floats of `float_bytes` (4 for f32, 8 for f64)."""
     size = {kind: count * (4 if kind == "i" else float_bytes) for kind, count in COMPONENTS.items()}
     total = sum(size[kind] for kind, _ in LAYOUT.values())
     total += sum(size[kind] for kind, name in SCRATCH.items() if name not in LAYOUT)
-    total += size["f"]                                    # shear_strength
+    total += 2 * size["f"]                                # shear_strength, particle_size
     return total * n + size["v6"] * (n if artificial_stress else 1)
 
 

@@ -1,0 +1,62 @@
+"""The slopes of the Riemann term's linear reconstruction (physics.md §3.5): per particle one 9x3
+matrix, the velocity gradient L on rows 0-2 (L[a, b] = du_a/dx_b) and the gradients of the
+Cauchy stress components (xx yy zz xy yz xz) on rows 3-8, both summed in the pair loop of the
+last rate evaluation (pair_loop.py) and corrected like L (physics.md §2.1). One array, not two:
+compute_rates stays under lavapipe's limit on array arguments (tests/test_kernel_arguments.py).
+"""
+
+import taichi as ti
+
+from taichi_sph.solver.schemes import symmetric_matrix
+
+
+@ti.func
+def increments(slopes, offset):
+    """(L d, grad sigma . d) of a particle's slopes for the offset d: `slopes` is 9x3, rows 0-2
+    the velocity gradient L, rows 3-8 the gradients of the stress components (xx yy zz xy yz
+    xz); returns a 3-vector and a symmetric 3x3 matrix."""
+    du = ti.Vector([0.0, 0.0, 0.0])
+    ds = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for a in ti.static(range(3)):
+        for b in ti.static(range(3)):
+            du[a] += slopes[a, b] * offset[b]
+    for c in ti.static(range(6)):
+        for b in ti.static(range(3)):
+            ds[c] += slopes[3 + c, b] * offset[b]
+    return du, symmetric_matrix(ds)
+
+
+@ti.func
+def joined(velocity_part, traction_part):
+    """One 6-vector of the pair terms' increments: (L dx, (grad sigma . dx) e_R)."""
+    return ti.Vector([velocity_part[0], velocity_part[1], velocity_part[2],
+                      traction_part[0], traction_part[1], traction_part[2]])
+
+
+@ti.func
+def stacked(grad_u, stress_gradient):
+    """The 9x3 slopes of a pair (or their sum): L on rows 0-2, the stress gradient on 3-8."""
+    slopes = ti.Matrix.zero(float, 9, 3)
+    for a in ti.static(range(3)):
+        for b in ti.static(range(3)):
+            slopes[a, b] = grad_u[a, b]
+    for c in ti.static(range(6)):
+        for b in ti.static(range(3)):
+            slopes[3 + c, b] = stress_gradient[c, b]
+    return slopes
+
+
+@ti.func
+def velocity_rows(slopes):
+    """The velocity gradient L (rows 0-2) of a 9x3 slopes matrix."""
+    grad_u = ti.Matrix.zero(float, 3, 3)
+    for a in ti.static(range(3)):
+        for b in ti.static(range(3)):
+            grad_u[a, b] = slopes[a, b]
+    return grad_u
+
+
+@ti.func
+def voigt(m):
+    """(xx, yy, zz, xy, yz, xz) of a symmetric 3x3 matrix."""
+    return ti.Vector([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[1, 2], m[0, 2]])

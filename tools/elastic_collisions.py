@@ -1,0 +1,123 @@
+"""Elastic collisions of two steel bodies (physics.md §1.2, §3.5): how much kinetic energy each
+scheme keeps when nothing in the physics dissipates it.
+
+Two flat-faced cubes (edge 3 mm) or two spheres (diameter 3 mm) of elastic steel (yield far
+above the contact stress) meet head-on at +-10 m/s, one empty lattice site between their
+nearest particles. An elastic collision has restitution 1 (Hertz for the spheres, a plane wave
+reflected at the free faces for the cubes); what a scheme loses is numerical. Printed per
+scheme: the restitution (relative velocity of the bodies' centres of mass after / before), the
+kinetic energy kept, the largest kinetic energy over the run / the initial one, the lowest
+particle e / v0^2, the relative energy error, and the closest approach of two particles of
+different bodies (in dx).
+
+    python tools/elastic_collisions.py --shape cube --dx '0.3 mm' --schemes classic riemann viscosity hybrid
+    python tools/elastic_collisions.py --shape sphere --dx '0.3 mm' --set solver.contact=welded
+
+Runs on the CPU in f64; a 0.3 mm case is ~2,000 particles and takes seconds to a minute.
+"""
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from taichi_sph.scene.reader import load_scene_string
+from taichi_sph.scene.units import parse_quantity
+from taichi_sph.solver.simulation import Simulation
+
+STEEL = ('<material name="steel" density="7850 kg/m3" eos="murnaghan" bulk_modulus="160 GPa" '
+         'murnaghan_n="4" shear_modulus="80 GPa" strength="von-mises" yield_stress="100 GPa"/>')
+
+
+def scene_text(shape: str, dx: float, speed: float, scheme: str, end_time: float) -> str:
+    """The XML scene: two bodies of edge/diameter 3 mm along z, nearest particles 2 dx apart."""
+    size = 3.0e-3
+    # lattice points at +-(k + 1/2) dx about each centre: a centre 1.5 mm + 1.5 dx off z = 0
+    # puts the nearest particle layers at z = +-dx
+    offset = 0.5 * size + 0.5 * dx
+    if shape == "cube":
+        primitive = '<box center="0 0 {z} m" size="{s} {s} {s} m"/>'
+    else:
+        primitive = '<sphere center="0 0 {z} m" radius="{r} m"/>'
+    bodies = []
+    for name, sign in (("lower", -1.0), ("upper", 1.0)):
+        geometry = primitive.format(z=sign * offset, s=size, r=0.5 * size)
+        bodies.append(f'<body name="{name}" material="steel" dx="{dx} m" '
+                      f'velocity="0 0 {-sign * speed} m/s">{geometry}</body>')
+    return (f'<scene name="elastic_{shape}"><solver scheme="{scheme}" end_time="{end_time} s" '
+            f'precision="f64"/>{STEEL}{"".join(bodies)}<output dir="out/elastic"/></scene>')
+
+
+def body_velocity(state, body):
+    mask = state["body"] == body
+    m = state["mass"][mask]
+    return (m[:, None] * state["velocity"][mask]).sum(axis=0) / m.sum()
+
+
+def kinetic(state):
+    return 0.5 * float((state["mass"] * (state["velocity"] ** 2).sum(axis=1)).sum())
+
+
+def total_energy(state):
+    return kinetic(state) + float((state["mass"] * state["internal_energy"]).sum())
+
+
+def closest_approach(state):
+    """Smallest distance between particles of the two bodies (brute force on the facing layers)."""
+    z = state["position"][:, 2]
+    a = state["position"][(state["body"] == 0) & (z > z[state["body"] == 0].max() - 1.0e-3)]
+    b = state["position"][(state["body"] == 1) & (z < z[state["body"] == 1].min() + 1.0e-3)]
+    d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
+    return float(d.min())
+
+
+def run(shape, dx, speed, scheme, end_time, samples, overrides):
+    text = scene_text(shape, dx, speed, scheme, end_time)
+    sim = Simulation(load_scene_string(text, overrides=overrides), arch="cpu")
+    state = sim.read_state()
+    ke0, e_total0 = kinetic(state), total_energy(state)
+    approach0 = body_velocity(state, 1)[2] - body_velocity(state, 0)[2]
+    ke_max, e_min, closest = ke0, 0.0, closest_approach(state)
+    for t in np.linspace(end_time / samples, end_time, samples):
+        sim.advance_to(t)
+        state = sim.read_state()
+        ke_max = max(ke_max, kinetic(state))
+        e_min = min(e_min, float(state["internal_energy"].min()))
+        closest = min(closest, closest_approach(state))
+    separation = body_velocity(state, 1)[2] - body_velocity(state, 0)[2]
+    return {"shape": shape, "scheme": scheme, "dx": dx, "particles": int(len(state["mass"])),
+            "restitution": float(-separation / approach0), "kinetic_kept": kinetic(state) / ke0,
+            "kinetic_max": ke_max / ke0, "e_min_over_v2": e_min / speed ** 2,
+            "energy_error": (total_energy(state) - e_total0) / e_total0,
+            "closest_over_dx": closest / dx, "steps": sim.step_count}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--shape", choices=("cube", "sphere"), default="cube")
+    parser.add_argument("--dx", default="0.3 mm")
+    parser.add_argument("--speed", default="10 m/s", help="each body's speed")
+    parser.add_argument("--end-time", default="20 us")
+    parser.add_argument("--samples", type=int, default=40)
+    parser.add_argument("--schemes", nargs="+", default=["classic", "riemann", "viscosity", "hybrid"])
+    parser.add_argument("--set", action="append", default=[], metavar="NAME.ATTRIBUTE=VALUE")
+    parser.add_argument("--json", action="store_true", help="one JSON object per line")
+    args = parser.parse_args(argv)
+    dx = parse_quantity(args.dx, "length")
+    speed = parse_quantity(args.speed, "velocity")
+    end = parse_quantity(args.end_time, "time")
+    for scheme in args.schemes:
+        row = run(args.shape, dx, speed, scheme, end, args.samples, args.set)
+        if args.json:
+            print(json.dumps(row), flush=True)
+        else:
+            print(f"{row['shape']:6s} {scheme:9s} dx {dx * 1e3:.3f} mm  n {row['particles']:6d}  "
+                  f"restitution {row['restitution']:.3f}  KE kept {row['kinetic_kept']:.3f}  "
+                  f"KE max {row['kinetic_max']:.4f}  min e/v0^2 {row['e_min_over_v2']:.2e}  "
+                  f"dE/E0 {row['energy_error']:.1e}  closest {row['closest_over_dx']:.2f} dx",
+                  flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
