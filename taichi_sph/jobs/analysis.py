@@ -18,8 +18,11 @@ Outline, for each target body:
 3. the plate projected along n onto its mid-plane and rasterised: the empty region around the
    point where the axis crosses the rear face is the hole, when it is closed (it does not reach
    the raster's edge);
-4. perforated = a hole exists and projectile or detached target material is behind the rear
-   face moving away from it (velocity . n > 0);
+4. perforated = a hole exists and projectile or detached target material is through:
+   beyond the intact plate's rear face as it is now (its rear face at t = 0 moved by as much
+   as the median of the plate's rear surface, pieces.rear_surface) and moving away from the
+   plate (velocity relative to the plate's centre of mass, along n, > 0): physics.md §6,
+   revision 3; the residual velocity absolute and relative to the plate;
 5. the bulge's and the projectile's leading speeds, absolute and relative to the plate's centre
    of mass (physics.md §6: a free plate takes up momentum and drifts; its rigid motion is not
    a bulge that still grows).
@@ -30,88 +33,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-LINK_FACTOR = 1.5       # voxel edge / dx for connectivity and the hole raster
+from taichi_sph.jobs.pieces import (LINK_FACTOR, connected_pieces, hole_diameter, rear_surface,
+                                    unfold)
+
 LOCAL_RADIUS_FACTOR = 1.5  # faces are measured within this x projectile radius of the axis
-RASTER_SUBDIVISION = 4  # hole raster cells per dx
-
-
-# ----------------------------------------------------------------------------- helpers
-def unfold(position, velocity, arrays, boundaries):
-    """Mirror particles across each symmetry plane (perpendicular planes only) so that a
-    quarter model becomes the full one. `arrays` are per-particle arrays copied along."""
-    planes = [b for b in boundaries if b.type == "symmetry"]
-    normals = [np.asarray(b.normal, float) / np.linalg.norm(b.normal) for b in planes]
-    parallel = any(abs(abs(a @ b) - 1) < 1e-9 for i, a in enumerate(normals) for b in normals[i + 1:])
-    if parallel:  # a confined column: mirroring would never end; analyse the model as it is
-        return position, velocity, arrays
-    for plane, normal in zip(planes, normals):
-        point = np.asarray(plane.point, float)
-        distance = (position - point) @ normal
-        mirrored_position = position - 2 * distance[:, None] * normal
-        mirrored_velocity = velocity - 2 * (velocity @ normal)[:, None] * normal
-        position = np.concatenate([position, mirrored_position])
-        velocity = np.concatenate([velocity, mirrored_velocity])
-        arrays = {k: np.concatenate([v, v]) for k, v in arrays.items()}
-    return position, velocity, arrays
-
-
-def connected_pieces(position, edge):
-    """Label of the connected piece of every point: points whose voxels of size `edge` touch
-    (26-connectivity) are in the same piece. Returns (labels, number of pieces)."""
-    if len(position) == 0:
-        return np.zeros(0, dtype=np.int64), 0
-    cell = np.floor((position - position.min(axis=0)) / edge).astype(np.int64) + 1
-    dims = cell.max(axis=0) + 2
-    key = (cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2]
-    voxels, voxel_of_point = np.unique(key, return_inverse=True)
-    edges = []
-    offsets = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
-               if (a, b, c) > (0, 0, 0)]  # 13 forward offsets
-    for a, b, c in offsets:
-        neighbour = voxels + (a * dims[1] + b) * dims[2] + c
-        where = np.searchsorted(voxels, neighbour)
-        where = np.minimum(where, len(voxels) - 1)
-        hit = voxels[where] == neighbour
-        edges.append(np.stack([np.nonzero(hit)[0], where[hit]], axis=1))
-    edges = np.concatenate(edges) if edges else np.zeros((0, 2), dtype=np.int64)
-    labels = _components(len(voxels), edges)
-    _, labels = np.unique(labels, return_inverse=True)
-    return labels[voxel_of_point], int(labels.max()) + 1
-
-
-def _components(count, edges):
-    """Connected components of a graph: minimum-label propagation with pointer jumping."""
-    labels = np.arange(count)
-    if len(edges) == 0:
-        return labels
-    i, j = edges[:, 0], edges[:, 1]
-    while True:
-        low = np.minimum(labels[i], labels[j])
-        updated = labels.copy()
-        np.minimum.at(updated, labels[i], low)  # hook the roots
-        np.minimum.at(updated, labels[j], low)
-        np.minimum.at(updated, i, low)
-        np.minimum.at(updated, j, low)
-        while True:  # pointer jumping: every node to its root
-            jumped = updated[updated]
-            if np.array_equal(jumped, updated):
-                break
-            updated = jumped
-        if np.array_equal(updated, labels):
-            return labels
-        labels = updated
-
-
-def _flood(empty, seed):
-    """Cells of the 4-connected region of `empty` cells containing `seed` (bool mask)."""
-    index = -np.ones(empty.shape, dtype=np.int64)
-    index[empty] = np.arange(int(empty.sum()))
-    pairs = []
-    for first, second in ((index[1:, :], index[:-1, :]), (index[:, 1:], index[:, :-1])):
-        both = (first >= 0) & (second >= 0)
-        pairs.append(np.stack([first[both], second[both]], axis=1))
-    labels = _components(int(empty.sum()), np.concatenate(pairs))
-    return empty & (labels[np.maximum(index, 0)] == labels[index[seed]])
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -126,6 +51,7 @@ class TargetGeometry:
     front: float         # x . normal of the front face near the axis [m]
     rear: float          # x . normal of the rear face near the axis [m]
     crossing: np.ndarray  # where the impact axis crosses the rear face [m]
+    rear_surface: float  # pieces.rear_surface of the whole body [m]: the reference of its motion
 
 
 @dataclass
@@ -177,7 +103,8 @@ class ImpactGeometry:
             # the axis crosses the rear plane x . n = rear at
             along = (rear - axis_point @ normal) / (direction @ normal)
             geometry.append(TargetGeometry(bodies[index].name, index, dx, normal, front, rear,
-                                           axis_point + along * direction))
+                                           axis_point + along * direction,
+                                           rear_surface(x, normal, dx)))
         return cls(direction, axis_point, projectiles, geometry, list(boundaries))
 
 
@@ -198,63 +125,71 @@ STATE_FIELDS = ("position", "velocity", "mass", "body", "failed")
 
 
 def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
-    """Per target body: perforated, residual_velocity, hole_diameter, penetration_depth,
-    penetration_velocity(_relative), bulge_height, bulge_velocity(_relative),
-    plate_centre_of_mass_velocity, plug_mass, residual_mass, time (see docs/analysis.md)."""
+    """Per target body: perforated, residual_velocity(_relative), residual_mass, hole_diameter,
+    penetration_depth, penetration_velocity(_relative), bulge_height, bulge_velocity(_relative),
+    plate_centre_of_mass_velocity, rear_face_shift, plug_mass, time (docs/analysis.md;
+    "through" and the residual velocity as physics.md §6, revision 3, defines them)."""
     failed = state.get("failed", np.zeros(len(state["mass"]), dtype=np.uint8))
     position, velocity, arrays = unfold(state["position"].astype(float),
                                         state["velocity"].astype(float),
                                         {"mass": state["mass"].astype(float),
                                          "body": state["body"], "failed": failed},
                                         geometry.boundaries)
+    projectile = np.isin(arrays["body"], geometry.projectiles)
+    return {target.name: _judged(target, geometry.direction, position, velocity, arrays,
+                                 projectile, time) for target in geometry.targets}
+
+
+def _judged(target, direction, position, velocity, arrays, projectile, time) -> dict:
+    """The result of `perforation` for one target."""
     mass, body = arrays["mass"], arrays["body"]
-    intact = arrays["failed"] == 0
-    projectile = np.isin(body, geometry.projectiles)
-    results = {}
-    for target in geometry.targets:
-        n = target.normal
-        holding = (body == target.index) & intact  # failed material holds nothing together
-        edge = LINK_FACTOR * target.dx
-        labels, count = connected_pieces(position[holding], edge)
-        piece_mass = np.bincount(labels, weights=mass[holding], minlength=count)
-        plate = np.zeros(len(mass), dtype=bool)
-        if count:
-            plate[np.nonzero(holding)[0][labels == int(np.argmax(piece_mass))]] = True
-        detached = (body == target.index) & ~plate
-        s = position @ n
-        speed = velocity @ n
-        hole = _hole_diameter(position[plate], target)
-        behind = (s > target.rear) & (projectile | detached)
-        through = behind & (speed > 0)
-        residual_mass = float(mass[through].sum())
-        perforated = bool(hole > 0 and residual_mass > 0)
-        residual_velocity = (float((mass[through] * speed[through]).sum() / residual_mass)
-                             if perforated else 0.0)
-        depth = depth_rate = None
-        if not perforated and projectile.any():
-            depth = max(0.0, float(s[projectile].max() + target.dx / 2 - target.front))
-            depth_rate = _leading_velocity(s, speed, mass, projectile, target.dx)
-        bulge = max(0.0, float(s[plate].max() + target.dx / 2 - target.rear)) if plate.any() else 0.0
-        bulge_rate = _leading_velocity(s, speed, mass, plate, target.dx) if plate.any() else 0.0
-        # the plate's rigid drift, taken out of the speeds that say whether it has settled
-        plate_velocity = centre_of_mass_velocity(velocity, mass, plate)
-        drift = float(plate_velocity @ n)
-        results[target.name] = {
-            "perforated": perforated,
-            "residual_velocity": residual_velocity,
-            "residual_mass": residual_mass,
-            "hole_diameter": hole,
-            "penetration_depth": depth,
-            "bulge_height": bulge,
-            "bulge_velocity": bulge_rate,
-            "penetration_velocity": depth_rate,
-            "bulge_velocity_relative": bulge_rate - drift if plate.any() else 0.0,
-            "penetration_velocity_relative": None if depth_rate is None else depth_rate - drift,
-            "plate_centre_of_mass_velocity": [float(c) for c in plate_velocity],
-            "plug_mass": float(mass[detached & (s > target.rear)].sum()),
-            "time": float(time),
-        }
-    return results
+    n = target.normal
+    holding = (body == target.index) & (arrays["failed"] == 0)  # failed material holds nothing
+    labels, count = connected_pieces(position[holding], LINK_FACTOR * target.dx)
+    piece_mass = np.bincount(labels, weights=mass[holding], minlength=count)
+    plate = np.zeros(len(mass), dtype=bool)
+    if count:
+        plate[np.nonzero(holding)[0][labels == int(np.argmax(piece_mass))]] = True
+    detached = (body == target.index) & ~plate
+    s = position @ n
+    speed = velocity @ n
+    # the plate's rigid drift, taken out of the speeds that judge (physics.md §6)
+    plate_velocity = centre_of_mass_velocity(velocity, mass, plate)
+    drift = float(plate_velocity @ n)
+    # the rear face as it is now (revision 3): the face of t = 0 moved with the plate
+    shift = (rear_surface(position[plate], n, target.dx) - target.rear_surface
+             if plate.any() else 0.0)
+    rear = target.rear + shift
+    crossing = target.crossing + shift / float(direction @ n) * direction
+    hole = hole_diameter(position[plate], n, target.dx, crossing)
+    through = (s > rear) & (speed - drift > 0) & (projectile | detached)
+    residual_mass = float(mass[through].sum())
+    perforated = bool(hole > 0 and residual_mass > 0)
+    residual = (float((mass[through] * speed[through]).sum() / residual_mass)
+                if perforated else 0.0)
+    depth = depth_rate = None
+    if not perforated and projectile.any():
+        depth = max(0.0, float(s[projectile].max() + target.dx / 2 - target.front))
+        depth_rate = _leading_velocity(s, speed, mass, projectile, target.dx)
+    bulge = max(0.0, float(s[plate].max() + target.dx / 2 - target.rear)) if plate.any() else 0.0
+    bulge_rate = _leading_velocity(s, speed, mass, plate, target.dx) if plate.any() else 0.0
+    return {
+        "perforated": perforated,
+        "residual_velocity": residual,
+        "residual_velocity_relative": residual - drift if perforated else 0.0,
+        "residual_mass": residual_mass,
+        "hole_diameter": hole,
+        "penetration_depth": depth,
+        "bulge_height": bulge,
+        "bulge_velocity": bulge_rate,
+        "penetration_velocity": depth_rate,
+        "bulge_velocity_relative": bulge_rate - drift if plate.any() else 0.0,
+        "penetration_velocity_relative": None if depth_rate is None else depth_rate - drift,
+        "plate_centre_of_mass_velocity": [float(c) for c in plate_velocity],
+        "rear_face_shift": float(shift),
+        "plug_mass": float(mass[detached & (s > target.rear)].sum()),
+        "time": float(time),
+    }
 
 
 def centre_of_mass_velocity(velocity, mass, selected) -> np.ndarray:
@@ -271,43 +206,6 @@ def _leading_velocity(s, speed, mass, selected, dx):
     leading face) moves on [m/s]. Positive: still going deeper; about 0 or negative: arrested."""
     lead = selected & (s >= s[selected].max() - dx)
     return float((mass[lead] * speed[lead]).sum() / mass[lead].sum())
-
-
-def _hole_diameter(plate_position, target):
-    """Equivalent diameter sqrt(4 A / pi) of the closed empty region of the plate's projection
-    (along its normal) around the point where the impact axis crosses it; 0 when that point is
-    covered by the plate, or when the empty region reaches the edge of the raster (the axis
-    misses the plate). Each particle covers a square footprint of LINK_FACTOR x dx, painted on
-    a raster of dx / RASTER_SUBDIVISION: an intact lattice covers the plane, and so does
-    material stretched up to LINK_FACTOR x its spacing (the same tolerance as the connectivity
-    of the pieces); the hole is measured to within about dx of the material's edge."""
-    if len(plate_position) == 0:
-        return 0.0
-    n, dx = target.normal, target.dx
-    cell = dx / RASTER_SUBDIVISION
-    helper = np.eye(3)[int(np.argmin(np.abs(n)))]
-    e1 = np.cross(n, helper)
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(n, e1)
-    lateral = np.stack([plate_position @ e1, plate_position @ e2], axis=1)
-    seed_point = np.array([target.crossing @ e1, target.crossing @ e2])
-    low = np.minimum(lateral.min(axis=0), seed_point) - 2 * dx
-    high = np.maximum(lateral.max(axis=0), seed_point) + 2 * dx
-    shape = np.ceil((high - low) / cell).astype(int) + 1
-    occupied = np.zeros(shape, dtype=bool)
-    side = int(round(LINK_FACTOR * RASTER_SUBDIVISION))  # footprint in raster cells
-    corner = np.round((lateral - side * cell / 2 - low) / cell).astype(int)
-    for a in range(side):
-        for b in range(side):
-            occupied[corner[:, 0] + a, corner[:, 1] + b] = True
-    seed = tuple(np.floor((seed_point - low) / cell).astype(int))
-    if occupied[seed]:
-        return 0.0
-    region = _flood(~occupied, seed)
-    if region[0, :].any() or region[-1, :].any() or region[:, 0].any() or region[:, -1].any():
-        return 0.0
-    area = region.sum() * cell * cell
-    return float(np.sqrt(4 * area / np.pi))
 
 
 # ----------------------------------------------------------------------------- output folders
