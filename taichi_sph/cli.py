@@ -238,9 +238,10 @@ def cmd_export(args):
 
 
 def _analysis_line(name, r) -> str:
-    """One line of `analyze` output for target `name` and result `r`; the apex and leading-face
-    speeds relative to the plate's centre of mass (docs/analysis.md), absolute in results made
-    before those existed."""
+    """One line of `analyze` output for target `name` and result `r`; the residual, apex and
+    leading-face speeds relative to the plate's centre of mass (physics.md §6, docs/analysis.md;
+    the residual velocity beside its absolute value), absolute only in results made before the
+    relative ones existed."""
     mm = 1e3
 
     def speed(key):
@@ -249,9 +250,11 @@ def _analysis_line(name, r) -> str:
                 else f"{relative:+.1f} m/s relative to the plate")
     depth = "-" if r["penetration_depth"] is None else (
         f"{r['penetration_depth'] * mm:.2f} mm (leading face at {speed('penetration_velocity')})")
-    outcome = (f"PERFORATED, residual velocity {r['residual_velocity']:.1f} m/s of "
-               f"{r['residual_mass'] * 1e3:.4g} g" if r["perforated"]
-               else f"not perforated, penetration {depth}")
+    residual = (f"{r['residual_velocity']:.1f} m/s" if r.get("residual_velocity_relative") is None
+                else f"{r['residual_velocity_relative']:.1f} m/s relative to the plate "
+                     f"({r['residual_velocity']:.1f} m/s absolute)")
+    outcome = (f"PERFORATED, residual velocity {residual} of {r['residual_mass'] * 1e3:.4g} g"
+               if r["perforated"] else f"not perforated, penetration {depth}")
     return (f"{name} at t = {r['time'] * 1e6:.3f} us: {outcome}; hole "
             f"{r['hole_diameter'] * mm:.2f} mm; bulge {r['bulge_height'] * mm:.2f} mm "
             f"(apex at {speed('bulge_velocity')}); plug {r['plug_mass'] * 1e3:.4g} g")

@@ -6,10 +6,13 @@ exists.
 
     python tools/ballistic_limit_table.py DIR [--target plate] [--vary fragment.velocity]
 
-Columns: speed, outcome at the end time, residual velocity, hole, plug, bulge (its apex speed
-relative to the plate's centre of mass, physics.md §6), the plate's drift (its centre of mass
-velocity along the impact), failed fractions (target / projectile), steps, wall seconds,
-dE/E0 and the commit that made the run (summary.json's run_on; "-" before it existed).
+Columns: speed, outcome at the end time, residual velocity relative to the plate's centre of
+mass with the absolute one in brackets (physics.md §6, revision 3; the absolute one alone for a
+run analysed before the relative one existed), hole, plug, bulge (its apex speed relative to
+the plate's centre of mass), the plate's drift (its centre of mass velocity along the impact),
+failed fractions (target / projectile), steps, wall seconds, dE/E0 and the commit that made
+the run (summary.json's run_on; "-" before it existed). The fit line says which residual
+velocity it was fitted to (ballistic_limit.json's `fit_velocity`).
 """
 import argparse
 import json
@@ -18,10 +21,11 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from taichi_sph.jobs.ballistic import RESULT  # noqa: E402
+from taichi_sph.jobs.ballistic import FIT_VELOCITY_WORDS, RESULT  # noqa: E402
 from taichi_sph.jobs.sweep import RESULTS_JSON  # noqa: E402
 
-HEADER = ("| speed [m/s] | outcome | residual velocity [m/s] | hole [mm] | plug [g] | "
+HEADER = ("| speed [m/s] | outcome | residual velocity relative to the plate (absolute) [m/s] | "
+          "hole [mm] | plug [g] | "
           "bulge [mm] (apex relative to the plate [m/s]) | plate drift [m/s] | "
           "failed (target / projectile) | steps | wall [s] | dE/E₀ | commit |")
 
@@ -37,6 +41,13 @@ def speed_of(text: str) -> float:
     numbers = [float(part) for part in str(text).split() if part not in ("m/s", "km/s")]
     scale = 1000.0 if "km/s" in str(text) else 1.0
     return scale * math.sqrt(sum(n * n for n in numbers))
+
+
+def residual_cell(analysis: dict) -> str:
+    """"153.2 (175.9)": the residual velocity relative to the plate (absolute) [m/s]; the
+    absolute one alone for an analysis made before the relative one existed."""
+    absolute, relative = analysis.get("residual_velocity"), analysis.get("residual_velocity_relative")
+    return _number(absolute) if relative is None else f"{_number(relative)} ({_number(absolute)})"
 
 
 def row_of(speed: float, summary: dict, target: str) -> str:
@@ -62,7 +73,7 @@ def row_of(speed: float, summary: dict, target: str) -> str:
     drift_energy = f"{(final - initial) / initial:+.1e}" if initial and final is not None else "–"
     commit = ((summary.get("run_on") or {}).get("commit") or "-")[:7]
     cells = [f"{speed:g}", outcome,
-             _number(analysis.get("residual_velocity")) if perforated else "–",
+             residual_cell(analysis) if perforated else "–",
              _number(analysis.get("hole_diameter"), 1e3) if perforated else "–",
              _number(analysis.get("plug_mass"), 1e3, 2) if perforated else "–",
              bulge, _number(drift), failed, str(summary.get("steps")),
@@ -99,7 +110,9 @@ def verdict(folder: Path) -> list:
     fit = result.get("fit") or {}
     if fit:
         lines.append(f"Lambert–Jonas: a = {fit['a']:.3f}, p = {fit['p']:.2f}, "
-                     f"v_bl = {fit['v_bl']:.1f} m/s, rms {fit['rms']:.1f} m/s")
+                     f"v_bl = {fit['v_bl']:.1f} m/s, rms {fit['rms']:.1f} m/s, of "
+                     + FIT_VELOCITY_WORDS.get(result.get("fit_velocity"),
+                                              "the absolute residual velocity"))
     return lines
 
 

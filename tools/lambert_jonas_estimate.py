@@ -7,7 +7,9 @@
 
 Lambert & Jonas (1976): v_r = a (v^p - v_bl^p)^(1/p) (taichi_sph.jobs.ballistic.lambert_jonas).
 Keeping the baseline search's a and p (its `fit`), one perforating run at speed v with residual
-velocity v_r (a summary.json's perforation of the target) gives
+velocity v_r (a summary.json's perforation of the target: the residual velocity the baseline was
+fitted to, its `fit_velocity`, relative to the plate's centre of mass for a search made since
+physics.md §6 revision 3, else the absolute one) gives
 
     v_bl = (v^p - (v_r / a)^p)^(1/p),
 
@@ -58,7 +60,16 @@ def limit_through(speeds, residual_velocities, p: float) -> tuple:
     return float(slope ** (1.0 / p)), float((-intercept / slope) ** (1.0 / p))
 
 
-def _refit(runs: list, target: str, a: float, p: float, baseline: float):
+def residual_of(outcome: dict, key: str, path) -> float:
+    """The residual velocity `key` of a summary's perforation (the one the baseline was fitted
+    to); the absolute one, said so, for a summary analysed before the relative one existed."""
+    if outcome.get(key) is None:
+        print(f"{path}: no {key} (analysed before it existed): its residual_velocity is used")
+        return outcome["residual_velocity"]
+    return outcome[key]
+
+
+def _refit(runs: list, target: str, a: float, p: float, baseline: float, key: str):
     """The --run mode: the one-point limit of each run, then the curve through all of them."""
     from taichi_sph.scene.units import parse_quantity
     speeds, residuals = [], []
@@ -69,7 +80,7 @@ def _refit(runs: list, target: str, a: float, p: float, baseline: float):
             print(f"{path}: not perforated at {speed:g} m/s: left out of the curve")
             continue
         speeds.append(speed)
-        residuals.append(outcome["residual_velocity"])
+        residuals.append(residual_of(outcome, key, path))
         print(f"{path}: {speed:g} m/s, v_r = {residuals[-1]:.1f} m/s -> one-point v_bl = "
               f"{implied_limit(speed, residuals[-1], a, p):.1f} m/s")
     new_a, limit = limit_through(speeds, residuals, p)
@@ -90,12 +101,13 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if bool(args.run) == bool(args.speed or args.summaries):
         parser.error("give either --speed SPEED SUMMARY... or --run SPEED SUMMARY (repeated)")
-    fit = json.loads(args.fit.read_text())["fit"]
+    search = json.loads(args.fit.read_text())
+    fit, key = search["fit"], search.get("fit_velocity", "residual_velocity")
     a, p, baseline = fit["a"], fit["p"], fit["v_bl"]
     if args.run:
-        print(f"baseline {args.fit}: a = {a:.4g}, p = {p:.4g}, v_bl = {baseline:.1f} m/s")
+        print(f"baseline {args.fit}: a = {a:.4g}, p = {p:.4g}, v_bl = {baseline:.1f} m/s, of {key}")
         try:
-            _refit(args.run, args.target, a, p, baseline)
+            _refit(args.run, args.target, a, p, baseline, key)
         except ValueError as error:   # fewer than two perforating speeds, or no such curve
             print(f"error: {error}", file=sys.stderr)
             return 2
@@ -103,13 +115,14 @@ def main(argv=None) -> int:
     if not (args.speed and args.summaries):
         parser.error("--speed needs summaries, and summaries need --speed")
     speed = parse_quantity(args.speed, "velocity")
-    print(f"baseline {args.fit}: a = {a:.4g}, p = {p:.4g}, v_bl = {baseline:.1f} m/s; runs at {speed:g} m/s")
+    print(f"baseline {args.fit}: a = {a:.4g}, p = {p:.4g}, v_bl = {baseline:.1f} m/s, of {key}; "
+          f"runs at {speed:g} m/s")
     for path in args.summaries:
         outcome = json.loads(path.read_text())["perforation"][args.target]
         if not outcome["perforated"]:
             print(f"{path}: not perforated at {speed:g} m/s: no estimate (its limit is above)")
             continue
-        v_r = outcome["residual_velocity"]
+        v_r = residual_of(outcome, key, path)
         limit = implied_limit(speed, v_r, a, p)
         print(f"{path}: v_r = {v_r:.1f} m/s -> v_bl = {limit:.1f} m/s ({limit - baseline:+.1f} m/s, "
               f"{(limit - baseline) / baseline:+.1%})")

@@ -1,7 +1,9 @@
 #!/usr/bin/env python
 """Plot a ballistic-limit search (DIR/ballistic_limit.json of `python -m taichi_sph
 ballistic-limit`): residual velocity against impact speed for every run, the Lambert-Jonas fit,
-and V50 with its bracket.
+and V50 with its bracket. The residual velocity drawn is the one the fit was made of (the
+result's `fit_velocity`: relative to the plate's centre of mass, physics.md §6 revision 3; the
+absolute one for a search made before that existed).
 
     python tools/plot_ballistic_limit.py DIR [--dest PNG]
     python tools/plot_ballistic_limit.py LABEL=DIR LABEL=DIR ... --dest PNG   # overlaid
@@ -37,7 +39,8 @@ def _read(parser, folder):
 def _runs(result):
     runs = result["runs"]
     speed = np.array([r["speed"] for r in runs])
-    residual = np.array([r["residual_velocity"] for r in runs])
+    key = result.get("fit_velocity", "residual_velocity")
+    residual = np.array([r.get(key) or 0.0 for r in runs])
     hit = np.array([r["perforated"] for r in runs])
     return speed, residual, hit
 
@@ -94,7 +97,9 @@ def main(argv=None):
     figure, ax = plt.subplots(figsize=(7, 4.5 if len(labelled) == 1 else 5.5))
     legend = plot_one(ax, labelled[0][1]) if len(labelled) == 1 else plot_many(ax, labelled)
     ax.set_xlabel("impact speed [m/s]")
-    ax.set_ylabel(f"residual velocity behind {labelled[0][1]['target']} [m/s]")
+    frame = ("relative to the plate" if labelled[0][1].get("fit_velocity") ==
+             "residual_velocity_relative" else "absolute")
+    ax.set_ylabel(f"residual velocity behind {labelled[0][1]['target']}, {frame} [m/s]")
     ax.legend(fontsize=8, **legend)
     ax.grid(alpha=0.3)
     figure.tight_layout()

@@ -148,6 +148,7 @@ def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: l
         "energy_drift": (e1 - e0) / e0 if e0 else None,
         "perforated": perforation.get("perforated"),
         "residual_velocity": perforation.get("residual_velocity"),
+        "residual_velocity_relative": perforation.get("residual_velocity_relative"),
         "hole_diameter": perforation.get("hole_diameter"),
         "penetration_depth": perforation.get("penetration_depth"),
         "bulge_height": perforation.get("bulge_height"),
@@ -291,7 +292,8 @@ def main(argv=None) -> int:
                                   result.returncode, cache)
         r.update({"machine": machine(), "date": datetime.datetime.now(datetime.timezone.utc)
                   .isoformat(timespec="seconds")})
-        print(f"    {r['status']}: perforated={r.get('perforated')} residual={r.get('residual_velocity')} "
+        print(f"    {r['status']}: perforated={r.get('perforated')} residual (relative to the "
+              f"plate)={r.get('residual_velocity_relative')} (absolute {r.get('residual_velocity')}) "
               f"wall={wall:.0f} s", flush=True)
         save_records(records_path, {key: r})
     order = {k: i for i, k in enumerate(

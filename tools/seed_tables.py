@@ -29,8 +29,17 @@ def apex_speed(row: dict) -> str:
     return f" ({speed:+.0f})"
 
 
+def residual(row: dict) -> str:
+    """"153 (176)": the residual velocity relative to the plate (absolute) [m/s], physics.md §6
+    revision 3; the absolute one alone for a record made before the relative one existed."""
+    relative = row.get("residual_velocity_relative")
+    absolute = fmt(row["residual_velocity"], 1.0, 0)
+    return absolute if relative is None else f"{fmt(relative, 1.0, 0)} ({absolute})"
+
+
 def table(rows: list) -> str:
-    lines = ["| scene | level (dx) | scheme | model | outcome | seed | residual velocity [m/s] | "
+    lines = ["| scene | level (dx) | scheme | model | outcome | seed | "
+             "residual velocity relative to the plate (absolute) [m/s] | "
              "hole [mm] | penetration [mm] | bulge [mm] (apex speed [m/s]) | first perforated [µs] | "
              "particles | steps | wall [s] | dE/E₀ |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -43,7 +52,7 @@ def table(rows: list) -> str:
         else:
             outcome = ("**perforated**" if r["perforated"] else "**not perforated**")
             outcome += "" if r["agrees_with_seed"] else " ✗"
-            cells = [fmt(r["residual_velocity"], 1.0, 0) if r["perforated"] else "–",
+            cells = [residual(r) if r["perforated"] else "–",
                      fmt(r["hole_diameter"], 1e3, 1) if r["perforated"] else "–",
                      "–" if r["perforated"] else fmt(r["penetration_depth"], 1e3, 2),
                      fmt(r["bulge_height"], 1e3, 2) + apex_speed(r),

@@ -12,7 +12,11 @@ and the slowest perforating run, until it is no wider than --tolerance. V50 is i
 
 Fit (`fit_lambert_jonas`): Lambert & Jonas (1976), v_r = a (v^p - v_bl^p)^(1/p) for v > v_bl,
 0 below, by least squares over every run (non-perforating ones with v_r = 0); v_bl is searched
-within the data's bracket. Writes DIR/ballistic_limit.json; tools/plot_ballistic_limit.py plots it.
+within the data's bracket. v_r is the residual velocity relative to the plate's centre of mass
+(`residual_velocity_relative`, physics.md §6, revision 3: a free plate drifts, and its drift is
+no part of what came through); runs analysed before it existed are fitted with their absolute
+`residual_velocity`, all of them then, and the result says which (`fit_velocity`).
+Writes DIR/ballistic_limit.json; tools/plot_ballistic_limit.py plots it.
 """
 from __future__ import annotations
 
@@ -34,6 +38,10 @@ RESULT = "ballistic_limit.json"
 # short). Every one of these speeds is relative to the plate's centre of mass (physics.md §6): a
 # free plate that took up the projectile's momentum drifts, and drifting is not bulging.
 UNDECIDED_FRACTION = 0.05
+# what the fit's v_r is, by the key of the runs it was taken from (summarize's `fit_velocity`)
+FIT_VELOCITY_WORDS = {"residual_velocity_relative": "the residual velocity relative to the plate",
+                      "residual_velocity": "the absolute residual velocity: runs analysed "
+                                           "before revision 3"}
 
 
 # ---------------------------------------------------------------- Lambert-Jonas
@@ -221,7 +229,8 @@ def main(argv=None, prog="python -m taichi_sph ballistic-limit") -> int:
         print(f"V50 = {found['v50']:.1f} m/s (bracket {found['low']:.1f}..{found['high']:.1f} m/s, "
               f"{len(runs)} runs, {found['rounds']} rounds)"
               + (f"; Lambert-Jonas a = {fit['a']:.3f}, p = {fit['p']:.2f}, v_bl = {fit['v_bl']:.1f} m/s"
-                 if fit else "") + f"; wrote {sweep_dir / RESULT}")
+                 f" (of {FIT_VELOCITY_WORDS[result['fit_velocity']]})" if fit else "")
+              + f"; wrote {sweep_dir / RESULT}")
         if result["undecided"]:
             print(f"warning: not perforated at the end time but the projectile or the bulge still "
                   f"moves relative to the plate's centre of mass, at "
@@ -232,6 +241,19 @@ def main(argv=None, prog="python -m taichi_sph ballistic-limit") -> int:
         if found["non_monotone"]:
             print(f"warning: outcomes not monotone in speed at {found['non_monotone']} m/s", file=sys.stderr)
     return 0
+
+
+def _run_entry(row: dict, speed: float, target: str) -> dict:
+    """One run of ballistic_limit.json: its speed, outcome, residual velocity absolute and
+    relative to the plate (0 when it held; the relative one None for a run analysed before it
+    existed) and folder."""
+    hit = bool(row[f"{target}.perforated"])
+    relative = row.get(f"{target}.residual_velocity_relative")
+    return {"speed": speed, "perforated": hit,
+            "residual_velocity": float(row.get(f"{target}.residual_velocity") or 0.0) if hit else 0.0,
+            "residual_velocity_relative": (0.0 if not hit else None if relative is None
+                                           else float(relative)),
+            "folder": row["folder"]}
 
 
 def _first_target(args) -> str:
@@ -278,10 +300,23 @@ def speeds_into_target(row: dict, target: str, direction) -> list:
     return forward
 
 
+def fitted_residuals(rows: list, target: str) -> tuple:
+    """(key, values): the residual velocity that the Lambert-Jonas fit takes from sweep rows,
+    0 for the runs that did not perforate. The velocity relative to the plate
+    (`residual_velocity_relative`, physics.md §6) when every perforating row has it; else the
+    absolute `residual_velocity` of all of them (rows of runs analysed before revision 3), so
+    that one fit never mixes the two frames."""
+    hits = [row for row in rows if row[f"{target}.perforated"]]
+    key = ("residual_velocity_relative"
+           if all(row.get(f"{target}.residual_velocity_relative") is not None for row in hits)
+           else "residual_velocity")
+    return key, [float(row.get(f"{target}.{key}") or 0.0) if row[f"{target}.perforated"] else 0.0
+                 for row in rows]
+
+
 def summarize(found: dict, runs: dict, target: str, args) -> dict:
     speeds = sorted(runs)
-    residual = [runs[v].get(f"{target}.residual_velocity") or 0.0 if runs[v][f"{target}.perforated"]
-                else 0.0 for v in speeds]
+    key, fitted = fitted_residuals([runs[v] for v in speeds], target)
     direction = _impact_direction(args)
     undecided = []
     for v in speeds:
@@ -294,11 +329,10 @@ def summarize(found: dict, runs: dict, target: str, args) -> dict:
               "v50": found["v50"], "bracket": [found["low"], found["high"]], "rounds": found["rounds"],
               "widened": found.get("widened", 0),
               "non_monotone": found["non_monotone"], "undecided": undecided,
-              "runs": [{"speed": v, "perforated": bool(runs[v][f"{target}.perforated"]),
-                        "residual_velocity": r, "folder": runs[v]["folder"]}
-                       for v, r in zip(speeds, residual)]}
+              "fit_velocity": key,
+              "runs": [_run_entry(runs[v], v, target) for v in speeds]}
     try:
-        result["fit"] = fit_lambert_jonas(speeds, residual, v_bl_bounds=(found["low"], found["high"]))
+        result["fit"] = fit_lambert_jonas(speeds, fitted, v_bl_bounds=(found["low"], found["high"]))
     except ValueError as error:
         result["fit"] = None
         result["fit_note"] = str(error)

@@ -224,10 +224,10 @@ def flatten(case: Case, result: dict) -> dict:
             row[f"{body}.final_velocity"] = list(values["velocity"])
     row["projectiles"] = ",".join(b for b, v in bodies.items() if v.get("role") == "projectile")
     for body, analysis in (summary.get("perforation") or {}).items():
-        for key in ("perforated", "residual_velocity", "hole_diameter", "penetration_depth",
-                    "penetration_velocity", "bulge_height", "bulge_velocity", "plug_mass",
-                    "penetration_velocity_relative", "bulge_velocity_relative",
-                    "plate_centre_of_mass_velocity"):
+        for key in ("perforated", "residual_velocity", "residual_velocity_relative",
+                    "hole_diameter", "penetration_depth", "penetration_velocity", "bulge_height",
+                    "bulge_velocity", "plug_mass", "penetration_velocity_relative",
+                    "bulge_velocity_relative", "plate_centre_of_mass_velocity", "rear_face_shift"):
             row[f"{body}.{key}"] = analysis.get(key)
     return row
 
