@@ -13,6 +13,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 PAIR = """<scene name="pair">
   <solver scheme="hybrid" end_time="12 us" precision="f32"/>
   <material name="steel20" preset="steel20"/>
@@ -54,7 +56,25 @@ def test_fast_fragment_perforates_with_a_plug(tmp_path):
 
 
 def test_slow_fragment_does_not_perforate(tmp_path):
-    plate, _ = _run(tmp_path, 150)
+    """At 150 m/s the fragment's leading face, 0.5 mm above the plate at t = 0, is at most
+    v0 t - 0.5 mm = 1.3 mm below the plate's front face at 12 us (free flight: the plate only
+    slows it), less than the 2 mm plate: "depth < thickness" could not fail. What tells a plate
+    that holds the fragment from one it passes through unresisted is the momentum the plate
+    took up. Along the impact the model's momentum is conserved (the symmetry planes are
+    parallel to it), so the plate carries what the fragment lost, m_p v_p = m_f (v0 - v_f),
+    v_p > 0; and no collision gives the plate more than an elastic one does,
+    v_p <= 2 m_f v0 / (m_f + m_p) (momentum and kinetic energy conserved, internal energy >= 0).
+    A plate that does not resist has v_p = 0 and the free-flight depth; one that is pushed
+    harder than momentum and energy allow fails the upper bound."""
+    plate, summary = _run(tmp_path, 150)
     assert plate["perforated"] is False
     assert plate["hole_diameter"] == 0.0
-    assert plate["penetration_depth"] < 2e-3  # less than the plate thickness
+    v0, t, gap = 150.0, 12e-6, 0.5e-3
+    assert 0.0 < plate["penetration_depth"] <= v0 * t - gap
+    momentum = summary["momentum"]
+    assert momentum["final"][2] == pytest.approx(momentum["initial"][2], rel=1e-4)
+    fragment, body = summary["bodies"]["fragment"], summary["bodies"]["plate"]
+    m_f, m_p = fragment["mass"], body["mass"]          # the quarter model's: the ratio counts
+    v_f, v_p = -fragment["velocity"][2], -body["velocity"][2]     # along the impact, -z
+    assert m_p * v_p == pytest.approx(m_f * (v0 - v_f), rel=1e-3)
+    assert 0.0 < v_p <= 2 * m_f * v0 / (m_f + m_p)
