@@ -3,7 +3,9 @@ scheme keeps when nothing in the physics dissipates it.
 
 Two flat-faced cubes (edge 3 mm) or two spheres (diameter 3 mm) of elastic steel (yield far
 above the contact stress) meet head-on at +-10 m/s, one empty lattice site between their
-nearest particles. An elastic collision has restitution 1 (Hertz for the spheres, a plane wave
+nearest particles; `oblique`: the cubes offset by a third of their edge and sliding past each
+other at +-5 m/s as they meet (with --set solver.contact_friction=0.3 the Coulomb case);
+`wall`: one cube at 10 m/s onto a rigid wall, its nearest particles one lattice site from it. An elastic collision has restitution 1 (Hertz for the spheres, a plane wave
 reflected at the free faces for the cubes); what a scheme loses is numerical. Printed per
 scheme: the restitution (relative velocity of the bodies' centres of mass after / before), the
 kinetic energy kept, the largest kinetic energy over the run / the initial one, the lowest
@@ -29,23 +31,33 @@ STEEL = ('<material name="steel" density="7850 kg/m3" eos="murnaghan" bulk_modul
          'murnaghan_n="4" shear_modulus="80 GPa" strength="von-mises" yield_stress="100 GPa"/>')
 
 
+SHAPES = ("cube", "sphere", "oblique", "wall")
+
+
 def scene_text(shape: str, dx: float, speed: float, scheme: str, end_time: float) -> str:
-    """The XML scene: two bodies of edge/diameter 3 mm along z, nearest particles 2 dx apart."""
+    """The XML scene: two bodies of edge/diameter 3 mm along z, nearest particles 2 dx apart
+    (`wall`: one body, nearest particles dx from the wall at z = 0, so 2 dx from their images)."""
     size = 3.0e-3
     # lattice points at +-(k + 1/2) dx about each centre: a centre 1.5 mm + 1.5 dx off z = 0
     # puts the nearest particle layers at z = +-dx
     offset = 0.5 * size + 0.5 * dx
-    if shape == "cube":
-        primitive = '<box center="0 0 {z} m" size="{s} {s} {s} m"/>'
-    else:
-        primitive = '<sphere center="0 0 {z} m" radius="{r} m"/>'
-    bodies = []
-    for name, sign in (("lower", -1.0), ("upper", 1.0)):
-        geometry = primitive.format(z=sign * offset, s=size, r=0.5 * size)
+    primitive = '<box center="{x} 0 {z} m" size="{s} {s} {s} m"/>'
+    if shape == "sphere":
+        primitive = '<sphere center="{x} 0 {z} m" radius="{r} m"/>'
+    shift = size / 3.0 if shape == "oblique" else 0.0
+    slide = 0.5 * speed if shape == "oblique" else 0.0
+    bodies, boundary = [], ""
+    sides = (("lower", -1.0), ("upper", 1.0))
+    if shape == "wall":
+        sides = (("upper", 1.0),)
+        boundary = '<boundary type="wall" point="0 0 0" normal="0 0 1"/>'
+    for name, sign in sides:
+        geometry = primitive.format(x=sign * shift, z=sign * offset, s=size, r=0.5 * size)
         bodies.append(f'<body name="{name}" material="steel" dx="{dx} m" '
-                      f'velocity="0 0 {-sign * speed} m/s">{geometry}</body>')
+                      f'velocity="{-sign * slide} 0 {-sign * speed} m/s">{geometry}</body>')
     return (f'<scene name="elastic_{shape}"><solver scheme="{scheme}" end_time="{end_time} s" '
-            f'precision="f64"/>{STEEL}{"".join(bodies)}<output dir="out/elastic"/></scene>')
+            f'precision="f64"/>{STEEL}{"".join(bodies)}{boundary}'
+            f'<output dir="out/elastic"/></scene>')
 
 
 def body_velocity(state, body):
@@ -63,8 +75,11 @@ def total_energy(state):
 
 
 def closest_approach(state):
-    """Smallest distance between particles of the two bodies (brute force on the facing layers)."""
+    """Smallest distance between particles of the two bodies (brute force on the facing layers);
+    of one body, twice its lowest particle's height (the distance to its wall image)."""
     z = state["position"][:, 2]
+    if state["body"].max() == 0:
+        return float(2.0 * z.min())
     a = state["position"][(state["body"] == 0) & (z > z[state["body"] == 0].max() - 1.0e-3)]
     b = state["position"][(state["body"] == 1) & (z < z[state["body"] == 1].min() + 1.0e-3)]
     d = np.linalg.norm(a[:, None, :] - b[None, :, :], axis=2)
@@ -76,7 +91,11 @@ def run(shape, dx, speed, scheme, end_time, samples, overrides):
     sim = Simulation(load_scene_string(text, overrides=overrides), arch="cpu")
     state = sim.read_state()
     ke0, e_total0 = kinetic(state), total_energy(state)
-    approach0 = body_velocity(state, 1)[2] - body_velocity(state, 0)[2]
+    two = state["body"].max() > 0
+    normal_speed = (lambda st: body_velocity(st, 1)[2] - body_velocity(st, 0)[2]) if two else \
+        (lambda st: body_velocity(st, 0)[2])
+    momentum0 = (state["mass"][:, None] * state["velocity"]).sum(axis=0)
+    approach0 = normal_speed(state)
     ke_max, e_min, closest = ke0, 0.0, closest_approach(state)
     for t in np.linspace(end_time / samples, end_time, samples):
         sim.advance_to(t)
@@ -84,8 +103,11 @@ def run(shape, dx, speed, scheme, end_time, samples, overrides):
         ke_max = max(ke_max, kinetic(state))
         e_min = min(e_min, float(state["internal_energy"].min()))
         closest = min(closest, closest_approach(state))
-    separation = body_velocity(state, 1)[2] - body_velocity(state, 0)[2]
+    separation = normal_speed(state)
+    momentum = (state["mass"][:, None] * state["velocity"]).sum(axis=0)
+    scale = float((state["mass"] * speed).sum())
     return {"shape": shape, "scheme": scheme, "dx": dx, "particles": int(len(state["mass"])),
+            "momentum_error": float(np.abs(momentum - momentum0).max() / scale) if two else None,
             "restitution": float(-separation / approach0), "kinetic_kept": kinetic(state) / ke0,
             "kinetic_max": ke_max / ke0, "e_min_over_v2": e_min / speed ** 2,
             "energy_error": (total_energy(state) - e_total0) / e_total0,
@@ -94,7 +116,7 @@ def run(shape, dx, speed, scheme, end_time, samples, overrides):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--shape", choices=("cube", "sphere"), default="cube")
+    parser.add_argument("--shape", choices=SHAPES, default="cube")
     parser.add_argument("--dx", default="0.3 mm")
     parser.add_argument("--speed", default="10 m/s", help="each body's speed")
     parser.add_argument("--end-time", default="20 us")
