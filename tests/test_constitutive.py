@@ -6,6 +6,10 @@ taichi_sph/solver/materials.py, against the formulas written out by hand:
 - Johnson-Cook flow stress Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m) with
   eps_rate* = eps_rate / eps_rate0 clamped >= 1, T* = (T - T_room)/(T_melt - T_room) clamped to
   [0, 1] and T = T_room + e / c_v;
+- temperature from plastic work (revision 3, <solver temperature="plastic-work">): one plastic
+  increment adds w_p += Y d eps_p / rho and dT = chi Y d eps_p / (rho c_v); elastic loading
+  heats nothing, where revision 2's T = T_room + e / c_v would; the flow stress and the damage's
+  D5 term see that temperature, not e's;
 - failure: damage D >= 1 (D += d eps_p / eps_f, eps_f = D1 = failure_strain for a material
   with D2..D5 = 0, physics.md §1.1 revision 2; revision 1 failed at eps_p >= D1) or
   p < -p_spall fails a particle for good; a failed particle has S = 0 and p >= 0 (physics.md
@@ -44,18 +48,22 @@ def _constitutive(table: ti.types.ndarray(ndim=2), density: ti.types.ndarray(ndi
                   plastic: ti.types.ndarray(ndim=1), failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
                   rate: ti.types.ndarray(ndim=1), pressure: ti.types.ndarray(ndim=1),
                   sound: ti.types.ndarray(ndim=1), damage: ti.types.ndarray(ndim=1),
-                  increment: ti.types.ndarray(ndim=1), accumulate: ti.template()):
-    """In place: stress, plastic, damage and failed become the updated values; increment the
-    step's d eps_p."""
+                  increment: ti.types.ndarray(ndim=1), work: ti.types.ndarray(ndim=1),
+                  thermal: ti.types.ndarray(ndim=1), accumulate: ti.template(),
+                  plastic_heating: ti.template()):
+    """In place: stress, plastic, damage, failed, work (w_p) and thermal (e_T) become the
+    updated values; increment the step's d eps_p."""
     for i in range(density.shape[0]):
         s = ti.Vector([stress[i, c] for c in ti.static(range(6))])
-        p, c, s_new, eps_p, d_eps, d, is_failed = materials.constitutive_update(
-            table, 0, density[i], energy[i], s, plastic[i], damage[i], failed[i], rate[i],
-            accumulate)
+        p, c, s_new, eps_p, d_eps, w_p, heat, d, is_failed = materials.constitutive_update(
+            table, 0, density[i], energy[i], thermal[i], s, plastic[i], work[i], damage[i],
+            failed[i], rate[i], accumulate, plastic_heating)
         for c6 in ti.static(range(6)):
             stress[i, c6] = s_new[c6]
         plastic[i] = eps_p
         increment[i] = d_eps
+        work[i] = w_p
+        thermal[i] = heat
         damage[i] = d
         failed[i] = is_failed
         pressure[i] = p
@@ -86,8 +94,10 @@ def _arrays(values, dtype=ti.f64):
 
 
 def constitutive(material, stress, plastic=0.0, density=RHO0, energy=0.0, failed=0, rate=0.0,
-                 accumulate=True, damage=0.0):
-    """Run the production constitutive_update on n states; scalars broadcast over n."""
+                 accumulate=True, damage=0.0, work=0.0, thermal=None, plastic_heating=False):
+    """Run the production constitutive_update on n states; scalars broadcast over n. `thermal`
+    (e_T, default `energy`) and `plastic_heating` (<solver temperature="plastic-work">): the
+    temperature of physics.md §1; the default is revision 2's T from e."""
     stress = np.atleast_2d(np.asarray(stress, dtype=np.float64))
     n = len(stress)
     table = _table(material)
@@ -99,8 +109,10 @@ def constitutive(material, stress, plastic=0.0, density=RHO0, energy=0.0, failed
                   stress=_arrays(stress), plastic=_arrays(column(plastic)),
                   failed=_arrays(column(failed, np.int32), ti.i32), rate=_arrays(column(rate)),
                   pressure=_arrays(np.zeros(n)), sound=_arrays(np.zeros(n)),
-                  damage=_arrays(column(damage)), increment=_arrays(np.zeros(n)))
-    _constitutive(table, *arrays.values(), accumulate)
+                  damage=_arrays(column(damage)), increment=_arrays(np.zeros(n)),
+                  work=_arrays(column(work)),
+                  thermal=_arrays(column(energy if thermal is None else thermal)))
+    _constitutive(table, *arrays.values(), accumulate, plastic_heating)
     return {k: a.to_numpy() for k, a in arrays.items()}
 
 
@@ -293,3 +305,68 @@ def test_a_failed_particle_stays_failed_without_shear_or_tension():
     assert np.all(out["stress"] == 0.0) and np.all(out["plastic"] == 0.0)
     assert out["pressure"][0] == pytest.approx(0.02 * BULK, rel=1e-9)
     assert out["pressure"][1] == 0.0 and out["pressure"][2] == 0.0
+
+
+# --- temperature from plastic work (physics.md §1, revision 3) -----------------------------
+
+HEAT, CHI = 452.0, 0.8     # c_v [J/kg/K]; a Taylor-Quinney chi other than the default 0.9
+
+
+def heated_steel(**extra):
+    return von_mises_steel(specific_heat=HEAT, taylor_quinney=CHI, **extra)
+
+
+def test_one_plastic_increment_heats_by_chi_sigma_eq_d_eps_p_over_rho_c_v():
+    """dT = chi sigma_eq d eps_p / (rho c_v) with the returned sigma_eq = Y, and
+    w_p += Y d eps_p / rho (physics.md §1), at a density other than rho0, on top of earlier
+    plastic work and heat; the internal energy e does not enter (plastic-work model)."""
+    equivalent = YIELD * np.array([1.2, 2.0, 5.0])
+    trial = deviators_of_equivalent_stress(equivalent, seed=19)
+    density = 1.03 * RHO0
+    work0, thermal0 = 4.0e3, 2.0e3                  # J/kg: earlier plastic work and e_T
+    out = constitutive(heated_steel(), trial, density=density, energy=7.0e5, work=work0,
+                       thermal=thermal0, plastic_heating=True)
+    d_eps = (equivalent - YIELD) / (3.0 * MU)
+    assert np.allclose(out["increment"], d_eps, rtol=1e-12)
+    assert np.allclose(out["work"] - work0, YIELD * d_eps / density, rtol=1e-12)
+    temperature_rise = (out["thermal"] - thermal0) / HEAT   # T = T_room + e_T / c_v
+    assert np.allclose(temperature_rise, CHI * YIELD * d_eps / (density * HEAT), rtol=1e-12)
+    # a predictor stage (no accumulation) returns S all the same but adds no work and no heat
+    kept = constitutive(heated_steel(), trial, density=density, work=work0, thermal=thermal0,
+                        plastic_heating=True, accumulate=False)
+    assert np.all(kept["work"] == work0) and np.all(kept["thermal"] == thermal0)
+
+
+def test_elastic_loading_heats_nothing_by_plastic_work_but_would_by_internal_energy():
+    """Below yield there is no plastic increment: w_p and T stay as they were under the
+    plastic-work model, whatever e the compression stored; revision 2's model (internal-energy)
+    takes T = T_room + e / c_v from that same elastic energy. w_p stays 0 under both."""
+    below = deviators_of_equivalent_stress(YIELD * np.array([0.3, 0.95]), seed=23)
+    energy = np.array([2.0e4, 5.0e4])                # J/kg stored by an elastic compression
+    plastic_work = constitutive(heated_steel(), below, density=1.05 * RHO0, energy=energy,
+                                thermal=0.0, plastic_heating=True)
+    assert np.all(plastic_work["thermal"] == 0.0) and np.all(plastic_work["work"] == 0.0)
+    internal = constitutive(heated_steel(), below, density=1.05 * RHO0, energy=energy)
+    assert np.array_equal(internal["thermal"], energy) and np.all(internal["work"] == 0.0)
+    assert np.all(293.0 + internal["thermal"] / HEAT > 293.0 + 40.0)
+
+
+def test_johnson_cook_strength_and_damage_see_the_temperature_of_the_model():
+    """Under plastic-work, Y's (1 - T*^m) and eps_f's (1 + D5 T*) take T from e_T, not from e:
+    with e above melting (T* = 1 under revision 2: Y = 0) and e_T = 0 the particle keeps the
+    flow stress A + B eps_p^n, and the damage increment is d eps_p / (D1 (1 + D5 0));
+    under internal-energy it has no strength (S = 0 on the yield surface Y = 0)."""
+    steel = Material(name="jc", **dict(presets.preset_attributes("steel20", "johnson-cook"),
+                                       failure_strain=0.5, failure_d5=2.0, failure_length=0.0,
+                                       failure_triaxiality_cutoff=-math.inf))
+    eps_p, hot = 0.1, 452.0 * 2000.0                 # e: 2000 K above room, past T_melt
+    flow = (250e6 + 635e6 * eps_p ** 0.32)           # rate 0: rate* clamped to 1
+    trial = deviators_of_equivalent_stress([1.5 * flow], seed=29)
+    cold = constitutive(steel, trial, plastic=eps_p, energy=hot, thermal=0.0,
+                        plastic_heating=True)
+    assert math.sqrt(1.5 * contraction(cold["stress"])[0]) == pytest.approx(flow, rel=1e-12)
+    d_eps = 0.5 * flow / (3.0 * steel.shear_modulus)
+    assert cold["damage"][0] == pytest.approx(d_eps / 0.5, rel=1e-12)
+    melted = constitutive(steel, trial, plastic=eps_p, energy=hot)
+    assert np.all(melted["stress"] == 0.0)
+

@@ -9,6 +9,7 @@ error; presets expand under both models and attributes override them; symmetry p
 the side their normal points to; resolved_xml reads back to the same description; every
 element and attribute of the schema is documented.
 """
+import dataclasses
 import re
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import pytest
 from taichi_sph.errors import InputError
 from taichi_sph.scene.reader import load_scene, load_scene_string
 from taichi_sph.scene.schema import ELEMENTS
+from taichi_sph.solver import model
 from taichi_sph.solver.simulation import Simulation
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -330,6 +332,46 @@ def test_preset_models_and_attribute_overrides():
     assert (jc.jc_a, jc.jc_b, jc.jc_n, jc.jc_c, jc.jc_m) == (250e6, 635e6, 0.32, 0.06, 1.0)
     assert jc.failure_strain == 0.8 and jc.melt_temperature == 1811.0
     assert (seed.eos, seed.strength, seed.yield_stress) == ("murnaghan", "von-mises", 100e6)
+
+
+def test_the_temperature_model_and_the_taylor_quinney_coefficient():
+    """<solver temperature> is plastic-work (physics.md §1, revision 3) or internal-energy and
+    defaults to plastic-work; taylor_quinney (chi) is a number in 0..1, 0.9 by default and in
+    every preset; both are in the resolved scene. Bad values give file:line: element:
+    attribute errors, all of them together."""
+    scene = load_scene_string(scene_with(), generate=False)
+    assert scene.solver.temperature == "plastic-work"
+    assert scene.materials["steel"].taylor_quinney == 0.9
+    assert 'temperature="plastic-work"' in scene.resolved_xml
+    assert 'taylor_quinney="0.9"' in scene.resolved_xml
+    text = scene_with(material='<material name="steel" preset="steel20" taylor_quinney="0.5"/>'
+                      ).replace('<solver end_time="10 us"/>',
+                                '<solver end_time="10 us" temperature="internal-energy"/>')
+    chosen = load_scene_string(text, generate=False)
+    assert chosen.solver.temperature == "internal-energy"
+    assert chosen.materials["steel"].taylor_quinney == 0.5
+    again = load_scene_string(chosen.resolved_xml, "t.xml", generate=False)
+    assert (again.solver.temperature, again.materials["steel"].taylor_quinney) == (
+        "internal-energy", 0.5)
+    bad = scene_with(material='<material name="steel" preset="steel20" taylor_quinney="1.2"/>'
+                     '\n  <material name="other" preset="steel20" taylor_quinney="0.9 K"/>'
+                     ).replace('<solver end_time="10 us"/>',
+                               '<solver end_time="10 us" temperature="plastic"/>')
+    messages = assert_error(bad, "<solver", "element <solver>: attribute 'temperature': "
+                            "unknown value 'plastic'", "did you mean 'plastic-work'",
+                            "expected one of: plastic-work, internal-energy")
+    assert_error(bad, 'name="steel"', "element <material name=\"steel\">: attribute "
+                 "'taylor_quinney': must lie between 0 and 1, got '1.2'")
+    assert_error(bad, 'name="other"', "element <material name=\"other\">: attribute "
+                 "'taylor_quinney': expected a number, got '0.9 K'")
+    assert len(messages) == 3
+    negative = scene_with(material='<material name="steel" preset="steel20" '
+                                   'taylor_quinney="-0.1"/>')
+    assert_error(negative, "<material", "attribute 'taylor_quinney': must lie between 0 and 1")
+    # a description built in Python is checked when the run is set up
+    outside = dataclasses.replace(scene.materials["steel"], taylor_quinney=1.5)
+    with pytest.raises(InputError, match="material 'steel' taylor_quinney: expected 0..1"):
+        model.validate(dataclasses.replace(scene, materials={"steel": outside}))
 
 
 def test_symmetry_planes_keep_the_side_the_normal_points_to():

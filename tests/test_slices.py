@@ -41,6 +41,7 @@ def test_constant_field_reproduced_to_round_off(cube_sim):
     n = cube_sim.n
     values = {"density": np.full(n, 1234.5), "velocity": np.tile([3.0, -4.0, 12.0], (n, 1)),
               "pressure": np.full(n, 2.0e8), "internal_energy": np.full(n, 1000.0),
+              "thermal_energy": np.full(n, 1000.0),   # T = T_room + e_T / c_v, physics.md §1
               "deviatoric_stress": np.tile([1.0e7, -4.0e6, -6.0e6, 2.0e6, -3.0e6, 5.0e5], (n, 1)),
               "plastic_strain": np.full(n, 0.25), "beta": np.full(n, 0.5)}
     cube_sim.write_state(values)
@@ -64,7 +65,7 @@ def test_constant_field_reproduced_to_round_off(cube_sim):
 
 def test_linear_field_within_one_percent_inside(cube_sim):
     """Against the analytic linear fields density = 1000 + 2000 x, velocity_x = 50 + 400 x,
-    temperature through e linear in z: within 1 % at probes 2h inside the surface (the
+    temperature through e_T linear in z: within 1 % at probes 2h inside the surface (the
     lattice's symmetry makes the interior error far smaller; the bound is the contract)."""
     x = cube_sim.read_state()["position"]
     n = cube_sim.n
@@ -78,7 +79,7 @@ def test_linear_field_within_one_percent_inside(cube_sim):
     cube_sim.write_state({
         "density": np.full(n, 1000.0),
         "velocity": np.stack([50.0 + 400.0 * x[:, 0], np.zeros(n), np.zeros(n)], axis=1),
-        "internal_energy": 1.0e4 * (1.0 + x[:, 2])})
+        "thermal_energy": 1.0e4 * (1.0 + x[:, 2])})
     got = slices.interpolate(cube_sim, points, ["velocity_x", "temperature"])
     for name, exact in (("velocity_x", 50.0 + 400.0 * points[:, 0]),
                         ("temperature", 300.0 + 1.0e4 * (1.0 + points[:, 2]) / 500.0)):

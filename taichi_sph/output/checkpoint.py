@@ -39,7 +39,17 @@ from taichi_sph.solver.state import LAYOUT
 
 # 2: physics.md revision 2 (damage, plastic increment and its average in LAYOUT; contact in the
 # resolved scene). A format-1 checkpoint holds a revision-1 state: it cannot continue as revision 2.
-FORMAT = 2
+# 3: physics.md revision 3's temperature from plastic work (plastic_work and thermal_energy in
+# LAYOUT; <solver temperature> in the resolved scene; the energy history in the manifest). A
+# format-2 state has no plastic work: its temperature and energy budget cannot be continued.
+FORMAT = 3
+# why a checkpoint of an older format cannot be resumed, by format
+OLDER_FORMATS = {
+    1: "it was written before physics.md revision 2 (no damage state, bodies welded)",
+    2: "it was written by format 2, without plastic work (no plastic_work or thermal_energy "
+       "state: physics.md revision 3 takes the temperature from the plastic work, §1, and "
+       "reports the energy budget, §3.5)",
+}
 FOLDER = "checkpoint"
 MANIFEST = "manifest.json"
 EXTRA_ARRAYS = ("artificial_stress",)  # per-particle device arrays outside LAYOUT (when allocated)
@@ -119,17 +129,20 @@ def capture_clock(sim) -> dict:
 
 
 def run_meta(scene, initial: dict, initial_bodies, wall_seconds: float, arch_request,
-             phase_seconds: dict | None = None, run_on_parts: list | None = None) -> dict:
+             phase_seconds: dict | None = None, run_on_parts: list | None = None,
+             energy_history: list | None = None) -> dict:
     """The run metadata a checkpoint keeps (for `write`): the scene's name and hashes (resume
     refuses a changed scene; `any_end_time` lets `resume --end-time` extend it), the initial
     diagnostics and bodies, the wall time so far (and per phase: solver/phases.py), the
-    arch asked for and the code and machine of each part of the run so far (summary.json's
-    `run_on`, oldest first; a resumed run reports the earlier ones as `run_on_earlier`)."""
+    arch asked for, the code and machine of each part of the run so far (summary.json's
+    `run_on`, oldest first; a resumed run reports the earlier ones as `run_on_earlier`) and
+    summary.json's `energy_history` so far (output/bodies.py, physics.md §3.5)."""
     return {"scene": scene.name, "scene_hash": scene_hash(scene.resolved_xml),
             "scene_hash_any_end_time": scene_hash(scene.resolved_xml, any_end_time=True),
             "initial": initial, "initial_bodies": initial_bodies, "wall_seconds": wall_seconds,
             "phase_seconds": dict(phase_seconds or {}), "arch_request": arch_request,
-            "run_on_parts": [part for part in (run_on_parts or []) if part]}
+            "run_on_parts": [part for part in (run_on_parts or []) if part],
+            "energy_history": list(energy_history or [])}
 
 
 def write(out_dir, sim, meta: dict) -> Path:
@@ -229,8 +242,8 @@ def _read_manifest(folder: Path, missing_ok: bool = False):
         if missing_ok:
             return None
         found = manifest.get("format") if isinstance(manifest, dict) else None
-        why = (": it was written before physics.md revision 2 (no damage state, bodies welded); "
-               "rerun the scene from t = 0" if found == 1 else "")
+        why = (f": {OLDER_FORMATS[found]}; rerun the scene from t = 0"
+               if isinstance(found, int) and found in OLDER_FORMATS else "")
         raise InputError([f"{path}: unknown checkpoint format {found!r} "
                           f"(this version reads format {FORMAT}){why}"])
     return manifest

@@ -6,14 +6,16 @@ from the particle state:
     density [kg/m3], pressure [Pa], velocity_x|y|z and velocity_magnitude [m/s],
     stress_xx|yy|zz|xy|yz|xz: Cauchy stress sigma = -p I + S (tension positive; S deviatoric) [Pa],
     von_mises_stress = sqrt(3/2 S:S) [Pa], internal_energy [J/kg],
-    temperature = T_room + e / c_v of the particle's material [K], plastic_strain, failed (0|1),
+    temperature = T_room + e_T / c_v of the particle's material [K] (physics.md §1: e_T the thermal
+    energy, materials.temperature), plastic_strain, failed (0|1),
     beta (hybrid coefficient), process (owner process: 0 in a single-process run), body (index),
     damage (D of physics.md §1.1: 0 intact, failure at 1), smoothing_length (h [m]; it changes
     only with solver smoothing_length="adaptive", physics.md §2.2).
 
 The device functions take one "strain" array: `strain_array(state, field)` gives the damage
-array for the field `damage` and the plastic strain otherwise (the renderer's kernel takes no
-further array argument).
+array for the field `damage` and the plastic strain otherwise, and one "energy" array:
+`energy_array(state, field)` gives the thermal energy e_T for `temperature` and the internal
+energy otherwise (the renderer's kernel takes no further array argument).
 
 `scalar_of` is the device version (a Taichi function of one particle's values), `host_scalar`
 the NumPy version over `Simulation.read_state()` / a particle dump.
@@ -61,6 +63,12 @@ def strain_array(state, field: str):
     """The array the device functions read as `eps_p`: state.damage for `damage`, else
     state.plastic_strain (module docstring)."""
     return state.damage if field == "damage" else state.plastic_strain
+
+
+def energy_array(state, field: str):
+    """The array the device functions read as `e` (and the temperature from): state.thermal_energy
+    for `temperature` (T = T_room + e_T / c_v, physics.md §1), else state.internal_energy."""
+    return state.thermal_energy if field == "temperature" else state.internal_energy
 
 
 @ti.func

@@ -22,7 +22,7 @@ import numpy as np
 
 PARTICLE_FIELDS = ("position", "velocity", "mass", "density", "pressure", "internal_energy",
                    "deviatoric_stress", "plastic_strain", "temperature", "failed", "body", "id",
-                   "process", "beta", "damage", "smoothing_length")
+                   "process", "beta", "damage", "smoothing_length", "plastic_work")
 
 
 def atomic_write(path, write):

@@ -64,7 +64,8 @@ class View:
 # ----------------------------------------------------------------------- device side
 
 # the particle arrays a frame reads (plastic_strain: the array the field's eps_p is read from,
-# fields.strain_array), and the drawn slots it writes: argument packs (issue 17)
+# fields.strain_array; internal_energy: the one its e and temperature are, fields.energy_array),
+# and the drawn slots it writes: argument packs (issue 17)
 DrawnParticles = ti.types.argpack(
     position=ti.types.ndarray(ndim=1), velocity=ti.types.ndarray(ndim=1),
     density=ti.types.ndarray(ndim=1), pressure=ti.types.ndarray(ndim=1),
@@ -114,6 +115,7 @@ def _gather(n: ti.i32, code: ti.i32, particles: DrawnParticles, owner: ti.i32,
             hidden = False  # on the cut face (within 2 dx of the plane)
         k = g * n + i
         mat = particles.material[i]
+        # internal_energy holds e_T when the field is the temperature (fields.energy_array)
         temperature = materials.temperature(table, mat, particles.internal_energy[i])
         out.out_value[k] = ti.cast(fields.scalar_of(code, u, s, particles.pressure[i], particles.density[i],
                                                 particles.internal_energy[i], particles.plastic_strain[i], particles.failed[i],
@@ -232,6 +234,7 @@ class ParticleRenderer:
         behind = ti.Vector((camera * 10.0).tolist(), ti.f32)
         arrays = {name: getattr(s, name) for name in DrawnParticles.members}
         arrays["plastic_strain"] = fields.strain_array(s, field)
+        arrays["internal_energy"] = fields.energy_array(s, field)
         _gather(sim.n, fields.code(field), DrawnParticles(**arrays),
                 sim.rank if sim.processes.decomposed else -1, sim.model.table,
                 interior_count(sim.settings.h_factor) if cull else 0, self.images, images,

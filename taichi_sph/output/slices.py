@@ -27,7 +27,8 @@ Fields (units in SI; all scalar but `velocity`):
     density [kg/m3], pressure [Pa], velocity (3 components) [m/s], velocity_x|y|z,
     velocity_magnitude, stress_xx|yy|zz|xy|yz|xz: the Cauchy stress sigma = -p I + S (tension
     positive; S the deviatoric stress), von_mises_stress = sqrt(3/2 S:S), internal_energy [J/kg],
-    temperature = T_room + e / c_v of each particle's material [K], plastic_strain, failed (the
+    temperature = T_room + e_T / c_v of each particle's material [K] (physics.md §1, e_T the
+    thermal energy of either <solver temperature>), plastic_strain, failed (the
     interpolated failed flag: the failed fraction of the kernel weight), beta (hybrid coefficient),
     process (the interpolated owning process, parallel/distributed.py: 0 in a single-process run, fractional
     where two processes' particles meet), body (the interpolated body index:
@@ -166,6 +167,7 @@ SampledParticles = ti.types.argpack(   # the particle arrays a slice reads (one 
     failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
     beta=ti.types.ndarray(dtype=float, ndim=1),
     internal_energy=ti.types.ndarray(dtype=float, ndim=1),
+    thermal_energy=ti.types.ndarray(dtype=float, ndim=1),
     plastic_strain=ti.types.ndarray(dtype=float, ndim=1),
     damage=ti.types.ndarray(dtype=float, ndim=1),
     body=ti.types.ndarray(dtype=ti.i32, ndim=1),
@@ -239,8 +241,9 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
                                     stress += w * _stress_channels(particles.pressure[k], s)
                                 if ti.static(groups & THERMAL):
                                     e = particles.internal_energy[k]
-                                    thermal += w * ti.Vector(
-                                        [e, materials.temperature(table, particles.material[k], e)])
+                                    temp = materials.temperature(table, particles.material[k],
+                                                                 particles.thermal_energy[k])
+                                    thermal += w * ti.Vector([e, temp])
                                 if ti.static(groups & STATE):
                                     state += w * ti.Vector(
                                         [particles.plastic_strain[k], ti.cast(particles.failed[k], float), particles.beta[k],

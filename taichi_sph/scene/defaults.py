@@ -43,6 +43,9 @@ SOLVER = {
                                      # constant: h_i = h_factor dx_i for the whole run (revision 1)
     "h_min_factor": 0.5,           # adaptive h >= h_min_factor h_factor dx_i (physics.md §2.2 default)
     "h_max_factor": 3.0,           # adaptive h <= h_max_factor h_factor dx_i (physics.md §2.2 default)
+    "temperature": "plastic-work",  # T of Johnson-Cook strength and damage (physics.md §1, revision 3):
+                                    # plastic-work: T = T0 + taylor_quinney/c_v int sigma_eq d eps_p / rho;
+                                    # internal-energy: revision 2's T = T_room + (e - e0)/c_v
 }
 
 # Johnson-Cook and thermal defaults applied when a material does not set them
@@ -56,6 +59,8 @@ MATERIAL = {
     "room_temperature": 293.0,     # T_room [K], physics.md §1
     "melt_temperature": float("inf"),  # T_melt [K]; inf disables thermal softening
     "specific_heat": float("inf"), # c_v [J/kg/K]; inf keeps T = T_room
+    "taylor_quinney": 0.9,         # chi: share of the plastic work that heats, 0..1 (physics.md §1;
+                                   # Taylor & Quinney 1934)
     "failure_strain": float("inf"),  # D1: fail when plastic strain >= D1; inf disables
     "spall_pressure": float("inf"),  # fail when p < -spall_pressure; inf disables
     # Johnson-Cook (1985) damage, physics.md §1.1: eps_f = max(eps_f,min, [D1 + D2 exp(D3 s*)]

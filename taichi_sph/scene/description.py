@@ -29,6 +29,7 @@ EOS_MODELS = ("murnaghan", "mie-gruneisen", "tillotson")
 STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
 ROLES = ("projectile", "target", "other")
 BOUNDARY_TYPES = ("symmetry", "wall")
+TEMPERATURE_MODELS = ("plastic-work", "internal-energy")   # <solver temperature> (physics.md §1)
 
 
 @dataclass
@@ -64,6 +65,7 @@ class Material:
     melt_temperature: float = defaults.MATERIAL["melt_temperature"]
     room_temperature: float = defaults.MATERIAL["room_temperature"]
     specific_heat: float = defaults.MATERIAL["specific_heat"]
+    taylor_quinney: float = defaults.MATERIAL["taylor_quinney"]   # chi of physics.md §1
     failure_strain: float = defaults.MATERIAL["failure_strain"]
     spall_pressure: float = defaults.MATERIAL["spall_pressure"]
     # Johnson-Cook (1985) damage of physics.md §1.1 (failure_strain is D1)
@@ -146,6 +148,7 @@ class SolverSettings:
     max_steps: Optional[int] = defaults.SOLVER["max_steps"]
     dt_collapse_ratio: float = defaults.SOLVER["dt_collapse_ratio"]
     debris_density_ratio: float = defaults.SOLVER["debris_density_ratio"]
+    temperature: str = defaults.SOLVER["temperature"]   # TEMPERATURE_MODELS (physics.md §1)
 
 
 @dataclass

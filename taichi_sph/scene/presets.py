@@ -6,7 +6,8 @@ Each preset holds the constants of two models (physics.md §1):
 - model "johnson-cook": Mie-Grueneisen EOS (c0, S1, gamma0) + Johnson-Cook strength, as in the
   seed's LS-DYNA comparison.
 Both models keep the failure strain (the seed's "destroyed" flag, physics.md §1: the particle
-fails at plastic strain >= D1), the thermal constants and the shear modulus. Every number and
+fails at plastic strain >= D1), the thermal constants (the Taylor-Quinney coefficient 0.9 of
+physics.md §1 included) and the shear modulus. Every number and
 its source is listed in docs/materials.md; the short notes below only name the source.
 
 Conventions used throughout (see docs/materials.md):
@@ -23,6 +24,8 @@ Conventions used throughout (see docs/materials.md):
   to the glass transition (amorphous) or melting (polyethylene) temperature.
 """
 from __future__ import annotations
+
+from taichi_sph.scene import defaults
 
 MODELS = ("seed", "johnson-cook", "tillotson")
 MODEL_SETTINGS = {
@@ -82,6 +85,8 @@ def _preset(density, bulk, n, shear, yield_stress, jc, gruneisen, melt, heat, fa
         "gruneisen_c0": c0, "gruneisen_s1": s1, "gruneisen_gamma0": gamma0,
         "jc_a": a, "jc_b": b, "jc_n": jc_n, "jc_c": c, "jc_m": m, "jc_strain_rate_ref": 1.0,
         "melt_temperature": melt, "room_temperature": 293.0, "specific_heat": heat,
+        # chi of the adiabatic heating by plastic work (physics.md §1): 0.9 for every preset
+        "taylor_quinney": defaults.MATERIAL["taylor_quinney"],
         "failure_strain": failure, "spall_pressure": float("inf"),
         "failure_d2": 0.0, "failure_d3": 0.0, "failure_d4": 0.0, "failure_d5": 0.0,
         "failure_length": 0.0,

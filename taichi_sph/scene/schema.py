@@ -69,6 +69,7 @@ SOLVER = {
     "fixed_dt": Q("time", "positive"), "max_steps": Attr("int", check="positive"),
     "dt_collapse_ratio": Q(check="positive"),
     "debris_density_ratio": Q(check="nonnegative"),
+    "temperature": C(description.TEMPERATURE_MODELS),
 }
 
 # the Material fields (all but name), in the order of description.Material
@@ -92,6 +93,7 @@ MATERIAL_FIELDS = {
     "melt_temperature": Q("temperature", "positive", infinite_ok=True),
     "room_temperature": Q("temperature", "positive"),
     "specific_heat": Q("specific_heat", "positive", infinite_ok=True),
+    "taylor_quinney": Q(check="fraction"),
     "failure_strain": Q(infinite_ok=True),    # D1; negative for some metals (Johnson & Cook 1985)
     "spall_pressure": Q("pressure", "positive", infinite_ok=True),
     "failure_d2": Q(), "failure_d3": Q(), "failure_d4": Q(), "failure_d5": Q(),

@@ -245,7 +245,7 @@ def accumulate_damage(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
                       pressure: ti.types.ndarray(dtype=float, ndim=1),
                       deviatoric_stress: ti.types.ndarray(ndim=1),
                       strain_rate: ti.types.ndarray(dtype=float, ndim=1),
-                      internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                      thermal_energy: ti.types.ndarray(dtype=float, ndim=1),
                       average: ti.types.ndarray(dtype=float, ndim=1),
                       damage: ti.types.ndarray(dtype=float, ndim=1)):
     """D += d eps_bar / eps_f (materials.damage_increment), then the failure check
@@ -256,7 +256,7 @@ def accumulate_damage(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
             p = pressure[i]
             s = deviatoric_stress[i]
             d = damage[i] + mat.damage_increment(table, m, p, s, average[i], strain_rate[i],
-                                                 internal_energy[i])
+                                                 thermal_energy[i])
             p, s, is_failed = mat.failure_check(table, m, p, s, d, 0)
             damage[i] = d
             pressure[i] = p
@@ -270,7 +270,7 @@ def nonlocal_damage(sim):
     average(sim)
     s = sim.state
     accumulate_damage(sim.n, sim.model.table, s.material, s.failed, s.pressure, s.deviatoric_stress,
-                      s.strain_rate, s.internal_energy, s.plastic_strain_increment_average,
+                      s.strain_rate, s.thermal_energy, s.plastic_strain_increment_average,
                       s.damage)
 
 

@@ -89,14 +89,16 @@ def euler_step(n: ti.i32, dt: float,
 
 
 @ti.kernel
-def constitutive(accumulate: ti.template(), n: ti.i32,
+def constitutive(accumulate: ti.template(), plastic_heating: ti.template(), n: ti.i32,
                  table: ti.types.ndarray(dtype=float, ndim=2),
                  material: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  density: ti.types.ndarray(dtype=float, ndim=1),
                  internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                 thermal_energy: ti.types.ndarray(dtype=float, ndim=1),
                  deviatoric_stress: ti.types.ndarray(ndim=1),
                  plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
                  plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
+                 plastic_work: ti.types.ndarray(dtype=float, ndim=1),
                  damage: ti.types.ndarray(dtype=float, ndim=1),
                  failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
@@ -104,7 +106,9 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
                  debris_density_ratio: float):
     """EOS, radial return, damage, failure (materials.constitutive_update) for every particle;
-    the step's plastic increment d eps_p is kept for the nonlocal damage average (damage.py). The
+    the step's plastic increment d eps_p is kept for the nonlocal damage average (damage.py), the
+    specific plastic work w_p and the thermal energy e_T of the temperature (physics.md §1:
+    `plastic_heating` under <solver temperature="plastic-work">, else e_T = e) are updated. The
     pair loop's sigma = -p I + S (and the artificial stress) follow in schemes.pair_inputs.
 
     Debris floor (not in physics.md; docs/numerics.md): a failed particle carries no tension,
@@ -116,14 +120,17 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
         m = material[i]
         if failed[i] != 0:
             density[i] = ti.max(density[i], debris_density_ratio * table[m, mat.RHO0])
-        p, c, s, eps_p, d_eps, d, is_failed = mat.constitutive_update(
-            table, m, density[i], internal_energy[i], deviatoric_stress[i], plastic_strain[i],
-            damage[i], failed[i], strain_rate[i], accumulate)
+        p, c, s, eps_p, d_eps, w_p, heat, d, is_failed = mat.constitutive_update(
+            table, m, density[i], internal_energy[i], thermal_energy[i], deviatoric_stress[i],
+            plastic_strain[i], plastic_work[i], damage[i], failed[i], strain_rate[i], accumulate,
+            plastic_heating)
         pressure[i] = p
         sound_speed[i] = c
         deviatoric_stress[i] = s
         plastic_strain[i] = eps_p
         plastic_strain_increment[i] = d_eps
+        plastic_work[i] = w_p
+        thermal_energy[i] = heat
         damage[i] = d
         failed[i] = is_failed
 

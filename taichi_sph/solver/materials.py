@@ -35,6 +35,7 @@ JC_RATE0 = next(_column)                  # reference strain rate eps_rate0 [1/s
 T_ROOM = next(_column)                    # room temperature [K]
 T_MELT = next(_column)                    # melt temperature [K]
 CV = next(_column)                        # specific heat c_v [J/kg/K]
+TAYLOR_QUINNEY = next(_column)            # Taylor-Quinney chi: share of plastic work that heats
 FAIL_STRAIN = next(_column)               # failure strain, Johnson-Cook D1
 SPALL = next(_column)                     # spall pressure [Pa]
 TL_SMALL_A = next(_column)                # Tillotson a
@@ -88,6 +89,7 @@ def material_table(materials) -> np.ndarray:
         table[row, T_ROOM] = m.room_temperature
         table[row, T_MELT] = _finite(m.melt_temperature)
         table[row, CV] = _finite(m.specific_heat)
+        table[row, TAYLOR_QUINNEY] = m.taylor_quinney
         table[row, FAIL_STRAIN] = _finite(m.failure_strain)
         table[row, SPALL] = _finite(m.spall_pressure)
         table[row, TL_SMALL_A] = m.tillotson_a
@@ -232,18 +234,20 @@ def longitudinal_sound_speed(sound_speed, shear_modulus, density):
 
 
 @ti.func
-def temperature(table: ti.template(), m, internal_energy):
-    """T = T_room + e / c_v (e measured from the room-temperature state, physics.md §1)."""
-    return table[m, T_ROOM] + internal_energy / table[m, CV]
+def temperature(table: ti.template(), m, thermal_energy):
+    """T = T_room + e_T / c_v (physics.md §1), e_T the thermal energy [J/kg] (state.LAYOUT
+    `thermal_energy`): e under <solver temperature="internal-energy"> (revision 2); under
+    "plastic-work" (revision 3) c_v (T0 - T_room) + chi w_p, T0 the body's initial temperature."""
+    return table[m, T_ROOM] + thermal_energy / table[m, CV]
 
 
-def temperature_np(table_np, m, internal_energy):
-    """temperature() on the host: NumPy arrays of material rows and energies."""
-    return table_np[m, T_ROOM] + internal_energy / table_np[m, CV]
+def temperature_np(table_np, m, thermal_energy):
+    """temperature() on the host: NumPy arrays of material rows and thermal energies."""
+    return table_np[m, T_ROOM] + thermal_energy / table_np[m, CV]
 
 
 def energy_at_temperature(material, temperature: float) -> float:
-    """The inverse of temperature(): e = c_v (T - T_room) of a description.Material."""
+    """The inverse of temperature(): e_T = c_v (T - T_room) of a description.Material."""
     return material.specific_heat * (temperature - material.room_temperature)
 
 
@@ -255,23 +259,24 @@ def log_rate_ratio(table: ti.template(), m, strain_rate):
 
 
 @ti.func
-def homologous_temperature(table: ti.template(), m, internal_energy):
-    """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1] (physics.md §1; shared by the
-    strength and the damage model, §1.1)."""
+def homologous_temperature(table: ti.template(), m, thermal_energy):
+    """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1], T = temperature(e_T) (physics.md
+    §1; shared by the strength and the damage model, §1.1)."""
     t_room = table[m, T_ROOM]
-    homologous = (temperature(table, m, internal_energy) - t_room) / (table[m, T_MELT] - t_room)
+    homologous = (temperature(table, m, thermal_energy) - t_room) / (table[m, T_MELT] - t_room)
     return ti.min(ti.max(homologous, 0.0), 1.0)
 
 
 @ti.func
-def yield_stress(table: ti.template(), m, plastic_strain, strain_rate, internal_energy):
+def yield_stress(table: ti.template(), m, plastic_strain, strain_rate, thermal_energy):
     """Von Mises yield stress Y: constant, or Johnson-Cook
-    Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1 (physics.md §1)."""
+    Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1, T from the thermal
+    energy e_T (temperature(); physics.md §1)."""
     y = table[m, YIELD]
     if table[m, STRENGTH] == STRENGTH_JOHNSON_COOK:
         hardening = table[m, JC_A] + table[m, JC_B] * ti.pow(ti.max(plastic_strain, 0.0), table[m, JC_N])
         rate_factor = 1.0 + table[m, JC_C] * log_rate_ratio(table, m, strain_rate)
-        thermal = 1.0 - ti.pow(homologous_temperature(table, m, internal_energy), table[m, JC_M])
+        thermal = 1.0 - ti.pow(homologous_temperature(table, m, thermal_energy), table[m, JC_M])
         y = hardening * rate_factor * thermal
     return y
 
@@ -303,23 +308,23 @@ def accumulates_damage(table: ti.template(), m, pressure, deviatoric_stress):
 
 @ti.func
 def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain_rate,
-                    internal_energy):
+                    thermal_energy):
     """Johnson & Cook (1985) fracture strain and the triaxiality (physics.md §1.1):
     eps_f = max(eps_f,min, [D1 + D2 exp(D3 sigma*)] [1 + D4 ln eps_rate*] [1 + D5 T*]),
     sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S) (sigma* = 0 where sigma_eq = 0).
     The exponent D3 sigma* is capped at 60 (exp stays finite in f32; eps_f is then huge anyway).
-    Returns (eps_f, sigma*)."""
+    T* from the thermal energy e_T (temperature()). Returns (eps_f, sigma*)."""
     stress_triaxiality = triaxiality(pressure, deviatoric_stress)
     stress_state = table[m, FAIL_STRAIN] + table[m, FAIL_D2] * ti.exp(
         ti.min(table[m, FAIL_D3] * stress_triaxiality, 60.0))
     rate_factor = 1.0 + table[m, FAIL_D4] * log_rate_ratio(table, m, strain_rate)
-    thermal = 1.0 + table[m, FAIL_D5] * homologous_temperature(table, m, internal_energy)
+    thermal = 1.0 + table[m, FAIL_D5] * homologous_temperature(table, m, thermal_energy)
     return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate_factor * thermal), stress_triaxiality
 
 
 @ti.func
 def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plastic_increment,
-                     strain_rate, internal_energy):
+                     strain_rate, thermal_energy):
     """Delta D = Delta eps_p / eps_f (physics.md §1.1; Johnson & Cook 1985, LS-DYNA *MAT_015),
     0 below the triaxiality cut-off (sigma* < sigma*_c, Bao & Wierzbicki 2005) and 0 when
     failure_strain (D1) is inf (failure disabled). `plastic_increment` is the particle's own
@@ -327,7 +332,7 @@ def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plast
     increment = 0.0
     if plastic_increment > 0.0 and accumulates_damage(table, m, pressure, deviatoric_stress):
         eps_f, _ = fracture_strain(table, m, pressure, deviatoric_stress, strain_rate,
-                                   internal_energy)
+                                   thermal_energy)
         increment = plastic_increment / eps_f
     return increment
 
@@ -350,25 +355,35 @@ def failure_check(table: ti.template(), m, pressure, deviatoric_stress, damage, 
 
 
 @ti.func
-def constitutive_update(table: ti.template(), m, density, internal_energy, deviatoric_stress,
-                        plastic_strain, damage, failed, strain_rate, accumulate: ti.template()):
+def constitutive_update(table: ti.template(), m, density, internal_energy, thermal_energy,
+                        deviatoric_stress, plastic_strain, plastic_work, damage, failed,
+                        strain_rate, accumulate: ti.template(), plastic_heating: ti.template()):
     """After a stress update (physics.md §4): EOS -> pressure, radial return (Wilkins), damage,
     failure.
 
-    Radial return: yield when S:S > 2k^2 with k = Y/sqrt(3); S <- S sqrt(2k^2/S:S) and
-    d eps_p = (sqrt(3/2 S_trial:S_trial) - Y) / (3 mu), accumulated when `accumulate`.
+    Radial return: yield when S:S > 2k^2 with k = Y/sqrt(3); S <- S sqrt(2k^2/S:S);
+    d eps_p = (sqrt(3/2 S_trial:S_trial) - Y) / (3 mu) and the specific plastic work
+    w_p += Y d eps_p / rho [J/kg] (sigma_eq = Y returned; §3.5), accumulated when `accumulate`.
+    Y and the damage's T* see the thermal energy e_T (temperature(), physics.md §1 revision 3):
+    with `plastic_heating` (temperature="plastic-work") the particle's own, += chi Y d eps_p / rho
+    (dT = chi sigma_eq d eps_p / (rho c_v)); without ("internal-energy", revision 2) e_T = e.
     Damage (physics.md §1.1): a material with failure_length 0 accumulates D += d eps_p / eps_f
     here (the local rule); one with failure_length > 0 accumulates from the nonlocal average of
     d eps_p (damage.py), after this update; its failure check here sees spall only.
-    Returns (pressure, sound speed, deviatoric stress, plastic strain, d eps_p, damage, failed).
+    Returns (pressure, sound speed, deviatoric stress, plastic strain, d eps_p, plastic work,
+    thermal energy, damage, failed).
     """
     p, c2 = equation_of_state(table, m, density, internal_energy)
     s = deviatoric_stress
     eps_p = plastic_strain
     d_eps = 0.0
+    d_work = 0.0
+    heat = internal_energy
+    if ti.static(plastic_heating):
+        heat = thermal_energy
     d = damage
     if failed == 0 and table[m, STRENGTH] != STRENGTH_NONE:
-        y = yield_stress(table, m, eps_p, strain_rate, internal_energy)
+        y = yield_stress(table, m, eps_p, strain_rate, heat)
         ss = double_contraction(s)
         two_k2 = 2.0 * y * y / 3.0
         if ss > two_k2:
@@ -376,7 +391,10 @@ def constitutive_update(table: ti.template(), m, density, internal_energy, devia
             if ti.static(accumulate):
                 d_eps = (ti.sqrt(1.5 * ss) - y) / (3.0 * table[m, SHEAR])
                 eps_p += d_eps
+                d_work = y * d_eps / density
     if failed == 0 and table[m, FAIL_LENGTH] == 0.0:
-        d += damage_increment(table, m, p, s, d_eps, strain_rate, internal_energy)
+        d += damage_increment(table, m, p, s, d_eps, strain_rate, heat)
     p, s, is_failed = failure_check(table, m, p, s, d, failed)
-    return p, ti.sqrt(c2), s, eps_p, d_eps, d, is_failed
+    if ti.static(plastic_heating):
+        heat += table[m, TAYLOR_QUINNEY] * d_work
+    return p, ti.sqrt(c2), s, eps_p, d_eps, plastic_work + d_work, heat, d, is_failed

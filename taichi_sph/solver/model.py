@@ -6,7 +6,7 @@ import numpy as np
 from taichi_sph.errors import InputError
 from taichi_sph.scene import defaults
 from taichi_sph.scene.description import (GRADIENT_CORRECTIONS, INTEGRATORS, RECONSTRUCTIONS,
-                                         SCHEMES, SMOOTHING_LENGTHS)
+                                         SCHEMES, SMOOTHING_LENGTHS, TEMPERATURE_MODELS)
 from taichi_sph.solver import boundaries, damage, materials, runtime, schemes
 from taichi_sph.solver.state import reference_smoothing_length
 
@@ -30,11 +30,18 @@ def validate(scene):
             0.0 < settings.h_min_factor <= 1.0 <= settings.h_max_factor):
         problems.append(f"solver h_min_factor, h_max_factor: expected 0 < h_min_factor <= 1 <= "
                         f"h_max_factor, got {settings.h_min_factor:g}, {settings.h_max_factor:g}")
+    if settings.temperature not in TEMPERATURE_MODELS:
+        problems.append(f"solver temperature: expected one of {', '.join(TEMPERATURE_MODELS)}, "
+                        f"got '{settings.temperature}'")
     if settings.reconstruction not in RECONSTRUCTIONS:
         problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
                         f"got '{settings.reconstruction}'")
     if not scene.bodies or scene.particle_count() == 0:
         problems.append("the scene has no particles")
+    for material in scene.materials.values():
+        if not 0.0 <= material.taylor_quinney <= 1.0:   # physics.md §1: a share of the work
+            problems.append(f"material '{material.name}' taylor_quinney: expected 0..1, got "
+                            f"{material.taylor_quinney:g}")
     for body in scene.bodies:
         if body.material not in scene.materials:
             problems.append(f"body '{body.name}': unknown material '{body.material}'")
@@ -61,6 +68,8 @@ class Model:
             schemes.RIEMANN, schemes.HYBRID)
         self.gradient_correction = settings.gradient_correction == "on"   # physics.md §2.1
         self.adaptive_smoothing = settings.smoothing_length == "adaptive"  # physics.md §2.2
+        # T from the plastic work (physics.md §1, revision 3), else from e (revision 2)
+        self.plastic_heating = settings.temperature == "plastic-work"
         self.body_names = [b.name for b in scene.bodies]
         # h0 of each body: the initial h, and the reference of the adaptive one
         self.reference_smoothing_length_np = np.array(

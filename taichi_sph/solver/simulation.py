@@ -106,9 +106,10 @@ class Simulation(StateIO):
     @timed("constitutive")
     def _constitutive(self, accumulate: bool):
         s = self.state
-        integrate.constitutive(accumulate, self.n, self.model.table, s.material, s.density,
-                               s.internal_energy, s.deviatoric_stress, s.plastic_strain,
-                               s.plastic_strain_increment, s.damage, s.failed,
+        integrate.constitutive(accumulate, self.model.plastic_heating, self.n, self.model.table,
+                               s.material, s.density, s.internal_energy, s.thermal_energy,
+                               s.deviatoric_stress, s.plastic_strain, s.plastic_strain_increment,
+                               s.plastic_work, s.damage, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
                                self.settings.debris_density_ratio)
         if self.model.adaptive_smoothing:
@@ -146,10 +147,12 @@ class Simulation(StateIO):
         # (free between a sort and the next): compute_rates reads it in place of the failed flags,
         # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
         pair_tag = s.scratch_i
+        # the contact's shear yield k = Y/sqrt(3) sees the temperature of physics.md §1: the
+        # thermal energy e_T (materials.temperature) goes in pair_inputs' internal_energy argument
         schemes.pair_inputs(self.model.artificial_stress_on, bool(self.settings.contact_shear_limit),
                             self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
                             s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
-                            s.internal_energy, s.body, int(self.settings.contact == "sliding"),
+                            s.thermal_energy, s.body, int(self.settings.contact == "sliding"),
                             self.model.table, self.settings.artificial_stress_epsilon,
                             stress, impedance_volume, inverse_density_squared, s.shear_strength,
                             s.artificial_stress, pair_tag)

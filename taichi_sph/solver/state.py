@@ -53,6 +53,12 @@ LAYOUT = {
     # by the constitutive update and by the next evaluation's pair_inputs (after the sort): so
     # it follows the particles when they are sorted
     "strain_rate": ("f", "cold"),
+    # specific plastic work w_p = int sigma_eq d eps_p / rho [J/kg] (physics.md §1, §3.5: the
+    # energy budget's plastic work, sum m w_p), and the thermal energy e_T = c_v (T - T_room)
+    # [J/kg] the temperature is made of (materials.temperature: c_v (T0 - T_room) + chi w_p under
+    # <solver temperature="plastic-work">, e under "internal-energy")
+    "plastic_work": ("f", "cold"),
+    "thermal_energy": ("f", "cold"),
     # start of step (predictor-corrector)
     "position_start": ("v3", "start"),
     "velocity_start": ("v3", "start"),
@@ -153,7 +159,8 @@ def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dic
     arrays of the others). `material_names`: the material of each table row (Model)."""
     settings = scene.solver
     arrays = {name: [] for name in ("position", "velocity", "mass", "density", "smoothing_length",
-                                    "material", "body", "internal_energy", "deviatoric_stress")}
+                                    "material", "body", "internal_energy", "thermal_energy",
+                                    "deviatoric_stress")}
     first = 0
     for index, body in enumerate(scene.bodies):
         total_b = len(body.positions)
@@ -177,6 +184,7 @@ def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dic
         if body.temperature is not None and math.isfinite(m.specific_heat):
             energy = materials.energy_at_temperature(m, body.temperature)
         arrays["internal_energy"].append(np.full(count, energy))
+        arrays["thermal_energy"].append(np.full(count, energy))   # T0 in either model
         stress = np.zeros((count, 6)) if body.deviatoric_stress is None else \
             np.asarray(body.deviatoric_stress, dtype=np.float64).reshape(total_b, 6)[mine]
         arrays["deviatoric_stress"].append(stress)

@@ -46,7 +46,8 @@ class StateIO:
             data = {name: array[order] for name, array in data.items()}
         table = self.model.table_np
         m = data["material"]
-        data["temperature"] = materials.temperature_np(table, m, data["internal_energy"])
+        # T of physics.md §1 under either <solver temperature> (materials.temperature)
+        data["temperature"] = materials.temperature_np(table, m, data["thermal_energy"])
         data["id"] = data["particle_id"]
         return data
 
@@ -89,7 +90,7 @@ class StateIO:
             name = "particle_id"
         if name == "temperature":
             material = self.owned_field("material", slots)
-            energy = self.owned_field("internal_energy", slots)
+            energy = self.owned_field("thermal_energy", slots)
             return materials.temperature_np(self.model.table_np, material, energy)
         data = getattr(self.state, name).to_numpy()[:self.n]
         return data if slots is None else data[slots]
