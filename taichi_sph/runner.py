@@ -6,11 +6,10 @@ import sys
 import time as clock
 from pathlib import Path
 
-import numpy as np
-
 from taichi_sph.jobs import analysis
 from taichi_sph.scene import defaults
 from taichi_sph.output import checkpoint, files as output, frames, provenance, slices
+from taichi_sph.output.bodies import EnergyHistory, body_totals
 from taichi_sph.output.tasks import ParticleDumps
 from taichi_sph.parallel.process_output import ProcessDumps
 from taichi_sph.solver import footprint
@@ -39,7 +38,8 @@ class Run:
 
     def __init__(self, scene, out_dir, sim, stop, quiet=False, max_steps=None, initial=None,
                  initial_bodies=None, wall_before=0.0, arch_request="cpu", phases_before=None,
-                 run_on_earlier=None, checkpoint_wall=defaults.RUNTIME["checkpoint_wall"]):
+                 run_on_earlier=None, checkpoint_wall=defaults.RUNTIME["checkpoint_wall"],
+                 energy_history=()):
         """`sim`: a Simulation, or in a decomposed run this process's DistributedSimulation
         (parallel/distributed.py): then every process makes the same Run, the collective steps (outputs,
         checkpoints, summary) run on all of them and process 0 writes the merged files."""
@@ -61,6 +61,9 @@ class Run:
         self.checkpoint_wall = checkpoint_wall or None
         self.last_checkpoint_wall = None   # the loop's start, then each checkpoint's time
         self.tasks = output_tasks(scene, sim, self.out_dir)
+        # summary.json's energy_history (physics.md §3.5; a resumed run's from its checkpoint)
+        self.energy_history = EnergyHistory(scene.output, initial_bodies, energy_history)
+        self.tasks.append(self.energy_history)
         self.started = clock.perf_counter()
         self.checkpoint_step = None  # step of the last checkpoint this process wrote
         self.resumed_at = None  # (step, time) of the checkpoint a resumed run started from
@@ -89,7 +92,8 @@ class Run:
             "momentum": {"initial": self.initial["momentum"],
                          "final": final["momentum"] if final else None},
             "energy": {"initial": self.initial["energy"], "final": final["energy"] if final else None},
-            "bodies": bodies,
+            "bodies": bodies,   # with each body's energy budget (output/bodies.py)
+            "energy_history": self.energy_history.samples,
             # where the wall time went (solver/phases.py; process 0's in a decomposed run)
             "wall_seconds_by_phase": sim.phases.summary(wall),
             "exit": exit_name,
@@ -127,7 +131,8 @@ class Run:
         with sim.phases.phase("output:checkpoint"):
             checkpoint.write(self.out_dir, sim, checkpoint.run_meta(  # collective when decomposed
                 self.scene, self.initial, self.initial_bodies, self.wall_seconds(),
-                self.arch_request, sim.phases.seconds, self.run_on_earlier + [self.run_on]))
+                self.arch_request, sim.phases.seconds, self.run_on_earlier + [self.run_on],
+                self.energy_history.samples))
         self.checkpoint_step = sim.step_count
         self.last_checkpoint_wall = clock.perf_counter()
         summary = self.summary(  # collective in a decomposed run; None off process 0
@@ -208,12 +213,7 @@ class Run:
             progress(sim, force=True)
             progress.close()
         if exit_name != "numerical-failure" and not reached(sim.time, end_time):
-            # stopped early: the state where the run stopped, and a checkpoint to resume from
-            dumped = output.particle_dump_path(self.out_dir, sim.step_count).exists()
-            if not sim.processes.broadcast(dumped):  # process 0's file system decides
-                with sim.phases.phase("output:particles"):
-                    ParticleDumps(scene.output, self.out_dir, self.root).write(sim)
-            self.write_checkpoint()
+            self.write_stopped_state()
         for task in self.tasks:
             with sim.phases.phase(f"output:{task.kind}"):
                 task.finish(sim)
@@ -225,6 +225,18 @@ class Run:
             summary["perforation"] = perforation
         output.write_json(self.out_dir / "summary.json", summary)
         return code
+
+    def write_stopped_state(self):
+        """A run stopped early: the state where it stopped (a particle dump, unless one of this
+        step is there) and a checkpoint to resume from (collective in a decomposed run). The
+        energy history gets no sample here (summary.json's bodies hold this state's budget):
+        resumed, the run's history is the uninterrupted run's."""
+        sim = self.sim
+        dumped = output.particle_dump_path(self.out_dir, sim.step_count).exists()
+        if not sim.processes.broadcast(dumped):  # process 0's file system decides
+            with sim.phases.phase("output:particles"):
+                ParticleDumps(self.scene.output, self.out_dir, self.root).write(sim)
+        self.write_checkpoint()
 
     def perforation(self):
         """summary.json's `perforation` per target body (analysis.py, docs/analysis.md) for the
@@ -330,7 +342,8 @@ def resume(out_dir, arch=None, quiet=False, max_steps=None, end_time=None,
                       initial=meta["initial"], initial_bodies=meta["initial_bodies"],
                       wall_before=meta["wall_seconds"], arch_request=arch,
                       phases_before=meta.get("phase_seconds"),
-                      run_on_earlier=meta.get("run_on_parts"), checkpoint_wall=checkpoint_wall)
+                      run_on_earlier=meta.get("run_on_parts"), checkpoint_wall=checkpoint_wall,
+                      energy_history=meta.get("energy_history", ()))
         the_run.checkpoint_step = saved.step
         the_run.resumed_at = (saved.step, sim.time)
         for task in the_run.tasks:
@@ -360,54 +373,3 @@ def _simulation(scene, comm, arch, precision, check_neighbours=True):
     from taichi_sph.parallel import distributed as parallel
     return parallel.DistributedSimulation(scene, comm, arch=arch, precision=precision,
                                           check_neighbours=check_neighbours)
-
-
-def body_totals(sim, initial=None):
-    """summary.json's `bodies`: mass, mass-weighted velocity, failed fraction (of the particles
-    and of the mass), damage statistics (physics.md §1.1: mean and max of D over the body's
-    particles, the fraction of them with D > 0.5), the fraction of its particles held at the
-    debris density floor (docs/numerics.md) and its smallest and largest h (physics.md §2.2)
-    of each body (float64 sums; collective in a decomposed run, None off process 0)."""
-    slots = sim.owned_slots()
-    body = sim.owned_field("body", slots)
-    mass = sim.owned_field("mass", slots).astype(np.float64)
-    velocity = sim.owned_field("velocity", slots).astype(np.float64)
-    failed = sim.owned_field("failed", slots) != 0
-    damage = sim.owned_field("damage", slots).astype(np.float64)
-    density = sim.owned_field("density", slots).astype(np.float64)
-    h = sim.owned_field("smoothing_length", slots).astype(np.float64)
-    ratio = sim.settings.debris_density_ratio
-    # mass, momentum (3), count, failed count, failed mass, sum of D, count with D > 0.5,
-    # count at the density floor
-    sums = np.zeros((len(sim.scene.bodies), 10))
-    extremes = np.zeros((len(sim.scene.bodies), 3))   # largest D, smallest and largest h
-    for index, spec in enumerate(sim.scene.bodies):
-        mask = body == index
-        floor = ratio * sim.scene.materials[spec.material].density * (1.0 + 1.0e-6)
-        sums[index, 0] = mass[mask].sum()
-        sums[index, 1:4] = (mass[mask, None] * velocity[mask]).sum(axis=0)
-        sums[index, 4:6] = mask.sum(), failed[mask].sum()
-        sums[index, 6:9] = mass[mask & failed].sum(), damage[mask].sum(), (damage[mask] > 0.5).sum()
-        sums[index, 9] = (mask & failed & (density <= floor)).sum()
-        extremes[index] = ((damage[mask].max(), h[mask].min(), h[mask].max()) if mask.any()
-                           else (0.0, np.inf, 0.0))
-    extremes = [[sim.processes.allreduce(float(value), op) for value, op in
-                 zip(row, ("max", "min", "max"))] for row in extremes]
-    sums = sim.processes.sum_on_root(sums)
-    if sums is None:
-        return None
-    result = {}
-    for index, body in enumerate(sim.scene.bodies):
-        total, count = float(sums[index, 0]), sums[index, 4]
-        result[body.name] = {"role": body.role, "mass": total,
-                             "velocity": (sums[index, 1:4] / total if total else np.zeros(3)).tolist(),
-                             "failed_fraction": float(sums[index, 5] / count) if count else 0.0,
-                             "failed_mass_fraction": float(sums[index, 6] / total) if total else 0.0,
-                             "damage_mean": float(sums[index, 7] / count) if count else 0.0,
-                             "damage_max": float(extremes[index][0]),
-                             "damage_above_half_fraction":
-                                 float(sums[index, 8] / count) if count else 0.0,
-                             "density_floor_fraction": float(sums[index, 9] / count) if count else 0.0,
-                             "smoothing_length_min": float(extremes[index][1]),
-                             "smoothing_length_max": float(extremes[index][2])}
-    return result

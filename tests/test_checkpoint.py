@@ -51,7 +51,7 @@ def _assert_same_end(a, b):
     assert time_a == time_b
     for name in PARTICLE_FIELDS:
         assert np.array_equal(state_a[name], state_b[name]), name  # bitwise
-    for key in ("momentum", "energy", "bodies", "time"):
+    for key in ("momentum", "energy", "bodies", "time", "energy_history"):
         assert summary_a[key] == summary_b[key], key
 
 
@@ -365,6 +365,24 @@ def test_resume_refuses_what_it_cannot_trust(tmp_path, capsys):
     (out / "checkpoint" / checkpoint.MANIFEST).write_text("{not json")
     assert cli.main(["resume", str(out), "--quiet"]) == 2
     assert "manifest" in capsys.readouterr().err
+
+
+def test_resume_refuses_a_checkpoint_written_without_plastic_work(tmp_path, capsys):
+    """Format 3 (physics.md revision 3) holds the plastic work and thermal energy of the
+    temperature of §1; a format-2 checkpoint has neither, and resume says so (exit 2, no
+    traceback) instead of continuing with a temperature and an energy budget from nothing."""
+    out = tmp_path / "out"
+    assert _run(_scene_file(tmp_path), out, max_steps=2) == 0
+    assert checkpoint.FORMAT == 3
+    saved = checkpoint.load(out)
+    assert {"plastic_work", "thermal_energy"} <= set(saved.arrays)
+    assert "energy_history" in saved.meta
+    manifest_path = out / "checkpoint" / checkpoint.MANIFEST
+    manifest_path.write_text(json.dumps(dict(json.loads(manifest_path.read_text()), format=2)))
+    assert cli.main(["resume", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "error:" in err and "Traceback" not in err
+    assert "format 2" in err and "without plastic work" in err and "rerun the scene" in err
 
 
 def test_resume_with_a_later_end_time_extends_the_run(tmp_path, capsys):

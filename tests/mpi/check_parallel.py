@@ -177,6 +177,9 @@ if comm.Get_rank() == 0:
         check(np.allclose(bodies[name]["velocity"], totals["velocity"], rtol=1e-9, atol=1e-9),
               f"{name} velocity")
         check(bodies[name]["failed_fraction"] == totals["failed_fraction"], f"{name} failed")
+        for key in ("kinetic_energy", "internal_energy", "plastic_work"):  # physics.md §3.5
+            check(np.isclose(bodies[name][key], totals[key], rtol=1e-10, atol=1e-12),
+                  f"{name} {key}")
     single_renderer = frames.ParticleRenderer(reference)
     for cull, picture in zip((False, True), pictures):
         rows, low, high = picture
