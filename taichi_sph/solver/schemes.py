@@ -248,7 +248,7 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
                 failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
                 strain_rate: ti.types.ndarray(dtype=float, ndim=1),
-                internal_energy: ti.types.ndarray(dtype=float, ndim=1),
+                thermal_energy: ti.types.ndarray(dtype=float, ndim=1),
                 body: ti.types.ndarray(dtype=ti.i32, ndim=1), separate_bodies: ti.i32,
                 table: ti.types.ndarray(dtype=float, ndim=2), artificial_stress_epsilon: float,
                 stress: ti.types.ndarray(ndim=1), impedance_volume: ti.types.ndarray(ndim=1),
@@ -282,7 +282,7 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
         if ti.static(shear_limited):
             m = material[i]
             if table[m, mat.STRENGTH] != mat.STRENGTH_NONE:
-                y = mat.yield_stress(table, m, plastic_strain[i], strain_rate[i], internal_energy[i])
+                y = mat.yield_stress(table, m, plastic_strain[i], strain_rate[i], thermal_energy[i])
                 k = ti.min(y * (1.0 / ti.sqrt(3.0)), NO_SHEAR_LIMIT)
         shear_strength[i] = k
         pair_tag[i] = failed[i] + 2 * body[i] * separate_bodies
