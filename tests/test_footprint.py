@@ -259,20 +259,21 @@ def test_device_bytes_counts_the_nonlocal_averages_cell_lists():
 
 
 def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch):
-    """The widest per-particle arrays, the velocity gradients (3x3 matrices), hold 9 scalars per
-    particle: (2^31 - 1) // 9 = 238 609 294 particles at most (a vector ndarray past 2^31 scalars
-    crashed Taichi 1.7.4)."""
+    """The widest per-particle arrays, the reconstruction's slopes (9x3 matrices: the velocity
+    gradient and the stress gradient, solver/slopes.py), hold 27 scalars per particle:
+    (2^31 - 1) // 27 = 79 536 431 particles at most (a vector ndarray past 2^31 scalars crashed
+    Taichi 1.7.4)."""
     scene = colliding_blocks()
     other = len(scene.bodies[1].positions)
 
     def never(*args, **kwargs):
         raise AssertionError("the simulation was set up")
     monkeypatch.setattr(runner, "_simulation", never)
-    for total in (238_609_295, 300_000_000):   # under 2^31 particles, over it in gradient scalars
+    for total in (79_536_432, 300_000_000):    # under 2^31 particles, over it in slope scalars
         scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (total - other, 3))  # no memory
-        with pytest.raises(InputError, match="more than a run can index.* at most 2.4e8"):
+        with pytest.raises(InputError, match="more than a run can index.* at most 8e7"):
             runner.run(scene, tmp_path / "out")
-    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (238_609_294 - other, 3))
+    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (79_536_431 - other, 3))
     footprint.admit_indices(scene)   # exactly the most: accepted
 
 

@@ -10,8 +10,9 @@ and deviatoric stresses, beside a tilted symmetry plane (mirror ghosts, boundari
 - The unbatched loop's neighbour counts and classic rates (physics.md §3.1: dρ/dt, du/dt,
   de/dt) must equal a brute-force sum over every pair within 2 h_ik, ghosts included
   (ghost of k: x -> M x + t, u -> M u, sigma -> M sigma M^T, M = I - 2 n n^T, t = 2 (p.n) n);
-  a pair of the two bodies is a contact (physics.md §1.2, solver contact="sliding", the
-  default): both its stresses are -max(p, 0) I. The body ids reach both loops packed with the
+  a pair of the two bodies is a contact (physics.md §1.2 revision 3, solver contact="sliding",
+  the default): the classic form with the normal tractions clamped to compression and the chi
+  gate of the density rate. The body ids reach both loops packed with the
   failed flags (schemes.pair_inputs), so the comparison of the loops covers them too.
 - The start check (a particle with no neighbour within 2h is an input error) must work on it.
 """
@@ -50,7 +51,7 @@ def _bodies(rng, material):
     return bodies
 
 
-def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False):
+def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sliding"):
     """The scene of the module docstring on the pair loop of `batch` (0: unbatched), with rates
     evaluated three times after a random density change: the last two read the velocity
     gradients of the one before (the contact reconstruction of Riemann and hybrid). `adaptive`:
@@ -62,7 +63,8 @@ def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False):
     bodies = _bodies(rng, m)
     planes = [Boundary("symmetry", tuple(PLANE_POINT), tuple(PLANE_NORMAL))]
     sim = Simulation(scene(bodies, [m], planes, scheme=scheme, beta=0.37, av_alpha=1.5,
-                           smoothing_length="adaptive" if adaptive else "constant"))
+                           smoothing_length="adaptive" if adaptive else "constant",
+                           contact=contact))
     assert sim.model.pair_batch[0] == batch
     state = sim.read_state()
     spread = (0.35, 1.6) if adaptive else (0.98, 1.02)
@@ -103,20 +105,21 @@ def _stress_matrices(state):
 def brute_force_classic(state, body):
     """Neighbour counts and physics.md §3.1 rates over all pairs within 2 h_ik (h_ik the mean),
     real neighbours and the ghosts of the symmetry plane; pairs of different bodies (`body`:
-    each particle's body) with both stresses -max(p, 0) I (physics.md §1.2)."""
+    each particle's body) in the classic contact form of physics.md §1.2 revision 3:
+    A = min(sigma^R_i, 0)/rho_i^2 + min(sigma^R_k, 0)/rho_k^2, du_i = m_k A |W'| e_R,
+    de_i = m_k A w |W'| / 2, d rho_i = -chi_i m_k w |W'| (w = (u_k - u_i).e_R)."""
     x, u, m, rho, h = (state[k] for k in ("position", "velocity", "mass", "density",
                                           "smoothing_length"))
     sigma = _stress_matrices(state)
     a = sigma / rho[:, None, None] ** 2
-    a_contact = -np.maximum(state["pressure"], 0.0)[:, None, None] * np.eye(3) \
-        / rho[:, None, None] ** 2
     contact = body[:, None] != body[None, :]
     n = len(x)
     counts, d_rho, d_u, d_e = np.zeros(n, int), np.zeros(n), np.zeros((n, 3)), np.zeros(n)
     mirror, shift = _mirror()
     for M, t, real in ((np.eye(3), np.zeros(3), True), (mirror, shift, False)):
         x_k, u_k = x @ M.T + t, u @ M.T
-        a_k = np.einsum("ab,kbc,dc->kad", M, a, M)     # (M (-p I) M^T = -p I: a_contact as is)
+        sigma_k = np.einsum("ab,kbc,dc->kad", M, sigma, M)
+        a_k = sigma_k / rho[:, None, None] ** 2
         d = x[:, None, :] - x_k[None, :, :]                     # x_i - x_k
         r = np.linalg.norm(d, axis=2)
         h_ik = 0.5 * (h[:, None] + h[None, :])
@@ -124,16 +127,28 @@ def brute_force_classic(state, body):
         if real:
             np.fill_diagonal(inside, False)
         with np.errstate(invalid="ignore", divide="ignore"):
-            grad = kernel_derivative_np(r, h_ik)[..., None] * d / r[..., None]   # nabla_i W_ik
-        grad[~inside] = 0.0
+            abs_dw = -kernel_derivative_np(r, h_ik)
+            e = -d / r[..., None]                               # e_R, from i to k
+        abs_dw[~inside] = 0.0
+        e[~inside] = 0.0
+        grad = abs_dw[..., None] * e                            # nabla_i W_ik = |W'| e_R
         rel = u[:, None, :] - u_k[None, :, :]
-        a_pair = np.where(contact[:, :, None, None], a_contact[:, None] + a_contact[None, :],
-                          a[:, None] + a_k[None, :])
-        force = np.einsum("ikab,ikb->ika", a_pair, grad)
+        force = np.einsum("ikab,ikb->ika", a[:, None] + a_k[None, :], grad)
+        drho_pair = np.einsum("ikc,ikc->ik", rel, grad)         # (u_i - u_k).grad W = -w |W'|
+        e_pair = -0.5 * np.einsum("ika,ika->ik", rel, force)
+        # the contact pairs (revision 3)
+        w = np.einsum("ikc,ikc->ik", u_k[None, :, :] - u[:, None, :], e)
+        sr_i = np.einsum("ika,iab,ikb->ik", e, sigma, e)
+        sr_k = np.einsum("ika,kab,ikb->ik", e, sigma_k, e)
+        a_c = np.minimum(sr_i, 0.0) / rho[:, None] ** 2 + np.minimum(sr_k, 0.0) / rho[None, :] ** 2
+        chi = np.where((sr_i >= 0.0) & (w > 0.0), 0.0, 1.0)
+        force = np.where(contact[..., None], a_c[..., None] * grad, force)
+        drho_pair = np.where(contact, -chi * w * abs_dw, drho_pair)
+        e_pair = np.where(contact, 0.5 * a_c * w * abs_dw, e_pair)
         counts += inside.sum(axis=1)
-        d_rho += np.einsum("k,ikc,ikc->i", m, rel, grad)
+        d_rho += np.einsum("k,ik->i", m, drho_pair)
         d_u += np.einsum("k,ika->ia", m, force)
-        d_e += -0.5 * np.einsum("k,ika,ika->i", m, rel, force)
+        d_e += np.einsum("k,ik->i", m, e_pair)
     return counts, d_rho, d_u, d_e
 
 
@@ -184,10 +199,11 @@ def test_density_only_floor_is_the_classic_continuity_term(batched, monkeypatch)
     """The benchmark's floor (schemes.DENSITY_ONLY: the same loop with the continuity term
     alone) sums the classic scheme's density rate over the same neighbours (physics.md §3.1,
     the term is the same in both) and nothing else: a floor that skipped pairs or terms of the
-    traversal would time less than the loop it bounds."""
+    traversal would time less than the loop it bounds. Welded bodies: the floor has no contact
+    pairs' chi gate (physics.md §1.2), which only the classic form's contact pairs apply."""
     from taichi_sph.solver.schemes import DENSITY_ONLY
     batch = (defaults.NEIGHBOURS["cpu_pair_batch"] or 128) if batched else 0
-    sim = _simulation("classic", batch, monkeypatch)
+    sim = _simulation("classic", batch, monkeypatch, contact="welded")
     classic = sim.read_state()
     sim.model.scheme_id = DENSITY_ONLY
     sim.evaluate_rates()

@@ -12,7 +12,7 @@ import taichi as ti
 from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries
 from taichi_sph.solver.kernel import kernel_derivative
-from taichi_sph.solver.slopes import increments, joined, stacked, velocity_rows, voigt
+from taichi_sph.solver.slopes import pair_increments, pair_slopes, velocity_rows
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
 from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, pair_rates,
                                       symmetric_matrix)
@@ -82,16 +82,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         offset_k = reflection.transpose() @ dx        # dx in the frame of the real particle k
     r = ti.sqrt(r2)
     e = dx * (1.0 / r)
-    increment_i = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    increment_k = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    if ti.static(reconstruct):
-        du_i, ds_i = increments(grad_i, dx)
-        du_k, ds_k = increments(gradient[k], offset_k)
-        if ti.static(mirrored):
-            du_k = reflection @ du_k
-            ds_k = reflection @ ds_k @ reflection.transpose()
-        increment_i = joined(du_i, ds_i @ e)
-        increment_k = joined(du_k, ds_k @ e)
+    increment_i, increment_k = pair_increments(reconstruct, mirrored, gradient, k, grad_i, dx,
+                                               offset_k, e, reflection)
     iv_k = pairs.impedance_volume[k]
     tag_k = pairs.pair_tag[k]                               # failed + 2 body (pair_inputs)
     different = (tag_k >> 1) != (tag_i >> 1)
@@ -120,13 +112,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                                       scale, z_t_i, k_i)
             p_u += friction
             p_e -= u_i.dot(friction)              # the wall does no work: all of it is heat
-    p_slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
-    if ti.static(reconstruct):
-        ordinary = ti.cast(not different and (tag_i & 1) == 0 and (tag_k & 1) == 0, float)
-        jump = voigt(sigma_k - sigma_i) * (ordinary * iv_k[2])
-        p_slopes = stacked(p_grad, jump.outer_product(abs_dw * e))
-    else:
-        p_slopes = p_grad
+    ordinary = not different and (tag_i & 1) == 0 and (tag_k & 1) == 0
+    p_slopes = pair_slopes(reconstruct, p_grad, ordinary, iv_k[2], sigma_k - sigma_i, abs_dw * e)
     return p_rho, p_u, p_e, p_slopes, p_moment
 
 

@@ -118,37 +118,59 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
             u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik, friction,
             shear_limit, beta, either_failed, contact)
     else:
-        if ti.static(scheme != RIEMANN):
-            a = a_i + a_k - pi_ik * ti.Matrix.identity(float, 3)
-            force = a @ grad_w
-            d_rho = m_k * relative.dot(grad_w)
-            d_u = m_k * force
-            d_e = -0.5 * m_k * relative.dot(force)
-            grad_u = volume_k * (-relative).outer_product(grad_w)
-        if ti.static(scheme == RIEMANN or scheme == HYBRID):
-            u_star, t_star = acoustic_contact(e, u_left, t_left, z_l_i, z_t_i,
-                                              u_right, t_right, z_l_k, z_t_k, shear_limit)
-            slip = u_i - u_star
-            rho_r = 2.0 * m_k * slip.dot(grad_w)
-            u_r = scale * t_star
-            e_r = -scale * slip.dot(t_star)
-            grad_u_r = 2.0 * volume_k * (-slip).outer_product(grad_w)
-            if ti.static(scheme == HYBRID):
-                d_rho = (1.0 - beta) * d_rho + beta * rho_r
-                d_u = (1.0 - beta) * d_u + beta * u_r
-                d_e = (1.0 - beta) * d_e + beta * e_r
-                grad_u = (1.0 - beta) * grad_u + beta * grad_u_r
-            else:
-                d_rho = rho_r
-                d_u = u_r
-                d_e = e_r
-                grad_u = grad_u_r
-        if ti.static(artificial_stress):
-            # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
-            f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
-            force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
-            d_u += m_k * force_as
-            d_e += -0.5 * m_k * relative.dot(force_as)
+        d_rho, d_u, d_e, grad_u = ordinary_pair_rates(
+            scheme, artificial_stress, params, e, r, h, abs_dw, scale, m_k, volume_k, u_i, u_k,
+            a_i, a_k, r_i, r_k, u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k,
+            pi_ik, shear_limit, beta)
+    return d_rho, d_u, d_e, grad_u
+
+
+@ti.func
+def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(), params: ti.template(),
+                        e, r, h, abs_dw, scale, m_k, volume_k, u_i, u_k, a_i, a_k, r_i, r_k,
+                        u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik,
+                        shear_limit, beta):
+    """Rates of i from an ordinary pair (one body, both intact), physics.md §3: classic (§3.1,
+    with Monaghan's Pi of §3.3 for the viscosity scheme), Riemann (§3.2, the acoustic solution of
+    the reconstructed states, the shear traction limited to shear_limit), their beta blend
+    (§3.4), and the artificial stress of Gray, Monaghan & Swift (2001) when enabled."""
+    grad_w = abs_dw * e
+    relative = u_i - u_k
+    d_rho = 0.0
+    d_u = ti.Vector([0.0, 0.0, 0.0])
+    d_e = 0.0
+    grad_u = ti.Matrix.zero(float, 3, 3)
+    if ti.static(scheme != RIEMANN):
+        a = a_i + a_k - pi_ik * ti.Matrix.identity(float, 3)
+        force = a @ grad_w
+        d_rho = m_k * relative.dot(grad_w)
+        d_u = m_k * force
+        d_e = -0.5 * m_k * relative.dot(force)
+        grad_u = volume_k * (-relative).outer_product(grad_w)
+    if ti.static(scheme == RIEMANN or scheme == HYBRID):
+        u_star, t_star = acoustic_contact(e, u_left, t_left, z_l_i, z_t_i,
+                                          u_right, t_right, z_l_k, z_t_k, shear_limit)
+        slip = u_i - u_star
+        rho_r = 2.0 * m_k * slip.dot(grad_w)
+        u_r = scale * t_star
+        e_r = -scale * slip.dot(t_star)
+        grad_u_r = 2.0 * volume_k * (-slip).outer_product(grad_w)
+        if ti.static(scheme == HYBRID):
+            d_rho = (1.0 - beta) * d_rho + beta * rho_r
+            d_u = (1.0 - beta) * d_u + beta * u_r
+            d_e = (1.0 - beta) * d_e + beta * e_r
+            grad_u = (1.0 - beta) * grad_u + beta * grad_u_r
+        else:
+            d_rho = rho_r
+            d_u = u_r
+            d_e = e_r
+            grad_u = grad_u_r
+    if ti.static(artificial_stress):
+        # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
+        f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
+        force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
+        d_u += m_k * force_as
+        d_e += -0.5 * m_k * relative.dot(force_as)
     return d_rho, d_u, d_e, grad_u
 
 

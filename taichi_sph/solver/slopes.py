@@ -60,3 +60,38 @@ def velocity_rows(slopes):
 def voigt(m):
     """(xx, yy, zz, xy, yz, xz) of a symmetric 3x3 matrix."""
     return ti.Vector([m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[1, 2], m[0, 2]])
+
+
+
+@ti.func
+def pair_increments(reconstruct: ti.template(), mirrored: ti.template(), gradient: ti.template(),
+                    k, slopes_i, dx, offset_k, e, reflection):
+    """The two 6-vectors (L dx, (grad sigma . dx) e_R) that schemes.pair_rates reconstructs with
+    (zeros unless `reconstruct`): particle i's from its slopes, neighbour k's from gradient[k]
+    applied to offset_k = dx in k's own frame, and for an image (`mirrored`) turned back by
+    the reflection (a mirror's velocity increment R du, its stress increment R ds R^T)."""
+    increment_i = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    increment_k = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    if ti.static(reconstruct):
+        du_i, ds_i = increments(slopes_i, dx)
+        du_k, ds_k = increments(gradient[k], offset_k)
+        if ti.static(mirrored):
+            du_k = reflection @ du_k
+            ds_k = reflection @ ds_k @ reflection.transpose()
+        increment_i = joined(du_i, ds_i @ e)
+        increment_k = joined(du_k, ds_k @ e)
+    return increment_i, increment_k
+
+
+@ti.func
+def pair_slopes(reconstruct: ti.template(), grad_u, ordinary, volume_k, stress_jump, grad_w):
+    """A pair's term of i's slopes: with `reconstruct` the 9x3 of L's term `grad_u` over the
+    stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik, the latter over ordinary pairs
+    only (a contact pair's stresses belong to two bodies, or to a failed particle); else L's."""
+    slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
+    if ti.static(reconstruct):
+        jump = voigt(stress_jump) * (ti.cast(ordinary, float) * volume_k)
+        slopes = stacked(grad_u, jump.outer_product(grad_w))
+    else:
+        slopes = grad_u
+    return slopes

@@ -1,0 +1,82 @@
+"""Elastic collisions in 3D, every scheme (physics.md §1.2 revision 3, §3.5): two steel cubes
+head-on, the same cubes oblique with Coulomb friction mu_f = 0.3, one cube onto a rigid wall
+(tools/elastic_collisions.py, 0.5 mm: 6 particles across, 15 us). Nothing in the physics
+dissipates or creates energy there (yield far above the contact stress), so:
+
+- the kinetic energy never exceeds its initial value by more than 1e-3 (revision 2's classic
+  contact created energy: 1.033 KE0 for the cubes at 0.3 mm, tools/elastic_collisions.py),
+  restitution <= 1, and momentum is kept to round-off;
+- |dE|/E0 <= 1e-3, and the stricter targets of issue 34, which not every scheme meets yet:
+  restitution >= 0.9 for the flat-faced blocks and min particle e >= -1e-6 v0^2. Where a scheme
+  is measured to miss one, its case is a strict xfail naming the measured value (docs/numerics.md,
+  "Elastic collisions"): it fails the suite the day the scheme starts to meet it.
+"""
+import functools
+
+import pytest
+
+from conftest import tool_module
+
+SCHEMES = ["classic", "riemann", "viscosity", "hybrid"]
+CASES = ["cube", "oblique", "wall"]
+SPEED = 10.0
+
+
+@functools.lru_cache(maxsize=None)
+def collision(shape, scheme):
+    tool = tool_module("elastic_collisions")
+    return tool.run(shape, 0.5e-3, SPEED, scheme, 15.0e-6, 15, ("solver.contact_friction=0.3",))
+
+
+def _miss(reason):
+    return pytest.mark.xfail(strict=True, reason=reason)
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("shape", CASES)
+def test_no_energy_is_created_and_momentum_is_kept(shape, scheme):
+    row = collision(shape, scheme)
+    assert row["kinetic_max"] <= 1.0 + 1.0e-3, row
+    assert row["restitution"] <= 1.0, row
+    if row["momentum_error"] is not None:                  # two bodies (a wall takes momentum)
+        assert row["momentum_error"] <= 1.0e-12, row
+
+
+@pytest.mark.parametrize("scheme", SCHEMES)
+@pytest.mark.parametrize("shape", CASES)
+def test_total_energy_is_conserved(shape, scheme):
+    """|dE|/E0 <= 1e-3 (issue 34); the classic scheme misses it on the head-on cubes and the
+    wall (measured 1.2e-3 and 1.3e-3 at 0.5 mm; 5.5e-3 for the cubes at 0.3 mm)."""
+    met = abs(collision(shape, scheme)["energy_error"]) <= 1.0e-3
+    if scheme == "classic" and shape in ("cube", "wall"):       # a strict xfail
+        assert not met, "the classic scheme meets the target now: drop this exception"
+        pytest.xfail("measured |dE|/E0 = 1.2e-3 (cube), 1.3e-3 (wall)")
+    assert met
+
+
+FLAT_MISSES = {"riemann": "measured restitution -0.03: the cubes stop before touching",
+               "viscosity": "measured restitution 0.77",
+               "hybrid": "measured restitution -0.02: the cubes stop before touching"}
+
+
+@pytest.mark.parametrize("scheme", [
+    pytest.param(s, marks=_miss(FLAT_MISSES[s])) if s in FLAT_MISSES else s for s in SCHEMES])
+def test_flat_faced_blocks_rebound(scheme):
+    """Issue 34's target: restitution >= 0.9 for flat-faced blocks (10 particles across there;
+    6 here, which the classic scheme meets)."""
+    row = collision("cube", scheme)
+    assert 0.9 <= row["restitution"] <= 1.0, row
+
+
+E_MISSES = {"classic": "measured min e / v0^2 = -0.25", "viscosity": "measured -0.24",
+            "hybrid": "measured -0.14"}
+
+
+@pytest.mark.parametrize("scheme", [
+    pytest.param(s, marks=_miss(E_MISSES[s])) if s in E_MISSES else s for s in SCHEMES])
+def test_no_particle_energy_goes_negative(scheme):
+    """min particle e >= -1e-6 v0^2 over the head-on collision (issue 34): the Riemann form's
+    energy equation is each particle's own stress power plus a heat >= 0; the classic form's
+    (physics.md §3.1, §1.2) gives each particle half of each pair's work, which can be negative
+    where its neighbours' stresses exceed its own."""
+    assert collision("cube", scheme)["e_min_over_v2"] >= -1.0e-6
