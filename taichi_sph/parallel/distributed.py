@@ -192,8 +192,8 @@ class DistributedSimulation(ProcessState, Simulation):
     @timed("exchange")
     def refresh_halo_for_average(self) -> bool:
         """Halo copies in their end-of-step state for the nonlocal damage average (damage.py),
-        or False when no intact particle of any process flowed plastically in the step (every
-        average is 0 then, damage.average writes it without a traversal).
+        or False when no intact particle of any process flowed plastically since the last
+        average (every average is 0 then, damage.average writes it without a traversal).
 
         The copies of the rate evaluation hold mid-step values (their rates are not computed),
         so they are dropped, the owned particles moved first; copies of the owned particles

@@ -24,6 +24,10 @@ SOLVER = {
     "av_beta": 2.0,                # Monaghan artificial viscosity quadratic coefficient b
     "fixed_dt": None,              # if set [s], overrides the CFL step (convergence studies)
     "max_steps": None,             # optional cap on the number of steps
+    "damage_interval": 1,          # n_D: the nonlocal damage average every n_D steps, over the plastic
+                                   # increments since the last one (physics.md §1.1); 1: every step.
+                                   # A larger default needs a measurement that it changes no seed
+                                   # outcome and no V50 by more than its bracket (physics.md §1.1)
     "dt_collapse_ratio": 1.0e-6,   # stop when dt < ratio * initial dt (numerical failure)
     "debris_density_ratio": 0.01,  # a failed particle's density stays >= this x rho0 (debris)
     "reconstruction": "linear",    # Riemann contact states: linear | none (first order, plain P&M 2002);

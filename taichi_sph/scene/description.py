@@ -144,6 +144,7 @@ class SolverSettings:
     av_beta: float = defaults.SOLVER["av_beta"]
     fixed_dt: Optional[float] = defaults.SOLVER["fixed_dt"]
     max_steps: Optional[int] = defaults.SOLVER["max_steps"]
+    damage_interval: int = defaults.SOLVER["damage_interval"]
     dt_collapse_ratio: float = defaults.SOLVER["dt_collapse_ratio"]
     debris_density_ratio: float = defaults.SOLVER["debris_density_ratio"]
 

@@ -261,6 +261,9 @@ def resolved_xml(scene: SceneDescription, root: Node, values: dict, built: dict)
     # existed keeps its text, and its checkpoints their hash)
     if scene.solver.smoothing_length == "constant":
         unused = unused | {"smoothing_length", "h_min_factor", "h_max_factor"}
+    # damage_interval only where it is not 1 (every step: the schedule before it existed)
+    if scene.solver.damage_interval == 1:
+        unused = unused | {"damage_interval"}
     out.add(Node("solver", _attributes(schema["solver"].attributes, [
         (f.name, getattr(scene.solver, f.name)) for f in dataclasses.fields(scene.solver)
         if f.name in schema["solver"].attributes and f.name not in unused])))

@@ -67,6 +67,7 @@ SOLVER = {
     "artificial_stress_exponent": Q(check="positive"),
     "av_alpha": Q(check="nonnegative"), "av_beta": Q(check="nonnegative"),
     "fixed_dt": Q("time", "positive"), "max_steps": Attr("int", check="positive"),
+    "damage_interval": Attr("int", check="positive"),
     "dt_collapse_ratio": Q(check="positive"),
     "debris_density_ratio": Q(check="nonnegative"),
 }

@@ -12,6 +12,16 @@ return gives d eps_p and, for materials with l = 0, the local damage) -> the ave
 kernel, over the dense grid with a search radius of l) -> damage -> failure (S = 0, p >= 0).
 Failed particles neither contribute nor accumulate.
 
+Schedule (physics.md §1.1, `<solver damage_interval="n_D">`, default 1): the average, damage
+and failure run at the steps n_D, 2 n_D, ... of the run's step count (Simulation._constitutive),
+over plastic_strain_increment, the increments summed since the last average
+(integrate.constitutive: restarted at the first step after one), with eps_f from the state at
+that step; no damage accrues in between (a material with l > 0 has no local damage). The
+increment is linear in d eps_p, so this moves failure by fewer than n_D steps. The step count
+and the sums are checkpointed (Simulation.RESUME_ATTRIBUTES, state.LAYOUT): a resumed run keeps
+the schedule's phase; every process of a decomposed run counts the same steps. n_D = 1 is the
+average of every step, bitwise as before the setting.
+
 Only particles within l of a particle that flowed plastically in the step need the traversal
 (physics.md §1.1): elsewhere every term of the numerator is 0, so the average is 0 exactly. A
 pass marks the cells of the damage grid that hold an intact particle with a nonzero increment,

@@ -102,9 +102,13 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
                  pressure: ti.types.ndarray(dtype=float, ndim=1),
                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
-                 debris_density_ratio: float):
+                 debris_density_ratio: float, restart_increments: ti.i32):
     """EOS, radial return, damage, failure (materials.constitutive_update) for every particle;
-    the step's plastic increment d eps_p is kept for the nonlocal damage average (damage.py). The
+    the plastic increments d eps_p are summed for the nonlocal damage average (damage.py):
+    when `accumulate`, plastic_strain_increment = d eps_p if `restart_increments` (the first step
+    after an average: its sum is the increments since the last one), += d eps_p otherwise; a
+    stress update that does not accumulate (the predictor's) leaves it. With an average every
+    step (damage_interval 1) it is the step's d eps_p, as before damage_interval. The
     pair loop's sigma = -p I + S (and the artificial stress) follow in schemes.pair_inputs.
 
     Debris floor (not in physics.md; docs/numerics.md): a failed particle carries no tension,
@@ -123,7 +127,11 @@ def constitutive(accumulate: ti.template(), n: ti.i32,
         sound_speed[i] = c
         deviatoric_stress[i] = s
         plastic_strain[i] = eps_p
-        plastic_strain_increment[i] = d_eps
+        if ti.static(accumulate):
+            if restart_increments != 0:
+                plastic_strain_increment[i] = d_eps
+            else:
+                plastic_strain_increment[i] += d_eps
         damage[i] = d
         failed[i] = is_failed
 

@@ -30,6 +30,9 @@ def validate(scene):
             0.0 < settings.h_min_factor <= 1.0 <= settings.h_max_factor):
         problems.append(f"solver h_min_factor, h_max_factor: expected 0 < h_min_factor <= 1 <= "
                         f"h_max_factor, got {settings.h_min_factor:g}, {settings.h_max_factor:g}")
+    interval = settings.damage_interval
+    if isinstance(interval, bool) or not isinstance(interval, (int, np.integer)) or interval < 1:
+        problems.append(f"solver damage_interval: expected an integer >= 1, got {interval!r}")
     if settings.reconstruction not in RECONSTRUCTIONS:
         problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
                         f"got '{settings.reconstruction}'")

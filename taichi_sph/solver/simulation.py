@@ -105,15 +105,22 @@ class Simulation(StateIO):
     # ----------------------------------------------------------------- kernels
     @timed("constitutive")
     def _constitutive(self, accumulate: bool):
+        """The stress update's EOS, radial return and local damage; when `accumulate` (the
+        step's last update) and the step ends a damage interval, the nonlocal average of the
+        plastic increments summed since the last one, then damage and failure (physics.md §1.1,
+        `<solver damage_interval>` n_D: steps n_D, 2 n_D, ... of the run's step count, which a
+        checkpoint keeps, as it keeps the sums)."""
         s = self.state
+        interval = self.settings.damage_interval
         integrate.constitutive(accumulate, self.n, self.model.table, s.material, s.density,
                                s.internal_energy, s.deviatoric_stress, s.plastic_strain,
                                s.plastic_strain_increment, s.damage, s.failed,
                                s.strain_rate, s.pressure, s.sound_speed,
-                               self.settings.debris_density_ratio)
+                               self.settings.debris_density_ratio,
+                               int(self.step_count % interval == 0))
         if self.model.adaptive_smoothing:
             self._follow_density()
-        if accumulate and self.model.nonlocal_damage:
+        if accumulate and self.model.nonlocal_damage and (self.step_count + 1) % interval == 0:
             with self.phases.phase("damage"):
                 damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
 

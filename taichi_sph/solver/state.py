@@ -43,8 +43,9 @@ LAYOUT = {
     "plastic_strain": ("f", "cold"),
     # damage D of physics.md §1.1 (0 at the start, never decreasing; failure at D >= 1)
     "damage": ("f", "cold"),
-    # the plastic increment d eps_p of the step's last constitutive update: the nonlocal damage
-    # average reads it for neighbours, halo copies included, so it travels with the particles
+    # the plastic increments d eps_p summed since the last nonlocal damage average (every step's
+    # with damage_interval 1, damage.py): the average reads it for neighbours, halo copies
+    # included, so it travels with the particles
     "plastic_strain_increment": ("f", "cold"),
     "body": ("i", "cold"),
     "particle_id": ("i", "cold"),
