@@ -187,12 +187,16 @@ def test_c_damage_interval_averages_the_increments_summed_since_the_last_average
     increments so far (bitwise the plastic strain, which started at 0); after step 3 the damage
     is the host's average of that sum over l, divided by eps_f of step 3's state (which differs
     from step 1's by > 10 % in the band); after steps 4 and 5 the sum restarted (the increments
-    since step 3) and the damage is unchanged."""
+    since step 3) and the damage is unchanged. plastic_strain_increment_average is 0 after the
+    steps without an average (not left from the last one: its slots are not sorted with the
+    particles)."""
     states, band, material = schedule_run(3, 5)
     for k in range(3):
         assert np.array_equal(states[k]["plastic_strain_increment"], states[k]["plastic_strain"])
     assert np.all(np.diff([s["plastic_strain"][band].min() for s in states]) > 0)  # flows each step
     assert np.all(states[0]["damage"] == 0.0) and np.all(states[1]["damage"] == 0.0)
+    average = [s["plastic_strain_increment_average"] for s in states]
+    assert all(np.all(average[k] == 0.0) for k in (0, 1, 3, 4)) and average[2][band].min() > 0.0
     expected = host_damage_increment(states[2], material)
     assert expected[band].min() > 0.0
     np.testing.assert_allclose(states[2]["damage"], expected, rtol=1e-12, atol=1e-16)

@@ -87,6 +87,7 @@ def test_owner_refuses_a_point_without_coordinates():
 @needs_mpi
 @pytest.mark.parametrize("precision, mode", [("f64", "constant"), ("f32", "constant"),
                                               ("f64", "adaptive"), ("f64", "nonlocal"),
+                                              ("f64", "interval"),
                                               ("f64", "corrected")])
 def test_two_processes_step_bitwise_like_one(precision, mode):
     result = _mpirun(2, ROOT / "tests" / "mpi" / "check_parallel.py", precision, mode)

@@ -16,7 +16,10 @@ Schedule (physics.md §1.1, `<solver damage_interval="n_D">`, default 1): the av
 and failure run at the steps n_D, 2 n_D, ... of the run's step count (Simulation._constitutive),
 over plastic_strain_increment, the increments summed since the last average
 (integrate.constitutive: restarted at the first step after one), with eps_f from the state at
-that step; no damage accrues in between (a material with l > 0 has no local damage). The
+that step; no damage accrues in between (a material with l > 0 has no local damage), and
+plastic_strain_increment_average is 0 after a step without an average (a rate array: its slots
+are not sorted with the particles, so a value left from the last average would follow its slot,
+not its particle, and differ between a single-process and a decomposed run). The
 increment is linear in d eps_p, so this moves failure by fewer than n_D steps. The step count
 and the sums are checkpointed (Simulation.RESUME_ATTRIBUTES, state.LAYOUT): a resumed run keeps
 the schedule's phase; every process of a decomposed run counts the same steps. n_D = 1 is the

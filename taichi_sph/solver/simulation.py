@@ -120,9 +120,12 @@ class Simulation(StateIO):
                                int(self.step_count % interval == 0))
         if self.model.adaptive_smoothing:
             self._follow_density()
-        if accumulate and self.model.nonlocal_damage and (self.step_count + 1) % interval == 0:
-            with self.phases.phase("damage"):
-                damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+        if accumulate and self.model.nonlocal_damage:
+            if (self.step_count + 1) % interval == 0:
+                with self.phases.phase("damage"):
+                    damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+            else:   # no average: 0 (its slots do not follow the particles when they are sorted)
+                s.plastic_strain_increment_average.fill(0.0)
 
     def _follow_density(self):
         """h of every particle from its density (physics.md §2.2, integrate.follow_density),

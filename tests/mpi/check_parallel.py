@@ -1,13 +1,15 @@
 """Checks of a decomposed run, run under MPI by tests/test_parallel.py:
 
-    mpirun -n 2 python tests/mpi/check_parallel.py f64 [constant|adaptive|nonlocal|corrected]
+    mpirun -n 2 python tests/mpi/check_parallel.py f64 [constant|adaptive|nonlocal|interval|corrected]
     mpirun -n 2 python tests/mpi/check_parallel.py f32
 
 (adaptive: the hybrid's adaptive beta, which is state and travels in the halo, and the adaptive
 smoothing length of physics.md §2.2, whose largest h sets the halo width and the global grid
 of every process; nonlocal: damage
 with a failure length of 3 mm, wider than the kernel support, averaged over a halo exchanged
-again after each step's last constitutive update; corrected: the kernel-gradient correction of
+again after each step's last constitutive update; interval: the same with the average every
+third step (damage_interval 3, over the plastic increments summed since the last one, which
+migrate with their particles); corrected: the kernel-gradient correction of
 physics.md §2.1, whose moment matrix sums over the halo and the mirror images.)
 
 Every process steps a DistributedSimulation and, beside it, a single-process Simulation of
@@ -43,7 +45,7 @@ comm = MPI.COMM_WORLD
 precision = sys.argv[1] if len(sys.argv) > 1 else "f64"
 mode = sys.argv[2] if len(sys.argv) > 2 else "constant"
 beta_mode = "adaptive" if mode == "adaptive" else "constant"
-failure_length = 3.0e-3 if mode == "nonlocal" else 0.0   # l > 2h = 2.6 mm: its own halo
+failure_length = 3.0e-3 if mode in ("nonlocal", "interval") else 0.0   # l > 2h = 2.6 mm: its own halo
 STEPS = 60
 
 
@@ -64,6 +66,7 @@ def impact_scene():
                  precision=precision, scheme="hybrid", end_time=1e-3, beta_mode=beta_mode,
                  gradient_correction="on" if mode == "corrected" else "off",
                  smoothing_length="adaptive" if mode == "adaptive" else "constant",
+                 damage_interval=3 if mode == "interval" else 1,
                  **({"beta_gain": 20.0} if beta_mode == "adaptive" else {}))
 
 
