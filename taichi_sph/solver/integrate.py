@@ -104,10 +104,14 @@ def constitutive(accumulate: ti.template(), plastic_heating: ti.template(), n: t
                  strain_rate: ti.types.ndarray(dtype=float, ndim=1),
                  pressure: ti.types.ndarray(dtype=float, ndim=1),
                  sound_speed: ti.types.ndarray(dtype=float, ndim=1),
-                 debris_density_ratio: float):
+                 debris_density_ratio: float, restart_increments: ti.i32):
     """EOS, radial return, damage, failure (materials.constitutive_update) for every particle;
-    the step's plastic increment d eps_p is kept for the nonlocal damage average (damage.py), the
-    specific plastic work w_p and the thermal energy e_T of the temperature (physics.md §1:
+    the plastic increments d eps_p are summed for the nonlocal damage average (damage.py):
+    when `accumulate`, plastic_strain_increment = d eps_p if `restart_increments` (the first step
+    after an average: its sum is the increments since the last one), += d eps_p otherwise; a
+    stress update that does not accumulate (the predictor's) leaves it. With an average every
+    step (damage_interval 1) it is the step's d eps_p, as before damage_interval. The specific
+    plastic work w_p and the thermal energy e_T of the temperature (physics.md §1:
     `plastic_heating` under <solver temperature="plastic-work">, else e_T = e) are updated. The
     pair loop's sigma = -p I + S (and the artificial stress) follow in schemes.pair_inputs.
 
@@ -128,7 +132,11 @@ def constitutive(accumulate: ti.template(), plastic_heating: ti.template(), n: t
         sound_speed[i] = c
         deviatoric_stress[i] = s
         plastic_strain[i] = eps_p
-        plastic_strain_increment[i] = d_eps
+        if ti.static(accumulate):
+            if restart_increments != 0:
+                plastic_strain_increment[i] = d_eps
+            else:
+                plastic_strain_increment[i] += d_eps
         plastic_work[i] = w_p
         thermal_energy[i] = heat
         damage[i] = d

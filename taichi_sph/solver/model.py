@@ -33,6 +33,9 @@ def validate(scene):
     if settings.temperature not in TEMPERATURE_MODELS:
         problems.append(f"solver temperature: expected one of {', '.join(TEMPERATURE_MODELS)}, "
                         f"got '{settings.temperature}'")
+    interval = settings.damage_interval
+    if isinstance(interval, bool) or not isinstance(interval, (int, np.integer)) or interval < 1:
+        problems.append(f"solver damage_interval: expected an integer >= 1, got {interval!r}")
     if settings.reconstruction not in RECONSTRUCTIONS:
         problems.append(f"solver reconstruction: expected one of {', '.join(RECONSTRUCTIONS)}, "
                         f"got '{settings.reconstruction}'")
