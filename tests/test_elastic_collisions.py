@@ -54,9 +54,9 @@ def test_total_energy_is_conserved(shape, scheme):
     assert met
 
 
-FLAT_MISSES = {"riemann": "measured restitution -0.03: the cubes stop before touching",
+FLAT_MISSES = {"riemann": "measured restitution -0.06: the cubes stop before touching",
                "viscosity": "measured restitution 0.77",
-               "hybrid": "measured restitution -0.02: the cubes stop before touching"}
+               "hybrid": "measured restitution -0.04: the cubes stop before touching"}
 
 
 @pytest.mark.parametrize("scheme", [
@@ -69,7 +69,7 @@ def test_flat_faced_blocks_rebound(scheme):
 
 
 E_MISSES = {"classic": "measured min e / v0^2 = -0.25", "viscosity": "measured -0.24",
-            "hybrid": "measured -0.14"}
+            "hybrid": "measured -0.21"}
 
 
 @pytest.mark.parametrize("scheme", [

@@ -51,7 +51,8 @@ def _bodies(rng, material):
     return bodies
 
 
-def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sliding"):
+def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sliding",
+                reconstruction="linear"):
     """The scene of the module docstring on the pair loop of `batch` (0: unbatched), with rates
     evaluated three times after a random density change: the last two read the velocity
     gradients of the one before (the contact reconstruction of Riemann and hybrid). `adaptive`:
@@ -64,7 +65,7 @@ def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sli
     planes = [Boundary("symmetry", tuple(PLANE_POINT), tuple(PLANE_NORMAL))]
     sim = Simulation(scene(bodies, [m], planes, scheme=scheme, beta=0.37, av_alpha=1.5,
                            smoothing_length="adaptive" if adaptive else "constant",
-                           contact=contact))
+                           contact=contact, reconstruction=reconstruction))
     assert sim.model.pair_batch[0] == batch
     state = sim.read_state()
     spread = (0.35, 1.6) if adaptive else (0.98, 1.02)
@@ -74,12 +75,15 @@ def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sli
     return sim
 
 
-@pytest.mark.parametrize("scheme", ["classic", "riemann", "viscosity", "hybrid"])
-def test_unbatched_loop_equals_batched_loop(scheme, monkeypatch):
-    """Both loops sum the same pairs in the same order: equal to f64 round-off, same counts."""
+@pytest.mark.parametrize("scheme, reconstruction", [
+    ("classic", "linear"), ("riemann", "linear"), ("viscosity", "linear"), ("hybrid", "linear"),
+    ("hybrid", "linear-stress")])
+def test_unbatched_loop_equals_batched_loop(scheme, reconstruction, monkeypatch):
+    """Both loops sum the same pairs in the same order: equal to f64 round-off, same counts
+    (linear-stress: the stress gradient's rows of the slopes too, physics.md §3.5)."""
     batch = defaults.NEIGHBOURS["cpu_pair_batch"] or 128         # the CPU default, if it batches
-    batched = _simulation(scheme, batch, monkeypatch).read_state()
-    unbatched = _simulation(scheme, 0, monkeypatch).read_state()
+    batched = _simulation(scheme, batch, monkeypatch, reconstruction=reconstruction).read_state()
+    unbatched = _simulation(scheme, 0, monkeypatch, reconstruction=reconstruction).read_state()
     assert np.array_equal(unbatched["neighbour_count"], batched["neighbour_count"])
     assert batched["neighbour_count"].min() > 0
     for name in RATES + (GRADIENTS if scheme in ("riemann", "hybrid") else ()):

@@ -114,5 +114,33 @@ def test_an_unknown_reconstruction_is_refused():
     material = elastic_material()
     body = Body("block", material.name, box_lattice([0, 0, 0], [4e-3] * 3, 1e-3), 1e-3)
     from taichi_sph.errors import InputError
-    with pytest.raises(InputError, match="reconstruction: expected one of linear, none, got 'cubic'"):
+    with pytest.raises(InputError, match="reconstruction: expected one of linear, linear-stress, none, got 'cubic'"):
         Simulation(scene([body], [material], reconstruction="cubic"))
+
+
+@pytest.mark.parametrize("reconstruction", ["linear", "linear-stress"])
+def test_the_slopes_are_the_gradients_of_a_linear_field(reconstruction):
+    """The stored slopes (solver/slopes.py) of interior particles in u = G x and a stress with
+    S_xy linear in x: rows 0-2 the velocity gradient G, rows 3-8 the stress gradient (physics.md
+    §3.5) under linear-stress, zero under linear (velocities only): within 4 % (the lattice's SPH
+    gradient, Sum V_k (x_k - x_i) (x) grad W, is about 3 % off the identity at h = 1.3 dx)."""
+    dx = 0.01
+    material = elastic_material(bulk=1e9, shear=5e8)
+    body = Body("block", material.name, box_lattice([0, 0, 0], [10 * dx] * 3, dx), dx)
+    sim = Simulation(scene([body], [material], scheme="riemann", reconstruction=reconstruction))
+    state = sim.read_state()
+    x = state["position"]
+    g = np.array([[1.0, 2.0, 0.0], [0.0, -1.0, 3.0], [0.5, 0.0, 1.0]]) * 10.0
+    stress = np.zeros((len(x), 6))
+    stress[:, 3] = 1.0e8 * x[:, 0]                         # dS_xy/dx = 1e8 Pa/m
+    sim.write_state({"velocity": x @ g.T, "deviatoric_stress": stress})
+    sim.refresh()
+    sim.refresh()
+    slopes = sim.read_state()["slopes"]
+    inner = np.all(np.abs(x) < 2 * dx, axis=1)       # full kernel support: 2h = 2.6 dx inside
+    assert inner.sum() == 64
+    assert np.allclose(slopes[inner, :3, :], g, rtol=0.0, atol=0.04 * np.abs(g).max())
+    want = np.zeros((6, 3))
+    if reconstruction == "linear-stress":
+        want[3, 0] = 1.0e8                                 # row 3 + 3 = sigma_xy, along x
+    assert np.allclose(slopes[inner, 3:, :], want, rtol=0.0, atol=0.04e8)

@@ -98,7 +98,8 @@ def measure(state: dict, initial_z: np.ndarray, dx: float, width: float, time: f
             "face_peak_flyer": peak[0], "face_peak_target": peak[1]}
 
 
-def run_level(dx: float, scheme: str, end: float, face_zone: float, reference: dict) -> dict:
+def run_level(dx: float, scheme: str, end: float, face_zone: float, reference: dict,
+              solver_options: dict | None = None) -> dict:
     from taichi_sph.solver.simulation import Simulation
     c_l, _ = case.acoustic_speeds(reference["material"])
     if end >= 2.0 * FLYER_LENGTH / c_l:
@@ -106,7 +107,7 @@ def run_level(dx: float, scheme: str, end: float, face_zone: float, reference: d
                          f"release at the face ({2e6 * FLYER_LENGTH / c_l:.1f} us)")
     level = {"dx": dx, "flyer_length": FLYER_LENGTH, "target_length": TARGET_LENGTH,
              "end_us": end * 1e6}
-    scene = case.build("coarse", scheme=scheme, level=level)
+    scene = case.build("coarse", scheme=scheme, level=level, solver_options=solver_options)
     sim = Simulation(scene, arch="cpu")
     initial_z = sim.read_state()["position"][:, 2].astype(np.float64)
     sim.advance_to(end)

@@ -30,8 +30,9 @@ SOLVER = {
                                    # outcome and no V50 by more than its bracket (physics.md §1.1)
     "dt_collapse_ratio": 1.0e-6,   # stop when dt < ratio * initial dt (numerical failure)
     "debris_density_ratio": 0.01,  # a failed particle's density stays >= this x rho0 (debris)
-    "reconstruction": "linear",    # Riemann contact states: linear | none (first order, plain P&M 2002);
-                                   # linear: MUSCL-type, slopes from the last velocity gradient (docs/numerics.md)
+    "reconstruction": "linear",    # Riemann states: linear | linear-stress | none (first order, P&M 2002);
+                                   # linear: MUSCL-type velocities, slopes from the last L; linear-stress:
+                                   # the tractions too (physics.md §3.5; docs/numerics.md, measured)
     "contact_shear_limit": True,   # Riemann contact: |shear traction t*_t| <= min(k_i, k_k), k = Y/sqrt(3)
                                    # (docs/numerics.md); False gives the plain acoustic solution
     "contact": "sliding",          # bodies meet through a contact: no tension, shear <= friction (physics.md §1.2);

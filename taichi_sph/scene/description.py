@@ -17,7 +17,7 @@ from taichi_sph.scene import defaults
 
 SCHEMES = ("classic", "riemann", "viscosity", "hybrid")
 INTEGRATORS = ("predictor-corrector", "euler")
-RECONSTRUCTIONS = ("linear", "none")
+RECONSTRUCTIONS = ("linear", "linear-stress", "none")
 GRADIENT_CORRECTIONS = ("off", "on")
 SMOOTHING_LENGTHS = ("constant", "adaptive")
 FAILED_DRAWINGS = ("grey", "field")   # <frames failed="...">: how failed particles are drawn

@@ -10,6 +10,9 @@ from taichi_sph.scene.description import (GRADIENT_CORRECTIONS, INTEGRATORS, REC
 from taichi_sph.solver import boundaries, damage, materials, runtime, schemes
 from taichi_sph.solver.state import reference_smoothing_length
 
+# reconstruction (scene) -> the pair loop's `reconstruct` level (schemes.pair_rates)
+RECONSTRUCTION_LEVELS = {"none": 0, "linear": 1, "linear-stress": 2}
+
 
 def validate(scene):
     """Raise InputError listing every problem of `scene` that no run can start with."""
@@ -66,9 +69,10 @@ class Model:
         self.scheme_id = schemes.SCHEME_IDS[settings.scheme]
         self.adaptive_beta = settings.beta_mode == "adaptive"
         self.artificial_stress_on = bool(settings.artificial_stress)
-        # the linear reconstruction of the Riemann contact (riemann.py) needs the slopes L
-        self.reconstruct = settings.reconstruction == "linear" and self.scheme_id in (
-            schemes.RIEMANN, schemes.HYBRID)
+        # the linear reconstruction of the Riemann term (riemann.py, slopes.py): 0 none, 1 the
+        # velocities (needs L), 2 the velocities and the tractions (needs L and grad sigma)
+        self.reconstruct = RECONSTRUCTION_LEVELS[settings.reconstruction] if self.scheme_id in (
+            schemes.RIEMANN, schemes.HYBRID) else 0
         self.gradient_correction = settings.gradient_correction == "on"   # physics.md §2.1
         self.adaptive_smoothing = settings.smoothing_length == "adaptive"  # physics.md §2.2
         # T from the plastic work (physics.md §1, revision 3), else from e (revision 2)

@@ -57,6 +57,10 @@ N_PARAMS = next(_entry)
 CONTACT_BODIES = 1
 CONTACT_TOUCHING = 2
 CONTACT_WALL = 4
+# the `reconstruct` levels of the pair loop (model.RECONSTRUCTION_LEVELS): the velocities, or the
+# velocities and the tractions (physics.md §3.5)
+RECONSTRUCT_VELOCITY = 1
+RECONSTRUCT_STRESS = 2
 
 
 @ti.func
@@ -103,8 +107,9 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     u_right = u_k
     t_left = sigma_i @ e
     t_right = sigma_k @ e
-    if ti.static(reconstruct and (scheme == RIEMANN or scheme == HYBRID)):
+    if ti.static(reconstruct != 0 and (scheme == RIEMANN or scheme == HYBRID)):
         u_left, u_right = reconstructed(u_i, _head(increment_i), u_k, _head(increment_k))
+    if ti.static(reconstruct == RECONSTRUCT_STRESS and (scheme == RIEMANN or scheme == HYBRID)):
         t_left, t_right = reconstructed(t_left, _tail(increment_i), t_right, _tail(increment_k))
     d_rho = 0.0
     d_u = ti.Vector([0.0, 0.0, 0.0])

@@ -86,12 +86,15 @@ def pair_increments(reconstruct: ti.template(), mirrored: ti.template(), gradien
 @ti.func
 def pair_slopes(reconstruct: ti.template(), grad_u, ordinary, volume_k, stress_jump, grad_w):
     """A pair's term of i's slopes: with `reconstruct` the 9x3 of L's term `grad_u` over the
-    stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik, the latter over ordinary pairs
-    only (a contact pair's stresses belong to two bodies, or to a failed particle); else L's."""
+    stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik (zero unless the tractions are
+    reconstructed, level 2), the latter over ordinary pairs only (a contact pair's stresses
+    belong to two bodies, or to a failed particle); else L's."""
     slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
-    if ti.static(reconstruct):
+    if ti.static(reconstruct == 2):                    # schemes.RECONSTRUCT_STRESS
         jump = voigt(stress_jump) * (ti.cast(ordinary, float) * volume_k)
         slopes = stacked(grad_u, jump.outer_product(grad_w))
+    elif ti.static(reconstruct):
+        slopes = stacked(grad_u, ti.Matrix.zero(float, 6, 3))
     else:
         slopes = grad_u
     return slopes
