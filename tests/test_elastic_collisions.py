@@ -80,3 +80,16 @@ def test_no_particle_energy_goes_negative(scheme):
     (physics.md §3.1, §1.2) gives each particle half of each pair's work, which can be negative
     where its neighbours' stresses exceed its own."""
     assert collision("cube", scheme)["e_min_over_v2"] >= -1.0e-6
+
+
+def test_the_godunov_reference_of_the_elastic_step_loses_less_with_order_and_resolution():
+    """tools/elastic_step.py's 1D finite-volume reference (linear acoustics, the acoustic Riemann
+    solver of physics.md §3.2, free ends): a Godunov scheme's loss on a step falls with the
+    resolution and the second-order (minmod) one keeps more than the first-order one; neither
+    creates energy."""
+    tool = tool_module("elastic_step")
+    kept = {(order, n): tool.fv_column(n, order) for order in (1, 2) for n in (10, 40)}
+    for n in (10, 40):
+        assert kept[1, n] < kept[2, n] <= 1.0
+    for order in (1, 2):
+        assert kept[order, 10] < kept[order, 40]
