@@ -258,22 +258,25 @@ def test_device_bytes_counts_the_nonlocal_averages_cell_lists():
     assert with_length.device_bytes == estimate
 
 
-def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch):
-    """The widest per-particle arrays, the reconstruction's slopes (9x3 matrices: the velocity
-    gradient and the stress gradient, solver/slopes.py), hold 27 scalars per particle:
-    (2^31 - 1) // 27 = 79 536 431 particles at most (a vector ndarray past 2^31 scalars crashed
-    Taichi 1.7.4)."""
-    scene = colliding_blocks()
+@pytest.mark.parametrize("reconstruction, most, shown", [("linear", 238_609_294, "2.4e8"),
+                                                         ("linear-stress", 79_536_431, "8e7")])
+def test_every_run_refuses_particles_past_int32_indices(tmp_path, monkeypatch, reconstruction,
+                                                        most, shown):
+    """The widest per-particle arrays, the reconstruction's slopes, hold 9 scalars per particle
+    (the velocity gradient, 3x3) or, with the tractions reconstructed, 27 (9x3, the stress
+    gradient below it; state.slope_rows): (2^31 - 1) // 9 = 238 609 294 or // 27 = 79 536 431
+    particles at most (a vector ndarray past 2^31 scalars crashed Taichi 1.7.4)."""
+    scene = colliding_blocks(scheme="hybrid", reconstruction=reconstruction)
     other = len(scene.bodies[1].positions)
 
     def never(*args, **kwargs):
         raise AssertionError("the simulation was set up")
     monkeypatch.setattr(runner, "_simulation", never)
-    for total in (79_536_432, 300_000_000):    # under 2^31 particles, over it in slope scalars
+    for total in (most + 1, 300_000_000):   # under 2^31 particles, over it in slope scalars
         scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (total - other, 3))  # no memory
-        with pytest.raises(InputError, match="more than a run can index.* at most 8e7"):
+        with pytest.raises(InputError, match=f"more than a run can index.* at most {shown}"):
             runner.run(scene, tmp_path / "out")
-    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (79_536_431 - other, 3))
+    scene.bodies[0].positions = np.broadcast_to(np.zeros(3), (most - other, 3))
     footprint.admit_indices(scene)   # exactly the most: accepted
 
 

@@ -47,7 +47,7 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
         zero = ti.Matrix.zero(float, 3, 3)
         no_slope = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
         p_rho, p_u, p_e, p_grad = schemes.pair_rates(
-            scheme, False, False, params, dx[c], dx[c].dot(dx[c]),
+            scheme, False, False, schemes.PATH_ALL, params, dx[c], dx[c].dot(dx[c]),
             u_i[c], rho_i, 1.0 / rho_i, s / (rho_i * rho_i), s, scalars[c, C_I],
             scalars[c, ZL_I], scalars[c, ZT_I], flags[c, FAILED_I], zero,
             u_k[c], rho_k, m_k, m_k / rho_k, t / (rho_k * rho_k), t, scalars[c, C_K],

@@ -122,7 +122,7 @@ def test_an_unknown_reconstruction_is_refused():
 def test_the_slopes_are_the_gradients_of_a_linear_field(reconstruction):
     """The stored slopes (solver/slopes.py) of interior particles in u = G x and a stress with
     S_xy linear in x: rows 0-2 the velocity gradient G, rows 3-8 the stress gradient (physics.md
-    §3.5) under linear-stress, zero under linear (velocities only): within 4 % (the lattice's SPH
+    §3.5) under linear-stress, absent under linear (velocities only): within 4 % (the lattice's SPH
     gradient, Sum V_k (x_k - x_i) (x) grad W, is about 3 % off the identity at h = 1.3 dx)."""
     dx = 0.01
     material = elastic_material(bulk=1e9, shear=5e8)
@@ -140,7 +140,9 @@ def test_the_slopes_are_the_gradients_of_a_linear_field(reconstruction):
     inner = np.all(np.abs(x) < 2 * dx, axis=1)       # full kernel support: 2h = 2.6 dx inside
     assert inner.sum() == 64
     assert np.allclose(slopes[inner, :3, :], g, rtol=0.0, atol=0.04 * np.abs(g).max())
+    if reconstruction == "linear":                   # L alone (state.slope_rows)
+        assert slopes.shape[1:] == (3, 3)
+        return
     want = np.zeros((6, 3))
-    if reconstruction == "linear-stress":
-        want[3, 0] = 1.0e8                                 # row 3 + 3 = sigma_xy, along x
+    want[3, 0] = 1.0e8                                 # row 3 + 3 = sigma_xy, along x
     assert np.allclose(slopes[inner, 3:, :], want, rtol=0.0, atol=0.04e8)

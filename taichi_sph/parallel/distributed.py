@@ -229,17 +229,17 @@ class DistributedSimulation(ProcessState, Simulation):
 
     def _permute_every_array(self, order):
         """Slot s of every array of state.LAYOUT receives the particle of slot order[s] (first
-        n slots): the non-rate arrays as a sort moves them, then the rates, the 'm93' rate
-        slopes_new through an array of its own (the sort's 'm93' scratch is
+        n slots): the non-rate arrays as a sort moves them, then the rates, the 'slopes' rate
+        slopes_new through an array of its own (the sort's 'slopes' scratch is
         slopes_new itself)."""
         s = self.state
         if self._spare_slopes is None or self._spare_slopes.shape[0] != self.capacity:
-            self._spare_slopes = runtime.ndarray(element_type("m93"), self.capacity)
+            self._spare_slopes = runtime.ndarray(element_type("slopes", s.slope_rows), self.capacity)
         gather(s.slopes_new, order, self._spare_slopes, self.n)
         self.grid.apply_order(s, order, self.n)   # overwrites slopes_new (scratch)
         s.slopes_new, self._spare_slopes = self._spare_slopes, s.slopes_new
         for name, (kind, group) in LAYOUT.items():
-            if group == "rate" and kind != "m93":
+            if group == "rate" and kind != "slopes":
                 scratch_name = SCRATCH[kind]
                 gather(getattr(s, name), order, getattr(s, scratch_name), self.n)
                 s.swap(name, scratch_name)

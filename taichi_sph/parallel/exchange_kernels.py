@@ -52,8 +52,8 @@ def select_near(n: ti.i32, position: ti.types.ndarray(ndim=1),
 def pack_columns(source: ti.types.ndarray(), width: ti.template(), index: ti.types.ndarray(dtype=ti.i32, ndim=1),
           indexed: ti.i32, start: ti.i32, count: ti.i32, target: ti.types.ndarray(ndim=2),
           column: ti.i32):
-    """target[j, column ..] = the value (width 0: a scalar; 27: a 9x3 matrix, the slopes, row
-    after row; else a vector of `width`) of particle index[j] (`indexed`) or start + j: one
+    """target[j, column ..] = the value (width 0: a scalar; 9 or 27: a 3x3 or 9x3 matrix, the
+    slopes, row after row; else a vector of `width`) of particle index[j] (`indexed`) or start + j: one
     array into its columns of a message."""
     for j in range(count):
         k = start + j
@@ -61,9 +61,9 @@ def pack_columns(source: ti.types.ndarray(), width: ti.template(), index: ti.typ
             k = index[j]
         if ti.static(width == 0):
             target[j, column] = source[k]
-        elif ti.static(width == 27):
+        elif ti.static(width == 9 or width == 27):
             value = source[k]
-            for a, b in ti.static(ti.ndrange(9, 3)):
+            for a, b in ti.static(ti.ndrange(width // 3, 3)):
                 target[j, column + 3 * a + b] = value[a, b]
         else:
             value = source[k]
@@ -78,9 +78,9 @@ def unpack_columns(source: ti.types.ndarray(ndim=2), column: ti.i32, count: ti.i
     for j in range(count):
         if ti.static(width == 0):
             target[start + j] = source[j, column]
-        elif ti.static(width == 27):
+        elif ti.static(width == 9 or width == 27):
             value = target[start + j]
-            for a, b in ti.static(ti.ndrange(9, 3)):
+            for a, b in ti.static(ti.ndrange(width // 3, 3)):
                 value[a, b] = source[j, column + 3 * a + b]
             target[start + j] = value
         else:

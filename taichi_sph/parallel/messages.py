@@ -11,7 +11,7 @@ from taichi_sph.solver import runtime
 from taichi_sph.parallel.exchange_kernels import pack_columns, unpack_columns
 from taichi_sph.solver.state import LAYOUT
 
-WIDTHS = {"f": 0, "i": 0, "v3": 3, "v6": 6, "m93": 27}   # columns (0: a scalar); m93 row after row
+WIDTHS = {"f": 0, "i": 0, "v3": 3, "v6": 6}   # columns (0: a scalar); slopes: 3 a row, row after row
 PARTS = ("float", "int")
 
 
@@ -26,8 +26,9 @@ def columns(state):
     for name, _ in state.reordered():
         kind = LAYOUT[name][0]
         part = "int" if kind == "i" else "float"
-        yield getattr(state, name), WIDTHS[kind], part, used[part]
-        used[part] += max(WIDTHS[kind], 1)
+        width = 3 * state.slope_rows if kind == "slopes" else WIDTHS[kind]
+        yield getattr(state, name), width, part, used[part]
+        used[part] += max(width, 1)
 
 
 class Messages:

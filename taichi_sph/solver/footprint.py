@@ -44,6 +44,7 @@ class Footprint:
     available_host: float | None = None      # MemAvailable (None: not known)
     available_device: float | None = None    # GPU memory (None: not known, or the CPU's = host)
     notes: list = field(default_factory=list)
+    slope_rows: int = 3           # rows of each particle's slopes (state.slope_rows)
 
     @property
     def particles(self) -> float:
@@ -147,7 +148,7 @@ def float_bytes(precision: str) -> int:
 
 
 def device_bytes(particles: float, precision: str, artificial_stress: bool,
-                 nonlocal_damage: bool = False) -> float:
+                 nonlocal_damage: bool = False, slope_rows: int = 3) -> float:
     """Device memory [bytes] of a single-process Simulation of `particles` particles: what its
     memory_bytes() reports (particle arrays of state.py + the neighbour grid, + the nonlocal
     average's cell lists where a material has a failure length)."""
@@ -157,7 +158,7 @@ def device_bytes(particles: float, precision: str, artificial_stress: bool,
     if not math.isfinite(particles):
         return math.inf
     n = int(math.ceil(particles))
-    return float(state_bytes(n, float_bytes(precision), artificial_stress)
+    return float(state_bytes(n, float_bytes(precision), artificial_stress, slope_rows)
                  + grid_bytes(n, cell_capacity(n)) + (average_bytes(n) if nonlocal_damage else 0))
 
 
@@ -170,12 +171,19 @@ def host_bytes(particles: float, stage: str) -> float:
     return settings["host_fixed_bytes"] + per_particle * particles
 
 
-def largest_index(particles: float) -> float:
+def state_slope_rows(settings) -> int:
+    """state.slope_rows, imported when needed (this module does not import Taichi)."""
+    from taichi_sph.solver.state import slope_rows
+    return slope_rows(settings)
+
+
+def largest_index(particles: float, slope_rows: int = 3) -> float:
     """The largest int32 index space a run of `particles` particles allocates: the scalars of
-    its widest per-particle array (a 3x3 matrix: the velocity gradients; a vector ndarray is
-    indexed per scalar, and past 2^31 Taichi 1.7.4 warns and crashes, measured)."""
+    its widest per-particle array (the slopes, 3x3 or 9x3 (state.slope_rows); a vector ndarray
+    is indexed per scalar, and past 2^31 Taichi 1.7.4 warns and crashes, measured)."""
     from taichi_sph.solver.state import COMPONENTS, LAYOUT
-    widest = max(COMPONENTS[kind] for kind, _ in LAYOUT.values())
+    components = dict(COMPONENTS, slopes=3 * slope_rows)
+    widest = max(components[kind] for kind, _ in LAYOUT.values())
     return int(math.ceil(particles)) * widest if math.isfinite(particles) else math.inf
 
 
@@ -250,14 +258,15 @@ def case_counts(case_dir) -> dict:
 
 def make_footprint(source: str, spacings, body_particles: dict, stage: str, arch: str,
                    precision: str, artificial_stress: bool, exact: bool = False,
-                   nonlocal_damage: bool = False) -> Footprint:
+                   nonlocal_damage: bool = False, slope_rows: int = 3) -> Footprint:
     particles = float(sum(body_particles.values()))
-    device = device_bytes(particles, precision, artificial_stress, nonlocal_damage)
+    device = device_bytes(particles, precision, artificial_stress, nonlocal_damage, slope_rows)
     if arch != "cpu" and stage != "generate":
         device += defaults.FOOTPRINT["gpu_fixed_bytes"]
     return Footprint(source=source, spacings=list(spacings), body_particles=dict(body_particles),
                      stage=stage, arch=arch, host_bytes=host_bytes(particles, stage),
                      device_bytes=device, exact=exact, available_host=available_host_bytes(),
+                     slope_rows=slope_rows,
                      available_device=None if stage == "generate" else available_device_bytes(arch))
 
 
@@ -271,7 +280,8 @@ def scene_footprint(scene, stage: str = "run", arch: str = "cpu",
                           arch, precision or scene.solver.precision,
                           bool(scene.solver.artificial_stress), exact=counts is not None,
                           nonlocal_damage=any(scene.materials[body.material].failure_length > 0.0
-                                              for body in scene.bodies))
+                                              for body in scene.bodies),
+                          slope_rows=state_slope_rows(scene.solver))
 
 
 def headline(estimate: Footprint) -> str:
@@ -282,9 +292,9 @@ def headline(estimate: Footprint) -> str:
 
 def index_problem(estimate: Footprint) -> str | None:
     """Why a run of this size cannot be indexed (it would crash), or None."""
-    if largest_index(estimate.particles) < INT32_INDICES:
+    if largest_index(estimate.particles, estimate.slope_rows) < INT32_INDICES:
         return None
-    most = (INT32_INDICES - 1) // largest_index(1)
+    most = (INT32_INDICES - 1) // largest_index(1, estimate.slope_rows)
     return (f"{headline(estimate)}: more than a run can index (Taichi indexes an array with "
             f"int32: its widest per-particle array must stay under 2^31 elements, so at most "
             f"{format_count(most)} particles); use a coarser --dx")
@@ -319,7 +329,8 @@ def admit_indices(scene):
     index: the guard of every run, whatever made its particles (runner.run)."""
     counts = {body.name: len(body.positions) for body in scene.bodies}
     problem = index_problem(Footprint(scene.source, [b.dx for b in scene.bodies], counts, "run",
-                                      "", 0.0, 0.0, exact=True))
+                                      "", 0.0, 0.0, exact=True,
+                                      slope_rows=state_slope_rows(scene.solver)))
     if problem:
         raise InputError([problem])
 

@@ -12,10 +12,10 @@ import taichi as ti
 from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries
 from taichi_sph.solver.kernel import kernel_derivative
-from taichi_sph.solver.slopes import pair_increments, pair_slopes, velocity_rows
+from taichi_sph.solver.slopes import pair_increments, pair_slopes, slope_rows, velocity_rows
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
-from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, pair_rates,
-                                      symmetric_matrix)
+from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, PATH_ALL,
+                                      PATH_CONTACT, PATH_ORDINARY, pair_rates, symmetric_matrix)
 
 
 @ti.func
@@ -47,7 +47,8 @@ def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, k_i):
 
 @ti.func
 def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-               correct: ti.template(), mirrored: ti.template(), params: ti.template(),
+               path: ti.template(), correct: ti.template(), mirrored: ti.template(),
+               params: ti.template(),
                gradient: ti.template(), hot: ti.template(), pairs: ti.template(),
                k, weight, query, reflection, shift, is_wall, wall_normal, wall_friction,
                x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
@@ -58,8 +59,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     The pair's contact bits (schemes.CONTACT_*, physics.md §1.2): different bodies (by the
     pair tags; a rigid wall's image always), touching when r < (d_i + d_k)/2 with the particle
     sizes d of pair_inputs, and the wall, whose friction is added here.
-    With `reconstruct` grad_i and the neighbour's `gradient` are 9x3 slopes (L and the stress
-    gradient, physics.md §3.5): the pair terms get them applied to dx (an image's rotated by
+    With `reconstruct` grad_i and the neighbour's `gradient` are the slopes (L, 3x3, and under
+    the tractions' reconstruction the stress gradient below it, 9x3: physics.md §3.5): the pair terms get them applied to dx (an image's rotated by
     its reflection), and the pair's own term of i's slopes, the stress gradient's
     V_k (sigma_k - sigma_i) (x) grad_i W_ik over ordinary pairs, is returned below L's."""
     x_k = hot.position[k]
@@ -95,7 +96,7 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
         ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + ti.cast(wall, ti.i32) * CONTACT_WALL
     p_rho, p_u, p_e, p_grad = pair_rates(
-        scheme, artificial_stress, reconstruct, params,
+        scheme, artificial_stress, reconstruct, path, params,
         dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
         u_k, hot.density[k], hot.mass[k], iv_k[2], sigma_k * pairs.inverse_density_squared[k], sigma_k,
         hot.sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
@@ -103,7 +104,7 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
         increment_k, weight)
     abs_dw = -kernel_derivative(r, 0.5 * support) * weight      # |W'|, as pair_rates
     p_moment = ti.Matrix.zero(float, 3, 3)
-    if ti.static(correct):
+    if ti.static(correct and path != PATH_CONTACT):   # once per pair: not in the contact pass
         p_moment = iv_k[2] * abs_dw * r * e.outer_product(e)       # V_k dx (x) |W'| e_R
     if ti.static(mirrored):
         if wall and wall_friction > 0.0:
@@ -112,7 +113,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                                       scale, z_t_i, k_i)
             p_u += friction
             p_e -= u_i.dot(friction)              # the wall does no work: all of it is heat
-    ordinary = not different and (tag_i & 1) == 0 and (tag_k & 1) == 0
+    ordinary = not different and (tag_i & 1) == 0 and (tag_k & 1) == 0 and \
+        ti.static(path != PATH_CONTACT)
     p_slopes = pair_slopes(reconstruct, p_grad, ordinary, iv_k[2], sigma_k - sigma_i, abs_dw * e)
     return p_rho, p_u, p_e, p_slopes, p_moment
 
@@ -134,9 +136,13 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     of accepted candidates are first collected (branch-free) into a local list of `batch`, which
     is then evaluated in one loop that LLVM vectorises; the list is padded to a multiple of `pad`
     with zero-weight copies of its first entry, so that no pair falls to a scalar remainder loop.
-    Either way the neighbours are summed in the same fixed order for every run.
+    That loop evaluates the ordinary pairs (schemes.PATH_ORDINARY); a second one, taken only
+    where the list holds a contact pair (two bodies, a failed particle, a wall), adds the contact
+    pairs (PATH_CONTACT): computed in the first, the contact terms cost every pair as much again
+    (measured). Either way the neighbours are summed in a fixed order for every run (the two
+    paths' orders differ by round-off: tests/test_pair_loop_paths.py).
     One function whose length is the physics of the pair loop: the batched and the direct path
-    must visit the same pairs in the same order (one function, not two)."""
+    must visit the same pairs (one function, not two)."""
     t = continuous_cell_coordinates(query, grid.grid_real)
     y0, y1, z0, z1 = stencil_rows(t, grid.grid_real, grid.grid_int)
     if ti.static(batch == 0):
@@ -146,8 +152,8 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 for k in range(begin, end):
                     if _accepted(k, query, h_i, hot.position, hot.smoothing_length) != 0:
                         p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
-                            scheme, artificial_stress, reconstruct, correct, mirrored, params,
-                            gradient, hot, pairs, k, 1.0, query, reflection,
+                            scheme, artificial_stress, reconstruct, PATH_ALL, correct, mirrored,
+                            params, gradient, hot, pairs, k, 1.0, query, reflection,
                             shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
                             c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, d_i, grad_i)
                         d_rho += p_rho
@@ -185,10 +191,10 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 while m % pad != 0:
                     found[m] = found[0]
                     m += 1
-            for j in range(m):
+            for j in range(m):               # the ordinary pairs (vectorised)
                 p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
-                    scheme, artificial_stress, reconstruct, correct, mirrored, params, gradient,
-                    hot, pairs, found[j], ti.cast(j < accepted, float),
+                    scheme, artificial_stress, reconstruct, PATH_ORDINARY, correct, mirrored,
+                    params, gradient, hot, pairs, found[j], ti.cast(j < accepted, float),
                     query, reflection, shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i,
                     a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, d_i, grad_i)
                 d_rho += p_rho
@@ -197,6 +203,25 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 grad_u += p_grad
                 if ti.static(correct):
                     moment += p_moment
+            contacts = 0                      # the contact pairs, where the batch holds one
+            for j in range(accepted):
+                tag_k = pairs.pair_tag[found[j]]
+                contacts += ti.cast((tag_k >> 1) != (tag_i >> 1) or ((tag_k | tag_i) & 1) != 0,
+                                    ti.i32)
+            if ti.static(mirrored):
+                contacts += ti.cast(is_wall != 0, ti.i32) * accepted
+            if contacts > 0:
+                for j in range(m):
+                    p_rho, p_u, p_e, p_grad, _ = _neighbour(
+                        scheme, artificial_stress, reconstruct, PATH_CONTACT, correct, mirrored,
+                        params, gradient, hot, pairs, found[j], ti.cast(j < accepted, float),
+                        query, reflection, shift, is_wall, wall_normal, wall_friction, x_i, u_i,
+                        rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
+                        k_i, d_i, grad_i)
+                    d_rho += p_rho
+                    d_u += p_u
+                    d_e += p_e
+                    grad_u += p_grad
     return d_rho, d_u, d_e, grad_u, moment, count
 
 
@@ -289,10 +314,10 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
             r_i = symmetric_matrix(pairs.artificial_stress_tensor[i])
         beta_i = hot.beta[i]
         k_i = pairs.shear_strength[i]
-        grad_i = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)   # slopes.py
+        grad_i = ti.Matrix.zero(float, ti.static(slope_rows(reconstruct)), 3)   # slopes.py
         if ti.static(reconstruct):
             grad_i = gradient[i]
-        slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
+        slopes = ti.Matrix.zero(float, ti.static(slope_rows(reconstruct)), 3)
         inv_rho_i = 1.0 / rho_i
         identity = ti.Matrix.identity(float, 3)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
@@ -329,6 +354,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         grad_u = ti.Matrix.zero(float, 3, 3)
         if ti.static(reconstruct):
             gradient_new[i] = slopes
+        if ti.static(slope_rows(reconstruct) == 9):
             grad_u = velocity_rows(slopes)
         else:
             grad_u = slopes

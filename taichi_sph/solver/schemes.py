@@ -57,6 +57,13 @@ N_PARAMS = next(_entry)
 CONTACT_BODIES = 1
 CONTACT_TOUCHING = 2
 CONTACT_WALL = 4
+# which pairs a call of pair_rates evaluates (the others give zeros): every pair (the unbatched
+# loop), or, in the batched CPU loop, the ordinary pairs in its vectorised pass and the contact
+# pairs in a second pass taken only where the batch holds one (pair_loop._visit): the contact
+# terms in the vectorised pass were computed for every pair, doubling its cost (measured)
+PATH_ALL = 0
+PATH_ORDINARY = 1
+PATH_CONTACT = 2
 # the `reconstruct` levels of the pair loop (model.RECONSTRUCTION_LEVELS): the velocities, or the
 # velocities and the tractions (physics.md §3.5)
 RECONSTRUCT_VELOCITY = 1
@@ -71,7 +78,7 @@ def symmetric_matrix(s):
 
 @ti.func
 def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-               params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
+               path: ti.template(), params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
                u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, contact, h,
                beta, shear_limit, increment_i, increment_k, weight):
     """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
@@ -79,7 +86,8 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     proportional to |W'|, which `weight` multiplies; shear_limit = min(k_i, k_k) bounds the
     Riemann shear traction and the friction; increment_i, increment_k: the two particles'
     gradients applied to dx (`reconstruct`): (L dx, (grad sigma . dx) e_R) as one 6-vector each.
-    failed_i, failed_k: 0 or 1; contact: the pair's CONTACT_* bits (pair_loop._neighbour).
+    failed_i, failed_k: 0 or 1; contact: the pair's CONTACT_* bits (pair_loop._neighbour);
+    `path`: PATH_ALL, or only the ordinary (PATH_ORDINARY) or contact (PATH_CONTACT) pairs.
     An ordinary pair (one body, both intact) takes each scheme's terms of physics.md §3; a
     contact pair (different bodies, or either particle failed) the rules of §1.2 revision 3
     (`contact_pair_rates`). Artificial stress acts on ordinary pairs only (it counters tension,
@@ -115,18 +123,22 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     d_u = ti.Vector([0.0, 0.0, 0.0])
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
+    is_contact = either_failed or different
     if ti.static(scheme == DENSITY_ONLY):
         d_rho = m_k * relative.dot(grad_w)
-    elif either_failed or different:
-        d_rho, d_u, d_e, grad_u = contact_pair_rates(
-            scheme, e, abs_dw, scale, m_k, volume_k, rho_i, rho_k, u_i, u_k, sigma_i, sigma_k,
-            u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik, friction,
-            shear_limit, beta, either_failed, contact)
     else:
-        d_rho, d_u, d_e, grad_u = ordinary_pair_rates(
-            scheme, artificial_stress, params, e, r, h, abs_dw, scale, m_k, volume_k, u_i, u_k,
-            a_i, a_k, r_i, r_k, u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k,
-            pi_ik, shear_limit, beta)
+        if ti.static(path != PATH_ORDINARY):
+            if is_contact:
+                d_rho, d_u, d_e, grad_u = contact_pair_rates(
+                    scheme, e, abs_dw, scale, m_k, volume_k, rho_i, rho_k, u_i, u_k, sigma_i,
+                    sigma_k, u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik,
+                    friction, shear_limit, beta, either_failed, contact)
+        if ti.static(path != PATH_CONTACT):
+            if not is_contact:
+                d_rho, d_u, d_e, grad_u = ordinary_pair_rates(
+                    scheme, artificial_stress, params, e, r, h, abs_dw, scale, m_k, volume_k,
+                    u_i, u_k, a_i, a_k, r_i, r_k, u_left, t_left, z_l_i, z_t_i, u_right, t_right,
+                    z_l_k, z_t_k, pi_ik, shear_limit, beta)
     return d_rho, d_u, d_e, grad_u
 
 

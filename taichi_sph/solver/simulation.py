@@ -24,7 +24,7 @@ from taichi_sph.solver.phases import PhaseTimes, timed
 from taichi_sph.solver.collapse import collapse_failure
 from taichi_sph.errors import InputError, NumericalFailure
 from taichi_sph.solver.neighbours import NeighbourGrid
-from taichi_sph.solver.state import ParticleState, initial_arrays
+from taichi_sph.solver.state import ParticleState, initial_arrays, slope_rows
 from taichi_sph.solver.state_io import StateIO
 
 
@@ -96,7 +96,8 @@ class Simulation(StateIO):
 
     def allocate_particle_arrays(self, capacity: int):
         """New (zeroed) particle state and neighbour grid for `capacity` particles."""
-        self.state = ParticleState(capacity, self.model.artificial_stress_on)
+        self.state = ParticleState(capacity, self.model.artificial_stress_on,
+                                   slope_rows(self.settings))
         self.grid = NeighbourGrid(capacity)
 
     def _max_smoothing_length(self) -> float:

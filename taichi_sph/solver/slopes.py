@@ -1,13 +1,20 @@
-"""The slopes of the Riemann term's linear reconstruction (physics.md §3.5): per particle one 9x3
-matrix, the velocity gradient L on rows 0-2 (L[a, b] = du_a/dx_b) and the gradients of the
-Cauchy stress components (xx yy zz xy yz xz) on rows 3-8, both summed in the pair loop of the
+"""The slopes of the Riemann term's linear reconstruction (physics.md §3.5): per particle one
+matrix, the velocity gradient L on rows 0-2 (L[a, b] = du_a/dx_b) and, where the tractions are
+reconstructed too (level RECONSTRUCT_STRESS), the gradients of the Cauchy stress components
+(xx yy zz xy yz xz) on rows 3-8: 3x3 or 9x3 (state.slope_rows), summed in the pair loop of the
 last rate evaluation (pair_loop.py) and corrected like L (physics.md §2.1). One array, not two:
 compute_rates stays under lavapipe's limit on array arguments (tests/test_kernel_arguments.py).
 """
 
 import taichi as ti
 
-from taichi_sph.solver.schemes import symmetric_matrix
+from taichi_sph.solver.schemes import RECONSTRUCT_STRESS, symmetric_matrix
+
+
+def slope_rows(reconstruct: int) -> int:
+    """Rows of the slopes the pair loop keeps at reconstruction level `reconstruct` (Python, for
+    ti.static): 9 with the stress gradient, else 3 (state.slope_rows, the same from the scene)."""
+    return 9 if reconstruct == RECONSTRUCT_STRESS else 3
 
 
 @ti.func
@@ -72,7 +79,7 @@ def pair_increments(reconstruct: ti.template(), mirrored: ti.template(), gradien
     the reflection (a mirror's velocity increment R du, its stress increment R ds R^T)."""
     increment_i = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     increment_k = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    if ti.static(reconstruct):
+    if ti.static(reconstruct == RECONSTRUCT_STRESS):
         du_i, ds_i = increments(slopes_i, dx)
         du_k, ds_k = increments(gradient[k], offset_k)
         if ti.static(mirrored):
@@ -80,21 +87,25 @@ def pair_increments(reconstruct: ti.template(), mirrored: ti.template(), gradien
             ds_k = reflection @ ds_k @ reflection.transpose()
         increment_i = joined(du_i, ds_i @ e)
         increment_k = joined(du_k, ds_k @ e)
+    elif ti.static(reconstruct):                      # the velocities only: L is 3x3
+        du_k = gradient[k] @ offset_k
+        if ti.static(mirrored):
+            du_k = reflection @ du_k
+        increment_i = joined(slopes_i @ dx, ti.Vector([0.0, 0.0, 0.0]))
+        increment_k = joined(du_k, ti.Vector([0.0, 0.0, 0.0]))
     return increment_i, increment_k
 
 
 @ti.func
 def pair_slopes(reconstruct: ti.template(), grad_u, ordinary, volume_k, stress_jump, grad_w):
-    """A pair's term of i's slopes: with `reconstruct` the 9x3 of L's term `grad_u` over the
-    stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik (zero unless the tractions are
-    reconstructed, level 2), the latter over ordinary pairs only (a contact pair's stresses
-    belong to two bodies, or to a failed particle); else L's."""
-    slopes = ti.Matrix.zero(float, 9 if ti.static(reconstruct) else 3, 3)
-    if ti.static(reconstruct == 2):                    # schemes.RECONSTRUCT_STRESS
+    """A pair's term of i's slopes: L's term `grad_u`, and under the tractions' reconstruction
+    (RECONSTRUCT_STRESS) below it the stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik,
+    over ordinary pairs only (a contact pair's stresses belong to two bodies, or to a failed
+    particle)."""
+    slopes = ti.Matrix.zero(float, ti.static(slope_rows(reconstruct)), 3)
+    if ti.static(reconstruct == RECONSTRUCT_STRESS):
         jump = voigt(stress_jump) * (ti.cast(ordinary, float) * volume_k)
         slopes = stacked(grad_u, jump.outer_product(grad_w))
-    elif ti.static(reconstruct):
-        slopes = stacked(grad_u, ti.Matrix.zero(float, 6, 3))
     else:
         slopes = grad_u
     return slopes

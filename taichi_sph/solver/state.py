@@ -19,7 +19,8 @@ from taichi_sph.solver import materials, runtime
 # Vector element types are made at allocation time: a type made at import would keep the
 # precision Taichi had then. Kernels annotate vector arrays without dtype for the same reason.
 
-# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6' vectors, 'm93' 9x3 matrix
+# name -> (kind, group); kind: 'f' float, 'i' int32, 'v3', 'v6' vectors, 'slopes' a matrix of
+# slope_rows x 3 (slope_rows below)
 LAYOUT = {
     # hot: read by the pair loop for neighbours
     "position": ("v3", "hot"),
@@ -34,11 +35,11 @@ LAYOUT = {
     "failed": ("i", "hot"),
     "beta": ("f", "hot"),                 # hybrid blending coefficient (per particle)
     # the slopes of the Riemann term's linear reconstruction (physics.md §3.5, slopes.py) from the
-    # last rate evaluation: the velocity gradient L (L[a, b] = dU_a/dx_b) on rows 0-2 and the
-    # stress components' gradients on rows 3-8 of one 9x3 matrix. One array, not several:
-    # compute_rates must stay under lavapipe's limit on array arguments
-    # (tests/test_kernel_arguments.py)
-    "slopes": ("m93", "hot"),
+    # last rate evaluation: the velocity gradient L (L[a, b] = dU_a/dx_b) on rows 0-2 and, when
+    # the tractions are reconstructed too, the stress components' gradients on rows 3-8 (a 9x3
+    # matrix; else 3x3). One array, not several: compute_rates must stay under lavapipe's limit
+    # on array arguments (tests/test_kernel_arguments.py)
+    "slopes": ("slopes", "hot"),
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
     "plastic_strain": ("f", "cold"),
@@ -76,34 +77,45 @@ LAYOUT = {
     "plastic_strain_increment_average": ("f", "rate"),
     "neighbour_count": ("i", "rate"),
     # the slopes of this evaluation, copied to slopes once every particle's pairs are done
-    "slopes_new": ("m93", "rate"),
+    "slopes_new": ("slopes", "rate"),
 }
-# the array each kind is gathered into by a sort. The one 'm93' array that is sorted uses the
-# 'm93' rate array: rates are recomputed after a sort, so it is free then (and no scratch array
-# of 27 floats per particle is allocated for it)
+# the array each kind is gathered into by a sort. The one 'slopes' array that is sorted uses the
+# 'slopes' rate array: rates are recomputed after a sort, so it is free then (and no scratch
+# array of 9 or 27 floats per particle is allocated for it)
 SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratch_v6",
-           "m93": "slopes_new"}
+           "slopes": "slopes_new"}
 
 
-def element_type(kind):
-    """Element type of an array kind under the current Taichi precision."""
+def slope_rows(settings) -> int:
+    """Rows of each particle's slopes (slopes.py): 9, the velocity gradient and the stress
+    gradient, when the Riemann term reconstructs the tractions (solver reconstruction=
+    "linear-stress" in the riemann or hybrid scheme, physics.md §3.5); else 3, the velocity
+    gradient alone."""
+    stress = settings.reconstruction == "linear-stress" and settings.scheme in ("riemann", "hybrid")
+    return 9 if stress else 3
+
+
+def element_type(kind, rows: int = 3):
+    """Element type of an array kind under the current Taichi precision (`rows`: of a 'slopes'
+    matrix, slope_rows)."""
     fp = ti.lang.impl.get_runtime().default_fp
     return {"f": fp, "i": ti.i32, "v3": ti.types.vector(3, fp), "v6": ti.types.vector(6, fp),
-            "m93": ti.types.matrix(9, 3, fp)}[kind]
+            "slopes": ti.types.matrix(rows, 3, fp)}[kind]
 
 
 class ParticleState:
     """All per-particle arrays of one run (`n` particles)."""
 
-    def __init__(self, n: int, artificial_stress: bool = False):
+    def __init__(self, n: int, artificial_stress: bool = False, rows: int = 3):
         if n <= 0:
             raise ValueError("a simulation needs at least one particle")
         self.n = n
+        self.slope_rows = rows                # of the slopes (slope_rows)
         for name, (kind, _) in LAYOUT.items():
-            setattr(self, name, runtime.ndarray(element_type(kind), n))
+            setattr(self, name, runtime.ndarray(element_type(kind, rows), n))
         for kind, name in SCRATCH.items():
             if name not in LAYOUT:
-                setattr(self, name, runtime.ndarray(element_type(kind), n))
+                setattr(self, name, runtime.ndarray(element_type(kind, rows), n))
         # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
         self.shear_strength = runtime.ndarray(element_type("f"), n)
         # particle size d = (m/rho)^(1/3) of the touching test (physics.md §1.2), likewise
@@ -133,17 +145,23 @@ class ParticleState:
     def nbytes(self) -> int:
         """Bytes held by all arrays (state, rates, scratch)."""
         return state_bytes(self.n, np.dtype(runtime.float_dtype()).itemsize,
-                           bool(self.artificial_stress.shape[0] == self.n))
+                           bool(self.artificial_stress.shape[0] == self.n), self.slope_rows)
 
 
-SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "m93": (9, 3)}   # per particle, as NumPy has it
+SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "slopes": (3, 3)}   # per particle, NumPy's
 COMPONENTS = {kind: int(np.prod(shape)) for kind, shape in SHAPES.items()}   # scalars per particle
 
 
-def state_bytes(n: int, float_bytes: int, artificial_stress: bool) -> int:
+def shape_of(kind: str, rows: int = 3) -> tuple:
+    """SHAPES[kind], a 'slopes' matrix with `rows` rows (slope_rows)."""
+    return (rows, 3) if kind == "slopes" else SHAPES[kind]
+
+
+def state_bytes(n: int, float_bytes: int, artificial_stress: bool, rows: int = 3) -> int:
     """Bytes of a ParticleState of `n` particles (LAYOUT, scratch, shear strength, particle size, artificial
     stress: n or 1 elements) with floats of `float_bytes` (4 for f32, 8 for f64)."""
-    size = {kind: count * (4 if kind == "i" else float_bytes) for kind, count in COMPONENTS.items()}
+    components = dict(COMPONENTS, slopes=3 * rows)
+    size = {kind: count * (4 if kind == "i" else float_bytes) for kind, count in components.items()}
     total = sum(size[kind] for kind, _ in LAYOUT.values())
     total += sum(size[kind] for kind, name in SCRATCH.items() if name not in LAYOUT)
     total += 2 * size["f"]                                # shear_strength, particle_size
@@ -200,6 +218,6 @@ def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dic
                              else settings.beta)
     for name, (kind, _) in LAYOUT.items():
         if name not in values:
-            values[name] = np.zeros((total,) + SHAPES[kind],
+            values[name] = np.zeros((total,) + shape_of(kind, slope_rows(settings)),
                                     dtype=np.int32 if kind == "i" else np.float64)
     return values
