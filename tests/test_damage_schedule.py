@@ -22,6 +22,7 @@ import pytest
 import taichi as ti
 
 from conftest import box_lattice, scene
+from test_damage import RESUME_SCENE as BASE_RESUME_SCENE
 from taichi_sph import runner
 from taichi_sph.errors import InputError
 from taichi_sph.output import checkpoint
@@ -225,20 +226,10 @@ def test_c_damage_interval_1_averages_every_steps_own_increment():
         previous_strain, previous_damage = state["plastic_strain"], state["damage"]
 
 
-RESUME_SCENE = """<scene name="dm">
-  <solver scheme="hybrid" end_time="1 us" precision="f64" damage_interval="3"/>
-  <material name="steel" density="7850 kg/m3" eos="murnaghan" bulk_modulus="160 GPa"
-            murnaghan_n="4" shear_modulus="80 GPa" strength="von-mises" yield_stress="1 GPa"
-            failure_strain="0.05" failure_length="3 mm" failure_triaxiality_cutoff="-inf"/>
-  <body name="plate" material="steel" dx="1 mm" role="target">
-    <box center="0 0 -2 mm" size="8 8 4 mm"/>
-  </body>
-  <body name="fragment" material="steel" dx="1 mm" velocity="0 0 -1000 m/s" role="projectile">
-    <box center="0 0 2.01 mm" size="4 4 4 mm"/>
-  </body>
-  <output dir="out" every="0.5 us"><particles every="0.5 us"/></output>
-</scene>
-"""
+# the resume scene of tests/test_damage.py with an average every third step (and the run's
+# own checkpoint schedule: the test stops it by hand)
+RESUME_SCENE = BASE_RESUME_SCENE.replace('precision="f64"/>', 'precision="f64" damage_interval="3"/>') \
+    .replace(' checkpoint_every="0.3 us"', '')
 
 
 def test_c_resume_inside_a_damage_interval_is_bitwise_equal(tmp_path):

@@ -173,10 +173,7 @@ def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(),
         e_r = -scale * slip.dot(t_star)
         grad_u_r = 2.0 * volume_k * (-slip).outer_product(grad_w)
         if ti.static(scheme == HYBRID):
-            d_rho = (1.0 - beta) * d_rho + beta * rho_r
-            d_u = (1.0 - beta) * d_u + beta * u_r
-            d_e = (1.0 - beta) * d_e + beta * e_r
-            grad_u = (1.0 - beta) * grad_u + beta * grad_u_r
+            d_rho, d_u, d_e, grad_u = _blend(beta, d_rho, d_u, d_e, grad_u, rho_r, u_r, e_r, grad_u_r)
         else:
             d_rho = rho_r
             d_u = u_r
@@ -252,16 +249,21 @@ def contact_pair_rates(scheme: ti.template(), e, abs_dw, scale, m_k, volume_k, r
         weight_r = ti.select(apart, 0.0, 1.0)
         if ti.static(scheme == HYBRID):
             weight_r *= beta
-        d_rho = (1.0 - weight_r) * c_rho + weight_r * r_rho
-        d_u = (1.0 - weight_r) * c_u + weight_r * r_u
-        d_e = (1.0 - weight_r) * c_e + weight_r * r_e
-        grad_u = (1.0 - weight_r) * c_grad + weight_r * r_grad
+        d_rho, d_u, d_e, grad_u = _blend(weight_r, c_rho, c_u, c_e, c_grad, r_rho, r_u, r_e, r_grad)
     else:
         d_rho = c_rho
         d_u = c_u
         d_e = c_e
         grad_u = c_grad
     return d_rho, d_u, d_e, grad_u
+
+
+@ti.func
+def _blend(weight, rho_c, u_c, e_c, grad_c, rho_r, u_r, e_r, grad_r):
+    """(1 - weight) classic + weight Riemann of each of the four rates (physics.md §3.4)."""
+    keep = 1.0 - weight
+    return (keep * rho_c + weight * rho_r, keep * u_c + weight * u_r, keep * e_c + weight * e_r,
+            keep * grad_c + weight * grad_r)
 
 
 @ti.func
