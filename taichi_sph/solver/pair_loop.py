@@ -283,10 +283,11 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
     Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
     Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared,
-    shear_strength and pair_tag (failed + 2 body: the failed flags and, for contact, the
-    bodies). With `reconstruct`, the pairs read the velocity gradients of the last
-    evaluation from `gradient` (3x3 matrices) and this evaluation's go to `gradient_new`, which
-    `store_velocity_gradient` copies over once all pairs are done. Keep this kernel's array
+    shear_strength, pair_tag (failed + 2 body: the failed flags and, for contact, the bodies)
+    and particle_size. With `reconstruct`, the pairs read the slopes of the last evaluation
+    from `gradient` (slopes.py: L, and the stress gradient under the tractions' reconstruction)
+    and this evaluation's go to `gradient_new`, which `store_slopes` copies over once all pairs
+    are done. Keep this kernel's array
     arguments under lavapipe's limit (tests/test_kernel_arguments.py).
     One kernel whose length is the physics: a particle's own pairs, those of each mirror image,
     and the finishing of its rates (physics.md §3, §4) in one pass over its neighbours."""
