@@ -88,6 +88,18 @@ def build(resolution: str, overrides=(), per_radius: int | None = None, scene_pa
                       dx=spacing(resolution, per_radius, radius, resolutions))
 
 
+def anvil_plane(scene) -> float:
+    """z of the anvil: the boundary normal to the rod's axis (z). It is the scene's rigid wall,
+    or, for the mirror check of docs/validation.md (`--set anvil.type=symmetry`), a symmetry
+    plane: the rod then hits its own mirror image, which is the ideal frictionless rigid anvil
+    with no contact rule at all."""
+    anvils = [b for b in scene.boundaries if tuple(b.normal) == (0.0, 0.0, 1.0)]
+    if len(anvils) != 1:
+        raise ValueError(f"the Taylor scene needs exactly one boundary normal to z (the anvil), "
+                         f"found {len(anvils)}")
+    return float(anvils[0].point[2])
+
+
 def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
         per_radius: int | None = None, scene_path: Path = SCENE, reference_path: Path = REFERENCE,
         resolutions: dict = RESOLUTIONS) -> dict:
@@ -102,8 +114,7 @@ def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
     radius = 0.5 * reference["test"]["initial_diameter"]
     scene = build(resolution, overrides, per_radius, scene_path, radius, resolutions)
     dx = scene.bodies[0].dx
-    (wall,) = [b for b in scene.boundaries if b.type == "wall"]
-    wall_z = float(wall.point[2])
+    wall_z = anvil_plane(scene)
     started = time.time()
     sim = Simulation(scene, arch=arch)
     setup_s = time.time() - started
