@@ -1,15 +1,26 @@
-"""The offscreen preview (GGUI on Vulkan; lavapipe without a GPU): a non-empty image whose
-non-background pixels lie where the bodies are, and a legend below the views naming each
-body's colour and each slice's outline."""
+"""The preview (drawn by the frames' Taichi kernels, no Vulkan): a non-empty image whose
+non-background pixels lie where the bodies are, a legend below the views naming each
+body's colour and each slice's outline, and no GGUI window opened on the way."""
 import numpy as np
 
 from taichi_sph.output import font, render
 from taichi_sph.scene.description import Body, OutputSettings, SliceSpec
 
-from conftest import VULKAN_MISSING, box_lattice, elastic_material, needs_tool, scene, vulkan_available
+import pytest
+
+from conftest import box_lattice, elastic_material, scene
 
 W, H = 400, 300
-needs_vulkan = needs_tool(vulkan_available(), VULKAN_MISSING)
+
+
+@pytest.fixture(autouse=True)
+def no_ggui(monkeypatch):
+    """A machine without Vulkan: opening a GGUI window fails as Taichi's does there."""
+    import taichi as ti
+
+    def window(*args, **kwargs):
+        raise RuntimeError("Vulkan must be available for GGUI")
+    monkeypatch.setattr(ti.ui, "Window", window)
 
 
 def _two_blocks():
@@ -32,7 +43,6 @@ def _pixels_of(image, colour):
     return np.all(image == (np.asarray(colour) * 255.0 + 0.5).astype(np.uint8), axis=2)
 
 
-@needs_vulkan
 def test_preview_draws_bodies_where_they_are(tmp_path):
     image = render.preview(_two_blocks(), tmp_path / "preview.png", width=W, height=H)
     assert (tmp_path / "preview.png").stat().st_size > 1000
@@ -52,7 +62,6 @@ def test_preview_draws_bodies_where_they_are(tmp_path):
     assert not drawn[:20, :20].any() and not drawn[-20:, -20:].any()
 
 
-@needs_vulkan
 def test_legend_below_the_views_shows_each_body_colour_and_slice_outline(tmp_path):
     sc = _with_slices(_two_blocks())
     image = render.preview(sc, tmp_path / "preview.png", width=W, height=H)

@@ -1,8 +1,9 @@
-"""Offscreen GGUI rendering (Vulkan; Mesa's lavapipe on a machine without a GPU).
+"""Offscreen GGUI rendering (Vulkan; Mesa's lavapipe on a machine without a GPU), and the preview.
 
 `preview(scene, path)` draws every particle coloured by body, and the slices' geometry as lines,
 from an oblique view and a section view (cut through the scene's centre, normal to the view's
-right-hand axis), side by side in one PNG: a mistake in geometry or slices shows before a run.
+right-hand axis), side by side in one PNG: a mistake in geometry or slices shows before a run. It is drawn
+by the frames' Taichi kernels (rasterise.py) and needs no Vulkan.
 Below the views a legend names each view, each body's colour (with its material, particle count
 and role) and each slice's outline colour, in the frames' caption font (font.py, frames.py).
 One GGUI window per process, reused.
@@ -141,29 +142,84 @@ def _slice_segments(slice_spec):
     return segments
 
 
-def render_view(positions, colours, camera, look_at, up, width, height, radius, outlines=()):
+def render_view(positions, colours, camera, look_at, up, width, height, radius, outlines=(),
+                fov_degrees=35.0, lights=(0.6, 0.5)):
     """Render particles (N,3) with colours (N,3), and `outlines` (pairs of a list of line
-    segments and its RGB colour) to an RGB uint8 image (height, width, 3)."""
+    segments and its RGB colour) to an RGB uint8 image (height, width, 3).
+
+    The particles are drawn by the frames' Taichi kernels (rasterise.SplatRasteriser: GGUI's
+    picture, no Vulkan needed), the outlines on the host over them, 3 pixels wide and not hidden
+    by the particles (a slice inside a body stays visible in the preview)."""
+    from taichi_sph.output import rasterise
     from taichi_sph.solver import runtime
     origin, scale = unit_frame(camera, look_at)
     positions = (np.asarray(positions, dtype=np.float64) - origin) * scale
-    outlines = [([((a - origin) * scale, (b - origin) * scale) for a, b in segments], colour)
-                for segments, colour in outlines if segments]
     camera = (np.asarray(camera, dtype=np.float64) - origin) * scale
     vec3 = ti.types.vector(3, ti.f32)
+    count = max(len(positions), 1)   # one undrawn slot when there is nothing to draw
+    pos = runtime.ndarray(vec3, count)
+    col = runtime.ndarray(vec3, count)
+    rad = runtime.ndarray(ti.f32, count)
+    flag = runtime.ndarray(ti.i32, count)
+    if len(positions):
+        pos.from_numpy(positions.astype(np.float32))
+        col.from_numpy(np.asarray(colours, dtype=np.float32))
+        rad.from_numpy(np.full(count, radius * scale, np.float32))
+        flag.from_numpy(np.zeros(count, np.int32))
+    else:
+        flag.from_numpy(np.full(1, -1, np.int32))
+    image = rasterise.SplatRasteriser().draw(width, height, camera, (0.0, 0.0, 0.0), up,
+                                             fov_degrees, count, pos, rad, flag, col, lights,
+                                             BACKGROUND)
+    image = np.array(image)
+    for segments, colour in outlines:
+        rgb = (np.clip(np.asarray(colour, dtype=np.float64), 0.0, 1.0) * 255.0 + 0.5)
+        for a, b in segments:
+            draw_segment(image, [(np.asarray(q, dtype=np.float64) - origin) * scale for q in (a, b)],
+                         camera, up, fov_degrees, rgb.astype(np.uint8))
+    return image
 
-    def add(scene):
-        if len(positions):
-            pos = runtime.ndarray(vec3, len(positions))
-            col = runtime.ndarray(vec3, len(positions))
-            pos.from_numpy(positions.astype(np.float32))
-            col.from_numpy(np.asarray(colours, dtype=np.float32))
-            scene.particles(pos, radius=radius * scale, per_vertex_color=col)
-        for segments, colour in outlines:
-            vertices = runtime.ndarray(vec3, 2 * len(segments))
-            vertices.from_numpy(np.array([q for s in segments for q in s], dtype=np.float32))
-            scene.lines(vertices, width=3, color=tuple(map(float, colour)))
-    return render_image(width, height, camera, (0.0, 0.0, 0.0), up, add)
+
+def project(points, camera, up, fov_degrees, width, height, look_at=(0.0, 0.0, 0.0)):
+    """Pixel coordinates (column, row from the top) and depth of points (N,3) seen by the
+    pinhole camera of rasterise.SplatRasteriser (the same frame, focal length and rows)."""
+    camera = np.asarray(camera, dtype=np.float64)
+    forward = np.asarray(look_at, dtype=np.float64) - camera
+    forward /= np.linalg.norm(forward) or 1.0
+    right = np.cross(forward, np.asarray(up, dtype=np.float64))
+    right /= np.linalg.norm(right) or 1.0
+    true_up = np.cross(right, forward)
+    focal = 0.5 * height / np.tan(0.5 * np.radians(fov_degrees))
+    d = np.asarray(points, dtype=np.float64) - camera
+    depth = d @ forward
+    safe = np.where(depth > 1e-12, depth, np.nan)
+    column = 0.5 * width + focal * (d @ right) / safe
+    row = 0.5 * height - focal * (d @ true_up) / safe
+    return column, row, depth
+
+
+def draw_segment(image, ends, camera, up, fov_degrees, rgb, half_width=1):
+    """Draw the 3D segment `ends` into image (H, W, 3) in place, (2 half_width + 1) pixels
+    wide; the parts behind the camera are left out."""
+    height, width = image.shape[:2]
+    a, b = (np.asarray(q, dtype=np.float64) for q in ends)
+    samples = np.linspace(0.0, 1.0, 2)[:, None]
+    column, row, depth = project(a + samples * (b - a), camera, up, fov_degrees, width, height)
+    length = np.hypot(column[1] - column[0], row[1] - row[0])
+    if not np.isfinite(length):  # an end behind the camera: sample in 3D instead
+        samples = np.linspace(0.0, 1.0, 4 * max(width, height))[:, None]
+        column, row, depth = project(a + samples * (b - a), camera, up, fov_degrees, width, height)
+    else:
+        t = np.linspace(0.0, 1.0, int(np.ceil(2 * length)) + 2)
+        column = column[0] + t * (column[1] - column[0])
+        row = row[0] + t * (row[1] - row[0])
+    keep = np.isfinite(column) & np.isfinite(row)
+    j, i = np.floor(column[keep]).astype(np.int64), np.floor(row[keep]).astype(np.int64)
+    for di in range(-half_width, half_width + 1):
+        for dj in range(-half_width, half_width + 1):
+            ii, jj = i + di, j + dj
+            inside = (ii >= 0) & (ii < height) & (jj >= 0) & (jj < width)
+            image[ii[inside], jj[inside]] = rgb
 
 
 def preview(scene, path, width=800, height=600):
