@@ -46,14 +46,16 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
         m_k = scalars[c, M_K]
         zero = ti.Matrix.zero(float, 3, 3)
         no_slope = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-        p_rho, p_u, p_e, p_grad = schemes.pair_rates(
-            scheme, False, False, schemes.PATH_ALL, params, dx[c], dx[c].dot(dx[c]),
-            u_i[c], rho_i, 1.0 / rho_i, s / (rho_i * rho_i), s, scalars[c, C_I],
-            scalars[c, ZL_I], scalars[c, ZT_I], flags[c, FAILED_I], zero,
-            u_k[c], rho_k, m_k, m_k / rho_k, t / (rho_k * rho_k), t, scalars[c, C_K],
-            scalars[c, ZL_K], scalars[c, ZT_K], flags[c, FAILED_K], zero, flags[c, CONTACT],
-            scalars[c, H], scalars[c, BETA],
-            scalars[c, LIMIT], no_slope, no_slope, 1.0)
+        side_i = schemes.pair_side(u_i[c], rho_i, 1.0 / rho_i, 0.0, 0.0, s / (rho_i * rho_i), s,
+                                   scalars[c, C_I], scalars[c, ZL_I], scalars[c, ZT_I],
+                                   flags[c, FAILED_I], zero)
+        side_k = schemes.pair_side(u_k[c], rho_k, 1.0 / rho_k, m_k, m_k / rho_k,
+                                   t / (rho_k * rho_k), t, scalars[c, C_K], scalars[c, ZL_K],
+                                   scalars[c, ZT_K], flags[c, FAILED_K], zero)
+        pair = schemes.pair_geometry(dx[c], dx[c].dot(dx[c]), flags[c, CONTACT], scalars[c, H],
+                                     scalars[c, BETA], scalars[c, LIMIT], no_slope, no_slope, 1.0)
+        p_rho, p_u, p_e, p_grad = schemes.pair_rates(scheme, False, False, schemes.PATH_ALL,
+                                                     params, pair, side_i, side_k)
         d_rho[c] = p_rho
         d_u[c] = p_u
         d_e[c] = p_e

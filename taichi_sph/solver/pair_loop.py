@@ -15,7 +15,8 @@ from taichi_sph.solver.kernel import kernel_derivative
 from taichi_sph.solver.slopes import pair_increments, pair_slopes, slope_rows, velocity_rows
 from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
 from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, PATH_ALL,
-                                      PATH_CONTACT, PATH_ORDINARY, pair_rates, symmetric_matrix)
+                                      PATH_CONTACT, PATH_ORDINARY, pair_geometry, pair_rates,
+                                      pair_side, symmetric_matrix)
 
 
 @ti.func
@@ -28,21 +29,51 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 
 
 @ti.func
-def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, k_i):
+def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, shear_strength_i):
     """The Coulomb friction of a rigid wall on particle i from one of its wall-image pairs
     (physics.md §1.2, last paragraph; boundaries.py), as an acceleration against i's sliding
     velocity u_t (the wall is at rest): magnitude min(mu_f push, scale k_i, scale Z_t,i |u_t|),
-    push = the pair's normal acceleration away from the wall, scale = 2 m_k |W'|/(rho_i rho_k):
-    the contact's t_f = min(mu_f |sigma_n|, k, Z_t_bar |s|) with Z_t_bar = Z_t,i for a rigid
-    wall, so a slow particle is brought to rest, not pushed backwards. Zero when i does not
-    slide or the pair does not push."""
+    push = the pair's normal acceleration away from the wall, scale = 2 m_k |W'|/(rho_i rho_k),
+    k_i = shear_strength_i: the contact's t_f = min(mu_f |sigma_n|, k, Z_t_bar |s|) with
+    Z_t_bar = Z_t,i for a rigid wall, so a slow particle is brought to rest, not pushed
+    backwards. Zero when i does not slide or the pair does not push."""
     slide = u_i - u_i.dot(wall_normal) * wall_normal
     speed = slide.norm()
     result = ti.Vector([0.0, 0.0, 0.0])
     if speed > 0.0 and push > 0.0:
-        magnitude = ti.min(ti.min(friction * push, scale * k_i), scale * z_t_i * speed)
+        magnitude = ti.min(ti.min(friction * push, scale * shear_strength_i), scale * z_t_i * speed)
         result = -magnitude / speed * slide
     return result
+
+
+@ti.func
+def loop_particle(x, side, tag, h, beta, shear_strength, size, slopes):
+    """Particle i as the pair loop carries it to each of its pairs: position, its
+    schemes.pair_side, pair_tag (failed + 2 body), h_i, beta_i, shear strength k_i, size d_i
+    (physics.md §1.2) and its slopes of the last evaluation (slopes.py; zeros without
+    reconstruction)."""
+    return ti.Struct(x=x, side=side, tag=tag, h=h, beta=beta, shear_strength=shear_strength,
+                     size=size, slopes=slopes)
+
+
+@ti.func
+def mirror_image(query, reflection, shift, is_wall, wall_normal, wall_friction):
+    """Where particle i looks for neighbours: `query` (x_i itself, or its mirror image through
+    a symmetry plane or wall), the image's reflection and shift (a neighbour k counts as its
+    ghost reflection @ x_k + shift), and for a rigid wall's image its normal and Coulomb
+    coefficient (boundaries.py)."""
+    return ti.Struct(query=query, reflection=reflection, shift=shift, is_wall=is_wall,
+                     wall_normal=wall_normal, wall_friction=wall_friction)
+
+
+@ti.func
+def sums(rows: ti.template()):
+    """Particle i's sums over its pairs, zero: d rho/dt, du/dt, de/dt, its slopes (L; under the
+    tractions' reconstruction the stress gradient below it: `rows` = slopes.slope_rows), the
+    moment matrix of physics.md §2.1 and the neighbour count."""
+    return ti.Struct(density_rate=0.0, acceleration=ti.Vector([0.0, 0.0, 0.0]),
+                     energy_rate=0.0, slopes=ti.Matrix.zero(float, rows, 3),
+                     moment=ti.Matrix.zero(float, 3, 3), count=0)
 
 
 @ti.func
@@ -50,73 +81,92 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                path: ti.template(), correct: ti.template(), mirrored: ti.template(),
                params: ti.template(),
                gradient: ti.template(), hot: ti.template(), pairs: ti.template(),
-               k, weight, query, reflection, shift, is_wall, wall_normal, wall_friction,
-               x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
-               k_i, d_i, grad_i):
-    """Rates contributed to particle i by the accepted neighbour k (by its image when
-    `mirrored`), times `weight` (1; 0 gives exact zeros, for padding), and (`correct`) its term
-    of the moment matrix of physics.md §2.1, V_k (x_k - x_i) (x) grad_i W_ik.
+               k, weight, image, particle):
+    """Rates contributed to `particle` i (loop_particle) by the accepted neighbour k (by its
+    ghost through `image`, a mirror_image, when `mirrored`), times `weight` (1; 0 gives exact
+    zeros, for padding), and (`correct`) its term of the moment matrix of physics.md §2.1,
+    V_k (x_k - x_i) (x) grad_i W_ik.
     The pair's contact bits (schemes.CONTACT_*, physics.md §1.2): different bodies (by the
     pair tags; a rigid wall's image always), touching when r < (d_i + d_k)/2 with the particle
     sizes d of pair_inputs, and the wall, whose friction is added here.
-    With `reconstruct` grad_i and the neighbour's `gradient` are the slopes (L, 3x3, and under
-    the tractions' reconstruction the stress gradient below it, 9x3: physics.md §3.5): the pair terms get them applied to dx (an image's rotated by
-    its reflection), and the pair's own term of i's slopes, the stress gradient's
-    V_k (sigma_k - sigma_i) (x) grad_i W_ik over ordinary pairs, is returned below L's."""
+    With `reconstruct` i's slopes and the neighbour's `gradient` (L, 3x3, and under the
+    tractions' reconstruction the stress gradient below it, 9x3: physics.md §3.5) are applied
+    to x_ik (an image's rotated by its reflection), and the pair's own term of i's slopes, the
+    stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik over ordinary pairs, is returned
+    below L's."""
+    side_i = particle.side
     x_k = hot.position[k]
-    dx = x_k - query                                  # = x_k - x_i for a real neighbour
-    r2 = dx.dot(dx)
-    support = h_i + hot.smoothing_length[k]               # 2 h_ik
+    x_ik = x_k - image.query                          # = x_k - x_i for a real neighbour
+    r2 = x_ik.dot(x_ik)
+    support = particle.h + hot.smoothing_length[k]    # 2 h_ik
     u_k = hot.velocity[k]
     sigma_k = symmetric_matrix(pairs.stress[k])
     r_k = ti.Matrix.zero(float, 3, 3)
     if ti.static(artificial_stress):
         r_k = symmetric_matrix(pairs.artificial_stress_tensor[k])
-    offset_k = dx
+    offset_k = x_ik
     if ti.static(mirrored):                           # neighbour seen through the mirror
-        dx = reflection @ x_k + shift - x_i
-        r2 = dx.dot(dx)
+        reflection = image.reflection
+        x_ik = reflection @ x_k + image.shift - particle.x
+        r2 = x_ik.dot(x_ik)
         u_k = reflection @ u_k
         sigma_k = reflection @ sigma_k @ reflection.transpose()
         if ti.static(artificial_stress):
             r_k = reflection @ r_k @ reflection.transpose()
-        offset_k = reflection.transpose() @ dx        # dx in the frame of the real particle k
+        offset_k = reflection.transpose() @ x_ik      # x_ik in the frame of the real particle k
     r = ti.sqrt(r2)
-    e = dx * (1.0 / r)
-    increment_i, increment_k = pair_increments(reconstruct, mirrored, gradient, k, grad_i, dx,
-                                               offset_k, e, reflection)
-    iv_k = pairs.impedance_volume[k]
-    tag_k = pairs.pair_tag[k]                               # failed + 2 body (pair_inputs)
+    e = x_ik * (1.0 / r)
+    increment_i, increment_k = pair_increments(reconstruct, mirrored, gradient, k, particle.slopes,
+                                               x_ik, offset_k, e, image.reflection)
+    iv_k = pairs.impedance_volume[k]                  # (Z_l, Z_t, V)
+    tag_i = particle.tag
+    tag_k = pairs.pair_tag[k]                         # failed + 2 body (pair_inputs)
     different = (tag_k >> 1) != (tag_i >> 1)
     wall = False
     if ti.static(mirrored):
-        wall = is_wall != 0
+        wall = image.is_wall != 0
     different = different or wall
-    touching = r < 0.5 * (d_i + pairs.particle_size[k])          # r < r_c (physics.md §1.2)
+    touching = r < 0.5 * (particle.size + pairs.particle_size[k])   # r < r_c (physics.md §1.2)
     contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
         ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + ti.cast(wall, ti.i32) * CONTACT_WALL
-    p_rho, p_u, p_e, p_grad = pair_rates(
-        scheme, artificial_stress, reconstruct, path, params,
-        dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i & 1, r_i,
-        u_k, hot.density[k], hot.mass[k], iv_k[2], sigma_k * pairs.inverse_density_squared[k], sigma_k,
-        hot.sound_speed[k], iv_k[0], iv_k[1], tag_k & 1, r_k, contact, 0.5 * support,
-        0.5 * (beta_i + hot.beta[k]), ti.min(k_i, pairs.shear_strength[k]), increment_i,
-        increment_k, weight)
+    rho_k = hot.density[k]
+    side_k = pair_side(u_k, rho_k, rho_k * pairs.inverse_density_squared[k], hot.mass[k], iv_k[2],
+                       sigma_k * pairs.inverse_density_squared[k], sigma_k, hot.sound_speed[k],
+                       iv_k[0], iv_k[1], tag_k & 1, r_k)
+    pair = pair_geometry(x_ik, r2, contact, 0.5 * support, 0.5 * (particle.beta + hot.beta[k]),
+                         ti.min(particle.shear_strength, pairs.shear_strength[k]), increment_i,
+                         increment_k, weight)
+    p_rho, p_u, p_e, p_grad = pair_rates(scheme, artificial_stress, reconstruct, path, params,
+                                         pair, side_i, side_k)
     abs_dw = -kernel_derivative(r, 0.5 * support) * weight      # |W'|, as pair_rates
     p_moment = ti.Matrix.zero(float, 3, 3)
     if ti.static(correct and path != PATH_CONTACT):   # once per pair: not in the contact pass
-        p_moment = iv_k[2] * abs_dw * r * e.outer_product(e)       # V_k dx (x) |W'| e_R
+        p_moment = iv_k[2] * abs_dw * r * e.outer_product(e)       # V_k x_ik (x) |W'| e_R
     if ti.static(mirrored):
-        if wall and wall_friction > 0.0:
-            scale = 2.0 * abs_dw * iv_k[2] * inv_rho_i
-            friction = _wall_friction(wall_friction, p_u.dot(wall_normal), u_i, wall_normal,
-                                      scale, z_t_i, k_i)
+        if wall and image.wall_friction > 0.0:
+            scale = 2.0 * abs_dw * iv_k[2] * side_i.inv_rho
+            friction = _wall_friction(image.wall_friction, p_u.dot(image.wall_normal), side_i.u,
+                                      image.wall_normal, scale, side_i.z_t,
+                                      particle.shear_strength)
             p_u += friction
-            p_e -= u_i.dot(friction)              # the wall does no work: all of it is heat
+            p_e -= side_i.u.dot(friction)         # the wall does no work: all of it is heat
     ordinary = not different and (tag_i & 1) == 0 and (tag_k & 1) == 0 and \
         ti.static(path != PATH_CONTACT)
-    p_slopes = pair_slopes(reconstruct, p_grad, ordinary, iv_k[2], sigma_k - sigma_i, abs_dw * e)
+    p_slopes = pair_slopes(reconstruct, p_grad, ordinary, iv_k[2], sigma_k - side_i.sigma,
+                           abs_dw * e)
     return p_rho, p_u, p_e, p_slopes, p_moment
+
+
+@ti.func
+def _add(total, correct: ti.template(), p_rho, p_u, p_e, p_slopes, p_moment):
+    """total (sums) plus one pair's terms (the moment matrix only when `correct`)."""
+    total.density_rate += p_rho
+    total.acceleration += p_u
+    total.energy_rate += p_e
+    total.slopes += p_slopes
+    if ti.static(correct):
+        total.moment += p_moment
+    return total
 
 
 @ti.func
@@ -124,13 +174,11 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
            correct: ti.template(), mirrored: ti.template(), batch: ti.template(),
            pad: ti.template(),
            params: ti.template(), gradient: ti.template(), grid: ti.template(),
-           hot: ti.template(), pairs: ti.template(),
-           query, reflection, shift, is_wall, wall_normal, wall_friction,
-           x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
-           k_i, d_i, grad_i, d_rho, d_u, d_e, grad_u, moment, count):
-    """Add the pairs of particle i with the particles near `query` (x_i itself, or its mirror
-    image: then each particle k found counts as its ghost reflection @ x_k + shift). Candidates
-    are visited row by row (z, then y), each row in slot order: x, then particle id.
+           hot: ti.template(), pairs: ti.template(), image, particle, total):
+    """`total` (sums) plus the pairs of `particle` i (loop_particle) with the particles near
+    image.query (x_i itself, or its mirror image: then each particle k found counts as its
+    ghost reflection @ x_k + shift; mirror_image). Candidates are visited row by row (z, then
+    y), each row in slot order: x, then particle id.
 
     batch == 0 (GPU): each accepted candidate is evaluated at once. batch > 0 (CPU): the indices
     of accepted candidates are first collected (branch-free) into a local list of `batch`, which
@@ -143,6 +191,9 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     paths' orders differ by round-off: tests/test_pair_loop_paths.py).
     One function whose length is the physics of the pair loop: the batched and the direct path
     must visit the same pairs (one function, not two)."""
+    query = image.query
+    h_i = particle.h
+    tag_i = particle.tag
     t = continuous_cell_coordinates(query, grid.grid_real)
     y0, y1, z0, z1 = stencil_rows(t, grid.grid_real, grid.grid_int)
     if ti.static(batch == 0):
@@ -151,18 +202,11 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                 begin, end = row_slots(t, cy, cz, grid.grid_real, grid.grid_int, grid.cell_start)
                 for k in range(begin, end):
                     if _accepted(k, query, h_i, hot.position, hot.smoothing_length) != 0:
-                        p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
+                        p_rho, p_u, p_e, p_slopes, p_moment = _neighbour(
                             scheme, artificial_stress, reconstruct, PATH_ALL, correct, mirrored,
-                            params, gradient, hot, pairs, k, 1.0, query, reflection,
-                            shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i,
-                            c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, d_i, grad_i)
-                        d_rho += p_rho
-                        d_u += p_u
-                        d_e += p_e
-                        grad_u += p_grad
-                        if ti.static(correct):
-                            moment += p_moment
-                        count += 1
+                            params, gradient, hot, pairs, k, 1.0, image, particle)
+                        total = _add(total, correct, p_rho, p_u, p_e, p_slopes, p_moment)
+                        total.count += 1
     else:
         found = ti.Vector([0] * batch, ti.i32)
         ny = y1 - y0 + 1
@@ -186,43 +230,32 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
                     m += _accepted(k, query, h_i, hot.position, hot.smoothing_length)
                     k += 1
             accepted = m
-            count += accepted
+            total.count += accepted
             if m > 0:
                 while m % pad != 0:
                     found[m] = found[0]
                     m += 1
             for j in range(m):               # the ordinary pairs (vectorised)
-                p_rho, p_u, p_e, p_grad, p_moment = _neighbour(
+                p_rho, p_u, p_e, p_slopes, p_moment = _neighbour(
                     scheme, artificial_stress, reconstruct, PATH_ORDINARY, correct, mirrored,
                     params, gradient, hot, pairs, found[j], ti.cast(j < accepted, float),
-                    query, reflection, shift, is_wall, wall_normal, wall_friction, x_i, u_i, rho_i, inv_rho_i,
-                    a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i, k_i, d_i, grad_i)
-                d_rho += p_rho
-                d_u += p_u
-                d_e += p_e
-                grad_u += p_grad
-                if ti.static(correct):
-                    moment += p_moment
+                    image, particle)
+                total = _add(total, correct, p_rho, p_u, p_e, p_slopes, p_moment)
             contacts = 0                      # the contact pairs, where the batch holds one
             for j in range(accepted):
                 tag_k = pairs.pair_tag[found[j]]
                 contacts += ti.cast((tag_k >> 1) != (tag_i >> 1) or ((tag_k | tag_i) & 1) != 0,
                                     ti.i32)
             if ti.static(mirrored):
-                contacts += ti.cast(is_wall != 0, ti.i32) * accepted
+                contacts += ti.cast(image.is_wall != 0, ti.i32) * accepted
             if contacts > 0:
                 for j in range(m):
-                    p_rho, p_u, p_e, p_grad, _ = _neighbour(
+                    p_rho, p_u, p_e, p_slopes, p_moment = _neighbour(
                         scheme, artificial_stress, reconstruct, PATH_CONTACT, correct, mirrored,
                         params, gradient, hot, pairs, found[j], ti.cast(j < accepted, float),
-                        query, reflection, shift, is_wall, wall_normal, wall_friction, x_i, u_i,
-                        rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, tag_i, r_i, h_i, beta_i,
-                        k_i, d_i, grad_i)
-                    d_rho += p_rho
-                    d_u += p_u
-                    d_e += p_e
-                    grad_u += p_grad
-    return d_rho, d_u, d_e, grad_u, moment, count
+                        image, particle)
+                    total = _add(total, False, p_rho, p_u, p_e, p_slopes, p_moment)
+    return total
 
 
 # the per-particle 'hot' inputs compute_rates reads (state.LAYOUT group "hot", less pressure and
@@ -298,51 +331,48 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         if process[i] != rank:
             continue
         x_i = hot.position[i]
-        u_i = hot.velocity[i]
         rho_i = hot.density[i]
-        h_i = hot.smoothing_length[i]
         tag_i = pairs.pair_tag[i]
         failed_i = tag_i & 1
         s_i = symmetric_matrix(hot.deviatoric_stress[i])
         sigma_i = symmetric_matrix(pairs.stress[i])
-        a_i = sigma_i * pairs.inverse_density_squared[i]
-        iv_i = pairs.impedance_volume[i]
+        iv_i = pairs.impedance_volume[i]              # (Z_l, Z_t, V)
         mu_i = iv_i[1] * iv_i[1] / rho_i              # Z_t^2 / rho (0 for a failed particle)
-        d_i = pairs.particle_size[i]
-        c_i = hot.sound_speed[i]
         r_i = ti.Matrix.zero(float, 3, 3)
         if ti.static(artificial_stress):
             r_i = symmetric_matrix(pairs.artificial_stress_tensor[i])
-        beta_i = hot.beta[i]
-        k_i = pairs.shear_strength[i]
-        grad_i = ti.Matrix.zero(float, ti.static(slope_rows(reconstruct)), 3)   # slopes.py
+        slopes_i = ti.Matrix.zero(float, ti.static(slope_rows(reconstruct)), 3)   # slopes.py
         if ti.static(reconstruct):
-            grad_i = gradient[i]
-        slopes = ti.Matrix.zero(float, ti.static(slope_rows(reconstruct)), 3)
-        inv_rho_i = 1.0 / rho_i
-        identity = ti.Matrix.identity(float, 3)
+            slopes_i = gradient[i]
+        side_i = pair_side(hot.velocity[i], rho_i, 1.0 / rho_i, hot.mass[i], iv_i[2],
+                           sigma_i * pairs.inverse_density_squared[i], sigma_i,
+                           hot.sound_speed[i], iv_i[0], iv_i[1], failed_i, r_i)
+        particle = loop_particle(x_i, side_i, tag_i, hot.smoothing_length[i], hot.beta[i],
+                                 pairs.shear_strength[i], pairs.particle_size[i], slopes_i)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
-        d_rho, d_u, d_e, slopes, moment, count = _visit(
-            scheme, artificial_stress, reconstruct, correct, False, batch, pad, params, gradient,
-            grid, hot, pairs, x_i, identity, zero3, False, zero3, 0.0,
-            x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i, r_i, h_i, beta_i,
-            k_i, d_i, grad_i, 0.0, zero3, 0.0, slopes, ti.Matrix.zero(float, 3, 3), 0)
+        itself = mirror_image(x_i, ti.Matrix.identity(float, 3), zero3, 0, zero3, 0.0)
+        total = _visit(scheme, artificial_stress, reconstruct, correct, False, batch, pad, params,
+                       gradient, grid, hot, pairs, itself, particle,
+                       sums(ti.static(slope_rows(reconstruct))))
         if ti.static(has_images):
             for g in range(n_images):         # mirror images, in table order
                 reflection = boundaries.image_reflection(images, g)
                 shift = boundaries.image_shift(images, g)
                 query = reflection @ x_i + shift
                 if (query - x_i).norm() < 2.0 * support:
-                    d_rho, d_u, d_e, slopes, moment, count = _visit(
-                        scheme, artificial_stress, reconstruct, correct, True, batch, pad, params,
-                        gradient,
-                        grid, hot, pairs, query,
-                        reflection, shift,
-                        boundaries.image_is_wall(images, g), boundaries.image_wall_normal(images, g),
-                        boundaries.image_wall_friction(images, g),
-                        x_i, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, iv_i[0], iv_i[1], tag_i,
-                        r_i, h_i, beta_i, k_i, d_i, grad_i, d_rho, d_u, d_e, slopes, moment,
-                        count)
+                    image = mirror_image(query, reflection, shift,
+                                         boundaries.image_is_wall(images, g),
+                                         boundaries.image_wall_normal(images, g),
+                                         boundaries.image_wall_friction(images, g))
+                    total = _visit(scheme, artificial_stress, reconstruct, correct, True, batch,
+                                   pad, params, gradient, grid, hot, pairs, image, particle,
+                                   total)
+        d_rho = total.density_rate
+        d_u = total.acceleration
+        d_e = total.energy_rate
+        count = total.count
+        moment = total.moment
+        slopes = total.slopes
         rates.density_rate[i] = d_rho
         rates.acceleration[i] = d_u
         rates.internal_energy_rate[i] = d_e

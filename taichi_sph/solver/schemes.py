@@ -77,122 +77,144 @@ def symmetric_matrix(s):
 
 
 @ti.func
+def pair_side(u, rho, inv_rho, mass, volume, a, sigma, c, z_l, z_t, failed, r):
+    """One particle's side of a pair, as pair_rates reads it (for i and for k alike): velocity,
+    density and its inverse, mass, volume V = m / rho, a = sigma / rho^2, the Cauchy stress
+    sigma (3x3), sound speed, longitudinal and transverse impedances (physics.md §1), failed
+    flag (0 or 1) and the artificial stress tensor R (3x3; zeros when it is off)."""
+    return ti.Struct(u=u, rho=rho, inv_rho=inv_rho, mass=mass, volume=volume, a=a, sigma=sigma,
+                     c=c, z_l=z_l, z_t=z_t, failed=failed, r=r)
+
+
+@ti.func
+def pair_geometry(x_ik, r2, contact, h, beta, shear_limit, increment_i, increment_k, weight):
+    """What a pair has that neither particle has alone: x_ik = x_k - x_i and r2 = |x_ik|^2 > 0,
+    the contact bits (CONTACT_*, pair_loop._neighbour), h_ik, beta_ik = (beta_i + beta_k)/2,
+    shear_limit = min(k_i, k_k) (it bounds the Riemann shear traction and the friction), the
+    two particles' gradients applied to x_ik (`reconstruct`: (L x_ik, (grad sigma . x_ik) e_R)
+    as one 6-vector each; slopes.pair_increments), and `weight` (1; 0 gives exact zeros, for
+    the batched loop's padding), which multiplies every term through |W'|."""
+    return ti.Struct(x_ik=x_ik, r2=r2, contact=contact, h=h, beta=beta, shear_limit=shear_limit,
+                     increment_i=increment_i, increment_k=increment_k, weight=weight)
+
+
+@ti.func
 def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
-               path: ti.template(), params: ti.template(), dx, r2, u_i, rho_i, inv_rho_i, a_i, sigma_i, c_i, z_l_i, z_t_i, failed_i, r_i,
-               u_k, rho_k, m_k, volume_k, a_k, sigma_k, c_k, z_l_k, z_t_k, failed_k, r_k, contact, h,
-               beta, shear_limit, increment_i, increment_k, weight):
+               path: ti.template(), params: ti.template(), pair, side_i, side_k):
     """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
-    dx = x_k - x_i, r2 = |dx|^2 > 0; a = sigma / rho^2; volume_k = m_k / rho_k. Every term is
-    proportional to |W'|, which `weight` multiplies; shear_limit = min(k_i, k_k) bounds the
-    Riemann shear traction and the friction; increment_i, increment_k: the two particles'
-    gradients applied to dx (`reconstruct`): (L dx, (grad sigma . dx) e_R) as one 6-vector each.
-    failed_i, failed_k: 0 or 1; contact: the pair's CONTACT_* bits (pair_loop._neighbour);
+    `pair`: pair_geometry; side_i, side_k: pair_side of each particle.
     `path`: PATH_ALL, or only the ordinary (PATH_ORDINARY) or contact (PATH_CONTACT) pairs.
     An ordinary pair (one body, both intact) takes each scheme's terms of physics.md §3; a
     contact pair (different bodies, or either particle failed) the rules of §1.2 revision 3
     (`contact_pair_rates`). Artificial stress acts on ordinary pairs only (it counters tension,
     which a contact pair does not carry)."""
-    r = ti.sqrt(r2)
-    e = dx * (1.0 / r)
-    either_failed = failed_i != 0 or failed_k != 0
-    different = (contact & CONTACT_BODIES) != 0
-    abs_dw = -kernel_derivative(r, h) * weight
+    x_ik = pair.x_ik
+    r = ti.sqrt(pair.r2)
+    e = x_ik * (1.0 / r)
+    h = pair.h
+    either_failed = side_i.failed != 0 or side_k.failed != 0
+    different = (pair.contact & CONTACT_BODIES) != 0
+    abs_dw = -kernel_derivative(r, h) * pair.weight
     grad_w = abs_dw * e                       # nabla_i W_ik = |W'| e_R
-    relative = u_i - u_k
-    scale = 2.0 * abs_dw * volume_k * inv_rho_i   # 2 m_k |W'| / (rho_i rho_k)
+    relative = side_i.u - side_k.u
     # loads of params outside any branch, so that LLVM vectorises the batched pair loop
     # (docs/performance.md, "AVX2")
-    friction = ti.select((contact & CONTACT_WALL) != 0, 0.0, params[P_CONTACT_FRICTION])
+    friction = ti.select((pair.contact & CONTACT_WALL) != 0, 0.0, params[P_CONTACT_FRICTION])
     pi_ik = 0.0
     if ti.static(scheme == VISCOSITY):
         # Monaghan's Pi_ik (physics.md §3.3), +0 for a receding pair (branch-free)
-        approach = ti.min(relative.dot(-dx), 0.0)   # (u_i - u_k).(x_i - x_k), if < 0
-        mu_ik = h * approach / (r2 + 0.01 * h * h)
-        pi_ik = (-params[P_AV_ALPHA] * 0.5 * (c_i + c_k) * mu_ik
-                 + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (rho_i + rho_k))
+        approach = ti.min(relative.dot(-x_ik), 0.0)   # (u_i - u_k).(x_i - x_k), if < 0
+        mu_ik = h * approach / (pair.r2 + 0.01 * h * h)
+        pi_ik = (-params[P_AV_ALPHA] * 0.5 * (side_i.c + side_k.c) * mu_ik
+                 + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (side_i.rho + side_k.rho))
     # the Riemann term's left and right states: reconstructed at the midpoint (§3.5)
-    u_left = u_i
-    u_right = u_k
-    t_left = sigma_i @ e
-    t_right = sigma_k @ e
+    u_left = side_i.u
+    u_right = side_k.u
+    t_left = side_i.sigma @ e
+    t_right = side_k.sigma @ e
     if ti.static(reconstruct != 0 and (scheme == RIEMANN or scheme == HYBRID)):
-        u_left, u_right = reconstructed(u_i, _head(increment_i), u_k, _head(increment_k))
+        u_left, u_right = reconstructed(side_i.u, _head(pair.increment_i),
+                                        side_k.u, _head(pair.increment_k))
     if ti.static(reconstruct == RECONSTRUCT_STRESS and (scheme == RIEMANN or scheme == HYBRID)):
-        t_left, t_right = reconstructed(t_left, _tail(increment_i), t_right, _tail(increment_k))
+        t_left, t_right = reconstructed(t_left, _tail(pair.increment_i),
+                                        t_right, _tail(pair.increment_k))
+    # what both forms read: the pair frame, the kernel slope and the pair's scale
+    # 2 m_k |W'| / (rho_i rho_k), Pi, the reconstructed states
+    terms = ti.Struct(e=e, r=r, h=h, abs_dw=abs_dw, scale=2.0 * abs_dw * side_k.volume * side_i.inv_rho,
+                      pi_ik=pi_ik, friction=friction, shear_limit=pair.shear_limit,
+                      beta=pair.beta, contact=pair.contact, either_failed=either_failed,
+                      u_left=u_left, t_left=t_left, u_right=u_right, t_right=t_right)
     d_rho = 0.0
     d_u = ti.Vector([0.0, 0.0, 0.0])
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
     is_contact = either_failed or different
     if ti.static(scheme == DENSITY_ONLY):
-        d_rho = m_k * relative.dot(grad_w)
+        d_rho = side_k.mass * relative.dot(grad_w)
     else:
         if ti.static(path != PATH_ORDINARY):
             if is_contact:
-                d_rho, d_u, d_e, grad_u = contact_pair_rates(
-                    scheme, e, abs_dw, scale, m_k, volume_k, rho_i, rho_k, u_i, u_k, sigma_i,
-                    sigma_k, u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik,
-                    friction, shear_limit, beta, either_failed, contact)
+                d_rho, d_u, d_e, grad_u = contact_pair_rates(scheme, terms, side_i, side_k)
         if ti.static(path != PATH_CONTACT):
             if not is_contact:
-                d_rho, d_u, d_e, grad_u = ordinary_pair_rates(
-                    scheme, artificial_stress, params, e, r, h, abs_dw, scale, m_k, volume_k,
-                    u_i, u_k, a_i, a_k, r_i, r_k, u_left, t_left, z_l_i, z_t_i, u_right, t_right,
-                    z_l_k, z_t_k, pi_ik, shear_limit, beta)
+                d_rho, d_u, d_e, grad_u = ordinary_pair_rates(scheme, artificial_stress, params,
+                                                              terms, side_i, side_k)
     return d_rho, d_u, d_e, grad_u
 
 
 @ti.func
 def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(), params: ti.template(),
-                        e, r, h, abs_dw, scale, m_k, volume_k, u_i, u_k, a_i, a_k, r_i, r_k,
-                        u_left, t_left, z_l_i, z_t_i, u_right, t_right, z_l_k, z_t_k, pi_ik,
-                        shear_limit, beta):
+                        terms, side_i, side_k):
     """Rates of i from an ordinary pair (one body, both intact), physics.md §3: classic (§3.1,
     with Monaghan's Pi of §3.3 for the viscosity scheme), Riemann (§3.2, the acoustic solution of
     the reconstructed states, the shear traction limited to shear_limit), their beta blend
-    (§3.4), and the artificial stress of Gray, Monaghan & Swift (2001) when enabled."""
-    grad_w = abs_dw * e
-    relative = u_i - u_k
+    (§3.4), and the artificial stress of Gray, Monaghan & Swift (2001) when enabled.
+    `terms`: what pair_rates prepared (the pair frame e, r, h, |W'|, scale, Pi, the states)."""
+    e = terms.e
+    m_k = side_k.mass
+    scale = terms.scale
+    grad_w = terms.abs_dw * e
+    relative = side_i.u - side_k.u
     d_rho = 0.0
     d_u = ti.Vector([0.0, 0.0, 0.0])
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
     if ti.static(scheme != RIEMANN):
-        a = a_i + a_k - pi_ik * ti.Matrix.identity(float, 3)
+        a = side_i.a + side_k.a - terms.pi_ik * ti.Matrix.identity(float, 3)
         force = a @ grad_w
         d_rho = m_k * relative.dot(grad_w)
         d_u = m_k * force
         d_e = -0.5 * m_k * relative.dot(force)
-        grad_u = volume_k * (-relative).outer_product(grad_w)
+        grad_u = side_k.volume * (-relative).outer_product(grad_w)
     if ti.static(scheme == RIEMANN or scheme == HYBRID):
-        u_star, t_star = acoustic_contact(e, u_left, t_left, z_l_i, z_t_i,
-                                          u_right, t_right, z_l_k, z_t_k, shear_limit)
-        slip = u_i - u_star
+        u_star, t_star = acoustic_contact(e, terms.u_left, terms.t_left, side_i.z_l, side_i.z_t,
+                                          terms.u_right, terms.t_right, side_k.z_l, side_k.z_t,
+                                          terms.shear_limit)
+        slip = side_i.u - u_star
         rho_r = 2.0 * m_k * slip.dot(grad_w)
         u_r = scale * t_star
         e_r = -scale * slip.dot(t_star)
-        grad_u_r = 2.0 * volume_k * (-slip).outer_product(grad_w)
+        grad_u_r = 2.0 * side_k.volume * (-slip).outer_product(grad_w)
         if ti.static(scheme == HYBRID):
-            d_rho, d_u, d_e, grad_u = _blend(beta, d_rho, d_u, d_e, grad_u, rho_r, u_r, e_r, grad_u_r)
+            d_rho, d_u, d_e, grad_u = _blend(terms.beta, d_rho, d_u, d_e, grad_u,
+                                             rho_r, u_r, e_r, grad_u_r)
         else:
             d_rho = rho_r
             d_u = u_r
             d_e = e_r
             grad_u = grad_u_r
     if ti.static(artificial_stress):
-        # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(dx)
-        f = kernel_value(r, h) / kernel_value(params[P_AS_Q0] * h, h)
-        force_as = (r_i + r_k) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
+        # Gray, Monaghan & Swift (2001) eq. 24: (R_i + R_k) f^n, f = W(r)/W(q0 h), q0 h the
+        # initial lattice spacing
+        f = kernel_value(terms.r, terms.h) / kernel_value(params[P_AS_Q0] * terms.h, terms.h)
+        force_as = (side_i.r + side_k.r) @ grad_w * ti.pow(f, params[P_AS_EXPONENT])
         d_u += m_k * force_as
         d_e += -0.5 * m_k * relative.dot(force_as)
     return d_rho, d_u, d_e, grad_u
 
 
 @ti.func
-def contact_pair_rates(scheme: ti.template(), e, abs_dw, scale, m_k, volume_k, rho_i, rho_k,
-                       u_i, u_k, sigma_i, sigma_k, u_left, t_left, z_l_i, z_t_i, u_right,
-                       t_right, z_l_k, z_t_k, pi_ik, friction, shear_limit, beta,
-                       either_failed, contact):
+def contact_pair_rates(scheme: ti.template(), terms, side_i, side_k):
     """Rates of i from a contact pair, physics.md §1.2 (revision 3): a pair of different bodies
     or with a failed particle pushes, never pulls, carries shear only up to Coulomb friction
     (different intact bodies only) and creates no energy.
@@ -212,43 +234,53 @@ def contact_pair_rates(scheme: ti.template(), e, abs_dw, scale, m_k, volume_k, r
     sigma^RR* when closed), its heat shared equally between i and k.
     No dissipation before touching: two bodies apart (r >= r_c, CONTACT_TOUCHING unset) take the
     classic form with Pi = 0 in every scheme, beta = 0 in hybrid. A failed pair of one body is
-    never gated (§1.1). Every heat term is >= 0 (tests/test_pair_terms.py)."""
+    never gated (§1.1). Every heat term is >= 0 (tests/test_contact_pairs.py)."""
+    e = terms.e
+    abs_dw = terms.abs_dw
+    scale = terms.scale
+    m_k = side_k.mass
+    rho_i = side_i.rho
+    rho_k = side_k.rho
+    u_i = side_i.u
+    contact = terms.contact
     different = (contact & CONTACT_BODIES) != 0
     apart = different and (contact & CONTACT_TOUCHING) == 0
-    frictional = different and not either_failed
-    mu_f = ti.select(frictional, friction, 0.0)
-    w = (u_k - u_i).dot(e)                    # < 0: closing
-    slip = (u_k - u_i) - w * e                # s: tangential part of u_k - u_i
+    frictional = different and not terms.either_failed
+    mu_f = ti.select(frictional, terms.friction, 0.0)
+    w = (side_k.u - u_i).dot(e)               # < 0: closing
+    slip = (side_k.u - u_i) - w * e           # s: tangential part of u_k - u_i
     normal = e.outer_product(e)
     d_rho = 0.0
     d_u = ti.Vector([0.0, 0.0, 0.0])
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
     # classic form (every scheme needs it: for pairs apart in Riemann, and hybrid's half)
-    sigma_r_i = e.dot(sigma_i @ e)
-    sigma_r_k = e.dot(sigma_k @ e)
+    sigma_r_i = e.dot(side_i.sigma @ e)
+    sigma_r_k = e.dot(side_k.sigma @ e)
     a_elastic = ti.min(sigma_r_i, 0.0) / (rho_i * rho_i) + ti.min(sigma_r_k, 0.0) / (rho_k * rho_k)
-    a = a_elastic - ti.select(apart, 0.0, pi_ik)
+    a = a_elastic - ti.select(apart, 0.0, terms.pi_ik)
     chi = ti.select(sigma_r_i >= 0.0 and w > 0.0, 0.0, 1.0)
-    t_f, heat_f = friction_traction(mu_f, 0.5 * rho_i * rho_k * a_elastic, shear_limit,
-                                    z_t_i, z_t_k, slip)
+    t_f, heat_f = friction_traction(mu_f, 0.5 * rho_i * rho_k * a_elastic, terms.shear_limit,
+                                    side_i.z_t, side_k.z_t, slip)
     c_rho = -chi * m_k * w * abs_dw
     c_u = m_k * a * abs_dw * e + scale * t_f
     c_e = 0.5 * m_k * a * w * abs_dw + 0.5 * scale * heat_f
-    c_grad = chi * volume_k * w * abs_dw * normal
+    c_grad = chi * side_k.volume * w * abs_dw * normal
     if ti.static(scheme == RIEMANN or scheme == HYBRID):
-        u_star_r, t_star_r = normal_contact(e, u_left, t_left, z_l_i, u_right, t_right, z_l_k)
+        u_star_r, t_star_r = normal_contact(e, terms.u_left, terms.t_left, side_i.z_l,
+                                            terms.u_right, terms.t_right, side_k.z_l)
         closed = ti.select(t_star_r < 0.0, 1.0, 0.0)
         gap = (u_i.dot(e) - u_star_r) * closed        # (u_i - u*).e_R of a closed pair, else 0
         sigma_star = t_star_r * closed
-        t_f_r, heat_f_r = friction_traction(mu_f, sigma_star, shear_limit, z_t_i, z_t_k, slip)
+        t_f_r, heat_f_r = friction_traction(mu_f, sigma_star, terms.shear_limit, side_i.z_t,
+                                            side_k.z_t, slip)
         r_rho = 2.0 * m_k * gap * abs_dw
         r_u = scale * (sigma_star * e + t_f_r)
         r_e = -scale * gap * sigma_star + 0.5 * scale * heat_f_r
-        r_grad = -2.0 * volume_k * gap * abs_dw * normal
+        r_grad = -2.0 * side_k.volume * gap * abs_dw * normal
         weight_r = ti.select(apart, 0.0, 1.0)
         if ti.static(scheme == HYBRID):
-            weight_r *= beta
+            weight_r *= terms.beta
         d_rho, d_u, d_e, grad_u = _blend(weight_r, c_rho, c_u, c_e, c_grad, r_rho, r_u, r_e, r_grad)
     else:
         d_rho = c_rho
