@@ -2,7 +2,9 @@
 without starting Taichi, no import cycles between the package's modules, no module importing
 another's private names, modules of at most ~400 lines and functions of at most 80 lines
 unless one kernel whose length is the physics says so in its docstring; the same sizes for the
-scripts in tools/ and validation/."""
+scripts in tools/ and validation/; and no ti.kernel or ti.func of more than 20 parameters
+(issue 35: the particle side, the pair and the array groups travel as named structs and
+argument packs)."""
 import ast
 import functools
 import subprocess
@@ -15,6 +17,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "taichi_sph"
 MODULE_LINES = 420        # "no module past ~400 lines" (DEVELOPERS.md)
 FUNCTION_LINES = 80
 LONG_KERNEL_NOTE = "length is the physics"
+KERNEL_PARAMETERS = 20
 
 
 @functools.lru_cache(maxsize=1)
@@ -102,6 +105,21 @@ def test_module_and_function_sizes(name):
     path, tree = modules()[name]
     assert_sizes(path, tree, kernel_note=True)
 
+
+
+def taichi_functions(tree):
+    """Every function of `tree` decorated as a ti.kernel or ti.func."""
+    return [node for node in ast.walk(tree) if isinstance(node, ast.FunctionDef) and
+            any(ast.unparse(d) in ("ti.kernel", "ti.func") for d in node.decorator_list)]
+
+
+def test_no_kernel_or_taichi_function_takes_more_than_20_parameters():
+    found = [f"{path.relative_to(PACKAGE.parent)}:{node.lineno} {node.name} "
+             f"({len(node.args.args)})"
+             for path, tree in modules().values() for node in taichi_functions(tree)
+             if len(node.args.args) > KERNEL_PARAMETERS]
+    assert not found, ", ".join(found)
+    assert sum(len(taichi_functions(tree)) for _, tree in modules().values()) > 50  # it sees them
 
 
 SCRIPTS = sorted(path for folder in ("tools", "validation")

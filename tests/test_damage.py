@@ -236,11 +236,7 @@ def full_traversal(sim, pair_batch=None):
     everything = _array(np.arange(g.capacity + 1, dtype=np.int32), ti.i32)
     s = sim.state
     out = _array(np.full(s.n, np.nan))
-    damage.average_plastic_increment(sim.n, sim.model.table, s.material, s.body, s.failed, s.position,
-                                     s.mass, s.density, s.plastic_strain_increment, s.pressure,
-                                     s.deviatoric_stress, g.grid_real, g.grid_int, g.cell_start,
-                                     g.order, everything, out, s.process, sim.rank,
-                                     *(pair_batch or sim.model.pair_batch))
+    damage.run_average(sim, g, everything, out, pair_batch or sim.model.pair_batch)
     return out.to_numpy()[np.argsort(s.particle_id.to_numpy(), kind="stable")]   # by id
 
 

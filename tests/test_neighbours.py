@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from taichi_sph.scene.description import Body, Boundary
+from taichi_sph.solver import neighbours
 from taichi_sph.solver.kernel import kernel_derivative_np
 from taichi_sph.solver.simulation import Simulation
 
@@ -87,9 +88,9 @@ def test_far_outlier_makes_cells_grow_without_losing_pairs():
     m = elastic_material()
     bodies = [Body("a", m.name, x, 0.01, velocities=rng.normal(size=x.shape))]
     sim = Simulation(scene(bodies, [m], scheme="classic"), check_neighbours=False)
-    edge = sim.grid.grid_real.to_numpy()[3]
+    edge = sim.grid.grid_real.to_numpy()[neighbours.GR_EDGE]
     assert edge > 2 * sim.max_smoothing_length  # the cells grew
-    assert int(sim.grid.grid_int.to_numpy()[3]) <= sim.grid.capacity
+    assert int(sim.grid.grid_int.to_numpy()[neighbours.GI_CELLS]) <= sim.grid.capacity
     _check(sim)
 
 

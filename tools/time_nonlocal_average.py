@@ -37,6 +37,7 @@ def main(argv=None) -> int:
     parser.add_argument("--folder", type=Path, default=None)
     args = parser.parse_args(argv)
     from taichi_sph.solver import runtime
+    from taichi_sph.solver.neighbours import GI_CELLS, GR_EDGE
     runtime.init("cpu", "f32")
     import taichi as ti
     from taichi_sph.solver import damage
@@ -71,7 +72,7 @@ def main(argv=None) -> int:
         reference = average if reference is None else reference
         grid = sim.damage_grid
         print(f"cells per support {per_support}, cells per particle {per_particle}: edge "
-              f"{float(grid.grid_real[3]) * 1e3:.3f} mm, {int(grid.grid_int[3])} cells, "
+              f"{float(grid.grid_real[GR_EDGE]) * 1e3:.3f} mm, {int(grid.grid_int[GI_CELLS])} cells, "
               f"{ms:.2f} ms per average, {np.count_nonzero(average)} nonzero, largest difference "
               f"{np.abs(average - reference).max() / np.abs(reference).max():.2e}", flush=True)
     return 0

@@ -58,8 +58,10 @@ import warnings
 import taichi as ti
 
 from taichi_sph.solver import kernel, materials as mat, runtime
-from taichi_sph.solver.neighbours import NeighbourGrid, scan_blocks, cell_capacity, continuous_cell_coordinates, \
-    grid_bytes, row_cells_within, row_slots_within, search_radius_cells, stencil_rows_within
+from taichi_sph.solver.neighbours import (GI_CELLS, NeighbourGrid, cell_capacity,
+                                         continuous_cell_coordinates, grid_bytes,
+                                         row_cells_within, row_slots_within, scan_blocks,
+                                         search_radius_cells, stencil_rows_within)
 
 
 def check_failure_lengths(scene) -> bool:
@@ -104,56 +106,78 @@ def mark_plastic_cells(n: ti.i32, failed: ti.types.ndarray(dtype=ti.i32, ndim=1)
     """marked[c] = 1 for the cells c (of the grid of `particle_cell`) that hold an intact
     particle with a nonzero plastic increment (of any material: a superset of the contributors),
     0 for the others."""
-    for c in range(grid_int[3]):
+    for c in range(grid_int[GI_CELLS]):
         marked[c] = 0
     for i in range(n):
         if failed[i] == 0 and plastic_strain_increment[i] != 0.0:
             marked[particle_cell[i]] = 1
 
 
+# the particle arrays the nonlocal average reads (state.ParticleState attributes of these
+# names), and the arrays of its own neighbour grid (neighbours.NeighbourGrid, with the marks)
+AverageSources = ti.types.argpack(
+    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    body=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    position=ti.types.ndarray(ndim=1),
+    mass=ti.types.ndarray(dtype=float, ndim=1),
+    density=ti.types.ndarray(dtype=float, ndim=1),
+    plastic_strain_increment=ti.types.ndarray(dtype=float, ndim=1),
+    pressure=ti.types.ndarray(dtype=float, ndim=1),
+    deviatoric_stress=ti.types.ndarray(ndim=1),
+    process=ti.types.ndarray(dtype=ti.i32, ndim=1))
+AVERAGE_SOURCES = tuple(AverageSources.members)
+AverageGrid = ti.types.argpack(
+    grid_real=ti.types.ndarray(dtype=float, ndim=1),
+    grid_int=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    cell_start=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    order=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    plastic_cells=ti.types.ndarray(dtype=ti.i32, ndim=1))
+
+
 @ti.func
-def _contributes(k, x, length, own_body, body: ti.template(), failed: ti.template(),
-                 position: ti.template()):
-    """1 when particle k is an intact particle of `own_body` closer than `length` to x (x's own
-    particle included), else 0."""
-    offset = position[k] - x
+def _contributes(k, point, particles: ti.template()):
+    """1 when particle k is an intact particle of point.body closer than point.length to point.x
+    (the point's own particle included), else 0."""
+    offset = particles.position[k] - point.x
     r2 = offset.dot(offset)
-    return ti.cast(body[k] == own_body, ti.i32) & ti.cast(failed[k] == 0, ti.i32) & \
-        ti.cast(r2 < length * length, ti.i32)
+    return ti.cast(particles.body[k] == point.body, ti.i32) & \
+        ti.cast(particles.failed[k] == 0, ti.i32) & \
+        ti.cast(r2 < point.length * point.length, ti.i32)
 
 
 @ti.func
-def _terms(k, x, h, factor, position: ti.template(), mass: ti.template(),
-           density: ti.template(), plastic_strain_increment: ti.template()):
+def _terms(k, point, factor, particles: ti.template()):
     """(V_k d eps_k W, V_k W) of a contributing particle k, times `factor` (0: a padding entry)."""
-    w = factor * mass[k] / density[k] * kernel.kernel_value((position[k] - x).norm(), h)
-    return w * plastic_strain_increment[k], w
+    w = factor * particles.mass[k] / particles.density[k] * \
+        kernel.kernel_value((particles.position[k] - point.x).norm(), point.h)
+    return w * particles.plastic_strain_increment[k], w
 
 
 @ti.func
-def _contributions(t, radius, y0, y1, z0, z1, x, h, length, own_body, body: ti.template(),
-                   failed: ti.template(), position: ti.template(), mass: ti.template(),
-                   density: ti.template(), plastic_strain_increment: ti.template(),
-                   grid_int: ti.template(), cell_start: ti.template(), order: ti.template(),
+def _contributions(point, stencil, particles: ti.template(), grid: ti.template(),
                    batch: ti.template(), pad: ti.template()):
-    """(sum V_k d eps_k W, sum V_k W) over the contributors of the point x (`_contributes`) in
-    the stencil rows y0..y1 x z0..z1 within `radius` cells of its cell coordinates t, visited row
-    by row in slot order. batch == 0 (GPUs): each is added as it is found. batch > 0 (CPUs, as
-    pair_loop._visit): their particle indices are collected (branch-free) into a local list of
-    `batch`, padded to a multiple of `pad` with zero-weight copies of its first entry, and
-    summed in one loop that LLVM vectorises; the same terms in the same order in every run and
-    process (the lanes' partial sums make the last bits differ from the direct sum)."""
+    """(sum V_k d eps_k W, sum V_k W) over the contributors of `point` (x, h = l/2, length l,
+    body; `_contributes`) in the stencil rows stencil.y0..y1 x z0..z1 within stencil.radius
+    cells of its cell coordinates stencil.t, visited row by row in slot order. batch == 0
+    (GPUs): each is added as it is found. batch > 0 (CPUs, as pair_loop._visit): their particle
+    indices are collected (branch-free) into a local list of `batch`, padded to a multiple of
+    `pad` with zero-weight copies of its first entry, and summed in one loop that LLVM
+    vectorises; the same terms in the same order in every run and process (the lanes' partial
+    sums make the last bits differ from the direct sum)."""
+    t = stencil.t
+    radius = stencil.radius
+    y0, y1, z0, z1 = stencil.y0, stencil.y1, stencil.z0, stencil.z1
     weighted = 0.0
     weights = 0.0
     if ti.static(batch == 0):
         for cz in range(z0, z1 + 1):
             for cy in range(y0, y1 + 1):
-                begin, end = row_slots_within(t, radius, cy, cz, grid_int, cell_start)
+                begin, end = row_slots_within(t, radius, cy, cz, grid.grid_int, grid.cell_start)
                 for j in range(begin, end):
-                    k = order[j]
-                    if _contributes(k, x, length, own_body, body, failed, position) != 0:
-                        w_increment, w = _terms(k, x, h, 1.0, position, mass, density,
-                                                plastic_strain_increment)
+                    k = grid.order[j]
+                    if _contributes(k, point, particles) != 0:
+                        w_increment, w = _terms(k, point, 1.0, particles)
                         weighted += w_increment
                         weights += w
     else:
@@ -172,12 +196,12 @@ def _contributions(t, radius, y0, y1, z0, z1, x, h, length, own_body, body: ti.t
                         done = True
                         break
                     j, end = row_slots_within(t, radius, y0 + row % ny, z0 + row // ny,
-                                              grid_int, cell_start)
+                                              grid.grid_int, grid.cell_start)
                     row += 1
                 else:
-                    k = order[j]
+                    k = grid.order[j]
                     found[count] = k
-                    count += _contributes(k, x, length, own_body, body, failed, position)
+                    count += _contributes(k, point, particles)
                     j += 1
             accepted = count
             if count > 0:
@@ -185,8 +209,7 @@ def _contributions(t, radius, y0, y1, z0, z1, x, h, length, own_body, body: ti.t
                     found[count] = found[0]
                     count += 1
             for q in range(count):
-                w_increment, w = _terms(found[q], x, h, ti.cast(q < accepted, float), position,
-                                        mass, density, plastic_strain_increment)
+                w_increment, w = _terms(found[q], point, ti.cast(q < accepted, float), particles)
                 weighted += w_increment
                 weights += w
     return weighted, weights
@@ -194,28 +217,15 @@ def _contributions(t, radius, y0, y1, z0, z1, x, h, length, own_body, body: ti.t
 
 @ti.kernel
 def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
-                              material: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              body: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              position: ti.types.ndarray(ndim=1),
-                              mass: ti.types.ndarray(dtype=float, ndim=1),
-                              density: ti.types.ndarray(dtype=float, ndim=1),
-                              plastic_strain_increment: ti.types.ndarray(dtype=float, ndim=1),
-                              pressure: ti.types.ndarray(dtype=float, ndim=1),
-                              deviatoric_stress: ti.types.ndarray(ndim=1),
-                              grid_real: ti.types.ndarray(dtype=float, ndim=1),
-                              grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              order: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              plastic_cells: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                              average: ti.types.ndarray(dtype=float, ndim=1),
-                              process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32,
+                              particles: AverageSources, grid: AverageGrid,
+                              average: ti.types.ndarray(dtype=float, ndim=1), rank: ti.i32,
                               batch: ti.template(), pad: ti.template()):
     """average[i] = the Shepard-normalised kernel average of d eps_p over the intact particles
     of i's body within l_i (module docstring), for intact owned particles of a material with
-    l > 0 (0 elsewhere). `cell_start` and `order` are the cell lists of the current positions
-    (slot j of the cell order holds particle order[j]); `plastic_cells[c]` the number of marked
-    cells before cell c (mark_plastic_cells, then an exclusive scan; [cells] = all of them).
+    l > 0 (0 elsewhere). grid.cell_start and grid.order are the cell lists of the current
+    positions (slot j of the cell order holds particle order[j]); grid.plastic_cells[c] the
+    number of marked cells before cell c (mark_plastic_cells, then an exclusive scan; [cells] =
+    all of them).
     Only particles with a neighbour that flowed plastically in the step get a nonzero average;
     the traversal is skipped where l = 0, for failed particles, for halo copies, where no
     cell of the stencil is marked (the average is 0 there exactly: module docstring), and where
@@ -224,28 +234,29 @@ def average_plastic_increment(n: ti.i32, table: ti.types.ndarray(dtype=float, nd
     gives accumulate_damage the same zero increment).
 
     The sums: _contributions."""
-    any_marked = plastic_cells[grid_int[3]] > 0
+    any_marked = grid.plastic_cells[grid.grid_int[GI_CELLS]] > 0
     for i in range(n):
-        m = material[i]
+        m = particles.material[i]
         length = table[m, mat.FAIL_LENGTH]
         result = 0.0
-        if any_marked and length > 0.0 and failed[i] == 0 and process[i] == rank and \
-                mat.accumulates_damage(table, m, pressure[i], deviatoric_stress[i]):
-            x = position[i]
-            radius = search_radius_cells(length, grid_real, grid_int)
-            t = continuous_cell_coordinates(x, grid_real)
-            y0, y1, z0, z1 = stencil_rows_within(t, radius, grid_int)
+        if any_marked and length > 0.0 and particles.failed[i] == 0 and \
+                particles.process[i] == rank and \
+                mat.accumulates_damage(table, m, particles.pressure[i],
+                                       particles.deviatoric_stress[i]):
+            x = particles.position[i]
+            radius = search_radius_cells(length, grid.grid_real, grid.grid_int)
+            t = continuous_cell_coordinates(x, grid.grid_real)
+            y0, y1, z0, z1 = stencil_rows_within(t, radius, grid.grid_int)
             marked = 0
             for cz in range(z0, z1 + 1):
                 for cy in range(y0, y1 + 1):
-                    first, last = row_cells_within(t, radius, cy, cz, grid_int)
+                    first, last = row_cells_within(t, radius, cy, cz, grid.grid_int)
                     if first < last:
-                        marked += plastic_cells[last] - plastic_cells[first]
+                        marked += grid.plastic_cells[last] - grid.plastic_cells[first]
             if marked > 0:
-                weighted, weights = _contributions(
-                    t, radius, y0, y1, z0, z1, x, 0.5 * length, length, body[i], body, failed,
-                    position, mass, density, plastic_strain_increment, grid_int, cell_start,
-                    order, batch, pad)
+                point = ti.Struct(x=x, h=0.5 * length, length=length, body=particles.body[i])
+                stencil = ti.Struct(t=t, radius=radius, y0=y0, y1=y1, z0=z0, z1=z1)
+                weighted, weights = _contributions(point, stencil, particles, grid, batch, pad)
                 if weights > 0.0:
                     result = weighted / weights
         average[i] = result
@@ -307,9 +318,15 @@ def average(sim):
     mark_plastic_cells(sim.n, s.failed, s.plastic_strain_increment, g.particle_cell, g.grid_int,
                        g.cell_count)
     scan_blocks(g.cell_count, plastic_cells, g.block_sum, g.grid_int, g.block)
-    average_plastic_increment(sim.n, sim.model.table, s.material, s.body, s.failed, s.position, s.mass,
-                              s.density, s.plastic_strain_increment, s.pressure,
-                              s.deviatoric_stress, g.grid_real, g.grid_int,
-                              g.cell_start, g.order, plastic_cells,
-                              s.plastic_strain_increment_average, s.process, sim.rank,
-                              *sim.model.pair_batch)
+    run_average(sim, g, plastic_cells, s.plastic_strain_increment_average, sim.model.pair_batch)
+
+
+def run_average(sim, g, plastic_cells, out, pair_batch):
+    """average_plastic_increment of sim's state on the grid g (built on the current positions)
+    with the cell marks' scan `plastic_cells`, into `out`, batched as pair_batch = (batch, pad)."""
+    s = sim.state
+    particles = sim._pack(AverageSources, {k: getattr(s, k) for k in AVERAGE_SOURCES})
+    grid = sim._pack(AverageGrid, {"grid_real": g.grid_real, "grid_int": g.grid_int,
+                                   "cell_start": g.cell_start, "order": g.order,
+                                   "plastic_cells": plastic_cells})
+    average_plastic_increment(sim.n, sim.model.table, particles, grid, out, sim.rank, *pair_batch)

@@ -28,15 +28,30 @@ import taichi as ti
 from taichi_sph.scene import defaults
 from taichi_sph.solver import runtime
 
-# grid_real: origin x y z, cell edge, search radius in cells (2 h_max / edge plus a round-off margin)
+# grid_real: origin x y z, cell edge, search radius in cells (2 h_max / edge plus a round-off
+# margin); its slots by name (GR_*)
+GR_ORIGIN = 0           # origin x, y, z: slots 0, 1, 2
+GR_EDGE = 3             # cell edge [m]
+GR_RADIUS = 4           # search radius [cells]
 GRID_REAL = 5
 # grid_int: dims x y z, number of cells (of this grid), cell offset x y z (global cell coordinates
-# of this grid's cell (0, 0, 0)), global dims x y z. A single process's grid is the whole global
-# grid (offset 0). A process of a domain-decomposed run (parallel/distributed.py) holds the block of cells of
-# the global grid that covers its own and its halo particles: the global grid (origin, edge,
-# search radius) is the one a single process would build over all particles, so every pair
-# sum visits its neighbours in the same order as in a single-process run.
+# of this grid's cell (0, 0, 0)), global dims x y z (GI_*). A single process's grid is the whole
+# global grid (offset 0). A process of a domain-decomposed run (parallel/distributed.py) holds
+# the block of cells of the global grid that covers its own and its halo particles: the global
+# grid (origin, edge, search radius) is the one a single process would build over all
+# particles, so every pair sum visits its neighbours in the same order as in a single-process
+# run.
+GI_DIMS = 0             # this grid's cells along x, y, z: slots 0, 1, 2
+GI_CELLS = 3            # number of cells of this grid
+GI_OFFSET = 4           # global cell coordinates of this grid's cell (0, 0, 0): slots 4, 5, 6
+GI_GLOBAL_DIMS = 7      # the global grid's cells along x, y, z: slots 7, 8, 9
 GRID_INT = 10
+
+
+@ti.func
+def _triple(array: ti.template(), base: ti.template()):
+    """The three slots base, base + 1, base + 2 of a grid array as a vector (GR_*, GI_*)."""
+    return ti.Vector([array[base], array[base + 1], array[base + 2]])
 
 
 @ti.kernel
@@ -78,21 +93,22 @@ def _grid_parameters(box: ti.types.ndarray(dtype=float, ndim=1),
             edge *= 1.05
             cells = ti.floor(extent / edge) + 1.0
     for d in ti.static(range(3)):
-        grid_real[d] = box[d] - 0.5 * min_edge
-        grid_int[7 + d] = ti.cast(cells[d], ti.i32)
-    grid_real[3] = edge
+        grid_real[GR_ORIGIN + d] = box[d] - 0.5 * min_edge
+        grid_int[GI_GLOBAL_DIMS + d] = ti.cast(cells[d], ti.i32)
+    grid_real[GR_EDGE] = edge
     # Cell coordinates t = (x - origin) / edge carry a relative round-off of a few ulp (f32:
     # ~2e-7 t); the margin keeps every pair within `support` inside the visited cells.
     largest = ti.max(cells[0], ti.max(cells[1], cells[2]))
-    grid_real[4] = support / edge * (1.0 + 1.0e-4) + 1.0e-3 + 1.0e-6 * largest
+    grid_real[GR_RADIUS] = support / edge * (1.0 + 1.0e-4) + 1.0e-3 + 1.0e-6 * largest
     for d in ti.static(range(3)):  # the block of global cells that holds this grid's particles
-        top = grid_int[7 + d] - 1
-        low = ti.min(ti.max(ti.cast(ti.floor((local_box[d] - grid_real[d]) / edge), ti.i32), 0), top)
-        high = ti.min(ti.max(ti.cast(ti.floor((local_box[3 + d] - grid_real[d]) / edge), ti.i32),
+        top = grid_int[GI_GLOBAL_DIMS + d] - 1
+        origin = grid_real[GR_ORIGIN + d]
+        low = ti.min(ti.max(ti.cast(ti.floor((local_box[d] - origin) / edge), ti.i32), 0), top)
+        high = ti.min(ti.max(ti.cast(ti.floor((local_box[3 + d] - origin) / edge), ti.i32),
                              low), top)
-        grid_int[4 + d] = low
-        grid_int[d] = high - low + 1
-    grid_int[3] = grid_int[0] * grid_int[1] * grid_int[2]
+        grid_int[GI_OFFSET + d] = low
+        grid_int[GI_DIMS + d] = high - low + 1
+    grid_int[GI_CELLS] = grid_int[GI_DIMS + 0] * grid_int[GI_DIMS + 1] * grid_int[GI_DIMS + 2]
 
 
 @ti.func
@@ -100,29 +116,29 @@ def cell_coordinates(x, grid_real: ti.template(), grid_int: ti.template()):
     """Integer cell coordinates (of this grid) of point x, clamped into the global grid, then
     into this grid's block of it."""
     c = ti.cast(ti.floor(continuous_cell_coordinates(x, grid_real)), ti.i32)
-    global_dims = ti.Vector([grid_int[7], grid_int[8], grid_int[9]])
-    offset = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
-    dims = ti.Vector([grid_int[0], grid_int[1], grid_int[2]])
+    global_dims = _triple(grid_int, GI_GLOBAL_DIMS)
+    offset = _triple(grid_int, GI_OFFSET)
+    dims = _triple(grid_int, GI_DIMS)
     return ti.max(ti.min(ti.max(ti.min(c, global_dims - 1), 0) - offset, dims - 1), 0)
 
 
 @ti.func
 def continuous_cell_coordinates(x, grid_real: ti.template()):
     """(x - origin) / edge: the cell of x is its floor (x may lie outside the grid)."""
-    origin = ti.Vector([grid_real[0], grid_real[1], grid_real[2]])
-    return (x - origin) / grid_real[3]
+    origin = _triple(grid_real, GR_ORIGIN)
+    return (x - origin) / grid_real[GR_EDGE]
 
 
 @ti.func
 def raw_cell_coordinates(x, grid_real: ti.template()):
     """Global cell coordinates of point x, not clamped (x may lie outside the grid): this
-    grid's plus its offset (grid_int[4:7]; 0 for a single process's grid)."""
+    grid's plus its offset (grid_int[GI_OFFSET:GI_OFFSET + 3]; 0 for a single process's grid)."""
     return ti.cast(ti.floor(continuous_cell_coordinates(x, grid_real)), ti.i32)
 
 
 @ti.func
 def flat_cell(c, grid_int: ti.template()):
-    return (c[2] * grid_int[1] + c[1]) * grid_int[0] + c[0]
+    return (c[2] * grid_int[GI_DIMS + 1] + c[1]) * grid_int[GI_DIMS + 0] + c[0]
 
 
 @ti.func
@@ -135,25 +151,25 @@ def _gap(t, c):
 def stencil_rows(t, grid_real: ti.template(), grid_int: ti.template()):
     """Range of cell rows (y0..y1, z0..z1 of this grid, both inclusive and inside it) that can
     hold a particle within the search radius of the point of (global) cell coordinates t."""
-    return stencil_rows_within(t, grid_real[4], grid_int)
+    return stencil_rows_within(t, grid_real[GR_RADIUS], grid_int)
 
 
 @ti.func
 def search_radius_cells(length, grid_real: ti.template(), grid_int: ti.template()):
     """A search radius of `length` [m] in cells, with the round-off margin of the grid's own
     radius (_grid_parameters): for a traversal wider than the kernel support (damage.py)."""
-    largest = ti.cast(ti.max(grid_int[7], ti.max(grid_int[8], grid_int[9])), float)
-    return length / grid_real[3] * (1.0 + 1.0e-4) + 1.0e-3 + 1.0e-6 * largest
+    largest = ti.cast(_triple(grid_int, GI_GLOBAL_DIMS).max(), float)
+    return length / grid_real[GR_EDGE] * (1.0 + 1.0e-4) + 1.0e-3 + 1.0e-6 * largest
 
 
 @ti.func
 def stencil_rows_within(t, radius, grid_int: ti.template()):
     """`stencil_rows` for a search radius of `radius` cells."""
-    offset = ti.Vector([grid_int[4], grid_int[5], grid_int[6]])
+    offset = _triple(grid_int, GI_OFFSET)
     lo = ti.cast(ti.floor(t - radius), ti.i32) - offset
     hi = ti.cast(ti.floor(t + radius), ti.i32) - offset
-    return (ti.max(lo[1], 0), ti.min(hi[1], grid_int[1] - 1),
-            ti.max(lo[2], 0), ti.min(hi[2], grid_int[2] - 1))
+    return (ti.max(lo[1], 0), ti.min(hi[1], grid_int[GI_DIMS + 1] - 1),
+            ti.max(lo[2], 0), ti.min(hi[2], grid_int[GI_DIMS + 2] - 1))
 
 
 @ti.func
@@ -162,7 +178,7 @@ def row_slots(t, cy, cz, grid_real: ti.template(), grid_int: ti.template(),
     """Slot range [begin, end) of the cells of row (cy, cz) (of this grid) within the search
     radius of the point of (global) cell coordinates t (begin == end when none): one contiguous
     range, cells in x order."""
-    return row_slots_within(t, grid_real[4], cy, cz, grid_int, cell_start)
+    return row_slots_within(t, grid_real[GR_RADIUS], cy, cz, grid_int, cell_start)
 
 
 @ti.func
@@ -170,17 +186,18 @@ def row_cells_within(t, radius, cy, cz, grid_int: ti.template()):
     """Flat cell range [first, last) of the cells of row (cy, cz) (of this grid) within `radius`
     cells of the point of (global) cell coordinates t (first == last when none): the cells
     whose slots `row_slots_within` visits (damage.py reads per-cell flags over the same range)."""
-    gy = _gap(t[1], ti.cast(cy + grid_int[5], float))
-    gz = _gap(t[2], ti.cast(cz + grid_int[6], float))
+    gy = _gap(t[1], ti.cast(cy + grid_int[GI_OFFSET + 1], float))
+    gz = _gap(t[2], ti.cast(cz + grid_int[GI_OFFSET + 2], float))
     rest = radius * radius - gy * gy - gz * gz
     first = 0
     last = 0
     if rest > 0.0:
         half = ti.sqrt(rest)
-        x0 = ti.max(ti.cast(ti.floor(t[0] - half), ti.i32) - grid_int[4], 0)
-        x1 = ti.min(ti.cast(ti.floor(t[0] + half), ti.i32) - grid_int[4], grid_int[0] - 1)
+        x0 = ti.max(ti.cast(ti.floor(t[0] - half), ti.i32) - grid_int[GI_OFFSET + 0], 0)
+        x1 = ti.min(ti.cast(ti.floor(t[0] + half), ti.i32) - grid_int[GI_OFFSET + 0],
+                    grid_int[GI_DIMS + 0] - 1)
         if x0 <= x1:
-            row = (cz * grid_int[1] + cy) * grid_int[0]
+            row = (cz * grid_int[GI_DIMS + 1] + cy) * grid_int[GI_DIMS + 0]
             first = row + x0
             last = row + x1 + 1
     return first, last
@@ -205,7 +222,7 @@ def _count(position: ti.types.ndarray(ndim=1), n: ti.i32,
            cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
            cell_fill: ti.types.ndarray(dtype=ti.i32, ndim=1),
            particle_cell: ti.types.ndarray(dtype=ti.i32, ndim=1)):
-    for c in range(grid_int[3]):
+    for c in range(grid_int[GI_CELLS]):
         cell_count[c] = 0
         cell_fill[c] = 0
     for i in range(n):
@@ -219,7 +236,7 @@ def scan_blocks(cell_count: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  block_sum: ti.types.ndarray(dtype=ti.i32, ndim=1),
                  grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1), block: ti.i32):
-    n_cells = grid_int[3]
+    n_cells = grid_int[GI_CELLS]
     n_blocks = (n_cells + block - 1) // block
     for b in range(n_blocks):  # parallel over blocks, serial inside each
         running = 0
@@ -259,7 +276,7 @@ def _sort_cells(grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 order: ti.types.ndarray(dtype=ti.i32, ndim=1),
                 particle_id: ti.types.ndarray(dtype=ti.i32, ndim=1)):
-    for c in range(grid_int[3]):  # insertion sort of each cell's slots by particle id
+    for c in range(grid_int[GI_CELLS]):  # insertion sort of each cell's slots by particle id
         begin = cell_start[c]
         end = cell_start[c + 1]
         for a in range(begin + 1, end):
@@ -339,7 +356,7 @@ class NeighbourGrid:
             _grid_parameters(self.global_box, self.box, 2.0 * max_smoothing_length,
                              self.subdivisions, self.cell_capacity(global_count), self.grid_real,
                              self.grid_int)
-            cells = int(self.grid_int[3])
+            cells = int(self.grid_int[GI_CELLS])
             if cells > self.capacity:
                 self._allocate_cells(int(cells * 1.25) + 1)
         _count(state.position, n, self.grid_real, self.grid_int, self.cell_count, self.cell_fill,

@@ -13,10 +13,11 @@ from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries
 from taichi_sph.solver.kernel import kernel_derivative
 from taichi_sph.solver.slopes import pair_increments, pair_slopes, slope_rows, velocity_rows
-from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
+from taichi_sph.solver.neighbours import (GR_EDGE, GR_RADIUS, continuous_cell_coordinates,
+                                         row_slots, stencil_rows)
 from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, PATH_ALL,
-                                      PATH_CONTACT, PATH_ORDINARY, pair_geometry, pair_rates,
-                                      pair_side, symmetric_matrix)
+                                      PATH_CONTACT, PATH_ORDINARY, PairInputs, pair_geometry,
+                                      pair_rates, pair_side, symmetric_matrix)
 
 
 @ti.func
@@ -128,7 +129,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     different = different or wall
     touching = r < 0.5 * (particle.size + pairs.particle_size[k])   # r < r_c (physics.md §1.2)
     contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
-        ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + ti.cast(wall, ti.i32) * CONTACT_WALL
+        ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + \
+        ti.cast(wall, ti.i32) * CONTACT_WALL
     rho_k = hot.density[k]
     side_k = pair_side(u_k, rho_k, rho_k * pairs.inverse_density_squared[k], hot.mass[k], iv_k[2],
                        sigma_k * pairs.inverse_density_squared[k], sigma_k, hot.sound_speed[k],
@@ -283,16 +285,7 @@ Rates = ti.types.argpack(
     strain_rate=ti.types.ndarray(dtype=float, ndim=1),
     neighbour_count=ti.types.ndarray(dtype=ti.i32, ndim=1))
 RATES = tuple(Rates.members)
-# what schemes.pair_inputs leaves for the pair loop (in scratch arrays, state.ParticleState.
-# pair_inputs), and the artificial stress tensor R
-PairInputs = ti.types.argpack(
-    pair_tag=ti.types.ndarray(dtype=ti.i32, ndim=1),          # failed + 2 body
-    artificial_stress_tensor=ti.types.ndarray(ndim=1),
-    stress=ti.types.ndarray(ndim=1),                          # Cauchy sigma, v6
-    impedance_volume=ti.types.ndarray(ndim=1),                # (Z_l, Z_t, V = m / rho)
-    inverse_density_squared=ti.types.ndarray(dtype=float, ndim=1),
-    shear_strength=ti.types.ndarray(dtype=float, ndim=1),
-    particle_size=ti.types.ndarray(dtype=float, ndim=1))     # d = V^(1/3), physics.md §1.2
+# what schemes.pair_inputs leaves for the pair loop: schemes.PairInputs (imported above)
 # the neighbour grid's arrays the traversal reads (neighbours.NeighbourGrid)
 GridArrays = ti.types.argpack(
     grid_real=ti.types.ndarray(dtype=float, ndim=1),
@@ -326,7 +319,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     and the finishing of its rates (physics.md §3, §4) in one pass over its neighbours."""
     # the grid's search radius (>= 2 h_max, neighbours.py): a mirror image farther than twice
     # it from the particle holds no ghost within 2 h_ik of it
-    support = grid.grid_real[3] * grid.grid_real[4]
+    support = grid.grid_real[GR_EDGE] * grid.grid_real[GR_RADIUS]
     for i in range(n):
         if process[i] != rank:
             continue

@@ -310,26 +310,37 @@ def _tail(v6):
     return ti.Vector([v6[3], v6[4], v6[5]])
 
 
+# the particle arrays pair_inputs reads (state.ParticleState attributes of these names)
+PairSources = ti.types.argpack(
+    density=ti.types.ndarray(dtype=float, ndim=1),
+    mass=ti.types.ndarray(dtype=float, ndim=1),
+    pressure=ti.types.ndarray(dtype=float, ndim=1),
+    deviatoric_stress=ti.types.ndarray(ndim=1),
+    sound_speed=ti.types.ndarray(dtype=float, ndim=1),
+    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
+    plastic_strain=ti.types.ndarray(dtype=float, ndim=1),
+    strain_rate=ti.types.ndarray(dtype=float, ndim=1),
+    thermal_energy=ti.types.ndarray(dtype=float, ndim=1),
+    body=ti.types.ndarray(dtype=ti.i32, ndim=1))
+PAIR_SOURCES = tuple(PairSources.members)
+# what pair_inputs leaves for the pair loop (in scratch arrays, state.ParticleState.
+# pair_inputs), and the artificial stress tensor R; compute_rates reads them
+PairInputs = ti.types.argpack(
+    pair_tag=ti.types.ndarray(dtype=ti.i32, ndim=1),          # failed + 2 body
+    artificial_stress_tensor=ti.types.ndarray(ndim=1),
+    stress=ti.types.ndarray(ndim=1),                          # Cauchy sigma, v6
+    impedance_volume=ti.types.ndarray(ndim=1),                # (Z_l, Z_t, V = m / rho)
+    inverse_density_squared=ti.types.ndarray(dtype=float, ndim=1),
+    shear_strength=ti.types.ndarray(dtype=float, ndim=1),
+    particle_size=ti.types.ndarray(dtype=float, ndim=1))     # d = V^(1/3), physics.md §1.2
+
+
 @ti.kernel
 def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), n: ti.i32,
-                density: ti.types.ndarray(dtype=float, ndim=1),
-                mass: ti.types.ndarray(dtype=float, ndim=1),
-                pressure: ti.types.ndarray(dtype=float, ndim=1),
-                deviatoric_stress: ti.types.ndarray(ndim=1),
-                sound_speed: ti.types.ndarray(dtype=float, ndim=1),
-                material: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                failed: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                plastic_strain: ti.types.ndarray(dtype=float, ndim=1),
-                strain_rate: ti.types.ndarray(dtype=float, ndim=1),
-                thermal_energy: ti.types.ndarray(dtype=float, ndim=1),
-                body: ti.types.ndarray(dtype=ti.i32, ndim=1), separate_bodies: ti.i32,
+                source: PairSources, separate_bodies: ti.i32,
                 table: ti.types.ndarray(dtype=float, ndim=2), artificial_stress_epsilon: float,
-                stress: ti.types.ndarray(ndim=1), impedance_volume: ti.types.ndarray(ndim=1),
-                inverse_density_squared: ti.types.ndarray(dtype=float, ndim=1),
-                shear_strength: ti.types.ndarray(dtype=float, ndim=1),
-                artificial_stress_tensor: ti.types.ndarray(ndim=1),
-                pair_tag: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                particle_size: ti.types.ndarray(dtype=float, ndim=1)):
+                out: PairInputs):
     """Per-particle values every pair needs, computed once per rate evaluation (after the sort):
     sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of physics.md §1 (mu = 0 for a
     failed particle), 1/rho^2, the shear yield stress k = Y/sqrt(3) that bounds the contact shear
@@ -342,23 +353,23 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
     physics.md §1.2 when their tags differ beyond the lowest bit; and the particle size
     d = (m/rho)^(1/3) of the touching test of §1.2."""
     for i in range(n):
-        rho = density[i]
-        mu = table[material[i], mat.SHEAR] * ti.cast(failed[i] == 0, float)
-        z_l, z_t = impedances(rho, sound_speed[i], mu)
-        p = pressure[i]
-        s = deviatoric_stress[i]
-        stress[i] = ti.Vector([s[0] - p, s[1] - p, s[2] - p, s[3], s[4], s[5]])
-        impedance_volume[i] = ti.Vector([z_l, z_t, mass[i] / rho])
-        particle_size[i] = ti.pow(mass[i] / rho, 1.0 / 3.0)
-        inverse_density_squared[i] = 1.0 / (rho * rho)
+        rho = source.density[i]
+        mu = table[source.material[i], mat.SHEAR] * ti.cast(source.failed[i] == 0, float)
+        z_l, z_t = impedances(rho, source.sound_speed[i], mu)
+        p = source.pressure[i]
+        s = source.deviatoric_stress[i]
+        out.stress[i] = ti.Vector([s[0] - p, s[1] - p, s[2] - p, s[3], s[4], s[5]])
+        out.impedance_volume[i] = ti.Vector([z_l, z_t, source.mass[i] / rho])
+        out.particle_size[i] = ti.pow(source.mass[i] / rho, 1.0 / 3.0)
+        out.inverse_density_squared[i] = 1.0 / (rho * rho)
         k = NO_SHEAR_LIMIT
         if ti.static(shear_limited):
-            m = material[i]
+            m = source.material[i]
             if table[m, mat.STRENGTH] != mat.STRENGTH_NONE:
-                y = mat.yield_stress(table, m, plastic_strain[i], strain_rate[i], thermal_energy[i])
+                y = mat.yield_stress(table, m, source.plastic_strain[i], source.strain_rate[i], source.thermal_energy[i])
                 k = ti.min(y * (1.0 / ti.sqrt(3.0)), NO_SHEAR_LIMIT)
-        shear_strength[i] = k
-        pair_tag[i] = failed[i] + 2 * body[i] * separate_bodies
+        out.shear_strength[i] = k
+        out.pair_tag[i] = source.failed[i] + 2 * source.body[i] * separate_bodies
         if ti.static(artificial_stress):
             sigma = symmetric_matrix(s) - p * ti.Matrix.identity(float, 3)
             values, vectors = symmetric_eigen(sigma)
@@ -367,4 +378,4 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
                 if values[a] > 0.0:
                     principal[a, a] = -artificial_stress_epsilon * values[a] / (rho * rho)
             r = vectors @ principal @ vectors.transpose()
-            artificial_stress_tensor[i] = ti.Vector([r[0, 0], r[1, 1], r[2, 2], r[0, 1], r[1, 2], r[0, 2]])
+            out.artificial_stress_tensor[i] = ti.Vector([r[0, 0], r[1, 1], r[2, 2], r[0, 1], r[1, 2], r[0, 2]])

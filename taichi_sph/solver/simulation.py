@@ -158,25 +158,24 @@ class Simulation(StateIO):
         # (free between a sort and the next): compute_rates reads it in place of the failed flags,
         # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
         pair_tag = s.scratch_i
-        # the contact's shear yield k = Y/sqrt(3) sees the temperature of physics.md §1: the
-        # the shear strength k follows the thermal energy e_T of the temperature model (materials.temperature)
-        schemes.pair_inputs(self.model.artificial_stress_on, bool(self.settings.contact_shear_limit),
-                            self.n, s.density, s.mass, s.pressure, s.deviatoric_stress,
-                            s.sound_speed, s.material, s.failed, s.plastic_strain, s.strain_rate,
-                            s.thermal_energy, s.body, int(self.settings.contact == "sliding"),
-                            self.model.table, self.settings.artificial_stress_epsilon,
-                            stress, impedance_volume, inverse_density_squared, s.shear_strength,
-                            s.artificial_stress, pair_tag, s.particle_size)
-        reconstruct = self.model.reconstruct
+        # the contact's shear strength k = Y/sqrt(3) sees the temperature of physics.md §1, through
+        # the thermal energy e_T of the temperature model (materials.temperature)
         pairs = {"pair_tag": pair_tag, "artificial_stress_tensor": s.artificial_stress,
                  "stress": stress, "impedance_volume": impedance_volume,
                  "inverse_density_squared": inverse_density_squared,
                  "shear_strength": s.shear_strength, "particle_size": s.particle_size}
+        pair_inputs = self._pack(schemes.PairInputs, pairs)
+        schemes.pair_inputs(self.model.artificial_stress_on, bool(self.settings.contact_shear_limit),
+                            self.n, self._pack(schemes.PairSources,
+                                               {k: getattr(s, k) for k in schemes.PAIR_SOURCES}),
+                            int(self.settings.contact == "sliding"), self.model.table,
+                            self.settings.artificial_stress_epsilon, pair_inputs)
+        reconstruct = self.model.reconstruct
         pair_loop.compute_rates(
             self.model.scheme_id, self.model.artificial_stress_on, reconstruct,
             self.model.gradient_correction, self.model.n_images > 0, *self.model.pair_batch,
             self.n, self._pack(pair_loop.HotInputs, {k: getattr(s, k) for k in pair_loop.HOT_INPUTS}),
-            self._pack(pair_loop.PairInputs, pairs), self.model.params,
+            pair_inputs, self.model.params,
             self._pack(pair_loop.GridArrays, {k: getattr(g, k) for k in pair_loop.GRID_ARRAYS}),
             self.model.images, self.model.n_images,
             self._pack(pair_loop.Rates, {k: getattr(s, k) for k in pair_loop.RATES}),
@@ -185,8 +184,8 @@ class Simulation(StateIO):
             pair_loop.store_slopes(self.n, s.slopes, s.slopes_new)
 
     def _pack(self, pack_type, arrays: dict):
-        """An argument pack of compute_rates (pair_loop.HotInputs, PairInputs, GridArrays,
-        Rates) holding `arrays`, made once per pack type and its members set again at each call
+        """An argument pack of compute_rates or pair_inputs (pair_loop.HotInputs, GridArrays,
+        Rates; schemes.PairInputs, PairSources) holding `arrays`, made once per pack type and its members set again at each call
         (a sort swaps the state's arrays with the scratch arrays, a grown state or grid replaces
         them): building a pack costs ~0.3 ms of host time, setting its members ~0.04 ms
         (docs/performance.md, "Named kernel arguments")."""
