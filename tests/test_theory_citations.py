@@ -1,0 +1,85 @@
+"""Citations of the theory manual point at sections it has.
+
+Docstrings and documents cite docs/theory.md as `theory.md §N` or `theory.md §N.M` (also a list
+after one name: `theory.md §5.2, §5.5`). Every section cited in the Python files of
+taichi_sph/, validation/ and tools/, and in docs/*.md other than theory.md itself, must have a
+heading in docs/theory.md (`## N. Title` or `### N.M Title`); and every section that
+docs/theory_sections.json maps a physics.md section to must be one. Plain text only: no Taichi.
+"""
+import json
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+THEORY = ROOT / "docs" / "theory.md"
+MAPPING = ROOT / "docs" / "theory_sections.json"
+SOURCES = ("taichi_sph", "validation", "tools")
+
+_HEADING = re.compile(r"^(?:## (\d+)\.|### (\d+\.\d+)) ", re.MULTILINE)
+_SECTION = r"§\s?\d+(?:\.\d+)?"
+# `theory.md` then one or more sections, separated by commas, semicolons, "and" or "or"
+_CITATION = re.compile(r"theory\.md,?\s*(" + _SECTION + r"(?:\s*(?:,|;|and|or)\s*" + _SECTION
+                       + r")*)")
+_NUMBER = re.compile(r"§\s?(\d+(?:\.\d+)?)")
+
+
+def headings(text: str) -> set:
+    """The section numbers ("5", "5.2") of the headings of a theory manual."""
+    return {top or sub for top, sub in _HEADING.findall(text)}
+
+
+def citations(text: str):
+    """(line number, section) of every `theory.md §...` citation in `text`; a citation may break
+    across a line (a docstring's wrap), and counts on the line where it starts."""
+    for match in _CITATION.finditer(text):
+        line = text.count("\n", 0, match.start()) + 1
+        for number in _NUMBER.findall(match.group(1)):
+            yield line, number
+
+
+def cited_files():
+    """The files whose citations are checked."""
+    for folder in SOURCES:
+        yield from sorted((ROOT / folder).rglob("*.py"))
+    yield from sorted(path for path in (ROOT / "docs").glob("*.md") if path != THEORY)
+
+
+def missing_sections(paths, known: set) -> list:
+    """'path:line: theory.md §N' for every citation in `paths` of a section not in `known`."""
+    problems = []
+    for path in paths:
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
+        for line, number in citations(text):
+            if number not in known:
+                shown = Path(path).relative_to(ROOT) if Path(path).is_relative_to(ROOT) else path
+                problems.append(f"{shown}:{line}: theory.md §{number}")
+    return problems
+
+
+def test_every_cited_section_of_the_theory_manual_exists():
+    known = headings(THEORY.read_text(encoding="utf-8"))
+    problems = missing_sections(cited_files(), known)
+    assert not problems, ("citations of sections docs/theory.md has no heading for:\n"
+                          + "\n".join(problems))
+
+
+def test_the_physics_md_mapping_points_at_sections_of_the_manual():
+    known = headings(THEORY.read_text(encoding="utf-8"))
+    mapping = json.loads(MAPPING.read_text(encoding="utf-8"))["sections"]
+    wrong = {source: entry["theory"] for source, entry in mapping.items()
+             if entry["theory"].lstrip("§") not in known}
+    assert not wrong, f"docs/theory_sections.json maps to sections without a heading: {wrong}"
+
+
+def test_the_check_finds_a_citation_of_a_missing_section(tmp_path):
+    """The check itself: a fake citation is reported with its file and line; real ones, lists
+    and a citation wrapped across lines are read as such."""
+    known = headings("## 1. One\n### 1.1 Sub\n## 2. Two\n### 2.3 Three\n")
+    assert known == {"1", "1.1", "2", "2.3"}
+    sample = tmp_path / "sample.py"
+    sample.write_text('"""A docstring (theory.md §1.1, §2.3) and theory.md §2;\n'
+                      'a wrong one, theory.md §9.9, and a list theory.md §1, §7.\n'
+                      'Wrapped: theory.md\n    §8."""\n', encoding="utf-8")
+    problems = missing_sections([sample], known)
+    assert problems == [f"{sample}:2: theory.md §9.9", f"{sample}:2: theory.md §7",
+                        f"{sample}:3: theory.md §8"]
