@@ -4,7 +4,7 @@ Docstrings and documents cite docs/theory.md as `theory.md §N` or `theory.md §
 after one name: `theory.md §5.2, §5.5`). Every section cited in the Python files of
 taichi_sph/, validation/ and tools/, and in docs/*.md other than theory.md itself, must have a
 heading in docs/theory.md (`## N. Title` or `### N.M Title`); and every section that
-docs/theory_sections.json maps a physics.md section to must be one. Plain text only: no Taichi.
+docs/theory_sections.json maps a physics.md section to (or refines it to) must be one. Plain text only: no Taichi.
 """
 import json
 import re
@@ -65,10 +65,15 @@ def test_every_cited_section_of_the_theory_manual_exists():
 
 def test_the_physics_md_mapping_points_at_sections_of_the_manual():
     known = headings(THEORY.read_text(encoding="utf-8"))
-    mapping = json.loads(MAPPING.read_text(encoding="utf-8"))["sections"]
-    wrong = {source: entry["theory"] for source, entry in mapping.items()
-             if entry["theory"].lstrip("§") not in known}
+    table = json.loads(MAPPING.read_text(encoding="utf-8"))
+    targets = [(source, entry["theory"]) for source, entry in table["sections"].items()]
+    targets += [(source, rule["theory"]) for source, rules in table.get("refine", {}).items()
+                if source.startswith("§") for rule in rules]
+    wrong = [(source, target) for source, target in targets if target.lstrip("§") not in known]
     assert not wrong, f"docs/theory_sections.json maps to sections without a heading: {wrong}"
+    unknown = [source for source in table.get("refine", {})
+               if source.startswith("§") and source not in table["sections"]]
+    assert not unknown, f"refine rules for sections the mapping lacks: {unknown}"
 
 
 def test_the_check_finds_a_citation_of_a_missing_section(tmp_path):
