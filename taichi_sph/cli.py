@@ -239,7 +239,7 @@ def cmd_export(args):
 
 def _analysis_line(name, r) -> str:
     """One line of `analyze` output for target `name` and result `r`; the residual, apex and
-    leading-face speeds relative to the plate's centre of mass (physics.md §6, docs/analysis.md;
+    leading-face speeds relative to the plate's centre of mass (theory.md §9.3, docs/analysis.md;
     the residual velocity beside its absolute value), absolute only in results made before the
     relative ones existed."""
     mm = 1e3

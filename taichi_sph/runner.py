@@ -61,7 +61,7 @@ class Run:
         self.checkpoint_wall = checkpoint_wall or None
         self.last_checkpoint_wall = None   # the loop's start, then each checkpoint's time
         self.tasks = output_tasks(scene, sim, self.out_dir)
-        # summary.json's energy_history (physics.md §3.5; a resumed run's from its checkpoint)
+        # summary.json's energy_history (theory.md §9.2; a resumed run's from its checkpoint)
         self.energy_history = EnergyHistory(scene.output, initial_bodies, energy_history)
         self.tasks.append(self.energy_history)
         self.started = clock.perf_counter()

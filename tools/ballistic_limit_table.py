@@ -7,7 +7,7 @@ exists.
     python tools/ballistic_limit_table.py DIR [--target plate] [--vary fragment.velocity]
 
 Columns: speed, outcome at the end time, residual velocity relative to the plate's centre of
-mass with the absolute one in brackets (physics.md §6, revision 3; the absolute one alone for a
+mass with the absolute one in brackets (theory.md §9.3; the absolute one alone for a
 run analysed before the relative one existed), hole, plug, bulge (its apex speed relative to
 the plate's centre of mass), the plate's drift (its centre of mass velocity along the impact),
 failed fractions (target / projectile), steps, wall seconds, dE/E0 and the commit that made

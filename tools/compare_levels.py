@@ -8,7 +8,7 @@ For each run folder OUT (a run or a sweep case: its scene.xml and particle dumps
 dump at or before --time is read and one Markdown row is printed: the fractions of the
 target's mass with plastic strain above 0.5 and 1.0, with damage above 0.5, failed, and at or
 above its material's melt temperature (Johnson-Cook's thermal softening is complete there:
-physics.md §1), the largest plastic strain in the whole target and in its middle layer (the
+theory.md §3), the largest plastic strain in the whole target and in its middle layer (the
 particles whose initial position, from the first dump, lies in the lattice layer nearest the
 target's mid-depth along z: the plate's mid-thickness, away from the crater's surface), the
 largest temperature, the target's mass-weighted mean plastic strain, and the target's
@@ -18,12 +18,12 @@ constant yield stress (strength="von-mises", the seed model), into its plastic w
 rest (`plastic_work`). Reads only files: no Taichi.
 
 The split: with a constant yield stress Y the radial return dissipates Y d eps_p per unit volume
-(physics.md §1), so the plastic work is sum_i m_i Y eps_p,i / rho0 (the reference density for
+(theory.md §3.5), so the plastic work is sum_i m_i Y eps_p,i / rho0 (the reference density for
 the current volume: the plate is back near rho0 after the impact, a few per cent at most). The
 rest of the internal energy is the elastic energy of the deviatoric stress (S:S / 4G per unit
 volume, about 2 J in a steel plate at yield), the compression energy left in the body, and the
 heating by the scheme's dissipative terms (the Riemann contact's and the artificial viscosity's,
-physics.md §3): the Murnaghan EOS of the seed model is barotropic, so shock heating is the
+theory.md §5): the Murnaghan EOS of the seed model is barotropic, so shock heating is the
 dissipation the scheme gives the shock. For Johnson-Cook strength Y varies along each particle's
 history, which the dumps do not keep: the split is "–" there.
 

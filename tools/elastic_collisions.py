@@ -1,4 +1,4 @@
-"""Elastic collisions of two steel bodies (physics.md §1.2, §3.5): how much kinetic energy each
+"""Elastic collisions of two steel bodies (theory.md §6, §5.5): how much kinetic energy each
 scheme keeps when nothing in the physics dissipates it.
 
 Two flat-faced cubes (edge 3 mm) or two spheres (diameter 3 mm) of elastic steel (yield far

@@ -1,4 +1,4 @@
-"""How much energy each scheme loses on an elastic step wave (physics.md §3.5): the 1D study.
+"""How much energy each scheme loses on an elastic step wave (theory.md §5.5): the 1D study.
 
 A column of elastic steel in uniaxial strain (3 x 3 particles across between four symmetry
 planes, as validation/elastic_plastic_wave) of 2 N particles along z, one body, its two halves
@@ -7,7 +7,7 @@ ends, comes back as release and, at t = 2 L / C_l (L = N dx, C_l = sqrt((K + 4 m
 leaves the halves moving apart at -+v with all the energy kinetic again. What a scheme keeps of
 the mechanical energy (kinetic + elastic, sum V (p^2 / 2K + S:S / 4 mu) + 1/2 m u^2) at that time,
 per particle the step crossed (2 N), is its dissipation on an elastic wave. The same problem in
-1D finite volumes (linear acoustics, the exact acoustic Riemann solver as physics.md §3.2) gives
+1D finite volumes (linear acoustics, the exact acoustic Riemann solver as theory.md §5.2) gives
 the reference a Godunov scheme loses: first order (piecewise constant) and second order (minmod
 slopes of u and sigma, Heun's predictor-corrector), on N cells a half, at the SPH run's CFL.
 
@@ -94,7 +94,7 @@ def _minmod(a, b):
 
 def fv_column(cells: int, order: int, cfl: float = 0.39):
     """Energy kept at 2 L / C_l by a 1D Godunov scheme for linear acoustics (u, sigma), the
-    acoustic Riemann solver of physics.md §3.2 at every face, free ends (sigma = 0 outside)."""
+    acoustic Riemann solver of theory.md §5.2 at every face, free ends (sigma = 0 outside)."""
     c = _c_l()
     z = RHO * c
     u = np.where(np.arange(2 * cells) < cells, SPEED, -SPEED).astype(float)

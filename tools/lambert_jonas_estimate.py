@@ -9,7 +9,7 @@ Lambert & Jonas (1976): v_r = a (v^p - v_bl^p)^(1/p) (taichi_sph.jobs.ballistic.
 Keeping the baseline search's a and p (its `fit`), one perforating run at speed v with residual
 velocity v_r (a summary.json's perforation of the target: the residual velocity the baseline was
 fitted to, its `fit_velocity`, relative to the plate's centre of mass for a search made since
-physics.md §6 revision 3, else the absolute one) gives
+theory.md §9.3, else the absolute one) gives
 
     v_bl = (v^p - (v_r / a)^p)^(1/p),
 

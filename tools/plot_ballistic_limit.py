@@ -2,7 +2,7 @@
 """Plot a ballistic-limit search (DIR/ballistic_limit.json of `python -m taichi_sph
 ballistic-limit`): residual velocity against impact speed for every run, the Lambert-Jonas fit,
 and V50 with its bracket. The residual velocity drawn is the one the fit was made of (the
-result's `fit_velocity`: relative to the plate's centre of mass, physics.md §6 revision 3; the
+result's `fit_velocity`: relative to the plate's centre of mass, theory.md §9.3; the
 absolute one for a search made before that existed).
 
     python tools/plot_ballistic_limit.py DIR [--dest PNG]

@@ -1,5 +1,5 @@
 #!/usr/bin/env python
-"""Rerun the seed's four experiments (physics.md §6) over schemes, material models and two
+"""Rerun the seed's four experiments (theory.md §9.3) over schemes, material models and two
 resolutions, tabulate the outcomes, and regenerate the figures of docs/results.md.
 
     python tools/reproduce_seed.py                      # everything: 4 x 3 x 2 x 2 = 48 runs
@@ -167,7 +167,7 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     figure time (what a run stopped where the seed's figures stop would conclude), and how fast
     the bulge's apex still moves in the last dump (a plate not perforated at the end but still
     bulging has not settled): `final_bulge_velocity` absolute, `final_bulge_velocity_relative`
-    relative to the plate's centre of mass (physics.md §6: the one that judges; a free plate
+    relative to the plate's centre of mass (theory.md §9.3: the one that judges; a free plate
     drifts). `cache` (OUT/timelines.json, by folder) keeps it for a run of the same number of
     steps; entries without `final_bulge_velocity_relative` (written before it was added) are
     recomputed."""

@@ -1,4 +1,4 @@
-"""The seed's four experiments (physics.md §6) as tools/reproduce_seed.py runs them: each
+"""The seed's four experiments (theory.md §9.3) as tools/reproduce_seed.py runs them: each
 scene's levels, the materials whose model a run switches, the seed's figure times and outcome.
 Definitions only; the campaign is tools/reproduce_seed.py, its tables tools/seed_tables.py."""
 from __future__ import annotations

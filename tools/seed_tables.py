@@ -30,7 +30,7 @@ def apex_speed(row: dict) -> str:
 
 
 def residual(row: dict) -> str:
-    """"153 (176)": the residual velocity relative to the plate (absolute) [m/s], physics.md §6
+    """"153 (176)": the residual velocity relative to the plate (absolute) [m/s], theory.md §9.3
     revision 3; the absolute one alone for a record made before the relative one existed."""
     relative = row.get("residual_velocity_relative")
     absolute = fmt(row["residual_velocity"], 1.0, 0)

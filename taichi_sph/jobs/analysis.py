@@ -21,10 +21,10 @@ Outline, for each target body:
 4. perforated = a hole exists and projectile or detached target material is through:
    beyond the intact plate's rear face as it is now (its rear face at t = 0 moved by as much
    as the median of the plate's rear surface, pieces.rear_surface) and moving away from the
-   plate (velocity relative to the plate's centre of mass, along n, > 0): physics.md §6,
+   plate (velocity relative to the plate's centre of mass, along n, > 0): theory.md §9.3,
    revision 3; the residual velocity absolute and relative to the plate;
 5. the bulge's and the projectile's leading speeds, absolute and relative to the plate's centre
-   of mass (physics.md §6: a free plate takes up momentum and drifts; its rigid motion is not
+   of mass (theory.md §9.3: a free plate takes up momentum and drifts; its rigid motion is not
    a bulge that still grows).
 """
 from __future__ import annotations
@@ -128,7 +128,7 @@ def perforation(state: dict, geometry: ImpactGeometry, time: float) -> dict:
     """Per target body: perforated, residual_velocity(_relative), residual_mass, hole_diameter,
     penetration_depth, penetration_velocity(_relative), bulge_height, bulge_velocity(_relative),
     plate_centre_of_mass_velocity, rear_face_shift, plug_mass, time (docs/analysis.md;
-    "through" and the residual velocity as physics.md §6, revision 3, defines them)."""
+    "through" and the residual velocity as theory.md §9.3 defines them)."""
     failed = state.get("failed", np.zeros(len(state["mass"]), dtype=np.uint8))
     position, velocity, arrays = unfold(state["position"].astype(float),
                                         state["velocity"].astype(float),
@@ -153,7 +153,7 @@ def _judged(target, direction, position, velocity, arrays, projectile, time) -> 
     detached = (body == target.index) & ~plate
     s = position @ n
     speed = velocity @ n
-    # the plate's rigid drift, taken out of the speeds that judge (physics.md §6)
+    # the plate's rigid drift, taken out of the speeds that judge (theory.md §9.3)
     plate_velocity = centre_of_mass_velocity(velocity, mass, plate)
     drift = float(plate_velocity @ n)
     # the rear face as it is now (revision 3): the face of t = 0 moved with the plate

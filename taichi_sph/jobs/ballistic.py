@@ -13,7 +13,7 @@ and the slowest perforating run, until it is no wider than --tolerance. V50 is i
 Fit (`fit_lambert_jonas`): Lambert & Jonas (1976), v_r = a (v^p - v_bl^p)^(1/p) for v > v_bl,
 0 below, by least squares over every run (non-perforating ones with v_r = 0); v_bl is searched
 within the data's bracket. v_r is the residual velocity relative to the plate's centre of mass
-(`residual_velocity_relative`, physics.md §6, revision 3: a free plate drifts, and its drift is
+(`residual_velocity_relative`, theory.md §9.3: a free plate drifts, and its drift is
 no part of what came through); runs analysed before it existed are fitted with their absolute
 `residual_velocity`, all of them then, and the result says which (`fit_velocity`).
 Writes DIR/ballistic_limit.json; tools/plot_ballistic_limit.py plots it.
@@ -35,7 +35,7 @@ RESULT = "ballistic_limit.json"
 # a run that has not perforated while its projectile still moves into the target, or the target's
 # bulge apex or the projectile's leading face still moves out along the target's normal, faster
 # than this fraction of the impact speed ended before its outcome was decided (its end_time is too
-# short). Every one of these speeds is relative to the plate's centre of mass (physics.md §6): a
+# short). Every one of these speeds is relative to the plate's centre of mass (theory.md §9.3): a
 # free plate that took up the projectile's momentum drifts, and drifting is not bulging.
 UNDECIDED_FRACTION = 0.05
 # what the fit's v_r is, by the key of the runs it was taken from (summarize's `fit_velocity`)
@@ -303,7 +303,7 @@ def speeds_into_target(row: dict, target: str, direction) -> list:
 def fitted_residuals(rows: list, target: str) -> tuple:
     """(key, values): the residual velocity that the Lambert-Jonas fit takes from sweep rows,
     0 for the runs that did not perforate. The velocity relative to the plate
-    (`residual_velocity_relative`, physics.md §6) when every perforating row has it; else the
+    (`residual_velocity_relative`, theory.md §9.3) when every perforating row has it; else the
     absolute `residual_velocity` of all of them (rows of runs analysed before revision 3), so
     that one fit never mixes the two frames."""
     hits = [row for row in rows if row[f"{target}.perforated"]]

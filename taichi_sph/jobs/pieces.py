@@ -2,7 +2,7 @@
 unfolding a quarter model, connected pieces on a voxel grid, the hole in a plate's projection,
 and the plate's rear surface. Host-side NumPy, no Taichi.
 
-physics.md §6 (revision 3) judges material "through" against the intact plate's rear face as it
+theory.md §9.3 judges material "through" against the intact plate's rear face as it
 is at that time: `rear_surface` measures where that face is now (the median over the plate's
 area of its rear surface), `hole_diameter` the hole the material passed."""
 from __future__ import annotations

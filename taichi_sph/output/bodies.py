@@ -1,4 +1,4 @@
-"""summary.json's per-body totals (`bodies`) and the energy budget of physics.md §3.5 ("Report
+"""summary.json's per-body totals (`bodies`) and the energy budget of theory.md §9.2 ("Report
 it"): per body, the kinetic and internal energy, the plastic work and the remainder, at the end
 (`bodies`) and as a history (`energy_history`, at t = 0 and at every particle dump).
 
@@ -11,7 +11,7 @@ it"): per body, the kinetic and internal energy, the plastic work and the remain
 (sums over the particles of body b; E_b,0 and W_b,0 at t = 0, W_b,0 = 0 for a run started from
 the scene.) The remainder is the part of the internal energy gained since t = 0 that is not
 plastic work: the elastic energy stored at that moment (volumetric and deviatoric), the heat of
-real shocks, and the numerical dissipation of the Riemann and viscosity terms (physics.md §3.5).
+real shocks, and the numerical dissipation of the Riemann and viscosity terms (theory.md §5.5).
 Energy that crosses from one body to another (contact work) is in their kinetic and internal
 energies, so only the sum over the bodies of K + E is conserved: its change is the run's
 `energy` final - initial of summary.json.
@@ -58,10 +58,10 @@ def energy_budget(sums, initial) -> dict:
 
 def body_totals(sim, initial=None):
     """summary.json's `bodies`: mass, mass-weighted velocity, failed fraction (of the particles
-    and of the mass), damage statistics (physics.md §1.1: mean and max of D over the body's
+    and of the mass), damage statistics (theory.md §4: mean and max of D over the body's
     particles, the fraction of them with D > 0.5), the fraction of its particles held at the
-    debris density floor (docs/numerics.md), its smallest and largest h (physics.md §2.2) and
-    its energy budget (ENERGY_KEYS, physics.md §3.5; `initial`: the bodies of t = 0, None when
+    debris density floor (docs/numerics.md), its smallest and largest h (theory.md §2.5) and
+    its energy budget (ENERGY_KEYS, theory.md §9.2; `initial`: the bodies of t = 0, None when
     these are they) of each body (float64 sums; collective in a decomposed run, None off
     process 0)."""
     slots = sim.owned_slots()

@@ -136,7 +136,7 @@ def run_meta(scene, initial: dict, initial_bodies, wall_seconds: float, arch_req
     diagnostics and bodies, the wall time so far (and per phase: solver/phases.py), the
     arch asked for, the code and machine of each part of the run so far (summary.json's
     `run_on`, oldest first; a resumed run reports the earlier ones as `run_on_earlier`) and
-    summary.json's `energy_history` so far (output/bodies.py, physics.md §3.5)."""
+    summary.json's `energy_history` so far (output/bodies.py, theory.md §9.2)."""
     return {"scene": scene.name, "scene_hash": scene_hash(scene.resolved_xml),
             "scene_hash_any_end_time": scene_hash(scene.resolved_xml, any_end_time=True),
             "initial": initial, "initial_bodies": initial_bodies, "wall_seconds": wall_seconds,

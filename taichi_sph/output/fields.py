@@ -6,11 +6,11 @@ from the particle state:
     density [kg/m3], pressure [Pa], velocity_x|y|z and velocity_magnitude [m/s],
     stress_xx|yy|zz|xy|yz|xz: Cauchy stress sigma = -p I + S (tension positive; S deviatoric) [Pa],
     von_mises_stress = sqrt(3/2 S:S) [Pa], internal_energy [J/kg],
-    temperature = T_room + e_T / c_v of the particle's material [K] (physics.md §1: e_T the thermal
+    temperature = T_room + e_T / c_v of the particle's material [K] (theory.md §3.6: e_T the thermal
     energy, materials.temperature), plastic_strain, failed (0|1),
     beta (hybrid coefficient), process (owner process: 0 in a single-process run), body (index),
-    damage (D of physics.md §1.1: 0 intact, failure at 1), smoothing_length (h [m]; it changes
-    only with solver smoothing_length="adaptive", physics.md §2.2).
+    damage (D of theory.md §4: 0 intact, failure at 1), smoothing_length (h [m]; it changes
+    only with solver smoothing_length="adaptive", theory.md §2.5).
 
 The device functions take one "strain" array: `strain_array(state, field)` gives the damage
 array for the field `damage` and the plastic strain otherwise, and one "energy" array:
@@ -67,7 +67,7 @@ def strain_array(state, field: str):
 
 def energy_array(state, field: str):
     """The array the device functions read as `e` (and the temperature from): state.thermal_energy
-    for `temperature` (T = T_room + e_T / c_v, physics.md §1), else state.internal_energy."""
+    for `temperature` (T = T_room + e_T / c_v, theory.md §3.6), else state.internal_energy."""
     return state.thermal_energy if field == "temperature" else state.internal_energy
 
 

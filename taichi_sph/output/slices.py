@@ -1,4 +1,4 @@
-"""Slices: fields interpolated onto probe points on a schedule (physics.md §5).
+"""Slices: fields interpolated onto probe points on a schedule (theory.md §9.1).
 
 A slice is a set of probe points, made once on the host from a `description.SliceSpec`:
 
@@ -27,12 +27,12 @@ Fields (units in SI; all scalar but `velocity`):
     density [kg/m3], pressure [Pa], velocity (3 components) [m/s], velocity_x|y|z,
     velocity_magnitude, stress_xx|yy|zz|xy|yz|xz: the Cauchy stress sigma = -p I + S (tension
     positive; S the deviatoric stress), von_mises_stress = sqrt(3/2 S:S), internal_energy [J/kg],
-    temperature = T_room + e_T / c_v of each particle's material [K] (physics.md §1, e_T the
+    temperature = T_room + e_T / c_v of each particle's material [K] (theory.md §3.6, e_T the
     thermal energy of either <solver temperature>), plastic_strain, failed (the
     interpolated failed flag: the failed fraction of the kernel weight), beta (hybrid coefficient),
     process (the interpolated owning process, parallel/distributed.py: 0 in a single-process run, fractional
     where two processes' particles meet), body (the interpolated body index:
-    fractional where two bodies meet; round it for a label), damage (D of physics.md §1.1).
+    fractional where two bodies meet; round it for a label), damage (D of theory.md §4).
 `velocity_magnitude` and `von_mises_stress` interpolate each particle's |u| and sigma_vm (the
 usual SPH choice: the interpolant of a nonnegative quantity stays nonnegative and is zero only
 where every neighbour's is) — they are not computed from the interpolated components, and so
@@ -189,7 +189,7 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
     the sums of every process in a decomposed run). Over the particles whose `process` is
     `owner` (-1: all; a decomposed run's halo copies are another process's particles).
     `reach` = radius searched around each probe (>= 2 h_max).
-    One kernel whose length is the physics (the interpolation of physics.md §5): every channel
+    One kernel whose length is the physics (the interpolation of theory.md §9.1): every channel
     at every probe in one traversal of the grid (split, the traversal would run once per part)."""
     for p in range(n_probes):
         x = probes[p]

@@ -5,50 +5,50 @@ all take their defaults from here, so a default changes in exactly one place.
 """
 
 SOLVER = {
-    "scheme": "hybrid",            # classic | riemann | viscosity | hybrid (physics.md §3)
+    "scheme": "hybrid",            # classic | riemann | viscosity | hybrid (theory.md §5)
     "beta": 0.5,                   # hybrid blending (1-beta)*classic + beta*Riemann; the seed found 0.5 best
-    "beta_mode": "constant",       # constant (beta everywhere, the seed's) | adaptive (shock sensor, physics.md §3.4)
+    "beta_mode": "constant",       # constant (beta everywhere, the seed's) | adaptive (shock sensor, theory.md §5.4)
     "beta_min": 0.1,               # adaptive: floor and start value of beta (alpha_min as used with Morris & Monaghan 1997)
     "beta_max": 1.0,               # adaptive: ceiling of beta (alpha_max as used with Morris & Monaghan 1997)
     "beta_decay": 0.1,             # adaptive: l of the decay time tau = h / (l C_l) (Morris & Monaghan 1997)
     "beta_gain": 1.0,              # adaptive: g, source g max(-div u, 0); 1 is Morris & Monaghan's (ours, not theirs)
     "end_time": 1.0e-5,            # simulated time to reach [s]
-    "cfl": 0.3,                    # alpha of the time-step formula, physics.md §4 (seed range 0.2-0.4)
-    "h_factor": 1.3,               # smoothing length h = h_factor * dx (physics.md §2)
+    "cfl": 0.3,                    # alpha of the time-step formula, theory.md §8.4 (seed range 0.2-0.4)
+    "h_factor": 1.3,               # smoothing length h = h_factor * dx (theory.md §2.2)
     "integrator": "predictor-corrector",  # predictor-corrector (2nd order, default) | euler (the seed's)
     "precision": "f32",            # f32 | f64 floating point for all particle data
     "artificial_stress": False,    # Monaghan-Gray artificial stress against tensile instability
     "artificial_stress_epsilon": 0.3,  # epsilon of Gray, Monaghan & Swift (2001), eq. (30)
     "artificial_stress_exponent": 4.0,  # n of Gray, Monaghan & Swift (2001), f = (W(r)/W(dx))^n
-    "av_alpha": 1.0,               # Monaghan artificial viscosity linear coefficient a (physics.md §3.3)
+    "av_alpha": 1.0,               # Monaghan artificial viscosity linear coefficient a (theory.md §5.3)
     "av_beta": 2.0,                # Monaghan artificial viscosity quadratic coefficient b
     "fixed_dt": None,              # if set [s], overrides the CFL step (convergence studies)
     "max_steps": None,             # optional cap on the number of steps
     "damage_interval": 1,          # n_D: the nonlocal damage average every n_D steps, over the plastic
-                                   # increments since the last one (physics.md §1.1); 1: every step.
+                                   # increments since the last one (theory.md §4); 1: every step.
                                    # A larger default needs a measurement that it changes no seed
-                                   # outcome and no V50 by more than its bracket (physics.md §1.1)
+                                   # outcome and no V50 by more than its bracket (theory.md §4)
     "dt_collapse_ratio": 1.0e-6,   # stop when dt < ratio * initial dt (numerical failure)
     "debris_density_ratio": 0.01,  # a failed particle's density stays >= this x rho0 (debris)
     "reconstruction": "linear",    # Riemann states: linear | linear-stress | none (first order, P&M 2002);
                                    # linear: MUSCL-type velocities, slopes from the last L; linear-stress:
-                                   # the tractions too (physics.md §3.5; docs/numerics.md, measured)
+                                   # the tractions too (theory.md §5.5; docs/numerics.md, measured)
     "contact_shear_limit": True,   # Riemann contact: |shear traction t*_t| <= min(k_i, k_k), k = Y/sqrt(3)
                                    # (docs/numerics.md); False gives the plain acoustic solution
-    "contact": "sliding",          # bodies meet through a contact: no tension, shear <= friction (physics.md §1.2);
+    "contact": "sliding",          # bodies meet through a contact: no tension, shear <= friction (theory.md §6);
                                    # welded: bonded, every pair an ordinary pair (revision 1)
-    "contact_friction": 0.0,       # Coulomb coefficient mu_f of contacts between bodies (physics.md §1.2 default 0)
-    "gradient_correction": "off",  # on: L <- L B, B = [sum_k V_k (x_k - x_i) (x) grad_i W_ik]^-1 (physics.md §2.1)
+    "contact_friction": 0.0,       # Coulomb coefficient mu_f of contacts between bodies (theory.md §6 default 0)
+    "gradient_correction": "off",  # on: L <- L B, B = [sum_k V_k (x_k - x_i) (x) grad_i W_ik]^-1 (theory.md §2.4)
     # B = I unless 4 det M / (tr M)^2, a lower bound of the smallest eigenvalue of the
     # (symmetric, positive semi-definite) moment matrix M, reaches this: then |B| <= 20. A lattice
     # particle (h = 1.3 dx) has 0.44 in the bulk, >= 0.17 on a face, 0.12 on an edge and at a
     # corner; a line or plane of particles (debris) 0 (docs/numerics.md, "Kernel-gradient correction")
     "gradient_correction_min_eigenvalue": 0.05,
-    "smoothing_length": "constant",  # adaptive: h_i = h_factor dx_i (rho0_i/rho_i)^(1/3), clamped (physics.md §2.2);
+    "smoothing_length": "constant",  # adaptive: h_i = h_factor dx_i (rho0_i/rho_i)^(1/3), clamped (theory.md §2.5);
                                      # constant: h_i = h_factor dx_i for the whole run (revision 1)
-    "h_min_factor": 0.5,           # adaptive h >= h_min_factor h_factor dx_i (physics.md §2.2 default)
-    "h_max_factor": 3.0,           # adaptive h <= h_max_factor h_factor dx_i (physics.md §2.2 default)
-    "temperature": "plastic-work",  # T of Johnson-Cook strength and damage (physics.md §1, revision 3):
+    "h_min_factor": 0.5,           # adaptive h >= h_min_factor h_factor dx_i (theory.md §2.5 default)
+    "h_max_factor": 3.0,           # adaptive h <= h_max_factor h_factor dx_i (theory.md §2.5 default)
+    "temperature": "plastic-work",  # T of Johnson-Cook strength and damage (theory.md §3.6):
                                     # plastic-work: T = T0 + taylor_quinney/c_v int sigma_eq d eps_p / rho;
                                     # internal-energy: revision 2's T = T_room + (e - e0)/c_v
 }
@@ -61,20 +61,20 @@ MATERIAL = {
     "strength": "none",            # none (elastic, no yield) | von-mises | johnson-cook
     "yield_stress": float("inf"),  # Y [Pa] of the von Mises model
     "jc_strain_rate_ref": 1.0,     # reference strain rate of Johnson-Cook [1/s]
-    "room_temperature": 293.0,     # T_room [K], physics.md §1
+    "room_temperature": 293.0,     # T_room [K], theory.md §3.6
     "melt_temperature": float("inf"),  # T_melt [K]; inf disables thermal softening
     "specific_heat": float("inf"), # c_v [J/kg/K]; inf keeps T = T_room
-    "taylor_quinney": 0.9,         # chi: share of the plastic work that heats, 0..1 (physics.md §1;
+    "taylor_quinney": 0.9,         # chi: share of the plastic work that heats, 0..1 (theory.md §3.6;
                                    # Taylor & Quinney 1934)
     "failure_strain": float("inf"),  # D1: fail when plastic strain >= D1; inf disables
     "spall_pressure": float("inf"),  # fail when p < -spall_pressure; inf disables
-    # Johnson-Cook (1985) damage, physics.md §1.1: eps_f = max(eps_f,min, [D1 + D2 exp(D3 s*)]
+    # Johnson-Cook (1985) damage, theory.md §4: eps_f = max(eps_f,min, [D1 + D2 exp(D3 s*)]
     # [1 + D4 ln rate*] [1 + D5 T*]); D1 is failure_strain. 0 for D2..D5 gives eps_f = D1 (the seed)
     "failure_d2": 0.0,             # D2 (multiplies exp(D3 sigma*))
     "failure_d3": 0.0,             # D3 (triaxiality exponent; negative for metals)
     "failure_d4": 0.0,             # D4 (strain-rate term)
     "failure_d5": 0.0,             # D5 (temperature term)
-    "failure_strain_min": 0.01,    # eps_f,min: the floor of eps_f (physics.md §1.1)
+    "failure_strain_min": 0.01,    # eps_f,min: the floor of eps_f (theory.md §4)
     "failure_triaxiality_cutoff": -1.0 / 3.0,  # sigma*_c: no damage where sigma* < this
                                    # (Bao & Wierzbicki 2005); -inf reproduces LS-DYNA *MAT_015
     "failure_length": 0.0,         # l [m]: nonlocal averaging length of the damage drive; 0 = local rule

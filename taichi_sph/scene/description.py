@@ -29,12 +29,12 @@ EOS_MODELS = ("murnaghan", "mie-gruneisen", "tillotson")
 STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
 ROLES = ("projectile", "target", "other")
 BOUNDARY_TYPES = ("symmetry", "wall")
-TEMPERATURE_MODELS = ("plastic-work", "internal-energy")   # <solver temperature> (physics.md §1)
+TEMPERATURE_MODELS = ("plastic-work", "internal-energy")   # <solver temperature> (theory.md §3.6)
 
 
 @dataclass
 class Material:
-    """Constitutive constants of one material (physics.md §1). SI units."""
+    """Constitutive constants of one material (theory.md §3). SI units."""
 
     name: str
     density: float                     # reference density rho0 [kg/m3]
@@ -65,10 +65,10 @@ class Material:
     melt_temperature: float = defaults.MATERIAL["melt_temperature"]
     room_temperature: float = defaults.MATERIAL["room_temperature"]
     specific_heat: float = defaults.MATERIAL["specific_heat"]
-    taylor_quinney: float = defaults.MATERIAL["taylor_quinney"]   # chi of physics.md §1
+    taylor_quinney: float = defaults.MATERIAL["taylor_quinney"]   # chi of theory.md §3.6
     failure_strain: float = defaults.MATERIAL["failure_strain"]
     spall_pressure: float = defaults.MATERIAL["spall_pressure"]
-    # Johnson-Cook (1985) damage of physics.md §1.1 (failure_strain is D1)
+    # Johnson-Cook (1985) damage of theory.md §4 (failure_strain is D1)
     failure_d2: float = defaults.MATERIAL["failure_d2"]
     failure_d3: float = defaults.MATERIAL["failure_d3"]
     failure_d4: float = defaults.MATERIAL["failure_d4"]
@@ -87,7 +87,7 @@ class Material:
         return math.sqrt(self.bulk_modulus / self.density)
 
     def longitudinal_sound_speed(self) -> float:
-        """C_l = sqrt(c^2 + 4 mu / (3 rho0)) at the reference state (physics.md §1)."""
+        """C_l = sqrt(c^2 + 4 mu / (3 rho0)) at the reference state (theory.md §3.3)."""
         c = self.reference_sound_speed()
         return math.sqrt(c * c + 4.0 * self.shear_modulus / (3.0 * self.density))
 
@@ -149,7 +149,7 @@ class SolverSettings:
     damage_interval: int = defaults.SOLVER["damage_interval"]
     dt_collapse_ratio: float = defaults.SOLVER["dt_collapse_ratio"]
     debris_density_ratio: float = defaults.SOLVER["debris_density_ratio"]
-    temperature: str = defaults.SOLVER["temperature"]   # TEMPERATURE_MODELS (physics.md §1)
+    temperature: str = defaults.SOLVER["temperature"]   # TEMPERATURE_MODELS (theory.md §3.6)
 
 
 @dataclass
@@ -235,7 +235,7 @@ class FrameSpec:
 
 @dataclass
 class SliceSpec:
-    """<slice>: fields interpolated onto probe points (physics.md §5) every `every` seconds.
+    """<slice>: fields interpolated onto probe points (theory.md §9.1) every `every` seconds.
 
     line: points = (start, end), resolution = (N,); plane: three corners (origin, end of
     the first edge, end of the second edge), (N, M); box: four corners (origin and the ends of

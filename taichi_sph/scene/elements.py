@@ -63,13 +63,13 @@ def build_solver(node: Node, values: dict, problems: Problems) -> SolverSettings
     _check_smoothing_length(node, solver, values, problems)
     if solver.contact == "welded" and "contact_friction" in values:
         problems.error(node, "has no effect unless contact='sliding' (it is 'welded': welded "
-                       "bodies are bonded, physics.md §1.2)", "contact_friction")
+                       "bodies are bonded, theory.md §6)", "contact_friction")
     return solver
 
 
 def _check_smoothing_length(node: Node, solver: SolverSettings, values: dict, problems: Problems):
     """h_min_factor and h_max_factor act only with smoothing_length='adaptive', and must hold
-    the initial h (factor 1) between them (physics.md §2.2)."""
+    the initial h (factor 1) between them (theory.md §2.5)."""
     bounds = [name for name in ("h_min_factor", "h_max_factor") if name in values]
     if solver.smoothing_length != "adaptive":
         if bounds:

@@ -1,13 +1,13 @@
 """The material library: named presets for <material preset="...">. SI units.
 
-Each preset holds the constants of two models (physics.md §1):
+Each preset holds the constants of two models (theory.md §3):
 - model "seed" (default): Murnaghan EOS (bulk_modulus K, exponent n) + von Mises strength with
   constant yield_stress (= Johnson-Cook A for the metals), as in the seed thesis;
 - model "johnson-cook": Mie-Grueneisen EOS (c0, S1, gamma0) + Johnson-Cook strength, as in the
   seed's LS-DYNA comparison.
-Both models keep the failure strain (the seed's "destroyed" flag, physics.md §1: the particle
+Both models keep the failure strain (the seed's "destroyed" flag, theory.md §3: the particle
 fails at plastic strain >= D1), the thermal constants (the Taylor-Quinney coefficient 0.9 of
-physics.md §1 included) and the shear modulus. Every number and
+theory.md §3 included) and the shear modulus. Every number and
 its source is listed in docs/materials.md; the short notes below only name the source.
 
 Conventions used throughout (see docs/materials.md):
@@ -15,10 +15,10 @@ Conventions used throughout (see docs/materials.md):
   K = rho0 c0^2 and Murnaghan n = 4 S1 - 1 (the usual link between K'0 and the Hugoniot slope);
 - for iron and the low-carbon steels, whose Us-up fits span the alpha-epsilon transition, K
   comes from Young's modulus and Poisson's ratio and n = 4 * 1.58 - 1 = 5.3 (the seed's S1);
-- damage (physics.md §1.1): failure_strain is D1 and failure_d2..failure_d5 are D2..D5 of
+- damage (theory.md §4): failure_strain is D1 and failure_d2..failure_d5 are D2..D5 of
   Johnson & Cook (1985) (4340, OFHC copper, Armco iron, 2024-T351) or Lesuer et al. (2001)
   (6061-T6); the seed's steels and the polymers have D1 only (D2..D5 = 0, eps_f = D1);
-- failure_length l = 1.6 mm for the steels (steel 20, 09G2S, 4340, Armco iron: physics.md §1.1,
+- failure_length l = 1.6 mm for the steels (steel 20, 09G2S, 4340, Armco iron: theory.md §4,
   an assumption, not a fit); 0 (the local rule) for the other presets;
 - the polymers' Johnson-Cook model is perfectly plastic (B = C = 0) with thermal softening up
   to the glass transition (amorphous) or melting (polyethylene) temperature.
@@ -49,13 +49,13 @@ def _with_tillotson(preset, constants):
     return preset
 
 _GPA, _MPA = 1e9, 1e6
-_STEEL_FAILURE_LENGTH = 1.6e-3  # l [m] of every steel preset (physics.md §1.1)
+_STEEL_FAILURE_LENGTH = 1.6e-3  # l [m] of every steel preset (theory.md §4)
 _DAMAGE_KEYS = ("failure_strain", "failure_d2", "failure_d3", "failure_d4", "failure_d5")
 
 
 def _with_damage(preset, constants, length=0.0):
     """Preset with Johnson-Cook (1985) damage constants (D1, D2, D3, D4, D5) and failure
-    length l [m] (physics.md §1.1)."""
+    length l [m] (theory.md §4)."""
     preset = dict(preset)
     preset.update(zip(_DAMAGE_KEYS, constants))
     preset["failure_length"] = length
@@ -85,7 +85,7 @@ def _preset(density, bulk, n, shear, yield_stress, jc, gruneisen, melt, heat, fa
         "gruneisen_c0": c0, "gruneisen_s1": s1, "gruneisen_gamma0": gamma0,
         "jc_a": a, "jc_b": b, "jc_n": jc_n, "jc_c": c, "jc_m": m, "jc_strain_rate_ref": 1.0,
         "melt_temperature": melt, "room_temperature": 293.0, "specific_heat": heat,
-        # chi of the adiabatic heating by plastic work (physics.md §1): 0.9 for every preset
+        # chi of the adiabatic heating by plastic work (theory.md §3.6): 0.9 for every preset
         "taylor_quinney": defaults.MATERIAL["taylor_quinney"],
         "failure_strain": failure, "spall_pressure": float("inf"),
         "failure_d2": 0.0, "failure_d3": 0.0, "failure_d4": 0.0, "failure_d5": 0.0,

@@ -14,7 +14,7 @@ their combined image, a translation by twice the gap, matters only for bodies th
 - wall (rigid, can only push): the ghost pair's acceleration is projected on the wall normal and
   kept only when it pushes into the domain; its energy term is -u_i . a so that the wall does no
   work; a pulling pair contributes nothing (the body may separate from the wall). This is the
-  wall contact of physics.md §1.2: no tension across the wall; shear only by the wall's Coulomb
+  wall contact of theory.md §7.3: no tension across the wall; shear only by the wall's Coulomb
   `friction` (default 0, frictionless): a pushing pair also decelerates the particle's sliding
   by at most friction x its push (pair_loop._wall_friction), the lost kinetic energy becoming
   the particle's heat. The ghost pair is otherwise an ordinary pair of the particle's body (full stresses and

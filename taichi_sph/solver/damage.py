@@ -1,4 +1,4 @@
-"""Nonlocal damage (physics.md §1.1; Pijaudier-Cabot & Bazant 1987, J. Eng. Mech. 113(10)).
+"""Nonlocal damage (theory.md §4; Pijaudier-Cabot & Bazant 1987, J. Eng. Mech. 113(10)).
 
 The plastic strain increment that drives damage is averaged over the failure length l within
 the particle's own body, over intact particles (i included):
@@ -6,13 +6,13 @@ the particle's own body, over intact particles (i included):
     d eps_bar_i = sum_k V_k d eps_k W(r_ik, l/2) / sum_k V_k W(r_ik, l/2),
     D_i += d eps_bar_i / eps_f,i,   failure at D_i >= 1,
 
-W the cubic spline of physics.md §2 with smoothing length l/2 (support l), eps_f,i from i's own
+W the cubic spline of theory.md §2.2 with smoothing length l/2 (support l), eps_f,i from i's own
 stress state (materials.damage_increment). Order in a step: the last constitutive update (radial
 return gives d eps_p and, for materials with l = 0, the local damage) -> the average (its own
 kernel, over the dense grid with a search radius of l) -> damage -> failure (S = 0, p >= 0).
 Failed particles neither contribute nor accumulate.
 
-Schedule (physics.md §1.1, `<solver damage_interval="n_D">`, default 1): the average, damage
+Schedule (theory.md §4, `<solver damage_interval="n_D">`, default 1): the average, damage
 and failure run at the steps n_D, 2 n_D, ... of the run's step count (Simulation._constitutive),
 over plastic_strain_increment, the increments summed since the last average
 (integrate.constitutive: restarted at the first step after one), with eps_f from the state at
@@ -26,7 +26,7 @@ the schedule's phase; every process of a decomposed run counts the same steps. n
 average of every step, bitwise as before the setting.
 
 Only particles within l of a particle that flowed plastically in the step need the traversal
-(physics.md §1.1): elsewhere every term of the numerator is 0, so the average is 0 exactly. A
+(theory.md §4): elsewhere every term of the numerator is 0, so the average is 0 exactly. A
 pass marks the cells of the damage grid that hold an intact particle with a nonzero increment,
 and an exclusive prefix sum over the cells counts the marked cells before each (`plastic_cells`);
 a particle then runs the traversal only if one of the rows of its stencil holds a marked cell
@@ -67,7 +67,7 @@ from taichi_sph.solver.neighbours import (GI_CELLS, NeighbourGrid, cell_capacity
 def check_failure_lengths(scene) -> bool:
     """Whether any body's material has failure_length l > 0 (the nonlocal average runs then).
     Warns for each body whose l is positive but below its kernel support 2h: the average only
-    controls the failing band when l >= 2h (physics.md §1.1)."""
+    controls the failing band when l >= 2h (theory.md §4)."""
     nonlocal_any = False
     for body in scene.bodies:
         material = scene.materials[body.material]

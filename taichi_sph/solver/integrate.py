@@ -1,4 +1,4 @@
-"""Time integration (physics.md §4): the CFL step, the seed's scheme and the default
+"""Time integration (theory.md §8): the CFL step, the seed's scheme and the default
 second-order predictor-corrector, the constitutive update after each stress update, and the
 health check that stops a run on NaN/inf.
 
@@ -111,7 +111,7 @@ def constitutive(accumulate: ti.template(), plastic_heating: ti.template(), n: t
     after an average: its sum is the increments since the last one), += d eps_p otherwise; a
     stress update that does not accumulate (the predictor's) leaves it. With an average every
     step (damage_interval 1) it is the step's d eps_p, as before damage_interval. The specific
-    plastic work w_p and the thermal energy e_T of the temperature (physics.md §1:
+    plastic work w_p and the thermal energy e_T of the temperature (theory.md §3.6:
     `plastic_heating` under <solver temperature="plastic-work">, else e_T = e) are updated. The
     pair loop's sigma = -p I + S (and the artificial stress) follow in schemes.pair_inputs.
 
@@ -153,13 +153,13 @@ def follow_density(n: ti.i32, h_min_factor: float, h_max_factor: float,
                    smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
                    process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32,
                    largest: ti.types.ndarray(dtype=float, ndim=1)):
-    """The variable smoothing length of physics.md §2.2 (solver smoothing_length="adaptive"):
+    """The variable smoothing length of theory.md §2.5 (solver smoothing_length="adaptive"):
         h_i = clamp(h0_i (rho0_i / rho_i)^(1/3), h_min_factor h0_i, h_max_factor h0_i),
     h0_i = h_factor dx of particle i's body (`reference_smoothing_length[body]`). This is the
     exact integral of dh_i/dt = -(h_i / 3 rho_i) drho_i/dt along the particle's density, so it
     adds no integration error of its own (and the clamp no hysteresis); called after every
     density update (the predictor's and the corrector's, after the debris floor). Grad-h terms
-    (Springel & Hernquist 2002) are neglected, as physics.md §2.2 says: they need a summation
+    (Springel & Hernquist 2002) are neglected, as theory.md §2.5 says: they need a summation
     density, and this solver integrates the continuity equation. largest[0] = the largest h of
     the particles owned by process `rank` (the neighbour grid is built for it)."""
     largest[0] = 0.0
@@ -189,7 +189,7 @@ def adapt_beta(n: ti.i32, dt: float, beta_min: float, beta_max: float, decay: fl
                sound_speed: ti.types.ndarray(dtype=float, ndim=1),
                smoothing_length: ti.types.ndarray(dtype=float, ndim=1),
                beta: ti.types.ndarray(dtype=float, ndim=1)):
-    """The adaptive hybrid coefficient (physics.md §3.4, solver beta_mode="adaptive").
+    """The adaptive hybrid coefficient (theory.md §5.4, solver beta_mode="adaptive").
 
     Shock sensor: the source-decay equation of Morris & Monaghan (1997, J. Comput. Phys. 136,
     41) for the viscosity coefficient alpha, written for beta:
@@ -237,7 +237,7 @@ def time_step_and_health(n: ti.i32, cfl: float,
                          status_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
                          debris_density_ratio: float,
                          process: ti.types.ndarray(dtype=ti.i32, ndim=1), rank: ti.i32):
-    """status_real[0] = CFL step of physics.md §4,
+    """status_real[0] = CFL step of theory.md §8.4,
         dt = cfl min_i h_i / sqrt(max(C_l,i, |u_i|)^2 + (h_i drho_i/dt / rho_i)^2);
     status_int[0] = 8 * (first particle slot with a non-finite quantity) + quantity code.
     Over the particles owned by process `rank` (all of them in a single-process run; the halo
@@ -276,7 +276,7 @@ def time_step_and_health(n: ti.i32, cfl: float,
 def cfl_step(cfl, table: ti.template(), m, failed, u, rho, sound_speed, h, density_rate,
              debris_density_ratio):
     """(The CFL step of one particle, cfl h / sqrt(max(C_l, |u|)^2 + (h drho/dt / rho)^2),
-    its signal speed max(C_l, |u|)) (physics.md §4). Debris at its density floor (failed,
+    its signal speed max(C_l, |u|)) (theory.md §8). Debris at its density floor (failed,
     density falling, at debris_density_ratio rho0) has no compression term: its density no
     longer falls."""
     signal = ti.max(longitudinal_speed(table, m, failed, sound_speed, rho), u.norm())

@@ -1,4 +1,4 @@
-"""Cubic B-spline smoothing kernel with support 2h (Monaghan & Lattanzio 1985; physics.md §2).
+"""Cubic B-spline smoothing kernel with support 2h (Monaghan & Lattanzio 1985; theory.md §2.2).
 
     W(q, h) = 1/(pi h^3) * { 1 - 1.5 q^2 + 0.75 q^3   0 <= q < 1
                            { 0.25 (2 - q)^3          1 <= q < 2
@@ -18,7 +18,7 @@ SUPPORT_RADIUS = 2.0  # support of W in units of h
 
 @ti.func
 def kernel_value(r, h):
-    """W(r, h) of physics.md §2."""
+    """W(r, h) of theory.md §2.2."""
     q = r / h
     sigma = 1.0 / (math.pi * h * h * h)
     w = 0.0

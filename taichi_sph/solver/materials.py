@@ -1,4 +1,4 @@
-"""Material model (physics.md §1): equations of state, strength, radial return, failure.
+"""Material model (theory.md §3): equations of state, strength, radial return, failure.
 
 The host packs every `description.Material` into one row of a float table (`material_table`);
 Taichi functions read constants by the column indices below. All functions are pure: they take
@@ -117,7 +117,7 @@ def equation_of_state(table: ti.template(), m, density, internal_energy):
     """Pressure p and squared bulk sound speed c^2 from (rho, e).
 
     Murnaghan: p = (K/n)((rho/rho0)^n - 1), c^2 = (K/rho0)(rho/rho0)^(n-1).
-    Mie-Grueneisen (physics.md §1), eta = rho/rho0 - 1:
+    Mie-Grueneisen (theory.md §3.2), eta = rho/rho0 - 1:
       eta > 0: p = rho0 c0^2 eta [1 + (1 - gamma0/2) eta] / [1 - (S1-1) eta]^2 + gamma0 rho0 e
                (revision 2: p_H + gamma0 rho0 (e - e_H), the Hugoniot energy counted once)
       eta <= 0: p = rho0 c0^2 eta + gamma0 rho0 e
@@ -228,14 +228,14 @@ def tillotson(table: ti.template(), m, density, internal_energy):
 
 @ti.func
 def longitudinal_sound_speed(sound_speed, shear_modulus, density):
-    """C_l = sqrt(c^2 + 4 mu / (3 rho)), c the bulk sound speed (physics.md §1). Its host
+    """C_l = sqrt(c^2 + 4 mu / (3 rho)), c the bulk sound speed (theory.md §3.3). Its host
     twin at the reference state: description.Material.longitudinal_sound_speed."""
     return ti.sqrt(sound_speed * sound_speed + 4.0 * shear_modulus / (3.0 * density))
 
 
 @ti.func
 def temperature(table: ti.template(), m, thermal_energy):
-    """T = T_room + e_T / c_v (physics.md §1), e_T the thermal energy [J/kg] (state.LAYOUT
+    """T = T_room + e_T / c_v (theory.md §3.6), e_T the thermal energy [J/kg] (state.LAYOUT
     `thermal_energy`): e under <solver temperature="internal-energy"> (revision 2); under
     "plastic-work" (revision 3) c_v (T0 - T_room) + chi w_p, T0 the body's initial temperature."""
     return table[m, T_ROOM] + thermal_energy / table[m, CV]
@@ -254,14 +254,14 @@ def energy_at_temperature(material, temperature: float) -> float:
 @ti.func
 def log_rate_ratio(table: ti.template(), m, strain_rate):
     """ln eps_rate* of Johnson-Cook, eps_rate* = eps_rate / eps_rate0 clamped >= 1
-    (physics.md §1; shared by the strength and the damage model, §1.1)."""
+    (theory.md §3.4; shared by the strength and the damage model, §4)."""
     return ti.log(ti.max(strain_rate / table[m, JC_RATE0], 1.0))
 
 
 @ti.func
 def homologous_temperature(table: ti.template(), m, thermal_energy):
-    """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1], T = temperature(e_T) (physics.md
-    §1; shared by the strength and the damage model, §1.1)."""
+    """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1], T = temperature(e_T) (theory.md
+    §3.6; shared by the strength and the damage model, §4)."""
     t_room = table[m, T_ROOM]
     homologous = (temperature(table, m, thermal_energy) - t_room) / (table[m, T_MELT] - t_room)
     return ti.min(ti.max(homologous, 0.0), 1.0)
@@ -271,7 +271,7 @@ def homologous_temperature(table: ti.template(), m, thermal_energy):
 def yield_stress(table: ti.template(), m, plastic_strain, strain_rate, thermal_energy):
     """Von Mises yield stress Y: constant, or Johnson-Cook
     Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1, T from the thermal
-    energy e_T (temperature(); physics.md §1)."""
+    energy e_T (temperature(); theory.md §3.6)."""
     y = table[m, YIELD]
     if table[m, STRENGTH] == STRENGTH_JOHNSON_COOK:
         hardening = table[m, JC_A] + table[m, JC_B] * ti.pow(ti.max(plastic_strain, 0.0), table[m, JC_N])
@@ -289,7 +289,7 @@ def double_contraction(s):
 
 @ti.func
 def triaxiality(pressure, deviatoric_stress):
-    """sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S); 0 where sigma_eq = 0 (physics.md §1.1)."""
+    """sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S); 0 where sigma_eq = 0 (theory.md §4)."""
     equivalent = ti.sqrt(1.5 * double_contraction(deviatoric_stress))
     result = 0.0
     if equivalent > 0.0:
@@ -309,7 +309,7 @@ def accumulates_damage(table: ti.template(), m, pressure, deviatoric_stress):
 @ti.func
 def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain_rate,
                     thermal_energy):
-    """Johnson & Cook (1985) fracture strain and the triaxiality (physics.md §1.1):
+    """Johnson & Cook (1985) fracture strain and the triaxiality (theory.md §4):
     eps_f = max(eps_f,min, [D1 + D2 exp(D3 sigma*)] [1 + D4 ln eps_rate*] [1 + D5 T*]),
     sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S) (sigma* = 0 where sigma_eq = 0).
     The exponent D3 sigma* is capped at 60 (exp stays finite in f32; eps_f is then huge anyway).
@@ -325,7 +325,7 @@ def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain
 @ti.func
 def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plastic_increment,
                      strain_rate, thermal_energy):
-    """Delta D = Delta eps_p / eps_f (physics.md §1.1; Johnson & Cook 1985, LS-DYNA *MAT_015),
+    """Delta D = Delta eps_p / eps_f (theory.md §4; Johnson & Cook 1985, LS-DYNA *MAT_015),
     0 below the triaxiality cut-off (sigma* < sigma*_c, Bao & Wierzbicki 2005) and 0 when
     failure_strain (D1) is inf (failure disabled). `plastic_increment` is the particle's own
     Delta eps_p (local rule, failure_length = 0) or its nonlocal average (damage.py)."""
@@ -339,7 +339,7 @@ def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plast
 
 @ti.func
 def failure_check(table: ti.template(), m, pressure, deviatoric_stress, damage, failed):
-    """A particle fails for good at D >= 1 (physics.md §1.1) or p < -p_spall; a failed particle
+    """A particle fails for good at D >= 1 (theory.md §4.4) or p < -p_spall; a failed particle
     carries no deviatoric stress and no tension (S = 0, p >= 0).
     Returns (pressure, deviatoric stress, failed)."""
     p = pressure
@@ -358,16 +358,16 @@ def failure_check(table: ti.template(), m, pressure, deviatoric_stress, damage, 
 def constitutive_update(table: ti.template(), m, density, internal_energy, thermal_energy,
                         deviatoric_stress, plastic_strain, plastic_work, damage, failed,
                         strain_rate, accumulate: ti.template(), plastic_heating: ti.template()):
-    """After a stress update (physics.md §4): EOS -> pressure, radial return (Wilkins), damage,
+    """After a stress update (theory.md §8.3): EOS -> pressure, radial return (Wilkins), damage,
     failure.
 
     Radial return: yield when S:S > 2k^2 with k = Y/sqrt(3); S <- S sqrt(2k^2/S:S);
     d eps_p = (sqrt(3/2 S_trial:S_trial) - Y) / (3 mu) and the specific plastic work
-    w_p += Y d eps_p / rho [J/kg] (sigma_eq = Y returned; §3.5), accumulated when `accumulate`.
-    Y and the damage's T* see the thermal energy e_T (temperature(), physics.md §1 revision 3):
+    w_p += Y d eps_p / rho [J/kg] (sigma_eq = Y returned; §9.2), accumulated when `accumulate`.
+    Y and the damage's T* see the thermal energy e_T (temperature(), theory.md §3.6):
     with `plastic_heating` (temperature="plastic-work") the particle's own, += chi Y d eps_p / rho
     (dT = chi sigma_eq d eps_p / (rho c_v)); without ("internal-energy", revision 2) e_T = e.
-    Damage (physics.md §1.1): a material with failure_length 0 accumulates D += d eps_p / eps_f
+    Damage (theory.md §4): a material with failure_length 0 accumulates D += d eps_p / eps_f
     here (the local rule); one with failure_length > 0 accumulates from the nonlocal average of
     d eps_p (damage.py), after this update; its failure check here sees spall only.
     Returns (pressure, sound speed, deviatoric stress, plastic strain, d eps_p, plastic work,

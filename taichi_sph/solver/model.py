@@ -45,7 +45,7 @@ def validate(scene):
     if not scene.bodies or scene.particle_count() == 0:
         problems.append("the scene has no particles")
     for material in scene.materials.values():
-        if not 0.0 <= material.taylor_quinney <= 1.0:   # physics.md §1: a share of the work
+        if not 0.0 <= material.taylor_quinney <= 1.0:   # theory.md §3.6: a share of the work
             problems.append(f"material '{material.name}' taylor_quinney: expected 0..1, got "
                             f"{material.taylor_quinney:g}")
     for body in scene.bodies:
@@ -73,9 +73,9 @@ class Model:
         # velocities (needs L), 2 the velocities and the tractions (needs L and grad sigma)
         self.reconstruct = RECONSTRUCTION_LEVELS[settings.reconstruction] if self.scheme_id in (
             schemes.RIEMANN, schemes.HYBRID) else 0
-        self.gradient_correction = settings.gradient_correction == "on"   # physics.md §2.1
-        self.adaptive_smoothing = settings.smoothing_length == "adaptive"  # physics.md §2.2
-        # T from the plastic work (physics.md §1, revision 3), else from e (revision 2)
+        self.gradient_correction = settings.gradient_correction == "on"   # theory.md §2.4
+        self.adaptive_smoothing = settings.smoothing_length == "adaptive"  # theory.md §2.5
+        # T from the plastic work (theory.md §3.6), else from e (revision 2)
         self.plastic_heating = settings.temperature == "plastic-work"
         self.body_names = [b.name for b in scene.bodies]
         # h0 of each body: the initial h, and the reference of the adaptive one

@@ -1,4 +1,4 @@
-"""The pair loop (physics.md §3): for every particle, the neighbours within 2 h_ik on the dense
+"""The pair loop (theory.md §5): for every particle, the neighbours within 2 h_ik on the dense
 grid (neighbours.py) and in the mirror images of the symmetry planes and walls (boundaries.py),
 each pair's terms from schemes.pair_rates summed into the particle's rates.
 
@@ -32,7 +32,7 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
 @ti.func
 def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, shear_strength_i):
     """The Coulomb friction of a rigid wall on particle i from one of its wall-image pairs
-    (physics.md §1.2, last paragraph; boundaries.py), as an acceleration against i's sliding
+    (theory.md §7.3, last paragraph; boundaries.py), as an acceleration against i's sliding
     velocity u_t (the wall is at rest): magnitude min(mu_f push, scale k_i, scale Z_t,i |u_t|),
     push = the pair's normal acceleration away from the wall, scale = 2 m_k |W'|/(rho_i rho_k),
     k_i = shear_strength_i: the contact's t_f = min(mu_f |sigma_n|, k, Z_t_bar |s|) with
@@ -51,7 +51,7 @@ def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, shear_strengt
 def loop_particle(x, side, tag, h, beta, shear_strength, size, slopes):
     """Particle i as the pair loop carries it to each of its pairs: position, its
     schemes.pair_side, pair_tag (failed + 2 body), h_i, beta_i, shear strength k_i, size d_i
-    (physics.md §1.2) and its slopes of the last evaluation (slopes.py; zeros without
+    (theory.md §6) and its slopes of the last evaluation (slopes.py; zeros without
     reconstruction)."""
     return ti.Struct(x=x, side=side, tag=tag, h=h, beta=beta, shear_strength=shear_strength,
                      size=size, slopes=slopes)
@@ -71,7 +71,7 @@ def mirror_image(query, reflection, shift, is_wall, wall_normal, wall_friction):
 def sums(rows: ti.template()):
     """Particle i's sums over its pairs, zero: d rho/dt, du/dt, de/dt, its slopes (L; under the
     tractions' reconstruction the stress gradient below it: `rows` = slopes.slope_rows), the
-    moment matrix of physics.md §2.1 and the neighbour count."""
+    moment matrix of theory.md §2.4 and the neighbour count."""
     return ti.Struct(density_rate=0.0, acceleration=ti.Vector([0.0, 0.0, 0.0]),
                      energy_rate=0.0, slopes=ti.Matrix.zero(float, rows, 3),
                      moment=ti.Matrix.zero(float, 3, 3), count=0)
@@ -85,13 +85,13 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
                k, weight, image, particle):
     """Rates contributed to `particle` i (loop_particle) by the accepted neighbour k (by its
     ghost through `image`, a mirror_image, when `mirrored`), times `weight` (1; 0 gives exact
-    zeros, for padding), and (`correct`) its term of the moment matrix of physics.md §2.1,
+    zeros, for padding), and (`correct`) its term of the moment matrix of theory.md §2.4,
     V_k (x_k - x_i) (x) grad_i W_ik.
-    The pair's contact bits (schemes.CONTACT_*, physics.md §1.2): different bodies (by the
+    The pair's contact bits (schemes.CONTACT_*, theory.md §6): different bodies (by the
     pair tags; a rigid wall's image always), touching when r < (d_i + d_k)/2 with the particle
     sizes d of pair_inputs, and the wall, whose friction is added here.
     With `reconstruct` i's slopes and the neighbour's `gradient` (L, 3x3, and under the
-    tractions' reconstruction the stress gradient below it, 9x3: physics.md §3.5) are applied
+    tractions' reconstruction the stress gradient below it, 9x3: theory.md §5.5) are applied
     to x_ik (an image's rotated by its reflection), and the pair's own term of i's slopes, the
     stress gradient's V_k (sigma_k - sigma_i) (x) grad_i W_ik over ordinary pairs, is returned
     below L's."""
@@ -127,7 +127,7 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     if ti.static(mirrored):
         wall = image.is_wall != 0
     different = different or wall
-    touching = r < 0.5 * (particle.size + pairs.particle_size[k])   # r < r_c (physics.md §1.2)
+    touching = r < 0.5 * (particle.size + pairs.particle_size[k])   # r < r_c (theory.md §6)
     contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
         ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + \
         ti.cast(wall, ti.i32) * CONTACT_WALL
@@ -307,7 +307,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     """Rates of every particle owned by process `rank` (all of them in a single-process run;
     a decomposed run's halo copies only serve as neighbours) (one thread each, gather only): its pairs with the real particles
     near it, then (`has_images`) with the ghosts of each mirror image (boundaries.py); then the
-    Jaumann stress rate of physics.md §1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
+    Jaumann stress rate of theory.md §3.1: dS/dt = 2 mu (eps_dot - tr(eps_dot)/3 I) + Omega S - S Omega.
     Needs `pair_inputs` of the current state in stress, impedance_volume, inverse_density_squared,
     shear_strength, pair_tag (failed + 2 body: the failed flags and, for contact, the bodies)
     and particle_size. With `reconstruct`, the pairs read the slopes of the last evaluation
@@ -316,7 +316,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     are done. Keep this kernel's array
     arguments under lavapipe's limit (tests/test_kernel_arguments.py).
     One kernel whose length is the physics: a particle's own pairs, those of each mirror image,
-    and the finishing of its rates (physics.md §3, §4) in one pass over its neighbours."""
+    and the finishing of its rates (theory.md §5, §8) in one pass over its neighbours."""
     # the grid's search radius (>= 2 h_max, neighbours.py): a mirror image farther than twice
     # it from the particle holds no ghost within 2 h_ik of it
     support = grid.grid_real[GR_EDGE] * grid.grid_real[GR_RADIUS]
@@ -370,7 +370,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         rates.acceleration[i] = d_u
         rates.internal_energy_rate[i] = d_e
         rates.neighbour_count[i] = count
-        if ti.static(correct):    # physics.md §2.1: L <- L B, B = moment^-1; B = I if ill-conditioned
+        if ti.static(correct):    # theory.md §2.4: L <- L B, B = moment^-1; B = I if ill-conditioned
             trace = moment.trace()
             smallest = 4.0 * moment.determinant() / ti.max(trace * trace, 1.0e-30)  # <= lambda_min
             if smallest >= ti.static(defaults.SOLVER["gradient_correction_min_eigenvalue"]):

@@ -1,9 +1,9 @@
-"""The inter-particle contact of the Riemann and hybrid schemes (physics.md §3.2): impedances,
+"""The inter-particle contact of the Riemann and hybrid schemes (theory.md §5.2): impedances,
 the acoustic contact solution of Parshikov & Medin (2002) with the plastic limit on its shear
-traction, its normal part for the contact pairs of physics.md §1.2 (closed or open), the Coulomb
-friction of contacts between bodies (§1.2, the same in the classic and the Riemann form), and
+traction, its normal part for the contact pairs of theory.md §6 (closed or open), the Coulomb
+friction of contacts between bodies (§6, the same in the classic and the Riemann form), and
 the limited linear reconstruction of the contact's velocities and tractions at the pair's
-midpoint (§3.5, docs/numerics.md). Pure ti.funcs of one pair; schemes.pair_rates calls them."""
+midpoint (§5.5, docs/numerics.md). Pure ti.funcs of one pair; schemes.pair_rates calls them."""
 
 import taichi as ti
 
@@ -23,7 +23,7 @@ def impedances(density, sound_speed, shear_modulus):
 @ti.func
 def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, shear_limit):
     """Acoustic solution of the contact problem between i (left) and k (right) along e = e_R
-    (Parshikov & Medin 2002; physics.md §3.2) for an ordinary pair (one body, both intact).
+    (Parshikov & Medin 2002; theory.md §5.2) for an ordinary pair (one body, both intact).
     `t_i = sigma_i e` is particle i's traction (reconstructed at the midpoint, or not).
 
         u^R*    = (Z_l,i u_i^R + Z_l,k u_k^R + s_k^RR - s_i^RR) / (Z_l,i + Z_l,k)
@@ -34,7 +34,7 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, shear_li
     |t*_t| <= shear_limit = min(k_i, k_k), k = Y/sqrt(3) the shear yield stress, the largest shear
     traction a von Mises material transmits on any plane. The contact velocity u* stays the
     acoustic one (a limited traction changes how the pair's heat is shared between i and k,
-    not the pair's total energy). Contact pairs (physics.md §1.2) use `normal_contact` and
+    not the pair's total energy). Contact pairs (theory.md §6) use `normal_contact` and
     `friction_traction` instead.
     Returns (contact velocity u*, contact traction t*)."""
     u_star_r, t_star_r = normal_contact(e, u_i, t_i, z_l_i, u_k, t_k, z_l_k)
@@ -57,9 +57,9 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, shear_li
 
 @ti.func
 def normal_contact(e, u_i, t_i, z_l_i, u_k, t_k, z_l_k):
-    """The normal part of the acoustic solution (physics.md §3.2): (u^R*, sigma^RR*) from the
-    two sides' normal velocities and normal tractions along e = e_R. A contact pair (physics.md
-    §1.2) is closed when sigma^RR* < 0 (the acoustic solution presses the two sides together)
+    """The normal part of the acoustic solution (theory.md §5.2): (u^R*, sigma^RR*) from the
+    two sides' normal velocities and normal tractions along e = e_R. A contact pair (theory.md
+    §6) is closed when sigma^RR* < 0 (the acoustic solution presses the two sides together)
     and open otherwise."""
     u_i_r = u_i.dot(e)
     u_k_r = u_k.dot(e)
@@ -73,7 +73,7 @@ def normal_contact(e, u_i, t_i, z_l_i, u_k, t_k, z_l_k):
 
 @ti.func
 def friction_traction(friction, normal_traction, shear_limit, z_t_i, z_t_k, slip):
-    """Coulomb friction of a contact pair of two bodies (physics.md §1.2), the same in the
+    """Coulomb friction of a contact pair of two bodies (theory.md §6), the same in the
     classic and the Riemann form: t_f = min(mu_f |sigma_n|, k_ik, Z_t_bar |s|) s/|s|, with
     sigma_n the pair's normal traction (<= 0), k_ik = min(k_i, k_k) (`shear_limit`),
     Z_t_bar = Z_t,i Z_t,k / (Z_t,i + Z_t,k) (the traction that stops the slip acoustically) and

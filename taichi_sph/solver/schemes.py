@@ -1,22 +1,22 @@
-"""The four SPH schemes of physics.md §3: the per-pair terms (`pair_rates`) and the
+"""The four SPH schemes of theory.md §5: the per-pair terms (`pair_rates`) and the
 per-particle inputs of the pair loop (`pair_inputs`); the loop itself is pair_loop.py.
 
 All four share the kernel, neighbour grid, EOS and strength; they differ only in the pair terms:
-- classic (Libersky & Petschek 1991; physics.md §3.1, with the energy equation's -1/2 that makes
+- classic (Libersky & Petschek 1991; theory.md §5.1, with the energy equation's -1/2 that makes
   energy conserve pairwise);
 - riemann: Parshikov & Medin (2002) inter-particle contact — the acoustic Riemann solution in the
   pair frame (e_R, e_S, e_T) with longitudinal impedances along e_R and transverse ones across it
-  (physics.md §3.2; riemann.py), with the plastic limit on its shear traction and the limited
-  linear reconstruction of its velocities and tractions at the pair's midpoint (physics.md §3.5;
+  (theory.md §5.2; riemann.py), with the plastic limit on its shear traction and the limited
+  linear reconstruction of its velocities and tractions at the pair's midpoint (theory.md §5.5;
   docs/numerics.md; solver `contact_shear_limit`, `reconstruction`);
-- viscosity: classic plus Monaghan's (1992) artificial viscosity Pi_ik (physics.md §3.3);
-- hybrid: (1 - beta) classic + beta Riemann for every rate (physics.md §3.4); beta is a per-particle
+- viscosity: classic plus Monaghan's (1992) artificial viscosity Pi_ik (theory.md §5.3);
+- hybrid: (1 - beta) classic + beta Riemann for every rate (theory.md §5.4); beta is a per-particle
   field and the pair uses beta_ik = (beta_i + beta_k)/2 so that the pair terms stay antisymmetric.
 Optionally Monaghan-Gray artificial stress (Gray, Monaghan & Swift 2001, eq. 24-30).
 
-Contact pairs (physics.md §1.2 revision 3, `contact_pair_rates`): a pair of particles of
+Contact pairs (theory.md §6, `contact_pair_rates`): a pair of particles of
 different bodies (solver contact="sliding"; "welded" makes every pair of intact particles an
-ordinary one), a particle and a rigid wall's image, or a pair with a failed particle (§1.1, last
+ordinary one), a particle and a rigid wall's image, or a pair with a failed particle (§4.4, last
 paragraph). Only the normal traction crosses, clamped to compression; the Riemann form is closed
 or open; Coulomb friction between intact bodies, the same in both forms; two bodies that do not
 touch yet interact through the classic form without viscosity (no dissipation before touching).
@@ -45,13 +45,13 @@ SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "h
 DENSITY_ONLY = 4
 # Entries of the scheme parameter array (model.Model.parameter_table), in order
 _entry = itertools.count()
-P_AV_ALPHA = next(_entry)           # Monaghan's alpha of the artificial viscosity (§3.3)
+P_AV_ALPHA = next(_entry)           # Monaghan's alpha of the artificial viscosity (§5.3)
 P_AV_BETA = next(_entry)            # Monaghan's beta
 P_AS_EXPONENT = next(_entry)        # artificial-stress exponent n (Gray, Monaghan & Swift 2001)
 P_AS_Q0 = next(_entry)              # W(dx)/W(0) argument q0 = 1/h_factor
-P_CONTACT_FRICTION = next(_entry)   # Coulomb friction mu_f of contacts between bodies (§1.2)
+P_CONTACT_FRICTION = next(_entry)   # Coulomb friction mu_f of contacts between bodies (§6)
 N_PARAMS = next(_entry)
-# the contact bits of a pair (pair_loop._neighbour sets them; physics.md §1.2): different bodies
+# the contact bits of a pair (pair_loop._neighbour sets them; theory.md §6): different bodies
 # (a wall's image counts as one), touching (r < r_c = (d_i + d_k)/2), and a rigid wall's image
 # (whose friction pair_loop applies, with the wall's coefficient)
 CONTACT_BODIES = 1
@@ -65,7 +65,7 @@ PATH_ALL = 0
 PATH_ORDINARY = 1
 PATH_CONTACT = 2
 # the `reconstruct` levels of the pair loop (model.RECONSTRUCTION_LEVELS): the velocities, or the
-# velocities and the tractions (physics.md §3.5)
+# velocities and the tractions (theory.md §5.5)
 RECONSTRUCT_VELOCITY = 1
 RECONSTRUCT_STRESS = 2
 
@@ -80,7 +80,7 @@ def symmetric_matrix(s):
 def pair_side(u, rho, inv_rho, mass, volume, a, sigma, c, z_l, z_t, failed, r):
     """One particle's side of a pair, as pair_rates reads it (for i and for k alike): velocity,
     density and its inverse, mass, volume V = m / rho, a = sigma / rho^2, the Cauchy stress
-    sigma (3x3), sound speed, longitudinal and transverse impedances (physics.md §1), failed
+    sigma (3x3), sound speed, longitudinal and transverse impedances (theory.md §3.3), failed
     flag (0 or 1) and the artificial stress tensor R (3x3; zeros when it is off)."""
     return ti.Struct(u=u, rho=rho, inv_rho=inv_rho, mass=mass, volume=volume, a=a, sigma=sigma,
                      c=c, z_l=z_l, z_t=z_t, failed=failed, r=r)
@@ -101,11 +101,11 @@ def pair_geometry(x_ik, r2, contact, h, beta, shear_limit, increment_i, incremen
 @ti.func
 def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                path: ti.template(), params: ti.template(), pair, side_i, side_k):
-    """Contribution of neighbour k to particle i's rates (d rho, du, de, L), physics.md §3.
+    """Contribution of neighbour k to particle i's rates (d rho, du, de, L), theory.md §5.
     `pair`: pair_geometry; side_i, side_k: pair_side of each particle.
     `path`: PATH_ALL, or only the ordinary (PATH_ORDINARY) or contact (PATH_CONTACT) pairs.
-    An ordinary pair (one body, both intact) takes each scheme's terms of physics.md §3; a
-    contact pair (different bodies, or either particle failed) the rules of §1.2 revision 3
+    An ordinary pair (one body, both intact) takes each scheme's terms of theory.md §5; a
+    contact pair (different bodies, or either particle failed) the rules of §6
     (`contact_pair_rates`). Artificial stress acts on ordinary pairs only (it counters tension,
     which a contact pair does not carry)."""
     x_ik = pair.x_ik
@@ -122,12 +122,12 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     friction = ti.select((pair.contact & CONTACT_WALL) != 0, 0.0, params[P_CONTACT_FRICTION])
     pi_ik = 0.0
     if ti.static(scheme == VISCOSITY):
-        # Monaghan's Pi_ik (physics.md §3.3), +0 for a receding pair (branch-free)
+        # Monaghan's Pi_ik (theory.md §5.3), +0 for a receding pair (branch-free)
         approach = ti.min(relative.dot(-x_ik), 0.0)   # (u_i - u_k).(x_i - x_k), if < 0
         mu_ik = h * approach / (pair.r2 + 0.01 * h * h)
         pi_ik = (-params[P_AV_ALPHA] * 0.5 * (side_i.c + side_k.c) * mu_ik
                  + params[P_AV_BETA] * mu_ik * mu_ik) / (0.5 * (side_i.rho + side_k.rho))
-    # the Riemann term's left and right states: reconstructed at the midpoint (§3.5)
+    # the Riemann term's left and right states: reconstructed at the midpoint (§5.5)
     u_left = side_i.u
     u_right = side_k.u
     t_left = side_i.sigma @ e
@@ -165,10 +165,10 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
 @ti.func
 def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(), params: ti.template(),
                         terms, side_i, side_k):
-    """Rates of i from an ordinary pair (one body, both intact), physics.md §3: classic (§3.1,
-    with Monaghan's Pi of §3.3 for the viscosity scheme), Riemann (§3.2, the acoustic solution of
+    """Rates of i from an ordinary pair (one body, both intact), theory.md §5: classic (§5.1,
+    with Monaghan's Pi of §5.3 for the viscosity scheme), Riemann (§5.2, the acoustic solution of
     the reconstructed states, the shear traction limited to shear_limit), their beta blend
-    (§3.4), and the artificial stress of Gray, Monaghan & Swift (2001) when enabled.
+    (§5.4), and the artificial stress of Gray, Monaghan & Swift (2001) when enabled.
     `terms`: what pair_rates prepared (the pair frame e, r, h, |W'|, scale, Pi, the states)."""
     e = terms.e
     m_k = side_k.mass
@@ -215,7 +215,7 @@ def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(),
 
 @ti.func
 def contact_pair_rates(scheme: ti.template(), terms, side_i, side_k):
-    """Rates of i from a contact pair, physics.md §1.2 (revision 3): a pair of different bodies
+    """Rates of i from a contact pair, theory.md §6: a pair of different bodies
     or with a failed particle pushes, never pulls, carries shear only up to Coulomb friction
     (different intact bodies only) and creates no energy.
 
@@ -227,14 +227,14 @@ def contact_pair_rates(scheme: ti.template(), terms, side_i, side_k):
     Riemann form (Riemann, the Riemann half of hybrid): the normal acoustic solution of the
     reconstructed states gives (u^R*, sigma^RR*); closed (sigma^RR* < 0): t* = sigma^RR* e_R +
     t_f, d rho_i = 2 m_k ((u_i - u*).e_R) |W'|, L_i = 2 V_k ((u* - u_i).e_R) |W'| e_R (x) e_R,
-    momentum and energy as §3.2 with this t* (the tangential u* the mean of the two sides);
+    momentum and energy as §5.2 with this t* (the tangential u* the mean of the two sides);
     open: nothing.
     Friction t_f (riemann.friction_traction) in both forms with the form's normal traction
     (classic: rho_i rho_k (sigma_hat_i/rho_i^2 + sigma_hat_k/rho_k^2)/2, Pi excluded; Riemann:
     sigma^RR* when closed), its heat shared equally between i and k.
     No dissipation before touching: two bodies apart (r >= r_c, CONTACT_TOUCHING unset) take the
     classic form with Pi = 0 in every scheme, beta = 0 in hybrid. A failed pair of one body is
-    never gated (§1.1). Every heat term is >= 0 (tests/test_contact_pairs.py)."""
+    never gated (§4). Every heat term is >= 0 (tests/test_contact_pairs.py)."""
     e = terms.e
     abs_dw = terms.abs_dw
     scale = terms.scale
@@ -292,7 +292,7 @@ def contact_pair_rates(scheme: ti.template(), terms, side_i, side_k):
 
 @ti.func
 def _blend(weight, rho_c, u_c, e_c, grad_c, rho_r, u_r, e_r, grad_r):
-    """(1 - weight) classic + weight Riemann of each of the four rates (physics.md §3.4)."""
+    """(1 - weight) classic + weight Riemann of each of the four rates (theory.md §5.4)."""
     keep = 1.0 - weight
     return (keep * rho_c + weight * rho_r, keep * u_c + weight * u_r, keep * e_c + weight * e_r,
             keep * grad_c + weight * grad_r)
@@ -333,7 +333,7 @@ PairInputs = ti.types.argpack(
     impedance_volume=ti.types.ndarray(ndim=1),                # (Z_l, Z_t, V = m / rho)
     inverse_density_squared=ti.types.ndarray(dtype=float, ndim=1),
     shear_strength=ti.types.ndarray(dtype=float, ndim=1),
-    particle_size=ti.types.ndarray(dtype=float, ndim=1))     # d = V^(1/3), physics.md §1.2
+    particle_size=ti.types.ndarray(dtype=float, ndim=1))     # d = V^(1/3), theory.md §6
 
 
 @ti.kernel
@@ -342,7 +342,7 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
                 table: ti.types.ndarray(dtype=float, ndim=2), artificial_stress_epsilon: float,
                 out: PairInputs):
     """Per-particle values every pair needs, computed once per rate evaluation (after the sort):
-    sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of physics.md §1 (mu = 0 for a
+    sigma = -p I + S, (Z_l, Z_t, V = m/rho) with the impedances of theory.md §3.3 (mu = 0 for a
     failed particle), 1/rho^2, the shear yield stress k = Y/sqrt(3) that bounds the contact shear
     traction when `shear_limited` (else, and for a material without yield, NO_SHEAR_LIMIT),
     and, when enabled, the artificial stress R of Gray, Monaghan &
@@ -350,8 +350,8 @@ def pair_inputs(artificial_stress: ti.template(), shear_limited: ti.template(), 
     where sigma'_aa > 0 (tension), else 0; and pair_tag = failed + 2 body (body 0 for every
     particle unless `separate_bodies`, i.e. solver contact="welded" has no contact pairs), which
     compute_rates reads in place of the failed flags: two particles are a contact pair of
-    physics.md §1.2 when their tags differ beyond the lowest bit; and the particle size
-    d = (m/rho)^(1/3) of the touching test of §1.2."""
+    theory.md §6 when their tags differ beyond the lowest bit; and the particle size
+    d = (m/rho)^(1/3) of the touching test of §6."""
     for i in range(n):
         rho = source.density[i]
         mu = table[source.material[i], mat.SHEAR] * ti.cast(source.failed[i] == 0, float)

@@ -108,7 +108,7 @@ class Simulation(StateIO):
     def _constitutive(self, accumulate: bool):
         """The stress update's EOS, radial return and local damage; when `accumulate` (the
         step's last update) and the step ends a damage interval, the nonlocal average of the
-        plastic increments summed since the last one, then damage and failure (physics.md §1.1,
+        plastic increments summed since the last one, then damage and failure (theory.md §4,
         `<solver damage_interval>` n_D: steps n_D, 2 n_D, ... of the run's step count, which a
         checkpoint keeps, as it keeps the sums)."""
         s = self.state
@@ -125,12 +125,12 @@ class Simulation(StateIO):
         if accumulate and self.model.nonlocal_damage:
             if (self.step_count + 1) % interval == 0:
                 with self.phases.phase("damage"):
-                    damage.nonlocal_damage(self)  # physics.md §1.1: average -> damage -> failure
+                    damage.nonlocal_damage(self)  # theory.md §4: average -> damage -> failure
             else:   # no average: 0 (its slots do not follow the particles when they are sorted)
                 s.plastic_strain_increment_average.fill(0.0)
 
     def _follow_density(self):
-        """h of every particle from its density (physics.md §2.2, integrate.follow_density),
+        """h of every particle from its density (theory.md §2.5, integrate.follow_density),
         and the largest h over every process, for which the next neighbour grid is built (the
         grid follows h as it grows or shrinks: it is built at every rate evaluation)."""
         s, cfg = self.state, self.settings
@@ -154,11 +154,11 @@ class Simulation(StateIO):
         self._build_grid(reorder)
         g = self.grid
         stress, impedance_volume, inverse_density_squared = s.pair_inputs()
-        # failed + 2 body, for the contact rules of physics.md §1.1-1.2, in the int scratch array
+        # failed + 2 body, for the contact rules of theory.md §4.4, §6, in the int scratch array
         # (free between a sort and the next): compute_rates reads it in place of the failed flags,
         # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
         pair_tag = s.scratch_i
-        # the contact's shear strength k = Y/sqrt(3) sees the temperature of physics.md §1, through
+        # the contact's shear strength k = Y/sqrt(3) sees the temperature of theory.md §3.6, through
         # the thermal energy e_T of the temperature model (materials.temperature)
         pairs = {"pair_tag": pair_tag, "artificial_stress_tensor": s.artificial_stress,
                  "stress": stress, "impedance_volume": impedance_volume,

@@ -34,7 +34,7 @@ LAYOUT = {
     "material": ("i", "hot"),
     "failed": ("i", "hot"),
     "beta": ("f", "hot"),                 # hybrid blending coefficient (per particle)
-    # the slopes of the Riemann term's linear reconstruction (physics.md §3.5, slopes.py) from the
+    # the slopes of the Riemann term's linear reconstruction (theory.md §5.5, slopes.py) from the
     # last rate evaluation: the velocity gradient L (L[a, b] = dU_a/dx_b) on rows 0-2 and, when
     # the tractions are reconstructed too, the stress components' gradients on rows 3-8 (a 9x3
     # matrix; else 3x3). One array, not several: compute_rates must stay under lavapipe's limit
@@ -43,7 +43,7 @@ LAYOUT = {
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
     "plastic_strain": ("f", "cold"),
-    # damage D of physics.md §1.1 (0 at the start, never decreasing; failure at D >= 1)
+    # damage D of theory.md §4 (0 at the start, never decreasing; failure at D >= 1)
     "damage": ("f", "cold"),
     # the plastic increments d eps_p summed since the last nonlocal damage average (every step's
     # with damage_interval 1, damage.py): the average reads it for neighbours, halo copies
@@ -56,7 +56,7 @@ LAYOUT = {
     # by the constitutive update and by the next evaluation's pair_inputs (after the sort): so
     # it follows the particles when they are sorted
     "strain_rate": ("f", "cold"),
-    # specific plastic work w_p = int sigma_eq d eps_p / rho [J/kg] (physics.md §1, §3.5: the
+    # specific plastic work w_p = int sigma_eq d eps_p / rho [J/kg] (theory.md §3.5, §9.2: the
     # energy budget's plastic work, sum m w_p), and the thermal energy e_T = c_v (T - T_room)
     # [J/kg] the temperature is made of (materials.temperature: c_v (T0 - T_room) + chi w_p under
     # <solver temperature="plastic-work">, e under "internal-energy")
@@ -89,7 +89,7 @@ SCRATCH = {"f": "scratch_f", "i": "scratch_i", "v3": "scratch_v3", "v6": "scratc
 def slope_rows(settings) -> int:
     """Rows of each particle's slopes (slopes.py): 9, the velocity gradient and the stress
     gradient, when the Riemann term reconstructs the tractions (solver reconstruction=
-    "linear-stress" in the riemann or hybrid scheme, physics.md §3.5); else 3, the velocity
+    "linear-stress" in the riemann or hybrid scheme, theory.md §5.5); else 3, the velocity
     gradient alone."""
     stress = settings.reconstruction == "linear-stress" and settings.scheme in ("riemann", "hybrid")
     return 9 if stress else 3
@@ -118,7 +118,7 @@ class ParticleState:
                 setattr(self, name, runtime.ndarray(element_type(kind, rows), n))
         # shear yield stress k of the pair loop (schemes.pair_inputs), recomputed after each sort
         self.shear_strength = runtime.ndarray(element_type("f"), n)
-        # particle size d = (m/rho)^(1/3) of the touching test (physics.md §1.2), likewise
+        # particle size d = (m/rho)^(1/3) of the touching test (theory.md §6), likewise
         self.particle_size = runtime.ndarray(element_type("f"), n)
         # artificial stress tensor R_i (Gray, Monaghan & Swift 2001): only allocated when used
         self.artificial_stress = runtime.ndarray(element_type("v6"), n if artificial_stress else 1)
@@ -169,8 +169,8 @@ def state_bytes(n: int, float_bytes: int, artificial_stress: bool, rows: int = 3
 
 
 def reference_smoothing_length(settings, body) -> float:
-    """h0 = h_factor dx of a body [m] (physics.md §2): every particle's initial h, and the
-    reference the adaptive h follows (physics.md §2.2)."""
+    """h0 = h_factor dx of a body [m] (theory.md §2.2): every particle's initial h, and the
+    reference the adaptive h follows (theory.md §2.5)."""
     return settings.h_factor * body.dx
 
 

@@ -46,7 +46,7 @@ class StateIO:
             data = {name: array[order] for name, array in data.items()}
         table = self.model.table_np
         m = data["material"]
-        # T of physics.md §1 under either <solver temperature> (materials.temperature)
+        # T of theory.md §3.6 under either <solver temperature> (materials.temperature)
         data["temperature"] = materials.temperature_np(table, m, data["thermal_energy"])
         data["id"] = data["particle_id"]
         return data

@@ -9,7 +9,7 @@ elastic-perfectly plastic: von Mises yield Y, shear modulus mu, and the linear E
 p = K (rho/rho0 - 1) (Murnaghan with n = 1).
 
 What the solver integrates, in uniaxial strain along z with stretch F = dz/dZ = rho0/rho
-(physics.md §1): p = K (1/F - 1); the hypo-elastic law gives S_zz = (4/3) mu ln F while elastic
+(theory.md §3): p = K (1/F - 1); the hypo-elastic law gives S_zz = (4/3) mu ln F while elastic
 (the Jaumann rate reduces to d/dt, the rate of strain is d ln F/dt), and the radial return
 holds |S_zz| = 2Y/3 once S:S = (3/2) S_zz^2 reaches 2Y^2/3. So, in compression (F <= 1),
 
@@ -150,7 +150,7 @@ def reference() -> dict:
                          "Behavior of Materials, Wiley, 1994, ch. 7 (elastic-plastic waves, "
                          "Hugoniot elastic limit sigma_HEL = Y (1 - nu)/(1 - 2 nu), two-wave "
                          "structure) and ch. 4 (Rankine-Hugoniot jump conditions); the finite-"
-                         "strain stress-stretch relation is that of physics.md §1 as "
+                         "strain stress-stretch relation is that of theory.md §3 as "
                          "implemented (hypo-elastic Jaumann law, radial return, Murnaghan n = 1)."),
         },
     }
