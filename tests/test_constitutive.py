@@ -235,7 +235,28 @@ def test_johnson_cook_rate_is_measured_in_units_of_the_reference_rate():
     y, _ = flow_stress(material, [0.0, 0.0], [50.0, 1.0e4], [0.0, 0.0])
     assert y[0] == 200e6
     assert y[1] == pytest.approx(200e6 * (1.0 + 0.1 * math.log(100.0)), rel=1e-12)
-    assert {presets.PRESETS[p]["jc_strain_rate_ref"] for p in presets.PRESETS} == {1.0}
+    rates = {p: presets.PRESETS[p]["jc_strain_rate_ref"] for p in presets.PRESETS}
+    assert rates.pop("weldox460e") == 5.0e-4           # Borvik et al. (2001)'s rate0
+    assert set(rates.values()) == {1.0}
+
+
+def test_power_rate_form_is_borviks_and_differs_from_the_log_form_by_a_few_per_cent():
+    """jc_rate_form="power": Y = A (1 + rate/rate0)^C (Borvik et al. 2001, eq. 1), 1 at rest
+    and no clamp; against the log form 1 + C ln(rate/rate0) of Johnson & Cook (1983) with
+    Weldox 460E's C = 0.0114 and rate0 = 5e-4 /s: equal to first order, the power form
+    1.6 % higher at 10^4 /s (hand values)."""
+    common = dict(name="jc", density=RHO0, bulk_modulus=BULK, shear_modulus=MU,
+                  strength="johnson-cook", jc_a=490e6, jc_b=0.0, jc_c=0.0114,
+                  jc_strain_rate_ref=5.0e-4)
+    rates = [0.0, 2.5e-4, 1.0, 1.0e4]
+    power, _ = flow_stress(Material(**common, jc_rate_form="power"), [0.0] * 4, rates, [0.0] * 4)
+    log, _ = flow_stress(Material(**common), [0.0] * 4, rates, [0.0] * 4)
+    expected_power = [490e6 * (1.0 + r / 5.0e-4) ** 0.0114 for r in rates]
+    expected_log = [490e6 * (1.0 + 0.0114 * math.log(max(r / 5.0e-4, 1.0))) for r in rates]
+    assert np.allclose(power, expected_power, rtol=1e-12)
+    assert np.allclose(log, expected_log, rtol=1e-12)
+    assert power[0] == 490e6 and log[1] == 490e6 and power[1] > 490e6
+    assert power[3] / log[3] == pytest.approx(1.0164, abs=2e-4)
 
 
 def test_temperature_is_room_temperature_plus_energy_over_heat_capacity():

@@ -88,6 +88,22 @@ def test_increment_at_tension_shear_and_compression_against_hand_values():
         pytest.approx(hand(-1.0), rel=1e-12)
 
 
+def test_power_rate_form_reaches_the_fracture_strain_as_borviks_d4_term():
+    """Weldox 460E (jc_rate_form="power"): eps_f = [D1 + D2 exp(D3 sigma*)] (1 + rate/rate0)^D4
+    [1 + D5 T*] (Borvik et al. 2001, eq. 5; D1..D5 = 0.0705, 1.732, -0.54, -0.015, 0) at pure
+    shear (sigma* = 0) and 10^3 /s, by hand; and the log form's 1 + D4 ln(rate/rate0)."""
+    attributes = presets.preset_attributes("weldox460e", "johnson-cook")
+    weldox = Material(name="weldox", **attributes)
+    rate, d_eps, sigma = 1.0e3, 0.01, 500.0e6
+    shear = [[0, 0, 0, sigma / math.sqrt(3.0), 0, 0]]
+    got = increments(weldox, [0.0], shear, d_eps, rate, 0.0)[0]
+    assert got == pytest.approx(d_eps / ((0.0705 + 1.732) * (1 + rate / 5.0e-4) ** -0.015),
+                                rel=1e-12)
+    log_form = Material(name="log", **dict(attributes, jc_rate_form="log"))
+    assert increments(log_form, [0.0], shear, d_eps, rate, 0.0)[0] == pytest.approx(
+        d_eps / ((0.0705 + 1.732) * (1 - 0.015 * math.log(rate / 5.0e-4))), rel=1e-12)
+
+
 def test_fracture_strain_floor_and_disabled_failure():
     """eps_f >= eps_f,min (0.01 by default): Armco's D1 = -2.20 with D2 = 0 leaves the floor;
     failure_strain = inf (failure disabled) accrues no damage."""

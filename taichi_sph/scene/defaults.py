@@ -61,6 +61,8 @@ MATERIAL = {
     "strength": "none",            # none (elastic, no yield) | von-mises | johnson-cook
     "yield_stress": float("inf"),  # Y [Pa] of the von Mises model
     "jc_strain_rate_ref": 1.0,     # reference strain rate of Johnson-Cook [1/s]
+    "jc_rate_form": "log",         # log: 1 + C ln(rate/rate0), rate >= rate0 (Johnson & Cook 1983);
+                                   # power: (1 + rate/rate0)^C (Borvik et al. 2001); damage's D4 alike
     "room_temperature": 293.0,     # T_room [K], theory.md §3.6
     "melt_temperature": float("inf"),  # T_melt [K]; inf disables thermal softening
     "specific_heat": float("inf"), # c_v [J/kg/K]; inf keeps T = T_room

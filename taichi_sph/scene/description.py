@@ -27,6 +27,9 @@ CONTACTS = ("sliding", "welded")
 PRECISIONS = ("f32", "f64")
 EOS_MODELS = ("murnaghan", "mie-gruneisen", "tillotson")
 STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
+# the strain-rate term of Johnson-Cook strength and damage (theory.md §3.4, §4.1): Johnson &
+# Cook's (1983) 1 + C ln(rate*), or Borvik et al.'s (2001) (1 + rate*)^C, rate* = rate / rate0
+JC_RATE_FORMS = ("log", "power")
 ROLES = ("projectile", "target", "other")
 BOUNDARY_TYPES = ("symmetry", "wall")
 TEMPERATURE_MODELS = ("plastic-work", "internal-energy")   # <solver temperature> (theory.md §3.6)
@@ -62,6 +65,7 @@ class Material:
     jc_c: float = 0.0                  # Johnson-Cook C
     jc_m: float = 1.0                  # Johnson-Cook m
     jc_strain_rate_ref: float = defaults.MATERIAL["jc_strain_rate_ref"]
+    jc_rate_form: str = defaults.MATERIAL["jc_rate_form"]   # JC_RATE_FORMS: the rate term's form
     melt_temperature: float = defaults.MATERIAL["melt_temperature"]
     room_temperature: float = defaults.MATERIAL["room_temperature"]
     specific_heat: float = defaults.MATERIAL["specific_heat"]

@@ -137,6 +137,21 @@ PRESETS = {
     # high-density polyethylene: Hugoniot Carter & Marsh 1995; E=1.0 GPa, nu=0.42; yield 25 MPa
     "polyethylene": _hugoniot_based(954.0, (2901.0, 1.481, 1.64), 0.35 * _GPA, 25 * _MPA,
                                     (25 * _MPA, 0.0, 1.0, 0.0, 1.0), 403.0, 1900.0, 2.0),
+    # Weldox 460E structural steel (the Borvik et al. 2002 perforation tests): E = 200 GPa,
+    # nu = 0.33, modified Johnson-Cook strength (rate term (1 + rate/rate0)^C, rate0 = 5e-4 /s)
+    # and fracture (D1..D5) of Borvik, Hopperstad, Berstad & Langseth 2001 (their Table 2);
+    # Grueneisen: 4340 steel's (Steinberg 1996); docs/materials.md
+    "weldox460e": dict(_with_damage(_steel_like(7850.0, 200 * _GPA, 0.33, 490 * _MPA,
+                       (490 * _MPA, 807 * _MPA, 0.73, 0.0114, 0.94), (4578.0, 1.33, 1.67),
+                       1800.0, 452.0, 0.0705, n=4.32), (0.0705, 1.732, -0.54, -0.015, 0.0),
+                       _STEEL_FAILURE_LENGTH), jc_strain_rate_ref=5.0e-4, jc_rate_form="power"),
+    # Arne tool steel hardened to HRC 53 (the Borvik et al. 2002 projectiles): bilinear
+    # elastic-plastic, yield 1900 MPa, tangent modulus 15 GPa, E = 204 GPa, nu = 0.33 (Borvik
+    # et al. 2002, Part II); as Johnson-Cook n = 1, B = E E_t / (E - E_t) = 16.2 GPa, no rate or
+    # thermal softening; no failure (the projectiles did not fracture)
+    "arne_hrc53": _steel_like(7850.0, 204 * _GPA, 0.33, 1900 * _MPA,
+                              (1900 * _MPA, 16.2 * _GPA, 1.0, 0.0, 1.0), (4578.0, 1.33, 1.67),
+                              float("inf"), 452.0, float("inf"), n=4.32),
     # basalt (hypervelocity targets and meteorites): Tillotson of Benz & Asphaug 1999, their
     # mu = 22.7 GPa and Y = 3.5 GPa; Johnson-Cook perfectly plastic at Y; K = A, n = 1 + 2B/A
     "basalt": _with_tillotson(

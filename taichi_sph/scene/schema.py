@@ -91,6 +91,7 @@ MATERIAL_FIELDS = {
     "jc_a": Q("pressure", "nonnegative"), "jc_b": Q("pressure", "nonnegative"),
     "jc_n": Q(check="nonnegative"), "jc_c": Q(check="nonnegative"), "jc_m": Q(check="positive"),
     "jc_strain_rate_ref": Q("strain_rate", "positive"),
+    "jc_rate_form": C(description.JC_RATE_FORMS),
     "melt_temperature": Q("temperature", "positive", infinite_ok=True),
     "room_temperature": Q("temperature", "positive"),
     "specific_heat": Q("specific_heat", "positive", infinite_ok=True),

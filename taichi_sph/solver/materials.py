@@ -12,7 +12,7 @@ import numpy as np
 import taichi as ti
 
 from taichi_sph.scene import defaults
-from taichi_sph.scene.description import EOS_MODELS, STRENGTH_MODELS
+from taichi_sph.scene.description import EOS_MODELS, JC_RATE_FORMS, STRENGTH_MODELS
 
 # Columns of the material table, in order (one line per column; N_COLUMNS follows)
 _column = itertools.count()
@@ -32,6 +32,7 @@ JC_N = next(_column)                      # Johnson-Cook n
 JC_C = next(_column)                      # Johnson-Cook C
 JC_M = next(_column)                      # Johnson-Cook m
 JC_RATE0 = next(_column)                  # reference strain rate eps_rate0 [1/s]
+JC_RATE_FORM = next(_column)              # RATE_FORM_*: the rate term's form (JC_RATE_FORMS)
 T_ROOM = next(_column)                    # room temperature [K]
 T_MELT = next(_column)                    # melt temperature [K]
 CV = next(_column)                        # specific heat c_v [J/kg/K]
@@ -58,6 +59,7 @@ N_COLUMNS = next(_column)
 
 EOS_MURNAGHAN, EOS_MIE_GRUNEISEN, EOS_TILLOTSON = 0, 1, 2
 STRENGTH_NONE, STRENGTH_VON_MISES, STRENGTH_JOHNSON_COOK = 0, 1, 2
+RATE_FORM_LOG, RATE_FORM_POWER = JC_RATE_FORMS.index("log"), JC_RATE_FORMS.index("power")
 TILLOTSON_SOUND_FLOOR = defaults.MATERIAL["tillotson_sound_floor"]
 HUGE = 1.0e30  # stands in for "infinite" (no yield, no failure) so that f32 never sees inf
 
@@ -86,6 +88,7 @@ def material_table(materials) -> np.ndarray:
         table[row, JC_C] = m.jc_c
         table[row, JC_M] = m.jc_m
         table[row, JC_RATE0] = m.jc_strain_rate_ref
+        table[row, JC_RATE_FORM] = JC_RATE_FORMS.index(m.jc_rate_form)
         table[row, T_ROOM] = m.room_temperature
         table[row, T_MELT] = _finite(m.melt_temperature)
         table[row, CV] = _finite(m.specific_heat)
@@ -259,6 +262,20 @@ def log_rate_ratio(table: ti.template(), m, strain_rate):
 
 
 @ti.func
+def rate_factor(table: ti.template(), m, strain_rate, exponent):
+    """The strain-rate factor of Johnson-Cook strength (exponent C) and damage (D4), in the
+    material's form (theory.md §3.4): "log", 1 + exponent ln eps_rate* with eps_rate* clamped
+    >= 1 (Johnson & Cook 1983, 1985); "power", (1 + eps_rate/eps_rate0)^exponent (Borvik,
+    Hopperstad, Berstad & Langseth 2001, Eur. J. Mech. A/Solids 20, eq. 1 and 5: 1 at rest, no
+    clamp needed). Both give 1 + exponent eps_rate* to first order at small exponents, and
+    differ by a few per cent at the rates of plugging (docs/materials.md)."""
+    factor = 1.0 + exponent * log_rate_ratio(table, m, strain_rate)
+    if table[m, JC_RATE_FORM] == RATE_FORM_POWER:
+        factor = ti.pow(1.0 + ti.max(strain_rate, 0.0) / table[m, JC_RATE0], exponent)
+    return factor
+
+
+@ti.func
 def homologous_temperature(table: ti.template(), m, thermal_energy):
     """T* = (T - T_room) / (T_melt - T_room), clamped to [0, 1], T = temperature(e_T) (theory.md
     §3.6; shared by the strength and the damage model, §4)."""
@@ -270,14 +287,15 @@ def homologous_temperature(table: ti.template(), m, thermal_energy):
 @ti.func
 def yield_stress(table: ti.template(), m, plastic_strain, strain_rate, thermal_energy):
     """Von Mises yield stress Y: constant, or Johnson-Cook
-    Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1, T from the thermal
-    energy e_T (temperature(); theory.md §3.6)."""
+    Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), eps_rate* >= 1 (or the rate term
+    (1 + eps_rate*)^C of the "power" form: rate_factor), T from the thermal energy e_T
+    (temperature(); theory.md §3.6)."""
     y = table[m, YIELD]
     if table[m, STRENGTH] == STRENGTH_JOHNSON_COOK:
         hardening = table[m, JC_A] + table[m, JC_B] * ti.pow(ti.max(plastic_strain, 0.0), table[m, JC_N])
-        rate_factor = 1.0 + table[m, JC_C] * log_rate_ratio(table, m, strain_rate)
+        rate = rate_factor(table, m, strain_rate, table[m, JC_C])
         thermal = 1.0 - ti.pow(homologous_temperature(table, m, thermal_energy), table[m, JC_M])
-        y = hardening * rate_factor * thermal
+        y = hardening * rate * thermal
     return y
 
 
@@ -311,15 +329,16 @@ def fracture_strain(table: ti.template(), m, pressure, deviatoric_stress, strain
                     thermal_energy):
     """Johnson & Cook (1985) fracture strain and the triaxiality (theory.md §4):
     eps_f = max(eps_f,min, [D1 + D2 exp(D3 sigma*)] [1 + D4 ln eps_rate*] [1 + D5 T*]),
+    the rate term (1 + eps_rate*)^D4 in the "power" form (rate_factor),
     sigma* = -p / sigma_eq, sigma_eq = sqrt(3/2 S:S) (sigma* = 0 where sigma_eq = 0).
     The exponent D3 sigma* is capped at 60 (exp stays finite in f32; eps_f is then huge anyway).
     T* from the thermal energy e_T (temperature()). Returns (eps_f, sigma*)."""
     stress_triaxiality = triaxiality(pressure, deviatoric_stress)
     stress_state = table[m, FAIL_STRAIN] + table[m, FAIL_D2] * ti.exp(
         ti.min(table[m, FAIL_D3] * stress_triaxiality, 60.0))
-    rate_factor = 1.0 + table[m, FAIL_D4] * log_rate_ratio(table, m, strain_rate)
+    rate = rate_factor(table, m, strain_rate, table[m, FAIL_D4])
     thermal = 1.0 + table[m, FAIL_D5] * homologous_temperature(table, m, thermal_energy)
-    return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate_factor * thermal), stress_triaxiality
+    return ti.max(table[m, FAIL_STRAIN_MIN], stress_state * rate * thermal), stress_triaxiality
 
 
 @ti.func
