@@ -15,13 +15,14 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from validation import run as validation_run  # noqa: E402
+from validation.borvik_blunt import case as borvik  # noqa: E402
 from validation.elastic_plastic_wave import case as wave  # noqa: E402
 from validation.elastic_plastic_wave import reference as wave_reference  # noqa: E402
 from validation.taylor_bar import case as taylor  # noqa: E402
 from validation.taylor_bar_aluminium import case as taylor_aluminium  # noqa: E402
 
 CASES = {"taylor_bar": taylor, "taylor_bar_aluminium": taylor_aluminium,
-         "elastic_plastic_wave": wave}
+         "elastic_plastic_wave": wave, "borvik_blunt": borvik}
 
 
 # ------------------------------------------------------------------ reference data

@@ -11,6 +11,9 @@ Cases (each in validation/<name>/ with its reference.json):
                         (Wilkins & Guinan 1973)
   elastic_plastic_wave  uniaxial-strain flyer-plate impact vs its analytic solution (precursor at
                         the Hugoniot elastic limit, plastic wave, final state)
+  borvik_blunt          blunt steel projectile through 12 mm Weldox 460E at 1.1 and 1.5 x the
+                        measured ballistic limit 184.5 m/s (Borvik et al. 2002): residual
+                        velocity and plug (its V50: ballistic-limit, docs/validation.md)
 
 Prints measured vs reference with the relative error and the verdict against the tolerance
 (the tolerances are in each reference.json and explained in docs/validation.md), writes
@@ -47,19 +50,24 @@ STATE_DIR = ROOT / "out" / "validation"   # final particle states (not tracked: 
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from validation.borvik_blunt import case as borvik_case  # noqa: E402
 from validation.elastic_plastic_wave import case as wave_case  # noqa: E402
 from validation.taylor_bar import case as taylor_case  # noqa: E402
 from validation.taylor_bar_aluminium import case as taylor_aluminium_case  # noqa: E402
 
 CASES = {"taylor_bar": taylor_case, "taylor_bar_aluminium": taylor_aluminium_case,
-         "elastic_plastic_wave": wave_case}
-TAYLOR_CASES = ("taylor_bar", "taylor_bar_aluminium")   # scene overrides, --particles-across-radius
+         "elastic_plastic_wave": wave_case, "borvik_blunt": borvik_case}
+TAYLOR_CASES = ("taylor_bar", "taylor_bar_aluminium")   # --particles-across-radius
+XML_CASES = TAYLOR_CASES + ("borvik_blunt",)          # scenes in XML: --set scene overrides
+# cases a plain `--case all` leaves out: too long for it (the plate runs take hours on 2 cores)
+NOT_IN_ALL = ("borvik_blunt",)
 # how each quantity is printed: (scale, unit)
 DISPLAY = {
     "final_length": (1e3, "mm"), "footprint_diameter": (1e3, "mm"),
     "precursor_speed": (1.0, "m/s"), "plastic_speed": (1.0, "m/s"),
     "hel_particle_velocity": (1.0, "m/s"), "final_particle_velocity": (1.0, "m/s"),
     "hel_stress": (1e-9, "GPa"), "final_stress": (1e-9, "GPa"),
+    "residual_velocity_1.1": (1.0, "m/s"), "residual_velocity_1.5": (1.0, "m/s"),
 }
 
 
@@ -139,11 +147,11 @@ def case_options(name: str, args) -> tuple:
     options, variant = {}, []
     if args.scheme:
         variant.append(args.scheme)
-        if name in TAYLOR_CASES:
+        if name in XML_CASES:
             options["overrides"] = [f"solver.scheme={args.scheme}"]
         else:
             options["scheme"] = args.scheme
-    if args.set and name in TAYLOR_CASES:
+    if args.set and name in XML_CASES:
         options.setdefault("overrides", []).extend(args.set)
     elif args.set:
         options["solver_options"] = solver_options(args.set)
@@ -158,7 +166,8 @@ def case_options(name: str, args) -> tuple:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--case", choices=sorted(CASES) + ["all"], default="all")
+    parser.add_argument("--case", choices=sorted(CASES) + ["all"], default="all",
+                        help="all: every case but " + ", ".join(NOT_IN_ALL))
     parser.add_argument("--resolution", choices=("coarse", "fine", "both", "reduced"),
                         default="coarse", help="reduced: the elastic-plastic wave's test-suite "
                         "level (docs/validation.md); the Taylor bar has none")
@@ -176,7 +185,7 @@ def main(argv=None) -> int:
     from taichi_sph.errors import NumericalFailure
     from taichi_sph.output.files import write_text
 
-    cases = sorted(CASES) if args.case == "all" else [args.case]
+    cases = sorted(set(CASES) - set(NOT_IN_ALL)) if args.case == "all" else [args.case]
     levels = ("coarse", "fine") if args.resolution == "both" else (args.resolution,)
     if args.resolution == "reduced":
         cases = [name for name in cases if name == "elastic_plastic_wave"]
