@@ -19,10 +19,14 @@ TINY_IMPACT = """  <material name="steel" density="7850 kg/m3" eos="murnaghan" b
 
 
 def tool_module(name):
-    """The module tools/NAME.py (tools/ is not a package), loaded once per call."""
+    """The module tools/NAME.py or tools/studies/NAME.py (tools/ is not a package), loaded once
+    per call."""
     import importlib.util
     from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "tools" / f"{name}.py"
+    tools = Path(__file__).resolve().parents[1] / "tools"
+    path = tools / f"{name}.py"
+    if not path.exists():
+        path = tools / "studies" / f"{name}.py"
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

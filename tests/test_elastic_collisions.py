@@ -1,10 +1,10 @@
 """Elastic collisions in 3D, every scheme (physics.md §1.2 revision 3, §3.5): two steel cubes
 head-on, the same cubes oblique with Coulomb friction mu_f = 0.3, one cube onto a rigid wall
-(tools/elastic_collisions.py, 0.5 mm: 6 particles across, 15 us). Nothing in the physics
+(tools/studies/elastic_collisions.py, 0.5 mm: 6 particles across, 15 us). Nothing in the physics
 dissipates or creates energy there (yield far above the contact stress), so:
 
 - the kinetic energy never exceeds its initial value by more than 1e-3 (revision 2's classic
-  contact created energy: 1.033 KE0 for the cubes at 0.3 mm, tools/elastic_collisions.py),
+  contact created energy: 1.033 KE0 for the cubes at 0.3 mm, tools/studies/elastic_collisions.py),
   restitution <= 1, and momentum is kept to round-off;
 - |dE|/E0 <= 1e-3, and the stricter targets of issue 34, which not every scheme meets yet:
   restitution >= 0.9 for the flat-faced blocks and min particle e >= -1e-6 v0^2. Where a scheme
@@ -83,7 +83,7 @@ def test_no_particle_energy_goes_negative(scheme):
 
 
 def test_the_godunov_reference_of_the_elastic_step_loses_less_with_order_and_resolution():
-    """tools/elastic_step.py's 1D finite-volume reference (linear acoustics, the acoustic Riemann
+    """tools/studies/elastic_step.py's 1D finite-volume reference (linear acoustics, the acoustic Riemann
     solver of physics.md §3.2, free ends): a Godunov scheme's loss on a step falls with the
     resolution and the second-order (minmod) one keeps more than the first-order one; neither
     creates energy."""

@@ -95,10 +95,10 @@ def test_sweep_on_a_local_cluster_with_a_bad_case_and_a_rerun(tmp_path):
         cells = line.strip("| ").split(" | ")
         assert len(cells) == 12 and cells[1].startswith("not perforated (penetration ")
         assert cells[8] == str(steps[speed])
-    # the plate's flow, damage and heating in each case (tools/compare_levels.py); the energy
+    # the plate's flow, damage and heating in each case (tools/studies/compare_levels.py); the energy
     # the plate took up is part of the fragment's initial kinetic energy (energy conservation)
     folders = {r["fragment.velocity"]: out / r["folder"] for r in done}
-    compared = subprocess.run([sys.executable, str(ROOT / "tools" / "compare_levels.py"),
+    compared = subprocess.run([sys.executable, str(ROOT / "tools" / "studies" / "compare_levels.py"),
                                "--time", "0.3 us", "--layers", "2"]
                               + [f"v{speed[:3]}={folders[speed]}" for speed in ("100 m/s", "300 m/s")],
                               capture_output=True, text=True, timeout=120)

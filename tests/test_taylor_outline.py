@@ -104,10 +104,10 @@ def test_remeasure_tool_reads_a_saved_state(tmp_path):
 
 
 def test_axis_column_is_the_lowest_layers_nearest_the_axis():
-    """tools/taylor_axis_column.py follows the particles within dx of the axis, lowest layers
+    """tools/studies/taylor_axis_column.py follows the particles within dx of the axis, lowest layers
     first: on the quarter rod's lattice one per layer at r = dx / sqrt(2), on the full rod four."""
     import sys
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools" / "studies"))
     import taylor_axis_column
     dx = 1.0
     quarter = np.array([[(i + 0.5) * dx, (j + 0.5) * dx, (k + 0.5) * dx]

@@ -99,7 +99,7 @@ def test_elastic_plastic_impact_has_precursor_and_plastic_wave():
 
 def test_internal_energy_behind_the_plastic_wave_converges_to_the_rankine_hugoniot_value():
     """The flyer-plate impact of validation/elastic_plastic_wave (steel columns at 300 m/s,
-    linear EOS, von Mises) with tools/face_heating.py: behind the plastic wave the internal
+    linear EOS, von Mises) with tools/studies/face_heating.py: behind the plastic wave the internal
     energy is the Lagrangian jump conditions' e_final = e_HEL + (σ_HEL + σ_final)(F_HEL −
     F_final)/(2ρ₀) (analytic, Meyers 1994 ch. 4; 12.17 kJ/kg), and the plastic strain radial
     return's 2/3 |ln F_final − ln F_HEL|. The plateau's energy error must fall with the spacing

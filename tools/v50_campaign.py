@@ -61,7 +61,7 @@ SEARCHES = {
                            note="first guess: 1762.5 x 0.905-0.921 (the cube's and seed tile's fine/coarse); "
                                 "sessions 19-20: 1659.4 m/s (1575, 1650 held; 1668.75, 1687.5, 1725 perforated)"),
     # the sensitivity searches' ranges: session 17's (first guesses from the 1200 m/s runs by
-    # tools/lambert_jonas_estimate.py; the cut-off's widened once, to 910)
+    # tools/studies/lambert_jonas_estimate.py; the cut-off's widened once, to 910)
     "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1088.89:1111.11 m/s",
                                     _both_steels("failure_length", "0.8 mm"),
                                     note="session 17: 1100.0 m/s"),

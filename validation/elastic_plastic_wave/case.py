@@ -84,7 +84,7 @@ def build(resolution: str, scheme: str = "hybrid", precision: str = "f32", solve
     """The SceneDescription at one resolution level (solver defaults otherwise; `solver_options`:
     SolverSettings fields to change, a diagnostic: name -> value; `level`: the level_settings-
     style dict to use instead of `resolution`'s, for studies at other spacings and lengths such
-    as tools/face_heating.py)."""
+    as tools/studies/face_heating.py)."""
     from taichi_sph.scene.description import Body, Boundary, Material, SceneDescription, SolverSettings
     from taichi_sph.scene.presets import preset_attributes
 

@@ -3,8 +3,8 @@ however many processes this is started with, after `--warmup` steps (compilation
 exchanges), and print one JSON line: processes, particles, seconds per step (slowest process),
 halo-exchange seconds per step (migration + halo + re-cut, slowest process), particle-steps/s.
 
-    python tools/bench_parallel.py scenes/cube.xml --dx '0.576 mm' --steps 40
-    mpirun -n 2 python tools/bench_parallel.py scenes/cube.xml --dx '0.576 mm' --steps 40
+    python tools/studies/bench_parallel.py scenes/cube.xml --dx '0.576 mm' --steps 40
+    mpirun -n 2 python tools/studies/bench_parallel.py scenes/cube.xml --dx '0.576 mm' --steps 40
 
 CPU threads: a single process uses every core; P processes on one node use cores / P each."""
 import argparse

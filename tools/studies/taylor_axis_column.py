@@ -2,7 +2,7 @@
 """Follow the column of particles nearest the Taylor rod's axis (docs/validation.md, "Noticed,
 not changed"): where they go when the face looks hollow on the axis.
 
-    python tools/taylor_axis_column.py [--per-radius 6] [--full-rod] [--every-us 4] \
+    python tools/studies/taylor_axis_column.py [--per-radius 6] [--full-rod] [--every-us 4] \
         [--json validation/results/diagnostics/taylor_bar_axis_column.json]
 
 Runs validation/taylor_bar's scene (the quarter rod, or with --full-rod the same scene without
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 from taichi_sph.output import files as output  # noqa: E402
@@ -84,7 +84,7 @@ def main(argv=None) -> int:
         record = {"case": "taylor_bar", "per_radius": args.per_radius, "full_rod": args.full_rod,
                   "dx": dx, "particles": sim.total_particles, "column_rows": column.tolist(),
                   "samples": samples, "lowest_within_dx_of_axis_at_end_over_dx": lowest_near_axis,
-                  "command": "python tools/taylor_axis_column.py " + " ".join(argv or sys.argv[1:]),
+                  "command": "python tools/studies/taylor_axis_column.py " + " ".join(argv or sys.argv[1:]),
                   "run_on": code_version(), "machine": machine()}
         output.write_text(Path(args.json), json.dumps(record, indent=1) + "\n")
     return 0

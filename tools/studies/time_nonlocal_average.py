@@ -1,7 +1,7 @@
 """Time the nonlocal damage average (taichi_sph/solver/damage.py) at a perforation in progress,
 for damage grids of different cell sizes, and check that the averages agree to round-off.
 
-    python tools/time_nonlocal_average.py [--dx '0.5 mm'] [--start-time '30 us'] [--folder DIR]
+    python tools/studies/time_nonlocal_average.py [--dx '0.5 mm'] [--start-time '30 us'] [--folder DIR]
 
 The README cube at `dx` is run to `start_time` and checkpointed into DIR (reused when it is
 there; `bench --case impact` makes the same checkpoint), resumed, stepped 3 times, then
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 

@@ -2,7 +2,7 @@
 """How the target's plastic flow, damage and heating compare between runs (typically the same
 impact at two lattice spacings): the evidence behind a V50 that moves with refinement.
 
-    python tools/compare_levels.py [--time '101 us'] [--target plate] [--layers N] LABEL=OUT [LABEL=OUT ...]
+    python tools/studies/compare_levels.py [--time '101 us'] [--target plate] [--layers N] LABEL=OUT [LABEL=OUT ...]
 
 For each run folder OUT (a run or a sweep case: its scene.xml and particle dumps), the last
 dump at or before --time is read and one Markdown row is printed: the fractions of the
@@ -35,7 +35,7 @@ the heat other than plastic work (constant yield stress) or the whole internal e
 (Johnson-Cook, marked "E_int"). A dissipation confined to a few particle layers at the faces
 (the wall heating of shock-capturing schemes: Noh 1987, J. Comput. Phys. 72, 78) takes an amount
 of energy that falls with the spacing, and shows as first layers whose heat falls with dx
-(tools/face_heating.py measures the order in a flyer-plate impact).
+(tools/studies/face_heating.py measures the order in a flyer-plate impact).
 """
 import argparse
 import glob
@@ -45,7 +45,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from taichi_sph.scene.reader import load_scene  # noqa: E402
 from taichi_sph.scene.units import parse_quantity  # noqa: E402
 
@@ -80,7 +80,7 @@ def last_dump(folder: Path, time: float):
         if t <= time * (1 + 1e-9) and (best is None or t > best[1]):
             best = (path, t)
     if best is None:
-        raise SystemExit(f"tools/compare_levels.py: {folder}: no particle dump at or before "
+        raise SystemExit(f"tools/studies/compare_levels.py: {folder}: no particle dump at or before "
                          f"{time * 1e6:g} µs")
     return best
 
@@ -110,7 +110,7 @@ def row(label: str, folder: Path, time: float, target: str) -> str:
     scene = load_scene(folder / "scene.xml", generate=False)
     names = [b.name for b in scene.bodies]
     if target not in names:
-        raise SystemExit(f"tools/compare_levels.py: {folder}: no body '{target}' "
+        raise SystemExit(f"tools/studies/compare_levels.py: {folder}: no body '{target}' "
                          f"(bodies: {', '.join(names)})")
     index = names.index(target)
     material = scene.materials[scene.bodies[index].material]
@@ -159,7 +159,7 @@ def face_layers(label: str, folder: Path, time: float, target: str, count: int) 
                    for i in projectiles)
     initial_ke = initial_kinetic_energy(scene, mass, a["body"])
     if not projectiles or initial_ke <= 0.0:
-        raise SystemExit(f"tools/compare_levels.py: {folder}: --layers needs a moving projectile")
+        raise SystemExit(f"tools/studies/compare_levels.py: {folder}: --layers needs a moving projectile")
     direction = momentum / np.linalg.norm(momentum)
     rows = []
     for index in [names.index(target)] + projectiles:
@@ -186,7 +186,7 @@ def face_layers(label: str, folder: Path, time: float, target: str, count: int) 
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="tools/compare_levels.py",
+    parser = argparse.ArgumentParser(prog="tools/studies/compare_levels.py",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", metavar="LABEL=OUT")
     parser.add_argument("--time", default="101 us", help="dump time to compare (default 101 us)")

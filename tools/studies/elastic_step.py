@@ -11,7 +11,7 @@ per particle the step crossed (2 N), is its dissipation on an elastic wave. The 
 the reference a Godunov scheme loses: first order (piecewise constant) and second order (minmod
 slopes of u and sigma, Heun's predictor-corrector), on N cells a half, at the SPH run's CFL.
 
-    python tools/elastic_step.py [--cells 10 20 40] [--schemes classic riemann viscosity hybrid]
+    python tools/studies/elastic_step.py [--cells 10 20 40] [--schemes classic riemann viscosity hybrid]
                                  [--set solver.reconstruction=none]
 
 The run's table: scheme (or FV order), N, energy kept at 2 L / C_l, loss per particle crossed.
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
@@ -72,7 +72,7 @@ def _solver_options(overrides) -> dict:
     for item in overrides:
         name, _, value = item.partition("=")
         if not name.startswith("solver.") or not value:
-            raise SystemExit(f"tools/elastic_step.py: --set expects solver.NAME=VALUE, got {item!r}")
+            raise SystemExit(f"tools/studies/elastic_step.py: --set expects solver.NAME=VALUE, got {item!r}")
         try:
             options[name[len("solver."):]] = float(value)
         except ValueError:

@@ -1,7 +1,7 @@
 """Reproduce docs/taichi-notes.md's figure for ti.sym_eig (Taichi 1.7.4) on repeated and
 nearly repeated eigenvalues, next to taichi_sph.linalg.symmetric_eigen.
 
-    python tools/check_sym_eig.py
+    python tools/studies/check_sym_eig.py
 
 Prints, per matrix, max |Q diag(w) Q^T - A| for both."""
 import argparse

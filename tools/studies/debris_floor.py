@@ -1,5 +1,5 @@
 """How often the debris density floor acts (docs/numerics.md), dump by dump, and the smoothing
-length's range (theory.md §2.5): python tools/debris_floor.py OUT
+length's range (theory.md §2.5): python tools/studies/debris_floor.py OUT
 
 Reads OUT/scene.xml (the resolved scene: each body's material density and the solver's
 debris_density_ratio) and OUT/particles/particles_*.h5; prints, per dump, the time and, per

@@ -1,8 +1,8 @@
 """The ballistic limit that one perforating run implies, on a measured Lambert-Jonas curve.
 
-    python tools/lambert_jonas_estimate.py --fit BASELINE/ballistic_limit.json --speed '1200 m/s' \
+    python tools/studies/lambert_jonas_estimate.py --fit BASELINE/ballistic_limit.json --speed '1200 m/s' \
         SUMMARY.json [SUMMARY.json ...]
-    python tools/lambert_jonas_estimate.py --fit BASELINE/ballistic_limit.json \
+    python tools/studies/lambert_jonas_estimate.py --fit BASELINE/ballistic_limit.json \
         --run '1066 m/s' SUMMARY.json --run '1200 m/s' SUMMARY.json
 
 Lambert & Jonas (1976): v_r = a (v^p - v_bl^p)^(1/p) (taichi_sph.jobs.ballistic.lambert_jonas).
@@ -30,7 +30,7 @@ import json
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 

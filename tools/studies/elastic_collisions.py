@@ -12,8 +12,8 @@ kinetic energy kept, the largest kinetic energy over the run / the initial one, 
 particle e / v0^2, the relative energy error, and the closest approach of two particles of
 different bodies (in dx).
 
-    python tools/elastic_collisions.py --shape cube --dx '0.3 mm' --schemes classic riemann viscosity hybrid
-    python tools/elastic_collisions.py --shape sphere --dx '0.3 mm' --set solver.contact=welded
+    python tools/studies/elastic_collisions.py --shape cube --dx '0.3 mm' --schemes classic riemann viscosity hybrid
+    python tools/studies/elastic_collisions.py --shape sphere --dx '0.3 mm' --set solver.contact=welded
 
 Runs on the CPU in f64; a 0.3 mm case is ~2,000 particles and takes seconds to a minute.
 """

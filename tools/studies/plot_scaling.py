@@ -1,7 +1,7 @@
-"""Strong-scaling figure from the JSON lines of tools/bench_parallel.py (docs/performance.md):
+"""Strong-scaling figure from the JSON lines of tools/studies/bench_parallel.py (docs/performance.md):
 the median of repeated runs of each (particles, processes), bars from the fastest to the slowest.
 
-    python tools/plot_scaling.py scaling.jsonl docs/parallel_scaling.png"""
+    python tools/studies/plot_scaling.py scaling.jsonl docs/parallel_scaling.png"""
 import json
 import statistics
 import sys
@@ -11,7 +11,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from pathlib import Path
-sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/: figure_output
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tools/: figure_output
 from figure_output import save_figure  # noqa: E402  (palette PNGs: docs stay small)
 
 

@@ -1,6 +1,6 @@
 """Time the two frame renderers on a scene's own views and compare their pictures.
 
-    python tools/frame_renderers.py scenes/cube.xml --dx '0.5 mm' [--repeat 5] [--arch cpu]
+    python tools/studies/frame_renderers.py scenes/cube.xml --dx '0.5 mm' [--repeat 5] [--arch cpu]
 
 For each <frames> of the scene, at t = 0 (the scene as generated): the particles drawn, the
 seconds per picture of the splat renderer (Taichi kernels, output/rasterise.py) and of GGUI
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 
 def main(argv=None):

@@ -1,4 +1,4 @@
-"""Is the batched CPU pair loop vectorised? python tools/pair_loop_ir.py SCHEME [OUT_DIR]
+"""Is the batched CPU pair loop vectorised? python tools/studies/pair_loop_ir.py SCHEME [OUT_DIR]
 
 Builds two colliding elastic blocks (tests/conftest.colliding_blocks, f32) with the scheme,
 compiles the solver's kernels with Taichi's print_kernel_llvm_ir_optimized (offline cache off,
@@ -13,7 +13,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def main(argv=None):

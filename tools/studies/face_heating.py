@@ -3,7 +3,7 @@
 impact of validation/elastic_plastic_wave (identical steel columns, 300 m/s, seed model with a
 linear EOS; its analytic solution in reference.json) at several spacings.
 
-    python tools/face_heating.py [--dx '1 0.5 0.25 0.125 mm'] [--schemes hybrid riemann viscosity]
+    python tools/studies/face_heating.py [--dx '1 0.5 0.25 0.125 mm'] [--schemes hybrid riemann viscosity]
                                  [--end '10 us'] [--json FILE]
 
 In the exact solution the internal energy is uniform behind the plastic shock up to the impact
@@ -36,7 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 from taichi_sph.output import files as output  # noqa: E402
@@ -80,7 +80,7 @@ def measure(state: dict, initial_z: np.ndarray, dx: float, width: float, time: f
                            state["plastic_strain"][target].astype(np.float64), dx)
     window = (z >= 0.3 * plastic_front) & (z <= 0.8 * plastic_front)
     if face_zone >= 0.3 * plastic_front:
-        raise SystemExit(f"tools/face_heating.py: --face-zone {face_zone * 1e3:g} mm reaches the "
+        raise SystemExit(f"tools/studies/face_heating.py: --face-zone {face_zone * 1e3:g} mm reaches the "
                          f"plateau window (from {0.3 * plastic_front * 1e3:.1f} mm): lower it or "
                          "raise --end")
     e_plateau = float(np.median(e[window]))
@@ -103,7 +103,7 @@ def run_level(dx: float, scheme: str, end: float, face_zone: float, reference: d
     from taichi_sph.solver.simulation import Simulation
     c_l, _ = case.acoustic_speeds(reference["material"])
     if end >= 2.0 * FLYER_LENGTH / c_l:
-        raise SystemExit(f"tools/face_heating.py: --end {end * 1e6:g} us is past the flyer's rear "
+        raise SystemExit(f"tools/studies/face_heating.py: --end {end * 1e6:g} us is past the flyer's rear "
                          f"release at the face ({2e6 * FLYER_LENGTH / c_l:.1f} us)")
     level = {"dx": dx, "flyer_length": FLYER_LENGTH, "target_length": TARGET_LENGTH,
              "end_us": end * 1e6}
@@ -120,7 +120,7 @@ def run_level(dx: float, scheme: str, end: float, face_zone: float, reference: d
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="tools/face_heating.py",
+    parser = argparse.ArgumentParser(prog="tools/studies/face_heating.py",
                                      description=__doc__.split("\n\n")[0])
     parser.add_argument("--dx", default="1 0.5 0.25 0.125 mm", help="spacings (one unit)")
     parser.add_argument("--schemes", nargs="+", default=["hybrid", "riemann", "viscosity"])

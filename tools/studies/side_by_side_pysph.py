@@ -1,6 +1,6 @@
 """taichi_sph and PySPH 1.0b2 side by side on the same collision of two elastic balls.
 
-    python tools/side_by_side_pysph.py --pysph-python /path/to/venv/bin/python \
+    python tools/studies/side_by_side_pysph.py --pysph-python /path/to/venv/bin/python \
         [--schemes classic,riemann,viscosity,hybrid] [--dx 0.002] [--start '2 us'] [--end '20 us']
         [--threads 2] [--json FILE]
 
@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 H_FACTOR = 1.5       # h = 1.5 dx, as rings.py

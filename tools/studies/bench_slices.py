@@ -2,7 +2,7 @@
 """Time one slice evaluation (the Taichi interpolation kernel and the copy of the probe values
 to the host) on a scene's state after a few steps, against the time of one step.
 
-    python tools/bench_slices.py scenes/cube.xml [--dx '1 mm'] [--steps 2] [--repeat 15]
+    python tools/studies/bench_slices.py scenes/cube.xml [--dx '1 mm'] [--steps 2] [--repeat 15]
 
 Times a 400-point line along z through the centre of the particles' bounding box and a
 200 x 200 x-z plane at its lowest y (the symmetry plane y = 0 of the bundled quarter models,
@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
 
 from taichi_sph.output import slices  # noqa: E402
 from taichi_sph.scene import units
@@ -25,7 +25,7 @@ from taichi_sph.solver.simulation import Simulation  # noqa: E402
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(prog="tools/bench_slices.py", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="tools/studies/bench_slices.py", description=__doc__.split("\n")[0])
     parser.add_argument("scene")
     parser.add_argument("--dx", help="lattice spacing of every body, e.g. '1 mm'")
     parser.add_argument("--steps", type=int, default=2, help="steps before timing (default 2)")
