@@ -18,7 +18,7 @@ import pytest
 from conftest import tool_module
 
 SCHEMES = ["classic", "riemann", "viscosity", "hybrid"]
-CASES = ["cube", "oblique", "wall"]
+CASES = ["cube", "oblique", "wall", "wall-mirror"]
 SPEED = 10.0
 
 
@@ -46,11 +46,11 @@ def test_no_energy_is_created_and_momentum_is_kept(shape, scheme):
 @pytest.mark.parametrize("shape", CASES)
 def test_total_energy_is_conserved(shape, scheme):
     """|dE|/E0 <= 1e-3 (issue 34); the classic scheme misses it on the head-on cubes and the
-    wall (measured 1.2e-3 and 1.3e-3 at 0.5 mm; 5.5e-3 for the cubes at 0.3 mm)."""
+    wall, either rule (measured 1.2e-3 and 1.3e-3 at 0.5 mm; 5.5e-3 for the cubes at 0.3 mm)."""
     met = abs(collision(shape, scheme)["energy_error"]) <= 1.0e-3
-    if scheme == "classic" and shape in ("cube", "wall"):       # a strict xfail
+    if scheme == "classic" and shape in ("cube", "wall", "wall-mirror"):   # a strict xfail
         assert not met, "the classic scheme meets the target now: drop this exception"
-        pytest.xfail("measured |dE|/E0 = 1.2e-3 (cube), 1.3e-3 (wall)")
+        pytest.xfail("measured |dE|/E0 = 1.2e-3 (cube), 1.3e-3 (wall, both rules)")
     assert met
 
 

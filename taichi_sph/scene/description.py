@@ -32,6 +32,10 @@ STRENGTH_MODELS = ("none", "von-mises", "johnson-cook")
 JC_RATE_FORMS = ("log", "power")
 ROLES = ("projectile", "target", "other")
 BOUNDARY_TYPES = ("symmetry", "wall")
+# how a rigid wall's image pairs act (theory.md §7.3): "contact", every wall-image pair a contact
+# pair (the specification's rule); "mirror", a pair compressed along its line is the mirror
+# problem's ordinary pair (a symmetry plane's), any other a contact pair
+WALL_RULES = ("contact", "mirror")
 TEMPERATURE_MODELS = ("plastic-work", "internal-energy")   # <solver temperature> (theory.md §3.6)
 
 
@@ -119,6 +123,7 @@ class Boundary:
     point: tuple
     normal: tuple
     friction: float = 0.0              # a wall's Coulomb coefficient (0: frictionless)
+    rule: str = "contact"              # a wall's WALL_RULES entry
 
 
 @dataclass

@@ -228,7 +228,17 @@ def build_boundary(node: Node, values: dict, problems: Problems):
         problems.error(node, "friction acts only on a wall (type='wall'): a symmetry plane "
                        "mirrors the body, it has no surface to rub on", "friction")
         return None
-    return description.Boundary(values["type"], tuple(values["point"]), unit, friction)
+    rule = values.get("rule", "contact")
+    if "rule" in values and values["type"] != "wall":
+        problems.error(node, "rule chooses how a wall's image pairs act (type='wall'): a "
+                       "symmetry plane's are always the mirror problem's", "rule")
+        return None
+    if rule == "mirror" and friction > 0.0:
+        problems.error(node, "rule='mirror' makes a pressed wall pair the frictionless mirror "
+                       "problem's: it takes no friction (friction='0' or rule='contact')",
+                       "friction")
+        return None
+    return description.Boundary(values["type"], tuple(values["point"]), unit, friction, rule)
 
 
 def check_symmetry_planes(nodes_and_boundaries, problems: Problems, two_h: float):

@@ -132,7 +132,8 @@ PRIMITIVES = {
 assert set(PRIMITIVES) == set(SHAPES)
 
 BOUNDARY = {"type": C(description.BOUNDARY_TYPES, True), "point": V("length", True),
-            "normal": V(required=True), "friction": Q(check="nonnegative"), "name": TEXT}
+            "normal": V(required=True), "friction": Q(check="nonnegative"), "name": TEXT,
+            "rule": C(description.WALL_RULES)}
 
 OUTPUT = {"dir": TEXT, "every": Q("time", "positive"), "checkpoint_every": Q("time", "positive")}
 PARTICLES = {"every": Q("time", "positive")}

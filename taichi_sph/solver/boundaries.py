@@ -11,15 +11,16 @@ their combined image, a translation by twice the gap, matters only for bodies th
 
 - symmetry: the ghost pair contributes every term (density, momentum, energy, velocity gradient),
   which is exactly the missing half of a symmetric problem.
-- wall (rigid, can only push): the ghost pair's acceleration is projected on the wall normal and
-  kept only when it pushes into the domain; its energy term is -u_i . a so that the wall does no
-  work; a pulling pair contributes nothing (the body may separate from the wall). This is the
-  wall contact of theory.md §7.3: no tension across the wall; shear only by the wall's Coulomb
-  `friction` (default 0, frictionless): a pushing pair also decelerates the particle's sliding
-  by at most friction x its push (pair_loop._wall_friction), the lost kinetic energy becoming
-  the particle's heat. The ghost pair is otherwise an ordinary pair of the particle's body (full stresses and
-  L: the mirror problem is exact for a body pressed on a frictionless wall); a ghost of another
-  body is a contact pair like the real one (schemes.py). docs/numerics.md.
+- wall (rigid, can only push; theory.md §7.3): with rule "contact" (the default, the
+  specification's rule) every wall-image pair is a contact pair (schemes.contact_pair_rates:
+  the normal traction only, clamped to compression, the chi gate on L and the density rate),
+  with the wall's Coulomb `friction` (default 0) applied by pair_loop._wall_friction, all of its
+  heat to the particle. With rule "mirror" a wall-image pair whose two stresses both compress
+  along the pair's line (e_R . sigma . e_R < 0 for the particle and the ghost) is the mirror
+  problem's ordinary pair, as at a symmetry plane (the mirror problem is exact for a body
+  pressed on a frictionless wall), and any other a contact pair, so the body still leaves the
+  wall freely; no friction then. docs/numerics.md ("The wall rule") measures the two on the
+  Taylor bars. A ghost of another body is a contact pair like the real one.
 A particle that nevertheless ends a step behind a plane is reflected back (position and normal
 velocity), so it can never leave the simulated side.
 """
@@ -33,14 +34,16 @@ from taichi_sph.errors import InputError
 
 SYMMETRY, WALL = 0, 1
 # image table columns: reflection matrix (9, row-major), translation (3), wall normal (3), is_wall,
-# the wall's Coulomb friction coefficient
+# the wall's Coulomb friction coefficient, 1 for a wall of rule "mirror"
 IMAGE_REFLECTION, IMAGE_SHIFT, IMAGE_WALL_NORMAL, IMAGE_IS_WALL, IMAGE_WALL_FRICTION = 0, 9, 12, 15, 16
-IMAGE_COLUMNS = 17
-PLANE_COLUMNS = 8  # point (3), normal (3), type, friction
+IMAGE_WALL_MIRROR = 17
+IMAGE_COLUMNS = 18
+PLANE_COLUMNS = 9  # point (3), normal (3), type, friction, mirror rule
 
 
 def plane_table(boundaries) -> np.ndarray:
-    """(n_planes, 8) float64: point, unit normal, type (0 symmetry, 1 wall), friction."""
+    """(n_planes, 9) float64: point, unit normal, type (0 symmetry, 1 wall), friction, 1 for a
+    wall of rule "mirror"."""
     table = np.zeros((max(len(boundaries), 1), PLANE_COLUMNS))
     for row, b in enumerate(boundaries):
         normal = np.asarray(b.normal, dtype=np.float64)
@@ -51,11 +54,12 @@ def plane_table(boundaries) -> np.ndarray:
         table[row, 3:6] = normal / length
         table[row, 6] = SYMMETRY if b.type == "symmetry" else WALL
         table[row, 7] = b.friction
+        table[row, 8] = 1.0 if getattr(b, "rule", "contact") == "mirror" else 0.0
     return table
 
 
 def image_table(boundaries) -> np.ndarray:
-    """(n_images, 17) float64: one row per combination of mutually perpendicular planes
+    """(n_images, IMAGE_COLUMNS) float64: one row per combination of mutually perpendicular planes
     (with at most one wall). Empty scenes get a single unused row and zero images."""
     planes = plane_table(boundaries)
     rows = []
@@ -82,6 +86,7 @@ def image_table(boundaries) -> np.ndarray:
                 row[IMAGE_WALL_NORMAL:IMAGE_WALL_NORMAL + 3] = planes[walls[0], 3:6]
                 row[IMAGE_IS_WALL] = 1.0
                 row[IMAGE_WALL_FRICTION] = planes[walls[0], 7]
+                row[IMAGE_WALL_MIRROR] = planes[walls[0], 8]
             rows.append(row)
     if not rows:
         return np.zeros((1, IMAGE_COLUMNS)), 0
@@ -116,6 +121,13 @@ def image_wall_friction(images: ti.template(), g):
     """The Coulomb friction coefficient of the wall of row g (0: frictionless, and for symmetry
     images)."""
     return images[g, ti.static(IMAGE_WALL_FRICTION)]
+
+
+@ti.func
+def image_wall_mirror(images: ti.template(), g):
+    """Whether row g of the image table involves a wall of rule "mirror" (a pair compressed
+    along its line acts as the mirror problem's ordinary pair)."""
+    return images[g, ti.static(IMAGE_WALL_MIRROR)] > 0.5
 
 
 @ti.func

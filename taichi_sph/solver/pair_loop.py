@@ -58,13 +58,13 @@ def loop_particle(x, side, tag, h, beta, shear_strength, size, slopes):
 
 
 @ti.func
-def mirror_image(query, reflection, shift, is_wall, wall_normal, wall_friction):
+def mirror_image(query, reflection, shift, is_wall, wall_normal, wall_friction, wall_mirror):
     """Where particle i looks for neighbours: `query` (x_i itself, or its mirror image through
     a symmetry plane or wall), the image's reflection and shift (a neighbour k counts as its
-    ghost reflection @ x_k + shift), and for a rigid wall's image its normal and Coulomb
-    coefficient (boundaries.py)."""
+    ghost reflection @ x_k + shift), and for a rigid wall's image its normal, Coulomb
+    coefficient and rule (wall_mirror: rule "mirror"; boundaries.py)."""
     return ti.Struct(query=query, reflection=reflection, shift=shift, is_wall=is_wall,
-                     wall_normal=wall_normal, wall_friction=wall_friction)
+                     wall_normal=wall_normal, wall_friction=wall_friction, wall_mirror=wall_mirror)
 
 
 @ti.func
@@ -125,7 +125,15 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     different = (tag_k >> 1) != (tag_i >> 1)
     wall = False
     if ti.static(mirrored):
-        wall = image.is_wall != 0
+        # a wall's image pair is a contact pair, unless the wall's rule is "mirror" and the
+        # pair is pressed: neither side in tension along its line, and both compressed or the
+        # pair closing; then the mirror problem's ordinary pair (boundaries.py)
+        normal_i = e.dot(side_i.sigma @ e)
+        normal_k = e.dot(sigma_k @ e)
+        closing = (u_k - side_i.u).dot(e) < 0.0
+        pressed = normal_i <= 0.0 and normal_k <= 0.0 and \
+            (closing or (normal_i < 0.0 and normal_k < 0.0))
+        wall = image.is_wall != 0 and not (image.wall_mirror != 0 and pressed)
     different = different or wall
     touching = r < 0.5 * (particle.size + pairs.particle_size[k])   # r < r_c (theory.md §6)
     contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
@@ -343,7 +351,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
         particle = loop_particle(x_i, side_i, tag_i, hot.smoothing_length[i], hot.beta[i],
                                  pairs.shear_strength[i], pairs.particle_size[i], slopes_i)
         zero3 = ti.Vector([0.0, 0.0, 0.0])
-        itself = mirror_image(x_i, ti.Matrix.identity(float, 3), zero3, 0, zero3, 0.0)
+        itself = mirror_image(x_i, ti.Matrix.identity(float, 3), zero3, 0, zero3, 0.0, 0)
         total = _visit(scheme, artificial_stress, reconstruct, correct, False, batch, pad, params,
                        gradient, grid, hot, pairs, itself, particle,
                        sums(ti.static(slope_rows(reconstruct))))
@@ -356,7 +364,8 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                     image = mirror_image(query, reflection, shift,
                                          boundaries.image_is_wall(images, g),
                                          boundaries.image_wall_normal(images, g),
-                                         boundaries.image_wall_friction(images, g))
+                                         boundaries.image_wall_friction(images, g),
+                                         boundaries.image_wall_mirror(images, g))
                     total = _visit(scheme, artificial_stress, reconstruct, correct, True, batch,
                                    pad, params, gradient, grid, hot, pairs, image, particle,
                                    total)

@@ -5,7 +5,8 @@ Two flat-faced cubes (edge 3 mm) or two spheres (diameter 3 mm) of elastic steel
 above the contact stress) meet head-on at +-10 m/s, one empty lattice site between their
 nearest particles; `oblique`: the cubes offset by a third of their edge and sliding past each
 other at +-5 m/s as they meet (with --set solver.contact_friction=0.3 the Coulomb case);
-`wall`: one cube at 10 m/s onto a rigid wall, its nearest particles one lattice site from it. An elastic collision has restitution 1 (Hertz for the spheres, a plane wave
+`wall`: one cube at 10 m/s onto a rigid wall, its nearest particles one lattice site from it;
+`wall-mirror`: the same wall with rule="mirror" (theory.md §7.3). An elastic collision has restitution 1 (Hertz for the spheres, a plane wave
 reflected at the free faces for the cubes); what a scheme loses is numerical. Printed per
 scheme: the restitution (relative velocity of the bodies' centres of mass after / before), the
 kinetic energy kept, the largest kinetic energy over the run / the initial one, the lowest
@@ -31,7 +32,7 @@ STEEL = ('<material name="steel" density="7850 kg/m3" eos="murnaghan" bulk_modul
          'murnaghan_n="4" shear_modulus="80 GPa" strength="von-mises" yield_stress="100 GPa"/>')
 
 
-SHAPES = ("cube", "sphere", "oblique", "wall")
+SHAPES = ("cube", "sphere", "oblique", "wall", "wall-mirror")
 
 
 def scene_text(shape: str, dx: float, speed: float, scheme: str, end_time: float) -> str:
@@ -48,9 +49,10 @@ def scene_text(shape: str, dx: float, speed: float, scheme: str, end_time: float
     slide = 0.5 * speed if shape == "oblique" else 0.0
     bodies, boundary = [], ""
     sides = (("lower", -1.0), ("upper", 1.0))
-    if shape == "wall":
+    if shape in ("wall", "wall-mirror"):
         sides = (("upper", 1.0),)
-        boundary = '<boundary type="wall" point="0 0 0" normal="0 0 1"/>'
+        rule = ' rule="mirror"' if shape == "wall-mirror" else ""
+        boundary = f'<boundary type="wall" point="0 0 0" normal="0 0 1"{rule}/>'
     for name, sign in sides:
         geometry = primitive.format(x=sign * shift, z=sign * offset, s=size, r=0.5 * size)
         bodies.append(f'<body name="{name}" material="steel" dx="{dx} m" '
