@@ -113,6 +113,7 @@ class Body:
     temperature: Optional[float] = None  # initial temperature [K]; None = material room temperature
     velocities: Optional[np.ndarray] = None  # optional (N, 3) per-particle initial velocity
     deviatoric_stress: Optional[np.ndarray] = None  # optional (N, 6) initial S, order xx yy zz xy yz xz
+    fixed: Optional[np.ndarray] = None  # optional (N,) bool: particles held at rest (<... fixed="true">)
 
 
 @dataclass

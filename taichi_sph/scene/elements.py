@@ -197,13 +197,17 @@ def build_primitive(node: Node, values: dict, problems: Problems, first: bool):
         return None
     errors_before = problems.count()
     operation = "union"
-    if values.get("subtract") and values.get("intersect"):
-        problems.error(node, "a primitive cannot both subtract and intersect")
-    elif values.get("subtract") or values.get("intersect"):
-        operation = "subtract" if values.get("subtract") else "intersect"
+    chosen = [name for name in ("subtract", "intersect", "fixed") if values.get(name)]
+    if len(chosen) > 1:
+        problems.error(node, f"a primitive cannot both {chosen[0]} and {chosen[1]}: fixed "
+                             f"selects particles of the body held at rest, the others shape it",
+                       chosen[1])
+    elif chosen:
+        operation = {"subtract": "subtract", "intersect": "intersect", "fixed": "fix"}[chosen[0]]
         if first:
-            problems.error(node, f"the first primitive of a body cannot {operation}: "
-                                 f"it defines the body's material and lattice")
+            what = "be fixed" if operation == "fix" else operation
+            problems.error(node, f"the first primitive of a body cannot {what}: "
+                                 f"it defines the body's material and lattice", chosen[0])
     rotation = _rotation(node, values, problems)
     if problems.count() > errors_before:
         return None

@@ -27,7 +27,7 @@ import numpy as np
 
 from taichi_sph.scene.shapes import Shape
 
-OPERATIONS = ("union", "subtract", "intersect")
+OPERATIONS = ("union", "subtract", "intersect", "fix")   # fix: selects particles held at rest
 DEFAULT_CHUNK_POINTS = 1_000_000   # lattice points tested at once (memory ~ 100 B per point)
 
 
@@ -104,6 +104,8 @@ def body_bounds(primitives, to_frame=None) -> tuple:
     that maps world points (N, 3) to that frame."""
     low, high = None, None
     for index, primitive in enumerate(primitives):
+        if primitive.operation == "fix":
+            continue                          # selects particles, shapes nothing
         corners = primitive.corners() if to_frame is None else to_frame(primitive.corners())
         lo, hi = corners.min(axis=0), corners.max(axis=0)
         if index == 0 or primitive.operation == "union":
@@ -115,9 +117,12 @@ def body_bounds(primitives, to_frame=None) -> tuple:
 
 
 def inside_body(primitives, points: np.ndarray) -> np.ndarray:
-    """Combine the primitives in order (union / subtract / intersect) on world points."""
+    """Combine the primitives in order (union / subtract / intersect) on world points; "fix"
+    primitives shape nothing (fixed_mask)."""
     mask = np.zeros(len(points), dtype=bool)
     for index, primitive in enumerate(primitives):
+        if primitive.operation == "fix":
+            continue
         inside = primitive.inside(points)
         if index == 0 or primitive.operation == "union":
             mask |= inside
@@ -190,6 +195,18 @@ def lattice_index_ranges(primitives, lattice: Lattice, keep_planes=()) -> list:
     first = np.floor(lower / lattice.dx - lattice.offset).astype(np.int64)
     last = np.ceil(upper / lattice.dx - lattice.offset).astype(np.int64)
     return [(int(a), int(b)) for a, b in zip(first, last)]
+
+
+def fixed_mask(primitives, positions: np.ndarray):
+    """The particles (N,) held at rest: inside any primitive with operation "fix"
+    (<... fixed="true">); None when the body has none."""
+    fixing = [p for p in primitives if p.operation == "fix"]
+    if not fixing:
+        return None
+    mask = np.zeros(len(positions), dtype=bool)
+    for primitive in fixing:
+        mask |= primitive.inside(np.asarray(positions, dtype=float))
+    return mask
 
 
 def fill_body(primitives, dx: float, keep_planes=(), symmetry_planes=None,

@@ -200,9 +200,14 @@ def _make_bodies(scene: dict, values: dict, problems: Problems, generate: bool) 
                     problems.warn(node, f"symmetry plane with normal {tuple(plane.normal)} is "
                                         f"not aligned with the body's lattice: particles "
                                         f"near it are not mirror-symmetric")
+        fixed = geometry.fixed_mask(primitives, positions) if generate else None
+        if fixed is not None and len(positions) and not fixed.any():
+            problems.error(node, "its fixed primitives hold no particle of the body: nothing "
+                                 "would be held at rest")
         bodies.append(Body(name=v["name"], material=v["material"], positions=positions,
                            dx=v["dx"], velocity=tuple(v.get("velocity", (0.0, 0.0, 0.0))),
-                           role=v.get("role", "other"), temperature=v.get("temperature")))
+                           role=v.get("role", "other"), temperature=v.get("temperature"),
+                           fixed=fixed))
     return bodies
 
 

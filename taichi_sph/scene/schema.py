@@ -114,7 +114,7 @@ BODY = {
 
 PLACEMENT = {
     "center": V("length", required=True), "axis": V(), "angle": Q("angle"),
-    "direction": V(), "subtract": BOOL, "intersect": BOOL,
+    "direction": V(), "subtract": BOOL, "intersect": BOOL, "fixed": BOOL,
 }
 LENGTH = Q("length", "positive", True)
 PRIMITIVES = {

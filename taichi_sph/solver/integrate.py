@@ -68,6 +68,21 @@ def advance_from_start(n: ti.i32, step: float,
 
 
 @ti.kernel
+def hold_fixed(n: ti.i32, table: ti.types.ndarray(dtype=float, ndim=2),
+               material: ti.types.ndarray(dtype=ti.i32, ndim=1),
+               velocity: ti.types.ndarray(ndim=1), acceleration: ti.types.ndarray(ndim=1)):
+    """Particles held at rest (a material row with materials.FIXED, <... fixed="true">): zero
+    velocity and acceleration after every rate evaluation, so that neither integrator moves
+    them; they keep their density, stress and energy rates (a clamped support deforms with
+    the body's stresses, it does not move). Their pairs' energy terms still balance: the work
+    of a force on a particle at rest is zero (theory.md §7.6)."""
+    for i in range(n):
+        if table[material[i], mat.FIXED] > 0.5:
+            velocity[i] = ti.Vector([0.0, 0.0, 0.0])
+            acceleration[i] = ti.Vector([0.0, 0.0, 0.0])
+
+
+@ti.kernel
 def euler_step(n: ti.i32, dt: float,
                position: ti.types.ndarray(ndim=1),
                velocity: ti.types.ndarray(ndim=1),

@@ -55,6 +55,7 @@ FAIL_D5 = next(_column)                   # Johnson-Cook D5
 FAIL_STRAIN_MIN = next(_column)           # floor of the failure strain
 FAIL_TRIAXIALITY_CUTOFF = next(_column)   # triaxiality below which no damage grows
 FAIL_LENGTH = next(_column)               # failure length l [m] of the nonlocal average
+FIXED = next(_column)                     # 1: a row of particles held at rest (model.fixed_rows)
 N_COLUMNS = next(_column)
 
 EOS_MURNAGHAN, EOS_MIE_GRUNEISEN, EOS_TILLOTSON = 0, 1, 2
@@ -68,9 +69,12 @@ def _finite(value: float) -> float:
     return HUGE if not math.isfinite(value) else float(value)
 
 
-def material_table(materials) -> np.ndarray:
-    """Pack a list of `description.Material` into an (n_materials, N_COLUMNS) float64 table."""
+def material_table(materials, fixed=None) -> np.ndarray:
+    """Pack a list of `description.Material` into an (n_materials, N_COLUMNS) float64 table;
+    `fixed` (a bool per row, default none) marks the rows of particles held at rest."""
     table = np.zeros((len(materials), N_COLUMNS), dtype=np.float64)
+    for row, held in enumerate(fixed or ()):
+        table[row, FIXED] = 1.0 if held else 0.0
     for row, m in enumerate(materials):
         table[row, RHO0] = m.density
         table[row, BULK] = m.bulk_modulus

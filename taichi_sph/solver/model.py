@@ -82,8 +82,14 @@ class Model:
         self.reference_smoothing_length_np = np.array(
             [reference_smoothing_length(settings, b) for b in scene.bodies], dtype=np.float64)
         self.material_names = sorted({b.material for b in scene.bodies})
-        self.materials = [scene.materials[name] for name in self.material_names]
-        self.table_np = materials.material_table(self.materials)
+        # a row more for each material with particles held at rest (<... fixed="true">): its
+        # copy with materials.FIXED set, the row of those particles (state.initial_arrays)
+        held = sorted({b.material for b in scene.bodies if b.fixed is not None and b.fixed.any()})
+        self.fixed_rows = {name: len(self.material_names) + k for k, name in enumerate(held)}
+        self.has_fixed = bool(held)
+        self.materials = [scene.materials[name] for name in self.material_names + held]
+        self.table_np = materials.material_table(
+            self.materials, fixed=[False] * len(self.material_names) + [True] * len(held))
         self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
         # the batched CPU pair loop (schemes.py); 0: the unbatched (GPU) loop
         batch = defaults.NEIGHBOURS["cpu_pair_batch"] if arch in ("x64", "arm64") else 0

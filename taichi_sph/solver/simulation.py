@@ -77,7 +77,7 @@ class Simulation(StateIO):
 
     def _initial_arrays(self, keep: np.ndarray | None = None) -> dict:
         """Set-up hook: state.initial_arrays of the scene (a decomposed run keeps its own)."""
-        return initial_arrays(self.scene, self.model.material_names, keep)
+        return initial_arrays(self.scene, self.model.material_names, keep, self.model.fixed_rows)
 
     def _check_initial_neighbours(self):
         counts = self.state.neighbour_count.to_numpy()[:self.n]
@@ -182,6 +182,8 @@ class Simulation(StateIO):
             s.slopes, s.slopes_new, s.process, self.rank)
         if reconstruct:
             pair_loop.store_slopes(self.n, s.slopes, s.slopes_new)
+        if self.model.has_fixed:     # particles held at rest (<... fixed="true">)
+            integrate.hold_fixed(self.n, self.model.table, s.material, s.velocity, s.acceleration)
 
     def _pack(self, pack_type, arrays: dict):
         """An argument pack of compute_rates or pair_inputs (pair_loop.HotInputs, GridArrays,

@@ -174,11 +174,13 @@ def reference_smoothing_length(settings, body) -> float:
     return settings.h_factor * body.dx
 
 
-def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dict:
+def initial_arrays(scene, material_names, keep: np.ndarray | None = None,
+                   fixed_rows: dict | None = None) -> dict:
     """Every per-particle array (LAYOUT) of the initial state of `scene`, host side: all the
     scene's particles, in body order (slot == particle id), or only those where the boolean
     mask `keep` (over particle ids) is true (a decomposed run's process: it never builds the
-    arrays of the others). `material_names`: the material of each table row (Model)."""
+    arrays of the others). `material_names`: the material of each table row (Model);
+    `fixed_rows`: the row of each material's particles held at rest (Model.fixed_rows)."""
     settings = scene.solver
     arrays = {name: [] for name in ("position", "velocity", "mass", "density", "smoothing_length",
                                     "material", "body", "internal_energy", "thermal_energy",
@@ -197,10 +199,15 @@ def initial_arrays(scene, material_names, keep: np.ndarray | None = None) -> dic
                 np.asarray(body.velocities, dtype=np.float64).reshape(total_b, 3)[mine])
         else:
             arrays["velocity"].append(np.tile(np.asarray(body.velocity, dtype=np.float64), (count, 1)))
+        if body.fixed is not None:             # held at rest from the start
+            arrays["velocity"][-1][np.asarray(body.fixed, dtype=bool)[mine]] = 0.0
         arrays["mass"].append(np.full(count, m.density * body.dx ** 3))
         arrays["density"].append(np.full(count, m.density))
         arrays["smoothing_length"].append(np.full(count, reference_smoothing_length(settings, body)))
-        arrays["material"].append(np.full(count, material_names.index(body.material), np.int32))
+        rows = np.full(total_b, material_names.index(body.material), np.int32)
+        if body.fixed is not None and fixed_rows:
+            rows[np.asarray(body.fixed, dtype=bool)] = fixed_rows[body.material]
+        arrays["material"].append(rows[mine])
         arrays["body"].append(np.full(count, index, np.int32))
         energy = 0.0
         if body.temperature is not None and math.isfinite(m.specific_heat):

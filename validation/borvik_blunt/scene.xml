@@ -14,9 +14,12 @@
     arne_hrc53 (bilinear elastic-plastic, yield 1.9 GPa, no failure), both model="johnson-cook"
     (Mie-Grueneisen EOS); failure length 1.6 mm (the steel presets').
   - quarter model: symmetry planes x = 0 and y = 0 through the axis z.
-  - plate: radius 50 mm (4.2 plate thicknesses, 2.5 projectile diameters) with a free rim. The
-    solver has no clamped ring; docs/validation.md says why the radius is what it is and how
-    the doubling check (100 mm) measures its effect on V50.
+  - plate: radius 60 mm, clamped: its particles beyond 50 mm from the axis are held at rest
+    (the fixed capsule_shell: 50 mm <= r < 60 mm across the whole thickness), a clamp 5
+    projectile radii from the axis where the test's frame held the plate at 250 mm;
+    docs/validation.md says why, and how the doubling check (clamp at 100 mm) measures what it
+    does to V50. A free plate of 50 mm radius dished and went along with the projectile
+    instead of shearing out a plug (docs/validation.md).
   - the plate's front face at z = 0, the projectile's nose 2 mm above it, along -z: the
     nearest particles of the two bodies are then more than 2h apart at both levels (no
     interaction before the impact).
@@ -35,7 +38,8 @@
   <material name="arne" preset="arne_hrc53" model="johnson-cook"/>
 
   <body name="plate" material="weldox" dx="1 mm" role="target">
-    <cylinder center="0 0 -6 mm" radius="50 mm" length="12 mm"/>
+    <cylinder center="0 0 -6 mm" radius="60 mm" length="12 mm"/>
+    <capsule_shell center="0 0 -6 mm" radius="60 mm" length="20 mm" thickness="10 mm" fixed="true"/>
   </body>
   <body name="projectile" material="arne" dx="1 mm" velocity="0 0 -202.95 m/s" role="projectile">
     <cylinder center="0 0 42 mm" radius="10 mm" length="80 mm"/>
