@@ -369,16 +369,12 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                     total = _visit(scheme, artificial_stress, reconstruct, correct, True, batch,
                                    pad, params, gradient, grid, hot, pairs, image, particle,
                                    total)
-        d_rho = total.density_rate
-        d_u = total.acceleration
-        d_e = total.energy_rate
-        count = total.count
         moment = total.moment
         slopes = total.slopes
-        rates.density_rate[i] = d_rho
-        rates.acceleration[i] = d_u
-        rates.internal_energy_rate[i] = d_e
-        rates.neighbour_count[i] = count
+        rates.density_rate[i] = total.density_rate
+        rates.acceleration[i] = total.acceleration
+        rates.internal_energy_rate[i] = total.energy_rate
+        rates.neighbour_count[i] = total.count
         if ti.static(correct):    # theory.md §2.4: L <- L B, B = moment^-1; B = I if ill-conditioned
             trace = moment.trace()
             smallest = 4.0 * moment.determinant() / ti.max(trace * trace, 1.0e-30)  # <= lambda_min
