@@ -73,8 +73,7 @@ def material_table(materials, fixed=None) -> np.ndarray:
     """Pack a list of `description.Material` into an (n_materials, N_COLUMNS) float64 table;
     `fixed` (a bool per row, default none) marks the rows of particles held at rest."""
     table = np.zeros((len(materials), N_COLUMNS), dtype=np.float64)
-    for row, held in enumerate(fixed or ()):
-        table[row, FIXED] = 1.0 if held else 0.0
+    table[:, FIXED] = np.asarray(fixed if fixed is not None else [False] * len(materials), float)
     for row, m in enumerate(materials):
         table[row, RHO0] = m.density
         table[row, BULK] = m.bulk_modulus
@@ -267,12 +266,10 @@ def log_rate_ratio(table: ti.template(), m, strain_rate):
 
 @ti.func
 def rate_factor(table: ti.template(), m, strain_rate, exponent):
-    """The strain-rate factor of Johnson-Cook strength (exponent C) and damage (D4), in the
-    material's form (theory.md §3.4): "log", 1 + exponent ln eps_rate* with eps_rate* clamped
-    >= 1 (Johnson & Cook 1983, 1985); "power", (1 + eps_rate/eps_rate0)^exponent (Borvik,
-    Hopperstad, Berstad & Langseth 2001, Eur. J. Mech. A/Solids 20, eq. 1 and 5: 1 at rest, no
-    clamp needed). Both give 1 + exponent eps_rate* to first order at small exponents, and
-    differ by a few per cent at the rates of plugging (docs/materials.md)."""
+    """The strain-rate factor of Johnson-Cook strength (exponent C) and damage (D4) in the
+    material's form (theory.md §3.4): "log", 1 + exponent ln eps_rate*, eps_rate* >= 1 (Johnson
+    & Cook 1983, 1985); "power", (1 + eps_rate/eps_rate0)^exponent (Borvik et al. 2001, eq. 1
+    and 5; docs/materials.md)."""
     factor = 1.0 + exponent * log_rate_ratio(table, m, strain_rate)
     if table[m, JC_RATE_FORM] == RATE_FORM_POWER:
         factor = ti.pow(1.0 + ti.max(strain_rate, 0.0) / table[m, JC_RATE0], exponent)

@@ -78,6 +78,30 @@ def sums(rows: ti.template()):
 
 
 @ti.func
+def _contact_bits(mirrored: ti.template(), image, particle, tag_k, u_k, sigma_k, e, r, size_k):
+    """(the pair's schemes.CONTACT_* bits, different, wall) of particle i and neighbour k (its
+    ghost through `image` when `mirrored`), theory.md §6.1: different bodies by the pair tags;
+    a rigid wall's image pair is a contact pair too, unless the wall's rule is "mirror" and the
+    pair is pressed (neither side in tension along e_R, and both compressed or the pair closing:
+    then the mirror problem's ordinary pair, boundaries.py); touching when r < (d_i + d_k)/2."""
+    different = (tag_k >> 1) != (particle.tag >> 1)
+    wall = False
+    if ti.static(mirrored):
+        normal_i = e.dot(particle.side.sigma @ e)
+        normal_k = e.dot(sigma_k @ e)
+        closing = (u_k - particle.side.u).dot(e) < 0.0
+        pressed = normal_i <= 0.0 and normal_k <= 0.0 and \
+            (closing or (normal_i < 0.0 and normal_k < 0.0))
+        wall = image.is_wall != 0 and not (image.wall_mirror != 0 and pressed)
+    different = different or wall
+    touching = r < 0.5 * (particle.size + size_k)     # r < r_c (theory.md §6.5)
+    contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
+        ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + \
+        ti.cast(wall, ti.i32) * CONTACT_WALL
+    return contact, different, wall
+
+
+@ti.func
 def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstruct: ti.template(),
                path: ti.template(), correct: ti.template(), mirrored: ti.template(),
                params: ti.template(),
@@ -122,23 +146,8 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     iv_k = pairs.impedance_volume[k]                  # (Z_l, Z_t, V)
     tag_i = particle.tag
     tag_k = pairs.pair_tag[k]                         # failed + 2 body (pair_inputs)
-    different = (tag_k >> 1) != (tag_i >> 1)
-    wall = False
-    if ti.static(mirrored):
-        # a wall's image pair is a contact pair, unless the wall's rule is "mirror" and the
-        # pair is pressed: neither side in tension along its line, and both compressed or the
-        # pair closing; then the mirror problem's ordinary pair (boundaries.py)
-        normal_i = e.dot(side_i.sigma @ e)
-        normal_k = e.dot(sigma_k @ e)
-        closing = (u_k - side_i.u).dot(e) < 0.0
-        pressed = normal_i <= 0.0 and normal_k <= 0.0 and \
-            (closing or (normal_i < 0.0 and normal_k < 0.0))
-        wall = image.is_wall != 0 and not (image.wall_mirror != 0 and pressed)
-    different = different or wall
-    touching = r < 0.5 * (particle.size + pairs.particle_size[k])   # r < r_c (theory.md §6)
-    contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
-        ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + \
-        ti.cast(wall, ti.i32) * CONTACT_WALL
+    contact, different, wall = _contact_bits(mirrored, image, particle, tag_k, u_k, sigma_k, e, r,
+                                             pairs.particle_size[k])
     rho_k = hot.density[k]
     side_k = pair_side(u_k, rho_k, rho_k * pairs.inverse_density_squared[k], hot.mass[k], iv_k[2],
                        sigma_k * pairs.inverse_density_squared[k], sigma_k, hot.sound_speed[k],
