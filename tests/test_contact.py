@@ -160,7 +160,7 @@ def test_wall_friction_obeys_coulombs_law_in_a_sliding_impact():
     with 30 m/s along it, slides through the whole impact (30 m/s against a normal 10 m/s), so
     Coulomb's law of a sliding impact holds for the body's impulses (Routh; the wall's push is
     the only normal force, its friction the only tangential one): |delta u_t| = mu |delta u_n|,
-    never more; the rate limit that stops a slow particle at rest (pair_loop._wall_friction)
+    never more; the rate limit that stops a slow particle at rest (pair_contact.wall_friction_acceleration)
     may only make it less (measured 0.0999). The wall does no work: the total energy keeps
     the frictionless run's (integration error), the lost kinetic energy is heat."""
     mu = 0.1

@@ -85,3 +85,18 @@ def test_wall_rule_errors_name_the_line_and_attribute(boundary, attribute):
 </scene>"""
     with pytest.raises(InputError, match=rf"bad.xml:5.*<boundary>.*{attribute}"):
         load_scene_string(text, source_name="bad.xml")
+
+
+def test_the_mirror_rule_is_refused_off_the_cpu():
+    """Vulkan miscompiled a kernel holding the mirror rule's test (docs/numerics.md, "The wall
+    rule"): a scene with such a wall is refused there, with the reason, before any kernel runs;
+    on the CPU it is accepted."""
+    from taichi_sph.solver import model, runtime
+    from taichi_sph.solver.pair_contact import MIRROR_RULE_WALLS
+    m = elastic_material()
+    block = Body("block", m.name, box_lattice([0, 0, 3 * DX], [2 * DX] * 3, DX), DX)
+    sc = scene([block], [m], [Boundary("wall", (0, 0, 0), (0, 0, 1.0), 0.0, "mirror")])
+    runtime.init("cpu", "f32")
+    assert model.Model(sc, "x64").image_level == MIRROR_RULE_WALLS
+    with pytest.raises(InputError, match="rule='mirror'.*CPU only"):
+        model.Model(sc, "vulkan")

@@ -14,7 +14,7 @@ their combined image, a translation by twice the gap, matters only for bodies th
 - wall (rigid, can only push; theory.md §7.3): with rule "contact" (the default, the
   specification's rule) every wall-image pair is a contact pair (schemes.contact_pair_rates:
   the normal traction only, clamped to compression, the chi gate on L and the density rate),
-  with the wall's Coulomb `friction` (default 0) applied by pair_loop._wall_friction, all of its
+  with the wall's Coulomb `friction` (default 0) applied by pair_contact.wall_friction_acceleration, all of its
   heat to the particle. With rule "mirror" a wall-image pair whose two stresses both compress
   along the pair's line (e_R . sigma . e_R < 0 for the particle and the ghost) is the mirror
   problem's ordinary pair, as at a symmetry plane (the mirror problem is exact for a body

@@ -101,6 +101,15 @@ class Model:
         self.planes = runtime.upload(boundaries.plane_table(scene.boundaries))
         self.n_planes = len(scene.boundaries)
         images, self.n_images = boundaries.image_table(scene.boundaries)
+        # pair_loop's image level: none, images, images with a wall of rule "mirror" (which
+        # alone compile the mirror rule's test)
+        self.image_level = 0 if self.n_images == 0 else 2 if any(
+            b.type == "wall" and b.rule == "mirror" for b in scene.boundaries) else 1
+        if self.image_level == 2 and arch not in ("x64", "arm64"):
+            raise InputError([f"<boundary type='wall' rule='mirror'> runs on the CPU only: on "
+                              f"{arch} its pressed-pair test is not verified (on Vulkan a "
+                              f"kernel holding it disagreed with the CPU, docs/numerics.md "
+                              f"'The wall rule'); use rule='contact' or --arch cpu"])
         self.images = runtime.upload(images)
         self.reference_smoothing_length = runtime.upload(self.reference_smoothing_length_np)
         self.params = runtime.upload(self.parameter_table())

@@ -12,12 +12,12 @@ import taichi as ti
 from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries
 from taichi_sph.solver.kernel import kernel_derivative
+from taichi_sph.solver.pair_contact import contact_bits, wall_friction_acceleration
 from taichi_sph.solver.slopes import pair_increments, pair_slopes, slope_rows, velocity_rows
 from taichi_sph.solver.neighbours import (GR_EDGE, GR_RADIUS, continuous_cell_coordinates,
                                          row_slots, stencil_rows)
-from taichi_sph.solver.schemes import (CONTACT_BODIES, CONTACT_TOUCHING, CONTACT_WALL, PATH_ALL,
-                                      PATH_CONTACT, PATH_ORDINARY, PairInputs, pair_geometry,
-                                      pair_rates, pair_side, symmetric_matrix)
+from taichi_sph.solver.schemes import (PATH_ALL, PATH_CONTACT, PATH_ORDINARY, PairInputs,
+                                      pair_geometry, pair_rates, pair_side, symmetric_matrix)
 
 
 @ti.func
@@ -27,24 +27,6 @@ def _accepted(k, query, h_i, position: ti.template(), smoothing_length: ti.templ
     r2 = offset.dot(offset)
     support = h_i + smoothing_length[k]               # 2 h_ik
     return ti.cast(r2 > 0.0, ti.i32) & ti.cast(r2 < support * support, ti.i32)
-
-
-@ti.func
-def _wall_friction(friction, push, u_i, wall_normal, scale, z_t_i, shear_strength_i):
-    """The Coulomb friction of a rigid wall on particle i from one of its wall-image pairs
-    (theory.md §7.3, last paragraph; boundaries.py), as an acceleration against i's sliding
-    velocity u_t (the wall is at rest): magnitude min(mu_f push, scale k_i, scale Z_t,i |u_t|),
-    push = the pair's normal acceleration away from the wall, scale = 2 m_k |W'|/(rho_i rho_k),
-    k_i = shear_strength_i: the contact's t_f = min(mu_f |sigma_n|, k, Z_t_bar |s|) with
-    Z_t_bar = Z_t,i for a rigid wall, so a slow particle is brought to rest, not pushed
-    backwards. Zero when i does not slide or the pair does not push."""
-    slide = u_i - u_i.dot(wall_normal) * wall_normal
-    speed = slide.norm()
-    result = ti.Vector([0.0, 0.0, 0.0])
-    if speed > 0.0 and push > 0.0:
-        magnitude = ti.min(ti.min(friction * push, scale * shear_strength_i), scale * z_t_i * speed)
-        result = -magnitude / speed * slide
-    return result
 
 
 @ti.func
@@ -75,30 +57,6 @@ def sums(rows: ti.template()):
     return ti.Struct(density_rate=0.0, acceleration=ti.Vector([0.0, 0.0, 0.0]),
                      energy_rate=0.0, slopes=ti.Matrix.zero(float, rows, 3),
                      moment=ti.Matrix.zero(float, 3, 3), count=0)
-
-
-@ti.func
-def _contact_bits(mirrored: ti.template(), image, particle, tag_k, u_k, sigma_k, e, r, size_k):
-    """(the pair's schemes.CONTACT_* bits, different, wall) of particle i and neighbour k (its
-    ghost through `image` when `mirrored`), theory.md §6.1: different bodies by the pair tags;
-    a rigid wall's image pair is a contact pair too, unless the wall's rule is "mirror" and the
-    pair is pressed (neither side in tension along e_R, and both compressed or the pair closing:
-    then the mirror problem's ordinary pair, boundaries.py); touching when r < (d_i + d_k)/2."""
-    different = (tag_k >> 1) != (particle.tag >> 1)
-    wall = False
-    if ti.static(mirrored):
-        normal_i = e.dot(particle.side.sigma @ e)
-        normal_k = e.dot(sigma_k @ e)
-        closing = (u_k - particle.side.u).dot(e) < 0.0
-        pressed = normal_i <= 0.0 and normal_k <= 0.0 and \
-            (closing or (normal_i < 0.0 and normal_k < 0.0))
-        wall = image.is_wall != 0 and not (image.wall_mirror != 0 and pressed)
-    different = different or wall
-    touching = r < 0.5 * (particle.size + size_k)     # r < r_c (theory.md §6.5)
-    contact = ti.cast(different, ti.i32) * CONTACT_BODIES + \
-        ti.cast(different and touching, ti.i32) * CONTACT_TOUCHING + \
-        ti.cast(wall, ti.i32) * CONTACT_WALL
-    return contact, different, wall
 
 
 @ti.func
@@ -146,7 +104,7 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     iv_k = pairs.impedance_volume[k]                  # (Z_l, Z_t, V)
     tag_i = particle.tag
     tag_k = pairs.pair_tag[k]                         # failed + 2 body (pair_inputs)
-    contact, different, wall = _contact_bits(mirrored, image, particle, tag_k, u_k, sigma_k, e, r,
+    contact, different, wall = contact_bits(mirrored, image, particle, tag_k, u_k, sigma_k, e, r,
                                              pairs.particle_size[k])
     rho_k = hot.density[k]
     side_k = pair_side(u_k, rho_k, rho_k * pairs.inverse_density_squared[k], hot.mass[k], iv_k[2],
@@ -164,9 +122,10 @@ def _neighbour(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     if ti.static(mirrored):
         if wall and image.wall_friction > 0.0:
             scale = 2.0 * abs_dw * iv_k[2] * side_i.inv_rho
-            friction = _wall_friction(image.wall_friction, p_u.dot(image.wall_normal), side_i.u,
-                                      image.wall_normal, scale, side_i.z_t,
-                                      particle.shear_strength)
+            friction = wall_friction_acceleration(image.wall_friction,
+                                                  p_u.dot(image.wall_normal), side_i.u,
+                                                  image.wall_normal, scale, side_i.z_t,
+                                                  particle.shear_strength)
             p_u += friction
             p_e -= side_i.u.dot(friction)         # the wall does no work: all of it is heat
     ordinary = not different and (tag_i & 1) == 0 and (tag_k & 1) == 0 and \
@@ -375,7 +334,7 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
                                          boundaries.image_wall_normal(images, g),
                                          boundaries.image_wall_friction(images, g),
                                          boundaries.image_wall_mirror(images, g))
-                    total = _visit(scheme, artificial_stress, reconstruct, correct, True, batch,
+                    total = _visit(scheme, artificial_stress, reconstruct, correct, has_images, batch,
                                    pad, params, gradient, grid, hot, pairs, image, particle,
                                    total)
         moment = total.moment

@@ -173,7 +173,7 @@ class Simulation(StateIO):
         reconstruct = self.model.reconstruct
         pair_loop.compute_rates(
             self.model.scheme_id, self.model.artificial_stress_on, reconstruct,
-            self.model.gradient_correction, self.model.n_images > 0, *self.model.pair_batch,
+            self.model.gradient_correction, self.model.image_level, *self.model.pair_batch,
             self.n, self._pack(pair_loop.HotInputs, {k: getattr(s, k) for k in pair_loop.HOT_INPUTS}),
             pair_inputs, self.model.params,
             self._pack(pair_loop.GridArrays, {k: getattr(g, k) for k in pair_loop.GRID_ARRAYS}),
