@@ -420,3 +420,27 @@ def test_resume_with_nonlocal_damage_is_bitwise_equal(tmp_path):
     plate = summary_a["bodies"]["plate"]
     assert plate["damage_max"] == pytest.approx(float(a["damage"][a["body"] == 0].max()))
     assert summary_a["bodies"] == summary_b["bodies"]
+
+
+def test_a_particle_fails_at_the_critical_damage():
+    """critical_damage D_c (default 1, Johnson & Cook 1985): the failure check fails a particle
+    at D >= D_c and not below; with D_c = 0.3 a damage of 0.35 fails it, the default keeps it."""
+    import taichi as ti
+    from taichi_sph.solver import materials, runtime
+    runtime.init("cpu", "f64")
+
+    @ti.kernel
+    def check(table: ti.types.ndarray(dtype=float, ndim=2), damage: float) -> ti.i32:
+        s = ti.Vector([0.0, 0.0, 0.0, 1e8, 0.0, 0.0])
+        _, _, failed = materials.failure_check(table, 0, 0.0, s, damage, 0)
+        return failed
+
+    def table_of(**attributes):
+        material = Material(name="m", density=7850.0, bulk_modulus=1e11, failure_strain=0.3,
+                            **attributes)
+        t = runtime.ndarray(ti.f64, (1, materials.N_COLUMNS))
+        t.from_numpy(materials.material_table([material]))
+        return t
+    default, critical = table_of(), table_of(critical_damage=0.3)
+    assert check(default, 0.35) == 0 and check(default, 1.0) == 1
+    assert check(critical, 0.29) == 0 and check(critical, 0.35) == 1

@@ -80,6 +80,7 @@ MATERIAL = {
     "failure_triaxiality_cutoff": -1.0 / 3.0,  # sigma*_c: no damage where sigma* < this
                                    # (Bao & Wierzbicki 2005); -inf reproduces LS-DYNA *MAT_015
     "failure_length": 0.0,         # l [m]: nonlocal averaging length of the damage drive; 0 = local rule
+    "critical_damage": 1.0,        # D_c: a particle fails when its damage reaches it (JC 1985: 1)
     "tillotson_a": 0.5,            # Tillotson a: 0.5 for every material of Tillotson (1962)
     "tillotson_b": 1.5,            # Tillotson b (1.63 aluminium, 1.5 iron and basalt)
     "tillotson_alpha": 5.0,        # Tillotson alpha of the expanded states (5 for metals, rock)

@@ -84,6 +84,7 @@ class Material:
     failure_strain_min: float = defaults.MATERIAL["failure_strain_min"]
     failure_triaxiality_cutoff: float = defaults.MATERIAL["failure_triaxiality_cutoff"]
     failure_length: float = defaults.MATERIAL["failure_length"]   # l [m]; 0: local damage
+    critical_damage: float = defaults.MATERIAL["critical_damage"]  # D_c: fails at damage >= D_c
 
     def reference_sound_speed(self) -> float:
         """Bulk sound speed at rho0 [m/s]: sqrt(K/rho0) (Murnaghan), c0 (Mie-Grueneisen),

@@ -102,6 +102,7 @@ MATERIAL_FIELDS = {
     "failure_strain_min": Q(check="positive"),
     "failure_triaxiality_cutoff": Q(infinite_ok=True),
     "failure_length": Q("length", "nonnegative"),
+    "critical_damage": Q(check="positive"),
 }
 MATERIAL = {"name": REQUIRED_TEXT, "preset": C(presets.PRESETS), "model": C(presets.MODELS),
             **MATERIAL_FIELDS}

@@ -55,6 +55,7 @@ FAIL_D5 = next(_column)                   # Johnson-Cook D5
 FAIL_STRAIN_MIN = next(_column)           # floor of the failure strain
 FAIL_TRIAXIALITY_CUTOFF = next(_column)   # triaxiality below which no damage grows
 FAIL_LENGTH = next(_column)               # failure length l [m] of the nonlocal average
+FAIL_DAMAGE = next(_column)               # critical damage D_c: failure at damage >= D_c
 FIXED = next(_column)                     # 1: a row of particles held at rest (model.fixed_rows)
 N_COLUMNS = next(_column)
 
@@ -107,14 +108,12 @@ def material_table(materials, fixed=None) -> np.ndarray:
         table[row, TL_ECV] = m.tillotson_Ecv
         table[row, TL_ALPHA] = m.tillotson_alpha
         table[row, TL_BETA] = m.tillotson_beta
-        table[row, FAIL_D2] = m.failure_d2
-        table[row, FAIL_D3] = m.failure_d3
-        table[row, FAIL_D4] = m.failure_d4
-        table[row, FAIL_D5] = m.failure_d5
+        table[row, FAIL_D2:FAIL_D5 + 1] = (m.failure_d2, m.failure_d3, m.failure_d4, m.failure_d5)
         table[row, FAIL_STRAIN_MIN] = m.failure_strain_min
         cutoff = m.failure_triaxiality_cutoff
         table[row, FAIL_TRIAXIALITY_CUTOFF] = -HUGE if cutoff == -math.inf else _finite(cutoff)
         table[row, FAIL_LENGTH] = m.failure_length
+        table[row, FAIL_DAMAGE] = m.critical_damage
     return table
 
 
@@ -359,14 +358,15 @@ def damage_increment(table: ti.template(), m, pressure, deviatoric_stress, plast
 
 @ti.func
 def failure_check(table: ti.template(), m, pressure, deviatoric_stress, damage, failed):
-    """A particle fails for good at D >= 1 (theory.md §4.4) or p < -p_spall; a failed particle
+    """A particle fails for good at D >= D_c (1 unless critical_damage says; theory.md §4.4) or
+    p < -p_spall; a failed particle
     carries no deviatoric stress and no tension (S = 0, p >= 0).
     Returns (pressure, deviatoric stress, failed)."""
     p = pressure
     s = deviatoric_stress
     is_failed = failed
     if is_failed == 0:
-        if damage >= 1.0 or p < -table[m, SPALL]:
+        if damage >= table[m, FAIL_DAMAGE] or p < -table[m, SPALL]:
             is_failed = 1
     if is_failed != 0:
         s = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
