@@ -48,7 +48,7 @@ def test_a_block_pressed_on_a_mirror_wall_moves_as_at_a_symmetry_plane(scheme):
     symmetry = _sorted(_block_at(Boundary("symmetry", (0, 0, 0), (0, 0, 1.0)), end, scheme)[0])
     contact = _sorted(_block_at(Boundary("wall", (0, 0, 0), (0, 0, 1.0)), end, scheme)[0])
     pressed = np.average(mirror["velocity"][:, 2], weights=mirror["mass"])
-    assert -SPEED < pressed < 0.0 or abs(pressed) < SPEED      # mid-impact, still pressing
+    assert -SPEED < pressed < 0.0                               # mid-impact, still pressing
     assert mirror["pressure"].max() > 1e6                       # the block is compressed
     difference = np.abs(mirror["velocity"] - symmetry["velocity"]).max()
     assert difference < 1e-6 * SPEED, difference

@@ -66,6 +66,7 @@ from taichi_sph.scene import description
 from taichi_sph.solver import boundaries, materials, runtime
 from taichi_sph.output import files as output
 from taichi_sph.solver.kernel import kernel_value
+from taichi_sph.solver.state import particle_argpack
 from taichi_sph.solver.pair_loop import GRID_ARRAYS, GridArrays
 from taichi_sph.solver.neighbours import (continuous_cell_coordinates, row_slots_within,
                                          search_radius_cells, stencil_rows_within)
@@ -155,23 +156,11 @@ def _stress_channels(pressure, s):
                       ti.sqrt(1.5 * ss)])
 
 
-SampledParticles = ti.types.argpack(   # the particle arrays a slice reads (one pack: issue 17)
-    position=ti.types.ndarray(ndim=1),
-    velocity=ti.types.ndarray(ndim=1),
-    density=ti.types.ndarray(dtype=float, ndim=1),
-    mass=ti.types.ndarray(dtype=float, ndim=1),
-    pressure=ti.types.ndarray(dtype=float, ndim=1),
-    deviatoric_stress=ti.types.ndarray(ndim=1),
-    smoothing_length=ti.types.ndarray(dtype=float, ndim=1),
-    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    beta=ti.types.ndarray(dtype=float, ndim=1),
-    internal_energy=ti.types.ndarray(dtype=float, ndim=1),
-    thermal_energy=ti.types.ndarray(dtype=float, ndim=1),
-    plastic_strain=ti.types.ndarray(dtype=float, ndim=1),
-    damage=ti.types.ndarray(dtype=float, ndim=1),
-    body=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    process=ti.types.ndarray(dtype=ti.i32, ndim=1))
+# the particle arrays a slice reads (one pack: issue 17)
+SampledParticles = particle_argpack(("position", "velocity", "density", "mass", "pressure",
+                                     "deviatoric_stress", "smoothing_length", "material",
+                                     "failed", "beta", "internal_energy", "thermal_energy",
+                                     "plastic_strain", "damage", "body", "process"))
 SAMPLED_PARTICLES = tuple(SampledParticles.members)
 
 

@@ -58,6 +58,7 @@ import warnings
 import taichi as ti
 
 from taichi_sph.solver import kernel, materials as mat, runtime
+from taichi_sph.solver.state import particle_argpack
 from taichi_sph.solver.neighbours import (GI_CELLS, NeighbourGrid, cell_capacity,
                                          continuous_cell_coordinates, grid_bytes,
                                          row_cells_within, row_slots_within, scan_blocks,
@@ -115,17 +116,9 @@ def mark_plastic_cells(n: ti.i32, failed: ti.types.ndarray(dtype=ti.i32, ndim=1)
 
 # the particle arrays the nonlocal average reads (state.ParticleState attributes of these
 # names), and the arrays of its own neighbour grid (neighbours.NeighbourGrid, with the marks)
-AverageSources = ti.types.argpack(
-    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    body=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    position=ti.types.ndarray(ndim=1),
-    mass=ti.types.ndarray(dtype=float, ndim=1),
-    density=ti.types.ndarray(dtype=float, ndim=1),
-    plastic_strain_increment=ti.types.ndarray(dtype=float, ndim=1),
-    pressure=ti.types.ndarray(dtype=float, ndim=1),
-    deviatoric_stress=ti.types.ndarray(ndim=1),
-    process=ti.types.ndarray(dtype=ti.i32, ndim=1))
+AverageSources = particle_argpack(("material", "body", "failed", "position", "mass",
+                                   "density", "plastic_strain_increment", "pressure",
+                                   "deviatoric_stress", "process"))
 AVERAGE_SOURCES = tuple(AverageSources.members)
 AverageGrid = ti.types.argpack(
     grid_real=ti.types.ndarray(dtype=float, ndim=1),

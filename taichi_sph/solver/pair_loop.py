@@ -13,6 +13,7 @@ from taichi_sph.scene import defaults
 from taichi_sph.solver import boundaries
 from taichi_sph.solver.kernel import kernel_derivative
 from taichi_sph.solver.pair_contact import contact_bits, wall_friction_acceleration
+from taichi_sph.solver.state import particle_argpack
 from taichi_sph.solver.slopes import pair_increments, pair_slopes, slope_rows, velocity_rows
 from taichi_sph.solver.neighbours import (GR_EDGE, GR_RADIUS, continuous_cell_coordinates,
                                          row_slots, stencil_rows)
@@ -241,25 +242,12 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
 # (issue 17). Its ndarrays still count one storage buffer each on Vulkan (lavapipe: 31 in all ran,
 # 32 crashed, positional or packed alike), so tests/test_kernel_arguments.py counts them. Only
 # ndarray members: a scalar member annotated `float` is refused by Taichi 1.7.4 at pack creation.
-HotInputs = ti.types.argpack(
-    position=ti.types.ndarray(ndim=1),
-    velocity=ti.types.ndarray(ndim=1),
-    density=ti.types.ndarray(dtype=float, ndim=1),
-    mass=ti.types.ndarray(dtype=float, ndim=1),
-    deviatoric_stress=ti.types.ndarray(ndim=1),
-    sound_speed=ti.types.ndarray(dtype=float, ndim=1),
-    smoothing_length=ti.types.ndarray(dtype=float, ndim=1),
-    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    beta=ti.types.ndarray(dtype=float, ndim=1))
+HotInputs = particle_argpack(("position", "velocity", "density", "mass", "deviatoric_stress",
+                              "sound_speed", "smoothing_length", "material", "beta"))
 HOT_INPUTS = tuple(HotInputs.members)     # the ParticleState attribute of each member
 # the rates compute_rates writes (state.LAYOUT group "rate"), in one pack likewise
-Rates = ti.types.argpack(
-    density_rate=ti.types.ndarray(dtype=float, ndim=1),
-    acceleration=ti.types.ndarray(ndim=1),
-    internal_energy_rate=ti.types.ndarray(dtype=float, ndim=1),
-    deviatoric_stress_rate=ti.types.ndarray(ndim=1),
-    strain_rate=ti.types.ndarray(dtype=float, ndim=1),
-    neighbour_count=ti.types.ndarray(dtype=ti.i32, ndim=1))
+Rates = particle_argpack(("density_rate", "acceleration", "internal_energy_rate",
+                          "deviatoric_stress_rate", "strain_rate", "neighbour_count"))
 RATES = tuple(Rates.members)
 # what schemes.pair_inputs leaves for the pair loop: schemes.PairInputs (imported above)
 # the neighbour grid's arrays the traversal reads (neighbours.NeighbourGrid)

@@ -35,6 +35,7 @@ import taichi as ti
 from taichi_sph.solver import materials as mat
 from taichi_sph.solver.kernel import kernel_derivative, kernel_value
 from taichi_sph.solver.linalg import symmetric_eigen
+from taichi_sph.solver.state import particle_argpack
 from taichi_sph.solver.riemann import (NO_SHEAR_LIMIT, acoustic_contact, friction_traction, impedances,
                                       normal_contact, reconstructed)
 
@@ -311,18 +312,9 @@ def _tail(v6):
 
 
 # the particle arrays pair_inputs reads (state.ParticleState attributes of these names)
-PairSources = ti.types.argpack(
-    density=ti.types.ndarray(dtype=float, ndim=1),
-    mass=ti.types.ndarray(dtype=float, ndim=1),
-    pressure=ti.types.ndarray(dtype=float, ndim=1),
-    deviatoric_stress=ti.types.ndarray(ndim=1),
-    sound_speed=ti.types.ndarray(dtype=float, ndim=1),
-    material=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    failed=ti.types.ndarray(dtype=ti.i32, ndim=1),
-    plastic_strain=ti.types.ndarray(dtype=float, ndim=1),
-    strain_rate=ti.types.ndarray(dtype=float, ndim=1),
-    thermal_energy=ti.types.ndarray(dtype=float, ndim=1),
-    body=ti.types.ndarray(dtype=ti.i32, ndim=1))
+PairSources = particle_argpack(("density", "mass", "pressure", "deviatoric_stress",
+                                "sound_speed", "material", "failed", "plastic_strain",
+                                "strain_rate", "thermal_energy", "body"))
 PAIR_SOURCES = tuple(PairSources.members)
 # what pair_inputs leaves for the pair loop (in scratch arrays, state.ParticleState.
 # pair_inputs), and the artificial stress tensor R; compute_rates reads them

@@ -152,6 +152,23 @@ SHAPES = {"f": (), "i": (), "v3": (3,), "v6": (6,), "slopes": (3, 3)}   # per pa
 COMPONENTS = {kind: int(np.prod(shape)) for kind, shape in SHAPES.items()}   # scalars per particle
 
 
+def particle_argpack(names):
+    """A ti.types.argpack of the ParticleState arrays `names` (LAYOUT keys), each member an
+    ndarray annotated from its LAYOUT kind: scalar float, i32, or a vector or matrix element
+    (left unannotated: its type is made at allocation, in the run's precision). The kernels'
+    argument packs of particle arrays are built here, so a member's type has one home."""
+    members = {}
+    for name in names:
+        kind = LAYOUT[name][0]
+        if kind == "f":
+            members[name] = ti.types.ndarray(dtype=float, ndim=1)
+        elif kind == "i":
+            members[name] = ti.types.ndarray(dtype=ti.i32, ndim=1)
+        else:
+            members[name] = ti.types.ndarray(ndim=1)
+    return ti.types.argpack(**members)
+
+
 def shape_of(kind: str, rows: int = 3) -> tuple:
     """SHAPES[kind], a 'slopes' matrix with `rows` rows (slope_rows)."""
     return (rows, 3) if kind == "slopes" else SHAPES[kind]
