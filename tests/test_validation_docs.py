@@ -1,11 +1,13 @@
-"""Every measured number docs/validation.md quotes is in a committed results file.
+"""Every measured number the report pages quote (PAGES: docs/validation.md, and each page added
+there once it follows the convention) is in a committed results file.
 
 The convention (stated at the top of docs/validation.md): a line `Backed by: `path@commit`, ...`
 opens a block that runs to the next heading or the next such line; every number with a unit
-(mm, m/s, GPa, %, s, K, particles, steps) in a block must equal, to the digits quoted, a value
-of one of the named files as committed in the named commit (git show commit:path), scaled to
-that unit. A number marked `†` is exempt: the doc says it is derived or not from a results file.
-Every section whose heading names results must open with such a line."""
+(mm, m/s, µs, GPa, MPa, %, s, K, particles, steps) in a block must equal, to the digits quoted,
+a value of one of the named files (JSON under validation/results/ or docs/results/) as committed
+in the named commit (git show commit:path), scaled to that unit. A number marked `†` is exempt:
+the doc says it is derived or not from a results file. Every section whose heading names
+results must open with such a line."""
 import json
 import re
 import subprocess
@@ -14,13 +16,14 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOC = ROOT / "docs" / "validation.md"
+# page: the least number of Backed-by blocks it must have
+PAGES = {"docs/validation.md": 6}
 
-UNIT_SCALE = {"m/s": 1.0, "mm": 1e-3, "GPa": 1e9, "%": 1e-2, "particles": 1.0, "steps": 1.0,
-              "s": 1.0, "K": 1.0}
+UNIT_SCALE = {"m/s": 1.0, "mm": 1e-3, "µs": 1e-6, "GPa": 1e9, "MPa": 1e6, "%": 1e-2,
+              "particles": 1.0, "steps": 1.0, "s": 1.0, "K": 1.0}
 NUMBER = re.compile(r"(?<![\w./])([+\-−]?(?:[0-9]{1,3}(?: [0-9]{3})+|[0-9]+(?:\.[0-9]+)?))"
-                    r" ?(m/s|mm|GPa|%|particles|steps|s|K)(?![\w/])(†)?")
-FILE_AT_COMMIT = re.compile(r"`(validation/results/[^`@]+\.json)@([0-9a-f]{7,40})`")
+                    r" ?(m/s|mm|µs|GPa|MPa|%|particles|steps|s|K)(?![\w/])(†)?")
+FILE_AT_COMMIT = re.compile(r"`((?:validation/results|docs/results)/[^`@]+\.json)@([0-9a-f]{7,40})`")
 BACKED_BY = "Backed by:"
 
 
@@ -104,24 +107,28 @@ def committed_file(path: str, commit: str):
 def test_number_extraction_reads_units_signs_and_the_exemption_mark():
     assert quoted_numbers("dx = 1/3 mm") == []
     numbers = quoted_numbers("L_f 17.13 mm, error +5.7 % and −0.56 %, 8 100 particles, 45 s "
-                             "wall at 45 µs, 21 mm† wide, 5816.5 m/s, σ 1.3744 GPa, 543 K")
+                             "wall at 45 µs, 21 mm† wide, 5816.5 m/s, σ 1.3744 GPa, 543 K, "
+                             "p 250.5 MPa")
     assert [(v, d, u) for _, v, d, u in numbers] == [
         (17.13, 2, "mm"), (5.7, 1, "%"), (-0.56, 2, "%"), (8100, 0, "particles"),
-        (45, 0, "s"), (5816.5, 1, "m/s"), (1.3744, 4, "GPa"), (543, 0, "K")]
+        (45, 0, "s"), (45, 0, "µs"), (5816.5, 1, "m/s"), (1.3744, 4, "GPa"), (543, 0, "K"),
+        (250.5, 1, "MPa")]
+    assert backs(45, 0, "µs", [45.2e-6]) and not backs(45, 0, "µs", [45.2])
     assert backs(17.13, 2, "mm", [0.0171337]) and not backs(17.13, 2, "mm", [0.01712])
     assert backs(-0.56, 2, "%", [-0.005569]) and not backs(-0.56, 2, "%", [0.005569])
 
 
 @pytest.mark.skipif(not _in_a_git_checkout(), reason="needs the git history of the results")
-def test_every_number_in_the_results_sections_is_in_its_committed_results_file():
-    text = DOC.read_text()
+@pytest.mark.parametrize("page", sorted(PAGES))
+def test_every_number_in_the_results_sections_is_in_its_committed_results_file(page):
+    text = (ROOT / page).read_text()
     for section in re.split(r"\n(?=#)", text):
         heading = section.splitlines()[0]
         if heading.startswith("#") and "Results" in heading:
             first = next(line for line in section.splitlines()[1:] if line.strip())
             assert first.startswith(BACKED_BY), f"{heading!r} does not open with {BACKED_BY}"
     found = blocks(text)
-    assert len(found) >= 6
+    assert len(found) >= PAGES[page]
     cache, unbacked = {}, []
     for files, block in found:
         assert files, f"a {BACKED_BY} line names no `path@commit`: {block[:80]!r}"
@@ -134,5 +141,5 @@ def test_every_number_in_the_results_sections_is_in_its_committed_results_file()
         assert numbers, f"a block with no numbers after {files}"
         unbacked += [(written, files[0][0]) for written, value, decimals, unit in numbers
                      if not backs(value, decimals, unit, candidates)]
-    assert not unbacked, "numbers in docs/validation.md not in the named results files:\n" + (
+    assert not unbacked, f"numbers in {page} not in the named results files:\n" + (
         "\n".join(f"  {w!r} (block of {p})" for w, p in unbacked))
