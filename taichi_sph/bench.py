@@ -231,15 +231,18 @@ def format_profile(rows) -> str:
         return ""
     lines = ["profile, ms per call (build without / with reordering the particle arrays; rates = "
              "compute_rates alone; floor = compute_rates with the continuity term alone, the "
-             "pair loop's floor; other = step - build+reorder - rates):",
+             "pair loop's floor; other = step - build+reorder - rates; cand/pair = slots the "
+             "traversal visits per pair it accepts; ns/pair = rates or floor per accepted pair):",
              f"{'scheme':>9}  {'h/dx':>4}  " + "  ".join(f"{t:>13}" for t, _ in PROFILE_COLUMNS)
-             + "  rates share  rates/floor"]
+             + "  rates share  rates/floor  cand/pair  rates ns/pair  floor ns/pair"]
     for row in rows:
         p = row["profile"]
         lines.append(f"{row['scheme']:>9}  {row['h_factor']:>4g}  "
                      + "  ".join(f"{1e3 * p[key]:13.2f}" for _, key in PROFILE_COLUMNS)
                      + f"  {100 * p['rates_s'] / p['step_s']:10.0f}%"
-                     + f"  {p['rates_s'] / p['rates_floor_s']:11.2f}")
+                     + f"  {p['rates_s'] / p['rates_floor_s']:11.2f}"
+                     + f"  {p['candidates_per_pair']:9.2f}  {p['rates_ns_per_pair']:13.1f}"
+                     + f"  {p['floor_ns_per_pair']:13.1f}")
     return "\n".join(lines)
 
 

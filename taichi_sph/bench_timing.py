@@ -22,10 +22,26 @@ def _timed(function, calls: int) -> float:
     return (time.perf_counter() - start) / calls
 
 
+def traversal_counts(sim) -> dict:
+    """The pair loop's traversal of the real particles on the current grid (neighbours.
+    traversal_census): candidates visited, pairs accepted (within 2 h_ik), their ratio."""
+    from taichi_sph.solver import neighbours, runtime
+    import taichi as ti
+    grid, s = sim.grid, sim.state
+    counts = runtime.ndarray(ti.i64, 2)
+    neighbours.traversal_census(sim.n, s.position, s.smoothing_length, grid.grid_real,
+                                grid.grid_int, grid.cell_start, counts)
+    candidates, pairs = (int(v) for v in counts.to_numpy())
+    return {"candidates": candidates, "pairs": pairs,
+            "candidates_per_pair": candidates / pairs if pairs else float("nan")}
+
+
 def _profile(sim, calls: int) -> dict:
     """Seconds per call of: grid build (no reorder / with reorder), compute_rates alone, the
     pair loop's floor (compute_rates with the continuity term alone: the same neighbours, the
-    same traversal and batching, schemes.DENSITY_ONLY), one step."""
+    same traversal and batching, schemes.DENSITY_ONLY), one step; the traversal's candidates
+    per accepted pair, and the rates' and the floor's nanoseconds per accepted pair (every
+    pair the loop sums: neighbour_count, mirror images' included)."""
     grid = sim.grid
     build_plain = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=False), calls)
     build_reorder = _timed(lambda: grid.build(sim.state, sim.max_smoothing_length, reorder=True), calls)
@@ -45,9 +61,14 @@ def _profile(sim, calls: int) -> dict:
     finally:
         del grid.build                               # back to the class's method
     sim.evaluate_rates()                             # the scheme's own rates again
+    census = traversal_counts(sim)                   # on the grid of that evaluation
+    pairs = int(sim.state.neighbour_count.to_numpy()[:sim.n].sum())
     step = _timed(sim.step, calls)
     return {"build_s": build_plain, "build_reorder_s": build_reorder, "rates_s": rates,
-            "rates_floor_s": floor, "step_s": step, "other_s": step - build_reorder - rates}
+            "rates_floor_s": floor, "step_s": step, "other_s": step - build_reorder - rates,
+            "candidates_per_pair": census["candidates_per_pair"], "pairs": pairs,
+            "rates_ns_per_pair": 1e9 * rates / pairs if pairs else float("nan"),
+            "floor_ns_per_pair": 1e9 * floor / pairs if pairs else float("nan")}
 
 
 def time_steps(sim, steps: int, profile_calls: int, base_kib: float, before: dict | None = None,

@@ -6,6 +6,14 @@ stencil of neighbours.py) and (b) a cached neighbour list (Verlet list) of radiu
 
     python tools/studies/traversal_levers.py [--dx 0.002] [--h-factor 1.3] [--calls 10]
         [--skins 0.05,0.1,0.2] [--cells-per-support 1,2]
+    python tools/studies/traversal_levers.py --schedule scenes/cube.xml --dx 1e-3 \
+        --end-time 60e-6 [--skins ...]
+
+The second form measures how often a list would have to be rebuilt in a real run: it runs the
+scene and, for each skin, replays the rebuild rule of a Verlet list (rebuild when some particle
+has moved more than half the skin, 2h_max s / 2, since the last build; LAMMPS' "neigh_modify
+check yes") on the particles' positions after each step, and prints the steps per build; with
+the bodies' mean displacements taken out too (a looser rule that holds for pairs of one body).
 
 The floor is one kernel-derivative term per accepted pair (the continuity sum of theory.md §3.1
 with unit velocities, summed into one value per particle), the same in both traversals, so the
@@ -34,8 +42,12 @@ def main(argv=None):
     parser.add_argument("--skins", default="0.05,0.1,0.2")
     parser.add_argument("--cells-per-support", default="1,2")
     parser.add_argument("--json")
+    parser.add_argument("--schedule", metavar="SCENE")
+    parser.add_argument("--end-time", type=float, default=60e-6)
     args = parser.parse_args(argv)
     runtime.init("cpu", "f32")
+    if args.schedule:
+        return schedule(args)
     from taichi_sph import bench
     from taichi_sph.solver.kernel import kernel_derivative
     from taichi_sph.solver.neighbours import (NeighbourGrid, continuous_cell_coordinates,
@@ -208,6 +220,50 @@ def main(argv=None):
     if args.json:
         Path(args.json).write_text(json.dumps({"n": n, "dx": args.dx, "h_factor": args.h_factor,
                                                "rows": rows}, indent=1))
+
+
+def schedule(args):
+    """Steps per list build in a run of args.schedule (module docstring)."""
+    from taichi_sph.scene.reader import load_scene
+    from taichi_sph.solver.simulation import Simulation
+    scene = load_scene(args.schedule, dx=args.dx)
+    sim = Simulation(scene)
+    skins = [float(v) for v in args.skins.split(",")]
+
+    def positions():
+        order = np.argsort(sim.state.particle_id.to_numpy()[:sim.n])
+        return (sim.state.position.to_numpy()[:sim.n][order].astype(np.float64),
+                sim.state.body.to_numpy()[:sim.n][order])
+
+    x0, body = positions()
+    bodies = np.unique(body)
+    built = {(skin, rule): x0.copy() for skin in skins for rule in ("absolute", "per-body")}
+    builds = {key: 1 for key in built}
+    steps = 0
+    while sim.time < args.end_time:
+        sim.step()
+        steps += 1
+        x, _ = positions()
+        reach = 2.0 * sim.max_smoothing_length
+        for (skin, rule), reference in built.items():
+            moved = x - reference
+            if rule == "per-body":
+                for b in bodies:
+                    moved[body == b] -= moved[body == b].mean(axis=0)
+            if 2.0 * np.sqrt((moved * moved).sum(axis=1)).max() >= skin * reach:
+                built[skin, rule] = x.copy()
+                builds[skin, rule] += 1
+    print(f"{args.schedule}, dx {args.dx} m, {sim.n} particles, {steps} steps to "
+          f"{sim.time * 1e6:.1f} us")
+    print(f"{'skin (x 2h)':>11} {'rule':>9} {'builds':>7} {'steps per build':>16}")
+    rows = []
+    for (skin, rule), count in sorted(builds.items()):
+        rows.append({"skin": skin, "rule": rule, "builds": count, "steps": steps,
+                     "steps_per_build": steps / count})
+        print(f"{skin:11g} {rule:>9} {count:7d} {steps / count:16.2f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"scene": args.schedule, "dx": args.dx,
+                                               "n": sim.n, "rows": rows}, indent=1))
 
 
 if __name__ == "__main__":
