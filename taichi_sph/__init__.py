@@ -1,10 +1,13 @@
 """taichi_sph: SPH simulation of high-velocity impact on solids, on Taichi.
 
-The pipeline is the layout: `scene/` (the scene file and the host-side description built from
-it), `solver/` (the Taichi state, the SPH schemes and the time loop), `output/` (files,
-checkpoints, slices, frames, the window), with `parallel/` (MPI domain decomposition) and
-`jobs/` (sweeps, ballistic limit, perforation analysis) beside them, and `cli`, `runner` and
-`bench` on top. The Python API is importable from here:
+The pipeline is the layout, each level importing only from those before it: `scene/` (the scene
+file and the host-side description built from it), `solver/` (the Taichi state, the SPH schemes
+and the time loop), `output/` (files, checkpoints, slices, frames), `runs/` (one run: its
+outputs on schedule, its control and its perforation analysis; beside it `parallel/`, a run
+decomposed over MPI, and `bench/`, the benchmark), `jobs/` (campaigns of runs: sweeps, the
+ballistic limit), and on top the front ends `cli` (the command line) and `gui` (the live
+window); `errors` is shared by all (tests/test_architecture.py checks the order). The Python
+API is importable from here:
 
     from taichi_sph import load_scene, Simulation
     sim = Simulation(load_scene("scenes/cube.xml"), arch="cpu")
@@ -28,8 +31,8 @@ _API = {
     "Boundary": "taichi_sph.scene.description",
     "InputError": "taichi_sph.errors",
     "NumericalFailure": "taichi_sph.errors",
-    "run": "taichi_sph.runner",
-    "resume": "taichi_sph.runner",
+    "run": "taichi_sph.runs.runner",
+    "resume": "taichi_sph.runs.runner",
 }
 __all__ = sorted(_API)
 

@@ -11,7 +11,7 @@ import warnings
 from pathlib import Path
 
 from taichi_sph.errors import EXIT_BAD_INPUT, InputError, TaichiSphError
-from taichi_sph.run_control import add_checkpoint_wall_option, checkpoint_wall_seconds
+from taichi_sph.runs.control import add_checkpoint_wall_option, checkpoint_wall_seconds
 from taichi_sph.scene import defaults
 from taichi_sph.scene.units import parse_length_option
 
@@ -47,7 +47,7 @@ def _runtime(parser):
 def _check_gui(args):
     """--gui without a usable display is bad input, found before any work is done."""
     if getattr(args, "gui", False):
-        from taichi_sph.output import gui
+        from taichi_sph import gui
         problem = gui.display_problem()
         if problem:
             raise InputError([problem])
@@ -56,9 +56,9 @@ def _check_gui(args):
 def _runner(args):
     """runner.run, or gui.run with --gui (same arguments)."""
     if getattr(args, "gui", False):
-        from taichi_sph.output import gui
+        from taichi_sph import gui
         return gui.run
-    from taichi_sph import runner
+    from taichi_sph.runs import runner
     return runner.run
 
 
@@ -121,7 +121,7 @@ def _continue(args):
     tools/reproduce_seed.py) run every case with it, so an interrupted campaign loses at most
     the steps since each case's last checkpoint."""
     import json
-    from taichi_sph import runner
+    from taichi_sph.runs import runner
     from taichi_sph.output import checkpoint
     from taichi_sph.scene.reader import load_scene
     if getattr(args, "gui", False):
@@ -216,7 +216,7 @@ def cmd_run(args):
 
 
 def cmd_resume(args):
-    from taichi_sph import runner
+    from taichi_sph.runs import runner
     end_time = None
     if args.end_time is not None:
         from taichi_sph.scene.units import parse_quantity
@@ -265,7 +265,7 @@ def cmd_analyze(args):
     With --history: every dump in time order, and when each target was first perforated."""
     import json
 
-    from taichi_sph.jobs import analysis
+    from taichi_sph.runs import analysis
     from taichi_sph.output import files as output
     if args.history:
         history = analysis.analyze_history(args.out_dir)
@@ -362,8 +362,8 @@ def main(argv=None):
     as_program = argv is None  # python -m taichi_sph / taichi-sph: the process ends with the run
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv and argv[0] == "bench":
-        from taichi_sph import bench
-        return bench.main(argv[1:], prog="python -m taichi_sph bench")
+        from taichi_sph.bench import shells
+        return shells.main(argv[1:], prog="python -m taichi_sph bench")
     if argv and argv[0] == "sweep":
         from taichi_sph.jobs import sweep
         return sweep.main(argv[1:])
@@ -390,7 +390,7 @@ def main(argv=None):
     warnings.showwarning = _solver_warnings(getattr(args, "quiet", False), previous_show)
     try:
         if as_program and command in (None, "run", "resume"):
-            from taichi_sph import runner
+            from taichi_sph.runs import runner
             runner.StopRequest.keep_after_run = True  # late signals: a note, not a kill
         handlers = {"generate": cmd_generate, "run": cmd_run, "resume": cmd_resume,
                     "export": cmd_export, "analyze": cmd_analyze, "preview": cmd_preview}

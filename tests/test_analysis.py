@@ -5,7 +5,7 @@ inside, a fragment bouncing back, and the same perforation as a quarter model.""
 import numpy as np
 import pytest
 
-from taichi_sph.jobs.analysis import ImpactGeometry, connected_pieces, perforation
+from taichi_sph.runs.analysis import ImpactGeometry, connected_pieces, perforation
 from taichi_sph.scene.description import Body, Boundary
 
 from conftest import box_lattice
@@ -356,7 +356,7 @@ def test_run_stores_the_analysis_in_summary_and_analyze_repeats_it(tmp_path):
 def test_first_perforated_is_the_earliest_perforated_entry():
     """`first_perforated` picks the first perforated entry of a history, None when there is
     none (a hole closing again later does not move it)."""
-    from taichi_sph.jobs.analysis import first_perforated
+    from taichi_sph.runs.analysis import first_perforated
     history = [{"time": t, "perforated": p} for t, p in
                [(0.0, False), (1e-5, False), (2e-5, True), (3e-5, False), (4e-5, True)]]
     assert first_perforated(history)["time"] == 2e-5

@@ -1,9 +1,10 @@
-"""The layout rules of issue 17, checked on the source: the public API from the package root
-without starting Taichi, no import cycles between the package's modules, no module importing
-another's private names, modules of at most ~400 lines and functions of at most 80 lines
-unless one kernel whose length is the physics says so in its docstring; the same sizes for the
-scripts in tools/ and validation/; and no ti.kernel or ti.func of more than 20 parameters
-(issue 35: the particle side, the pair and the array groups travel as named structs and
+"""The layout rules, checked on the source: the package's levels (LEVELS: scene -> solver ->
+output -> run -> jobs -> command line) with no import from a level above; the public API from
+the package root without starting Taichi; no import cycles between the package's modules; no
+module importing another's private names; modules of at most ~400 lines and functions of at
+most 80 lines unless one kernel whose length is the physics says so in its docstring; the same
+sizes for the scripts in tools/ and validation/; and no ti.kernel or ti.func of more than 20
+parameters (the particle side, the pair and the array groups travel as named structs and
 argument packs)."""
 import ast
 import functools
@@ -56,6 +57,74 @@ def test_the_api_is_importable_from_the_package_without_starting_taichi():
                             cwd=PACKAGE.parent)
     assert result.returncode == 0, result.stderr
     assert "Simulation" in result.stdout and "load_scene" in result.stdout
+
+
+# The package's levels, lowest first: scene -> solver -> output -> run -> jobs, under the
+# command line. A module may import from its own level and the levels below it, never from one
+# above (at module level or inside a function). Each module's level is that of the longest
+# prefix below that names it; a module no prefix names fails the test until it is placed.
+LEVELS = (
+    # the version (output.provenance reads it) and the error types; the root's public API
+    # (`taichi_sph.run`, `Simulation`, ...) is resolved by importlib on first use, not imported
+    ("base", ("taichi_sph", "taichi_sph.errors")),
+    ("scene", ("taichi_sph.scene",)),
+    ("solver", ("taichi_sph.solver",)),
+    ("output", ("taichi_sph.output",)),
+    # one run: its loop, control and analysis; a decomposed run's processes; the benchmark's runs
+    ("run", ("taichi_sph.runs", "taichi_sph.parallel", "taichi_sph.bench")),
+    ("jobs", ("taichi_sph.jobs",)),  # campaigns of runs: sweeps, the ballistic limit
+    # the front ends: the command line and the live window
+    ("command line", ("taichi_sph.__main__", "taichi_sph.cli", "taichi_sph.gui")),
+)
+
+
+def level_of(module: str):
+    """(index, name) of the level of `module`, or None when no prefix of LEVELS names it."""
+    matches = [(len(prefix), index, name) for index, (name, prefixes) in enumerate(LEVELS)
+               for prefix in prefixes
+               if module == prefix or (prefix != "taichi_sph" and module.startswith(prefix + "."))]
+    return max(matches)[1:] if matches else None
+
+
+def imported_modules(module: str, path: Path, tree, names) -> list:
+    """(line, module) of every import of a package module in `tree`, at any depth, relative
+    imports resolved; `from package import name` counts as the module package.name when that
+    is a module, else as the package."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                parts = package.split(".")[:len(package.split(".")) - node.level + 1]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            if base.split(".")[0] == "taichi_sph":
+                found += [(node.lineno, f"{base}.{alias.name}" if f"{base}.{alias.name}" in names
+                           else base) for alias in node.names]
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names
+                      if alias.name.split(".")[0] == "taichi_sph"]
+    return found
+
+
+def test_every_module_has_a_level():
+    unplaced = sorted(name for name in modules() if level_of(name) is None)
+    assert not unplaced, f"modules no level of LEVELS names: {unplaced}"
+
+
+def test_no_import_runs_back_up_a_level():
+    """scene -> solver -> output -> run -> jobs -> command line: no module imports from a
+    level above its own, lazily or not."""
+    found = modules()
+    upward = []
+    for module, (path, tree) in found.items():
+        own = level_of(module)
+        for line, target in imported_modules(module, path, tree, found):
+            theirs = level_of(target)
+            if own is not None and theirs is not None and theirs[0] > own[0]:
+                upward.append(f"{path.relative_to(PACKAGE.parent)}:{line} ({own[1]}) imports "
+                              f"{target} ({theirs[1]})")
+    assert not upward, "imports that run back up a level: " + "; ".join(upward)
 
 
 def test_no_import_cycles():

@@ -1,4 +1,4 @@
-"""The impact case of the benchmark (taichi_sph/bench_impact.py): a checkpoint after impact is
+"""The impact case of the benchmark (taichi_sph/bench/impact.py): a checkpoint after impact is
 written, resumed and timed, and the row says the physics was active in the timed window.
 
 Kept small: the cube at 2 mm (303 particles), checkpoint at 8 us, 1 warm-up and 2 timed steps.
@@ -10,7 +10,7 @@ import json
 import numpy as np
 import pytest
 
-from taichi_sph import bench, bench_impact
+from taichi_sph.bench import impact, shells
 
 LOW_FAILURE_STRAIN = ["steel20.failure_strain=0.05", "steel09g2s.failure_strain=0.05"]
 pytestmark = pytest.mark.filterwarnings("ignore:.*failure_length.*:UserWarning")  # 2 mm < l
@@ -25,7 +25,7 @@ ROW_KEYS = {"case", "scheme", "h_factor", "precision", "arch", "dx", "particles"
 def test_impact_case_times_an_active_perforation(tmp_path, capsys):
     out = tmp_path / "impact.json"
     overrides = [arg for o in LOW_FAILURE_STRAIN for arg in ("--set", o)]
-    assert bench.main(ARGS + overrides + ["--json", str(out)]) == 0
+    assert shells.main(ARGS + overrides + ["--json", str(out)]) == 0
     printed = capsys.readouterr().out
     record = json.loads(out.read_text())
     (row,) = record["rows"]
@@ -41,10 +41,10 @@ def test_impact_case_times_an_active_perforation(tmp_path, capsys):
 
 
 def test_checkpoint_resumes_to_the_state_it_was_taken_from(tmp_path):
-    scene = bench_impact.load_impact_scene(bench_impact.DEFAULT_SCENE, 2e-3)
-    made = bench_impact.write_impact_checkpoint(scene, tmp_path, 2e-6)
+    scene = impact.load_impact_scene(impact.DEFAULT_SCENE, 2e-3)
+    made = impact.write_impact_checkpoint(scene, tmp_path, 2e-6)
     assert (tmp_path / "scene.xml").is_file() and (tmp_path / "checkpoint").is_dir()
-    sim = bench_impact.resume_impact_checkpoint(tmp_path)
+    sim = impact.resume_impact_checkpoint(tmp_path)
     assert sim.n == made["particles"] and sim.step_count == made["steps"]
     assert sim.time == pytest.approx(2e-6, rel=1e-9)
     state = sim.read_state()
@@ -54,7 +54,7 @@ def test_checkpoint_resumes_to_the_state_it_was_taken_from(tmp_path):
 def test_physics_activity_counts_failed_and_plastic_particles():
     state = {"failed": np.array([0, 1, 0, 0], np.int32),
              "plastic_strain": np.array([0.0, 0.4, 0.1, 0.0], np.float32)}
-    activity = bench_impact.physics_activity(state)
+    activity = impact.physics_activity(state)
     assert activity["failed_fraction"] == 0.25
     assert activity["plastic_fraction"] == 0.5
     assert activity["max_plastic_strain"] == pytest.approx(0.4)
@@ -62,7 +62,7 @@ def test_physics_activity_counts_failed_and_plastic_particles():
 
 def test_shell_rows_keep_their_keys_and_gain_the_case(tmp_path):
     out = tmp_path / "shells.json"
-    assert bench.main(["--schemes", "classic", "--h-factors", "1.5", "--dx", "0.008",
+    assert shells.main(["--schemes", "classic", "--h-factors", "1.5", "--dx", "0.008",
                        "--steps", "2", "--warmup", "1", "--profile-calls", "0", "--no-isolate",
                        "--json", str(out)]) == 0
     (row,) = json.loads(out.read_text())["rows"]
@@ -72,11 +72,11 @@ def test_shell_rows_keep_their_keys_and_gain_the_case(tmp_path):
 
 
 def test_set_is_refused_for_the_shell_case(capsys):
-    assert bench.main(["--set", "solver.cfl=0.2", "--steps", "1"]) == 2
+    assert shells.main(["--set", "solver.cfl=0.2", "--steps", "1"]) == 2
     assert "--case impact only" in capsys.readouterr().err
 
 
 def test_quantity_arguments_take_units_or_si_numbers():
-    assert bench_impact.length_argument("1 mm") == pytest.approx(1e-3)
-    assert bench_impact.length_argument("0.002") == 0.002
-    assert bench_impact.time_argument("30 us") == pytest.approx(30e-6)
+    assert impact.length_argument("1 mm") == pytest.approx(1e-3)
+    assert impact.length_argument("0.002") == 0.002
+    assert impact.time_argument("30 us") == pytest.approx(30e-6)

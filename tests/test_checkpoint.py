@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from taichi_sph.output import checkpoint
-from taichi_sph import cli, runner
+from taichi_sph import cli
+from taichi_sph.runs import runner
 from taichi_sph.output.files import PARTICLE_FIELDS
 from taichi_sph.scene.reader import load_scene
 
@@ -100,7 +101,7 @@ def test_wall_clock_checkpoints_change_nothing_and_resume_bitwise(tmp_path):
 
 def test_checkpoint_wall_option_takes_durations_and_refuses_others(tmp_path, capsys):
     from taichi_sph.errors import InputError
-    from taichi_sph.run_control import checkpoint_wall_seconds
+    from taichi_sph.runs.control import checkpoint_wall_seconds
     from taichi_sph.scene import defaults
 
     class Args:

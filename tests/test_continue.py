@@ -89,7 +89,7 @@ def _resolved(scene_file, out):
 
 
 def test_continue_with_the_live_window_is_bad_input(tmp_path, capsys, monkeypatch):
-    from taichi_sph.output import gui
+    from taichi_sph import gui
     monkeypatch.setattr(gui, "display_problem", lambda: None)
     assert _main(_scene_file(tmp_path), tmp_path / "out", "--continue", "--gui") == 2
     assert "--continue: not with --gui" in capsys.readouterr().err

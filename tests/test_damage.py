@@ -24,7 +24,7 @@ from conftest import box_lattice, scene
 from taichi_sph.output import checkpoint
 from taichi_sph.solver import damage, kernel, materials, runtime
 from taichi_sph.scene import presets
-from taichi_sph import runner
+from taichi_sph.runs import runner
 from taichi_sph.scene.description import Body, Material
 from taichi_sph.output.files import PARTICLE_FIELDS
 from taichi_sph.scene.reader import load_scene

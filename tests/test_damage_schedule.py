@@ -23,7 +23,7 @@ import taichi as ti
 
 from conftest import box_lattice, scene
 from test_damage import RESUME_SCENE as BASE_RESUME_SCENE
-from taichi_sph import runner
+from taichi_sph.runs import runner
 from taichi_sph.errors import InputError
 from taichi_sph.output import checkpoint
 from taichi_sph.output.files import PARTICLE_FIELDS

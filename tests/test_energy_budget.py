@@ -22,7 +22,7 @@ import h5py
 import numpy as np
 import pytest
 
-from taichi_sph import runner
+from taichi_sph.runs import runner
 from taichi_sph.scene.reader import load_scene_string
 from taichi_sph.solver.simulation import Simulation
 

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from taichi_sph.output import export
-from taichi_sph import cli, runner
+from taichi_sph import cli
+from taichi_sph.runs import runner
 from taichi_sph.output.files import PARTICLE_FIELDS
 from taichi_sph.scene.reader import load_scene_string
 

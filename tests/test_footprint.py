@@ -16,7 +16,8 @@ import pytest
 from taichi_sph.solver import footprint
 from taichi_sph.scene import geometry
 from taichi_sph.scene import shapes
-from taichi_sph import cli, runner
+from taichi_sph import cli
+from taichi_sph.runs import runner
 from taichi_sph.errors import InputError
 from taichi_sph.scene.reader import load_scene
 

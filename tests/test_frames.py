@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from taichi_sph.output import fields, frames, render
-from taichi_sph import runner
+from taichi_sph.runs import runner
 from taichi_sph.scene.description import Body, FrameSpec
 
 from conftest import (MATPLOTLIB_MISSING, TINY_IMPACT, VULKAN_MISSING, box_lattice,

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from taichi_sph.output import gui
+from taichi_sph import gui
 
 from conftest import TINY_IMPACT, needs_tool, tool_missing
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from taichi_sph.jobs import ballistic, sweep
-from taichi_sph.jobs.analysis import perforation
+from taichi_sph.runs.analysis import perforation
 
 from conftest import MATPLOTLIB_MISSING, importable, needs_tool, tool_module
 from test_analysis import geometry, perforated_state

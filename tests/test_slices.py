@@ -12,7 +12,7 @@ import pytest
 
 from conftest import TINY_IMPACT, box_lattice, colliding_blocks, elastic_material, scene
 from taichi_sph.output import files as output, slices
-from taichi_sph import runner
+from taichi_sph.runs import runner
 from taichi_sph.scene.description import SLICE_FIELDS, Body, Boundary, SliceSpec
 from taichi_sph.solver.kernel import kernel_value_np
 from taichi_sph.solver.simulation import Simulation

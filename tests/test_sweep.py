@@ -337,7 +337,7 @@ def test_a_plate_in_rigid_drift_analysed_and_judged_is_decided(tmp_path):
     row and judged: not undecided. The same plate at rest whose apex layer moves out at 40 m/s
     is undecided."""
     from conftest import box_lattice
-    from taichi_sph.jobs.analysis import ImpactGeometry, perforation
+    from taichi_sph.runs.analysis import ImpactGeometry, perforation
     from taichi_sph.scene.description import Body
     dx = 1e-3
     plate = box_lattice([0, 0, -3 * dx], [30 * dx, 30 * dx, 6 * dx], dx)

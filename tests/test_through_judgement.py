@@ -11,7 +11,7 @@ free plate that took up the fragment's momentum does."""
 import numpy as np
 import pytest
 
-from taichi_sph.jobs.analysis import perforation
+from taichi_sph.runs.analysis import perforation
 
 from conftest import box_lattice
 from test_analysis import DX, HOLE_RADIUS, PLATE_THICKNESS, geometry, perforated_state, \

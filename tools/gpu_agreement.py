@@ -141,7 +141,7 @@ def report(result: dict, reference: dict, candidate: dict, args) -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     sys.path.insert(0, REPO)
-    from taichi_sph.bench_impact import length_argument
+    from taichi_sph.bench.impact import length_argument
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0] + " (see the source)")
     parser.add_argument("--arch", default="cuda", help="candidate arch (cuda, vulkan, cpu, ...)")
     parser.add_argument("--reference-arch", default="cpu", help="reference arch")

@@ -175,7 +175,7 @@ def timeline(name: str, folder: Path, steps: int, cache: dict) -> dict:
     if (cached and cached.get("steps") == steps
             and "final_bulge_velocity_relative" in cached["timeline"]):
         return cached["timeline"]
-    from taichi_sph.jobs import analysis
+    from taichi_sph.runs import analysis
     experiment = EXPERIMENTS[name]
     history = analysis.analyze_history(folder).get(experiment.target, [])
     first = analysis.first_perforated(history)

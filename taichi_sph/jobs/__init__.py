@@ -1,2 +1,2 @@
-"""Jobs made of runs: parameter `sweep`s, the `ballistic` limit V50, and the perforation
-`analysis` of a run's particle state."""
+"""Jobs made of runs: parameter `sweep`s and the `ballistic` limit V50 (the perforation
+analysis of one run is taichi_sph/runs/analysis.py)."""

@@ -42,7 +42,7 @@ from taichi_sph.solver.riemann import (NO_SHEAR_LIMIT, acoustic_contact, frictio
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
 # Not a scheme (no scene can name it): the pair loop's floor that the benchmark times
-# (bench_timing.py, docs/performance.md): the same traversal with the continuity term alone.
+# (bench/timing.py, docs/performance.md): the same traversal with the continuity term alone.
 DENSITY_ONLY = 4
 # Entries of the scheme parameter array (model.Model.parameter_table), in order
 _entry = itertools.count()

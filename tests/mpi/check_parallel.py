@@ -36,7 +36,7 @@ from conftest import box_lattice, elastic_material, scene  # noqa: E402
 
 from taichi_sph.output import frames, files as output, slices  # noqa: E402
 from taichi_sph.parallel import distributed as parallel, process_output as parallel_output
-from taichi_sph import runner
+from taichi_sph.runs import runner
 from taichi_sph.scene.description import Body, Boundary, Material  # noqa: E402
 from taichi_sph.solver.simulation import Simulation  # noqa: E402
 from taichi_sph.solver.state import LAYOUT  # noqa: E402

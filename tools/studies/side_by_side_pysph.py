@@ -4,7 +4,7 @@
         [--schemes classic,riemann,viscosity,hybrid] [--dx 0.002] [--start '2 us'] [--end '20 us']
         [--threads 2] [--json FILE]
 
-The case is the benchmark's (taichi_sph/bench.py, docs/performance.md "The problem"): the 3D
+The case is the benchmark's (taichi_sph/bench/shells.py, docs/performance.md "The problem"): the 3D
 version of PySPH's colliding elastic balls (pysph/examples/solid_mech/rings.py): two shells,
 inner radius 0.03 m, outer 0.04 m, on a cubic lattice of spacing dx through each centre
 (38,808 particles at dx = 0.002 m), rho0 = 1, E = 1e7 Pa, nu = 0.3975, each moving at
@@ -42,28 +42,28 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 H_FACTOR = 1.5       # h = 1.5 dx, as rings.py
-POISSON = 0.3975     # rings.py's nu (bench.py's shear modulus is E / (2 (1 + nu)))
+POISSON = 0.3975     # rings.py's nu (shells.py's shear modulus is E / (2 (1 + nu)))
 YOUNG = 1e7          # Pa, rings.py's E
 
 
 def case_arrays(dx):
     """positions (N, 3), velocities (N, 3), mass, h of the benchmark's two shells."""
-    from taichi_sph import bench
-    scene = bench.sphere_collision_scene(dx=dx, h_factor=H_FACTOR)
+    from taichi_sph.bench import shells
+    scene = shells.sphere_collision_scene(dx=dx, h_factor=H_FACTOR)
     positions = np.concatenate([np.asarray(b.positions, dtype=np.float64) for b in scene.bodies])
     velocities = np.concatenate([np.tile(np.asarray(b.velocity, dtype=np.float64),
                                          (len(b.positions), 1)) for b in scene.bodies])
-    mass = np.full(len(positions), bench.DENSITY * dx ** 3)
+    mass = np.full(len(positions), shells.DENSITY * dx ** 3)
     return positions, velocities, mass, np.full(len(positions), H_FACTOR * dx)
 
 
 def run_taichi_sph(scheme, dx, start, end, threads):
     import taichi as ti
-    from taichi_sph import bench
+    from taichi_sph.bench import shells
     from taichi_sph.solver import runtime
     from taichi_sph.solver.simulation import Simulation
     runtime.init("cpu", "f32", cpu_threads=threads)
-    sim = Simulation(bench.sphere_collision_scene(dx=dx, scheme=scheme, h_factor=H_FACTOR),
+    sim = Simulation(shells.sphere_collision_scene(dx=dx, scheme=scheme, h_factor=H_FACTOR),
                      arch="cpu")
     while sim.time < start:
         sim.step()
@@ -129,12 +129,12 @@ json.dump({"code": "pysph", "scheme": "ElasticSolidsScheme", "precision": "f64",
 
 
 def run_pysph(python, dx, start, end, dt, threads):
-    from taichi_sph import bench
+    from taichi_sph.bench import shells
     positions, velocities, mass, h = case_arrays(dx)
     with tempfile.TemporaryDirectory(prefix="pysph_balls_") as folder:
         arrays = Path(folder) / "case.npz"
         np.savez(arrays, positions=positions, velocities=velocities, mass=mass, h=h, dx=dx,
-                 rho0=bench.DENSITY, E=YOUNG, nu=POISSON)
+                 rho0=shells.DENSITY, E=YOUNG, nu=POISSON)
         child = Path(folder) / "balls.py"
         child.write_text(PYSPH_CHILD)
         result = Path(folder) / "result.json"

@@ -29,7 +29,7 @@ VARIANTS = [(1, 1), (2, 1), (2, 8), (3, 27), (4, 64), (1, 1)]
 
 
 def main(argv=None) -> int:
-    from taichi_sph import bench_impact
+    from taichi_sph.bench import impact as bench_impact
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--dx", type=bench_impact.length_argument, default=bench_impact.DEFAULT_DX)
     parser.add_argument("--start-time", type=bench_impact.time_argument,

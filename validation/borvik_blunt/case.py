@@ -59,7 +59,7 @@ def settled(history: list, change: float, fraction: float) -> bool:
 
 def measure(out_dir: Path, reference: dict) -> dict:
     """The judgement of one finished run (summary.json) and its settling (the dumps)."""
-    from taichi_sph.jobs.analysis import analyze_history
+    from taichi_sph.runs.analysis import analyze_history
     summary = json.loads((Path(out_dir) / "summary.json").read_text())
     judged = summary["perforation"][TARGET]
     history = analyze_history(out_dir).get(TARGET, [])
@@ -82,7 +82,7 @@ def measure(out_dir: Path, reference: dict) -> dict:
 def run(resolution: str, arch: str = "cpu", overrides=(), log=print,
         through_thickness: int | None = None, out: Path = OUT) -> dict:
     """Run the level's speeds and return the measured values (run.py's record)."""
-    from taichi_sph import runner
+    from taichi_sph.runs import runner
     reference = load_reference()
     v_bl = reference["test"]["ballistic_limit"]
     label = resolution if through_thickness is None else f"n{through_thickness}"

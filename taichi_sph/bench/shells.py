@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from taichi_sph.bench_timing import rss_kib, time_steps
+from taichi_sph.bench.timing import rss_kib, time_steps
 from taichi_sph.output.provenance import machine_description
 from taichi_sph.scene.description import INTEGRATORS, PRECISIONS, SCHEMES, Body, Material, SceneDescription, \
     SolverSettings
@@ -124,7 +124,7 @@ def run_one(config: dict) -> dict:
     from taichi_sph.solver.simulation import Simulation
 
     if config.get("case") == "impact":
-        from taichi_sph.bench_impact import run_impact
+        from taichi_sph.bench.impact import run_impact
         return run_impact(config)
     row = {"case": "shells", "scheme": config["scheme"], "h_factor": config["h_factor"],
            "precision": config["precision"], "arch_requested": config["arch"],
@@ -166,7 +166,7 @@ def _child_main():
 
 
 def _run_isolated(config: dict) -> dict:
-    package_parent = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    package_parent = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     env = dict(os.environ)
     env["PYTHONPATH"] = package_parent + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     with tempfile.TemporaryDirectory(prefix="taichi_sph_bench_") as tmp:
@@ -175,7 +175,7 @@ def _run_isolated(config: dict) -> dict:
         with open(config_path, "w") as f:
             json.dump(config, f)
         done = subprocess.run([sys.executable, "-c",
-                               "from taichi_sph.bench import _child_main; _child_main()",
+                               "from taichi_sph.bench.shells import _child_main; _child_main()",
                                config_path, result_path],
                               env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         if done.returncode == 0 and os.path.exists(result_path):
@@ -294,7 +294,7 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
                     "particle-steps per second (compile time excluded), mean neighbours, device "
                     "and peak-RSS bytes per particle, and a check against the targets.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    from taichi_sph import bench_impact
+    from taichi_sph.bench import impact as bench_impact
     bench_impact.add_case_arguments(parser)
     parser.add_argument("--schemes", type=_list(str, SCHEMES), default=None,
                         help="comma-separated schemes to run (default: all for shells, the "
@@ -326,7 +326,7 @@ def build_parser(prog=None) -> argparse.ArgumentParser:
 
 def main(argv=None, prog=None) -> int:
     args = build_parser(prog).parse_args(argv)
-    from taichi_sph import bench_impact
+    from taichi_sph.bench import impact as bench_impact
     impact = args.case == "impact"
     if not bench_impact.resolve_case_defaults(args, list(SCHEMES), [1.5, 1.3], 0.002):
         return 2
@@ -386,6 +386,3 @@ def main(argv=None, prog=None) -> int:
             json.dump(record, f, indent=1)
     return 1 if any("error" in r for r in rows) else 0
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -6,7 +6,7 @@ import sys
 import time as clock
 from pathlib import Path
 
-from taichi_sph.jobs import analysis
+from taichi_sph.runs import analysis
 from taichi_sph.scene import defaults
 from taichi_sph.output import checkpoint, files as output, frames, provenance, slices
 from taichi_sph.output.bodies import EnergyHistory, body_totals
@@ -15,7 +15,7 @@ from taichi_sph.parallel.process_output import ProcessDumps
 from taichi_sph.solver import footprint
 from taichi_sph.errors import (EXIT_DONE, EXIT_INTERRUPTED, EXIT_NUMERICAL_FAILURE, InputError,
                                NumericalFailure)
-from taichi_sph.run_control import Interrupted, Progress, StopRequest
+from taichi_sph.runs.control import Interrupted, Progress, StopRequest
 from taichi_sph.solver.simulation import Simulation
 
 def output_tasks(scene, sim, out_dir) -> list:

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taichi_sph.jobs.pieces import (LINK_FACTOR, connected_pieces, hole_diameter, rear_surface,
+from taichi_sph.runs.pieces import (LINK_FACTOR, connected_pieces, hole_diameter, rear_surface,
                                     unfold)
 
 LOCAL_RADIUS_FACTOR = 1.5  # faces are measured within this x projectile radius of the axis

@@ -41,7 +41,7 @@ import taichi as ti
 
 from taichi_sph.scene import defaults, description
 from taichi_sph.output import fields, frames, render
-from taichi_sph import runner
+from taichi_sph.runs import runner
 
 CLOSE_AFTER_ENV = "TAICHI_SPH_GUI_CLOSE_AFTER"
 CLOSED = "window closed"

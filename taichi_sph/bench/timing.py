@@ -1,5 +1,5 @@
-"""Timing of a benchmark run, shared by the benchmark's cases (bench.py: the colliding shells;
-bench_impact.py: a perforation in progress): timed steps between two syncs, the profile of one
+"""Timing of a benchmark run, shared by the benchmark's cases (shells.py: the colliding shells;
+impact.py: a perforation in progress): timed steps between two syncs, the profile of one
 step's parts, and the peak resident memory."""
 import time
 

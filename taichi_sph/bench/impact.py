@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-DEFAULT_SCENE = str(Path(__file__).resolve().parent.parent / "scenes" / "cube.xml")
+DEFAULT_SCENE = str(Path(__file__).resolve().parents[2] / "scenes" / "cube.xml")
 DEFAULT_DX = 0.5e-3          # m: the README's coarse cube
 DEFAULT_START_TIME = 30e-6   # s: failure has started at 1 mm and 0.5 mm (see the docstring)
 
@@ -110,7 +110,7 @@ def run_impact(config: dict) -> dict:
     import taichi as ti
 
     from taichi_sph.solver import runtime
-    from taichi_sph.bench_timing import rss_kib, time_steps
+    from taichi_sph.bench.timing import rss_kib, time_steps
     from taichi_sph.errors import BackendError, TaichiSphError
 
     row = {"case": "impact", "scheme": config["scheme"], "h_factor": config["h_factor"],
@@ -182,7 +182,7 @@ def add_case_arguments(parser):
     """The options of `bench` that choose the case and set up the impact case."""
     parser.add_argument("--case", choices=("shells", "impact"), default="shells",
                         help="shells: two elastic shells colliding; impact: scenes/cube.xml "
-                             "resumed from a checkpoint after impact (taichi_sph/bench_impact.py)")
+                             "resumed from a checkpoint after impact (taichi_sph/bench/impact.py)")
     parser.add_argument("--start-time", type=time_argument, default=DEFAULT_START_TIME,
                         help="impact: time [s, or with a unit: '30 us'] of the checkpoint the "
                              "timed steps start from")
