@@ -2,10 +2,9 @@
 output -> run -> jobs -> command line) with no import from a level above; the public API from
 the package root without starting Taichi; no import cycles between the package's modules; no
 module importing another's private names; modules of at most ~400 lines and functions of at
-most 80 lines unless one kernel whose length is the physics says so in its docstring; the same
-sizes for the scripts in tools/ and validation/; and no ti.kernel or ti.func of more than 20
-parameters (the particle side, the pair and the array groups travel as named structs and
-argument packs)."""
+most 80 lines (but LONG_FUNCTIONS), the same sizes for the scripts in tools/ and validation/;
+and no ti.kernel or ti.func of more than 20 parameters (the particle side, the pair and the
+array groups travel as named structs and argument packs)."""
 import ast
 import functools
 import subprocess
@@ -17,7 +16,14 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "taichi_sph"
 MODULE_LINES = 420        # "no module past ~400 lines" (DEVELOPERS.md)
 FUNCTION_LINES = 80
-LONG_KERNEL_NOTE = "length is the physics"
+# the functions allowed past FUNCTION_LINES, each with why it stays one function
+LONG_FUNCTIONS = {
+    "taichi_sph.solver.pair_loop._visit":
+        "the batched and the direct traversal must visit the same pairs",
+    "taichi_sph.solver.pair_loop.compute_rates":
+        "a particle's own pairs, its mirror images' and the finishing of its rates in one pass "
+        "over its neighbours",
+}
 KERNEL_PARAMETERS = 20
 
 
@@ -157,22 +163,31 @@ def test_no_module_imports_another_modules_private_names():
     assert not offences, offences
 
 
-def assert_sizes(path: Path, tree, kernel_note: bool):
-    """At most MODULE_LINES lines in the module, FUNCTION_LINES in each function (in the
-    package, `kernel_note`: unless its docstring says LONG_KERNEL_NOTE)."""
+def assert_sizes(path: Path, tree, allowed=()):
+    """At most MODULE_LINES lines in the module, FUNCTION_LINES in each function but those
+    named in `allowed`."""
     shown = path.relative_to(PACKAGE.parent)
     lines = len(path.read_text().splitlines())
     assert lines <= MODULE_LINES, f"{shown}: {lines} lines"
     long = [f"{node.name} ({node.end_lineno - node.lineno + 1} lines)" for node in ast.walk(tree)
             if isinstance(node, ast.FunctionDef) and node.end_lineno - node.lineno + 1 > FUNCTION_LINES
-            and not (kernel_note and LONG_KERNEL_NOTE in (ast.get_docstring(node) or ""))]
+            and node.name not in allowed]
     assert not long, f"{shown}: {', '.join(long)}"
+
+
+def test_every_long_function_allowed_is_still_there_and_long():
+    lengths = {f"{module}.{node.name}": node.end_lineno - node.lineno + 1
+               for module, (_, tree) in modules().items() for node in ast.walk(tree)
+               if isinstance(node, ast.FunctionDef)}
+    stale = [name for name in LONG_FUNCTIONS if lengths.get(name, 0) <= FUNCTION_LINES]
+    assert not stale, f"LONG_FUNCTIONS names functions that are gone or short now: {stale}"
 
 
 @pytest.mark.parametrize("name", sorted(modules()))
 def test_module_and_function_sizes(name):
     path, tree = modules()[name]
-    assert_sizes(path, tree, kernel_note=True)
+    assert_sizes(path, tree, {long.rpartition(".")[2] for long in LONG_FUNCTIONS
+                              if long.rpartition(".")[0] == name})
 
 
 
@@ -199,7 +214,7 @@ SCRIPTS = sorted(path for folder in ("tools", "validation")
 def test_script_sizes(path):
     """The same limits for the scripts beside the package (tools/, validation/): a campaign or
     a figure script is read and extended like the package, so it is split the same way."""
-    assert_sizes(path, ast.parse(path.read_text()), kernel_note=False)
+    assert_sizes(path, ast.parse(path.read_text()))
 
 def test_every_import_of_the_package_in_the_repository_resolves():
     """Scripts outside the package (tests, tools, validation) name modules that exist: a

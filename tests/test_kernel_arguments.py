@@ -1,15 +1,7 @@
-"""Every Taichi kernel of the package takes at most MAX_ARRAY_ARGUMENTS ndarray arguments.
-
-Why: on `--arch vulkan` each ndarray argument of a kernel is one storage buffer of its compute
-shader, and Vulkan bounds those per shader stage: maxPerStageDescriptorStorageBuffers = 32 on
-Mesa's lavapipe (`vulkaninfo`, Mesa 22.3.6), the Vulkan driver of CPU-only machines and of the
-CI, and Taichi adds buffers of its own. There a probe kernel with 30-31 array arguments ran
-and one with 32 hung, and
-`pair_loop.compute_rates` with 34 (the Riemann reconstruction's velocity gradients as six
-arrays of rows, mirror images on) crashed or returned no neighbours for any particle
-(2026-12-17). The gradients are now two arrays of 3x3 matrices (state.LAYOUT kind 'm3').
-This test pins the limit on the CPU, where the suite runs, so the GPU path keeps working: a
-kernel that needs more arrays must pack them (a matrix or a 2-D array) instead.
+"""Every Taichi kernel of the package takes at most MAX_ARRAY_ARGUMENTS ndarray arguments:
+the Vulkan limit on array arguments (docs/taichi-notes.md, "Kernels"), pinned on the CPU, where
+the suite runs, so that the GPU path keeps working. A kernel that needs more arrays must pack
+them (a matrix or a 2-D array) instead.
 
 It reads the kernels' signatures (the annotations of the decorated Python functions), so it
 compiles nothing. Arrays reaching a kernel through ti.template() parameters are not counted:
@@ -35,8 +27,7 @@ def is_kernel(obj) -> bool:
 
 def _arrays_of(name, annotation) -> list:
     """The ndarrays an annotation stands for: itself, or (ti.types.argpack) its members', nested
-    packs included. A pack's ndarrays are still one storage buffer each on Vulkan (measured on
-    lavapipe, 2026-12-17: 31 ndarrays ran, 32 crashed, positional or in argpacks alike)."""
+    packs included: a pack's ndarrays count one each on Vulkan (docs/taichi-notes.md)."""
     if isinstance(annotation, NdarrayType) or annotation is NdarrayType:
         return [name]
     if isinstance(annotation, ArgPackType):
@@ -81,8 +72,9 @@ def test_the_kernels_are_found():
 def test_no_kernel_takes_more_array_arguments_than_lavapipe_runs():
     over = {name: len(array_arguments(kernel)) for name, kernel in package_kernels().items()
             if len(array_arguments(kernel)) > MAX_ARRAY_ARGUMENTS}
-    assert not over, (f"kernels with more than {MAX_ARRAY_ARGUMENTS} ndarray arguments (Vulkan on "
-                      f"lavapipe fails past ~31; pack arrays into matrices or 2-D arrays): {over}")
+    assert not over, (f"kernels with more than {MAX_ARRAY_ARGUMENTS} ndarray arguments (the Vulkan "
+                      f"limit, docs/taichi-notes.md; pack arrays into matrices or 2-D arrays): "
+                      f"{over}")
 
 
 def test_the_count_sees_a_kernel_over_the_limit():

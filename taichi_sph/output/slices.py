@@ -178,8 +178,8 @@ def interpolate_kernel(groups: ti.template(), n_probes: ti.i32, probes: ti.types
     the sums of every process in a decomposed run). Over the particles whose `process` is
     `owner` (-1: all; a decomposed run's halo copies are another process's particles).
     `reach` = radius searched around each probe (>= 2 h_max).
-    One kernel whose length is the physics (the interpolation of theory.md §9.1): every channel
-    at every probe in one traversal of the grid (split, the traversal would run once per part)."""
+    Every channel at every probe in one traversal of the grid (the interpolation of theory.md
+    §9.1)."""
     for p in range(n_probes):
         x = probes[p]
         weight = 0.0

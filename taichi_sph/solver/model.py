@@ -91,7 +91,7 @@ class Model:
         self.table_np = materials.material_table(
             self.materials, fixed=[False] * len(self.material_names) + [True] * len(held))
         self.nonlocal_damage = damage.check_failure_lengths(scene)  # warns when l < 2h
-        # the batched CPU pair loop (schemes.py); 0: the unbatched (GPU) loop
+        # the batched CPU pair loop (pair_loop.py); 0: the unbatched (GPU) loop
         batch = defaults.NEIGHBOURS["cpu_pair_batch"] if arch in ("x64", "arm64") else 0
         pad = max(1, min(defaults.NEIGHBOURS["cpu_pair_pad"], batch))
         if batch % pad:

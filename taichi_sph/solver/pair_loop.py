@@ -167,9 +167,7 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
     where the list holds a contact pair (two bodies, a failed particle, a wall), adds the contact
     pairs (PATH_CONTACT): computed in the first, the contact terms cost every pair as much again
     (measured). Either way the neighbours are summed in a fixed order for every run (the two
-    paths' orders differ by round-off: tests/test_pair_loop_paths.py).
-    One function whose length is the physics of the pair loop: the batched and the direct path
-    must visit the same pairs (one function, not two)."""
+    paths' orders differ by round-off: tests/test_pair_loop_paths.py)."""
     query = image.query
     h_i = particle.h
     tag_i = particle.tag
@@ -238,10 +236,10 @@ def _visit(scheme: ti.template(), artificial_stress: ti.template(), reconstruct:
 
 
 # the per-particle 'hot' inputs compute_rates reads (state.LAYOUT group "hot", less pressure and
-# failed, which reach it through pair_inputs' stress and pair_tag), in one argument pack
-# (issue 17). Its ndarrays still count one storage buffer each on Vulkan (lavapipe: 31 in all ran,
-# 32 crashed, positional or packed alike), so tests/test_kernel_arguments.py counts them. Only
-# ndarray members: a scalar member annotated `float` is refused by Taichi 1.7.4 at pack creation.
+# failed, which reach it through pair_inputs' stress and pair_tag), in one argument pack.
+# Its ndarrays still count one each against the Vulkan limit on array arguments
+# (docs/taichi-notes.md). Only ndarray members: a scalar member annotated `float` is refused by
+# Taichi 1.7.4 at pack creation.
 HotInputs = particle_argpack(("position", "velocity", "density", "mass", "deviatoric_stress",
                               "sound_speed", "smoothing_length", "material", "beta"))
 HOT_INPUTS = tuple(HotInputs.members)     # the ParticleState attribute of each member
@@ -277,10 +275,9 @@ def compute_rates(scheme: ti.template(), artificial_stress: ti.template(), recon
     and particle_size. With `reconstruct`, the pairs read the slopes of the last evaluation
     from `gradient` (slopes.py: L, and the stress gradient under the tractions' reconstruction)
     and this evaluation's go to `gradient_new`, which `store_slopes` copies over once all pairs
-    are done. Keep this kernel's array
-    arguments under lavapipe's limit (tests/test_kernel_arguments.py).
-    One kernel whose length is the physics: a particle's own pairs, those of each mirror image,
-    and the finishing of its rates (theory.md §5, §8) in one pass over its neighbours."""
+    are done. Its array arguments stay under the Vulkan limit (docs/taichi-notes.md). In one
+    pass over its neighbours: a particle's own pairs, those of each mirror image, and the
+    finishing of its rates (theory.md §5, §8)."""
     # the grid's search radius (>= 2 h_max, neighbours.py): a mirror image farther than twice
     # it from the particle holds no ghost within 2 h_ik of it
     support = grid.grid_real[GR_EDGE] * grid.grid_real[GR_RADIUS]

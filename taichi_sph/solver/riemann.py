@@ -3,7 +3,9 @@ the acoustic contact solution of Parshikov & Medin (2002) with the plastic limit
 traction, its normal part for the contact pairs of theory.md §6 (closed or open), the Coulomb
 friction of contacts between bodies (§6, the same in the classic and the Riemann form), and
 the limited linear reconstruction of the contact's velocities and tractions at the pair's
-midpoint (§5.5, docs/numerics.md). Pure ti.funcs of one pair; schemes.pair_rates calls them."""
+midpoint (§5.5, docs/numerics.md).
+Pure ti.funcs: `impedances` of one particle (for schemes.pair_inputs), the others of one pair
+(for schemes' pair terms, which pair_loop.py sums)."""
 
 import taichi as ti
 

@@ -22,7 +22,7 @@ or open; Coulomb friction between intact bodies, the same in both forms; two bod
 touch yet interact through the classic form without viscosity (no dissipation before touching).
 The body of each particle reaches the pair loop packed with its failed flag in one int,
 pair_tag = failed + 2 body (see `pair_inputs`): compute_rates takes no extra array for it
-(lavapipe/Vulkan breaks at ~32 array arguments per kernel).
+(the Vulkan limit on array arguments, docs/taichi-notes.md).
 
 Pairs use h_ik = (h_i + h_k)/2. Every pair term is antisymmetric, so linear momentum is conserved
 to round-off and total energy sum m (u^2/2 + e) up to time-integration error.

@@ -7,8 +7,8 @@
     state = sim.read_state()                  # dict of NumPy arrays, ordered by particle id
 
 Host side only: every per-particle computation happens in the kernels of `schemes`,
-`integrate`, `neighbours` and `boundaries`. Inside the time loop the host reads back two scalars
-per step (the next time step and the health flag).
+`pair_loop`, `integrate`, `damage`, `neighbours` and `boundaries`. Inside the time loop the
+host reads back two scalars per step (the next time step and the health flag).
 """
 from __future__ import annotations
 
@@ -156,7 +156,7 @@ class Simulation(StateIO):
         stress, impedance_volume, inverse_density_squared = s.pair_inputs()
         # failed + 2 body, for the contact rules of theory.md §4.4, §6, in the int scratch array
         # (free between a sort and the next): compute_rates reads it in place of the failed flags,
-        # so that it takes no further array argument (lavapipe breaks at ~32 per kernel)
+        # so that it takes no further array argument (the Vulkan limit: docs/taichi-notes.md)
         pair_tag = s.scratch_i
         # the contact's shear strength k = Y/sqrt(3) sees the temperature of theory.md §3.6, through
         # the thermal energy e_T of the temperature model (materials.temperature)

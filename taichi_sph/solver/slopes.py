@@ -3,7 +3,7 @@ matrix, the velocity gradient L on rows 0-2 (L[a, b] = du_a/dx_b) and, where the
 reconstructed too (level RECONSTRUCT_STRESS), the gradients of the Cauchy stress components
 (xx yy zz xy yz xz) on rows 3-8: 3x3 or 9x3 (state.slope_rows), summed in the pair loop of the
 last rate evaluation (pair_loop.py) and corrected like L (theory.md §2.4). One array, not two:
-compute_rates stays under lavapipe's limit on array arguments (tests/test_kernel_arguments.py).
+compute_rates stays under the Vulkan limit on array arguments (docs/taichi-notes.md).
 """
 
 import taichi as ti

@@ -37,8 +37,8 @@ LAYOUT = {
     # the slopes of the Riemann term's linear reconstruction (theory.md §5.5, slopes.py) from the
     # last rate evaluation: the velocity gradient L (L[a, b] = dU_a/dx_b) on rows 0-2 and, when
     # the tractions are reconstructed too, the stress components' gradients on rows 3-8 (a 9x3
-    # matrix; else 3x3). One array, not several: compute_rates must stay under lavapipe's limit
-    # on array arguments (tests/test_kernel_arguments.py)
+    # matrix; else 3x3). One array, not several: compute_rates must stay under the Vulkan limit
+    # on array arguments (docs/taichi-notes.md)
     "slopes": ("slopes", "hot"),
     # cold: the rest of the state
     "internal_energy": ("f", "cold"),
