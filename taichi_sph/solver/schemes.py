@@ -22,7 +22,7 @@ or open; Coulomb friction between intact bodies, the same in both forms; two bod
 touch yet interact through the classic form without viscosity (no dissipation before touching).
 The body of each particle reaches the pair loop packed with its failed flag in one int,
 pair_tag = failed + 2 body (see `pair_inputs`): compute_rates takes no extra array for it
-(lavapipe/Vulkan breaks at ~32 array arguments per kernel).
+(the Vulkan limit on array arguments, docs/taichi-notes.md).
 
 Pairs use h_ik = (h_i + h_k)/2. Every pair term is antisymmetric, so linear momentum is conserved
 to round-off and total energy sum m (u^2/2 + e) up to time-integration error.
@@ -42,7 +42,7 @@ from taichi_sph.solver.riemann import (NO_SHEAR_LIMIT, acoustic_contact, frictio
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
 # Not a scheme (no scene can name it): the pair loop's floor that the benchmark times
-# (bench_timing.py, docs/performance.md): the same traversal with the continuity term alone.
+# (bench/timing.py, docs/performance.md): the same traversal with the continuity term alone.
 DENSITY_ONLY = 4
 # Entries of the scheme parameter array (model.Model.parameter_table), in order
 _entry = itertools.count()
