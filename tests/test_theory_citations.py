@@ -2,9 +2,10 @@
 
 Docstrings and documents cite docs/theory.md as `theory.md §N` or `theory.md §N.M` (also a list
 after one name: `theory.md §5.2, §5.5`). Every section cited in the Python files of
-taichi_sph/, validation/ and tools/, and in docs/*.md other than theory.md itself, must have a
-heading in docs/theory.md (`## N. Title` or `### N.M Title`); and every section that
-docs/theory_sections.json maps a physics.md section to (or refines it to) must be one. Plain text only: no Taichi.
+taichi_sph/, validation/, tools/ and tests/, in the pages under docs/ (docs/studies/ included)
+other than theory.md itself, and in README.md must have a heading in docs/theory.md
+(`## N. Title` or `### N.M Title`); and every section that docs/theory_sections.json maps a
+physics.md section to (or refines it to) must be one. Plain text only: no Taichi.
 """
 import json
 import re
@@ -13,7 +14,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 THEORY = ROOT / "docs" / "theory.md"
 MAPPING = ROOT / "docs" / "theory_sections.json"
-SOURCES = ("taichi_sph", "validation", "tools")
+SOURCES = ("taichi_sph", "validation", "tools", "tests")
+THIS_FILE = Path(__file__).resolve()   # its sample cites missing sections on purpose
 
 _HEADING = re.compile(r"^(?:## (\d+)\.|### (\d+\.\d+)) ", re.MULTILINE)
 _SECTION = r"§\s?\d+(?:\.\d+)?"
@@ -40,8 +42,9 @@ def citations(text: str):
 def cited_files():
     """The files whose citations are checked."""
     for folder in SOURCES:
-        yield from sorted((ROOT / folder).rglob("*.py"))
-    yield from sorted(path for path in (ROOT / "docs").glob("*.md") if path != THEORY)
+        yield from sorted(path for path in (ROOT / folder).rglob("*.py") if path != THIS_FILE)
+    yield from sorted(path for path in (ROOT / "docs").rglob("*.md") if path != THEORY)
+    yield ROOT / "README.md"
 
 
 def missing_sections(paths, known: set) -> list:
@@ -61,6 +64,27 @@ def test_every_cited_section_of_the_theory_manual_exists():
     problems = missing_sections(cited_files(), known)
     assert not problems, ("citations of sections docs/theory.md has no heading for:\n"
                           + "\n".join(problems))
+
+
+def test_the_manual_s_own_cross_references_exist():
+    """Inside docs/theory.md a bare `§N.M` is one of its own sections."""
+    text = THEORY.read_text(encoding="utf-8")
+    known = headings(text)
+    wrong = [(text.count("\n", 0, match.start()) + 1, match.group(1))
+             for match in re.finditer(_NUMBER, text) if match.group(1) not in known]
+    assert not wrong, f"docs/theory.md cites its own sections it has no heading for: {wrong}"
+
+
+def test_the_checked_files_include_the_tests_and_every_page_of_the_docs():
+    """The scan reaches the tests, the pages under docs/ (docs/studies/ too) and the README, and
+    skips only the manual itself and this file."""
+    files = set(cited_files())
+    assert ROOT / "tests" / "test_reconstruction.py" in files
+    assert ROOT / "tests" / "mpi" / "check_parallel.py" in files
+    assert ROOT / "docs" / "scene-format.md" in files and ROOT / "README.md" in files
+    studies = sorted((ROOT / "docs" / "studies").glob("*.md"))
+    assert studies and set(studies) <= files
+    assert THEORY not in files and THIS_FILE not in files
 
 
 def test_the_physics_md_mapping_points_at_sections_of_the_manual():
@@ -88,3 +112,7 @@ def test_the_check_finds_a_citation_of_a_missing_section(tmp_path):
     problems = missing_sections([sample], known)
     assert problems == [f"{sample}:2: theory.md §9.9", f"{sample}:2: theory.md §7",
                         f"{sample}:3: theory.md §8"]
+    page = tmp_path / "page.md"   # a page under docs/studies/ cites ../theory.md
+    page.write_text("As ../theory.md §2.3 states; see docs/theory.md §1, and ../theory.md §4.1.\n",
+                    encoding="utf-8")
+    assert missing_sections([page], known) == [f"{page}:1: theory.md §4.1"]
