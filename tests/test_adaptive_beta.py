@@ -1,4 +1,4 @@
-"""The adaptive hybrid coefficient (physics.md §3.4, solver beta_mode="adaptive"): the shock
+"""The adaptive hybrid coefficient (theory.md §5.4, solver beta_mode="adaptive"): the shock
 sensor of Morris & Monaghan (1997) applied to beta (integrate.adapt_beta).
 
 What is proved: the step is the exact solution of the sensor's linear equation for frozen

@@ -172,7 +172,7 @@ def dome_plate(height=3 * DX):
 def test_plate_in_rigid_drift_has_no_relative_bulge_or_penetration_speed():
     """Every particle, the bulged plate and the fragment lodged in it, moving at 40 m/s along n
     (-z): a plate in rigid motion, not a bulge that still grows. The absolute apex and leading-face
-    speeds are 40 m/s; relative to the plate's centre of mass (physics.md §6) they are 0."""
+    speeds are 40 m/s; relative to the plate's centre of mass (theory.md §9.3) they are 0."""
     plate, _ = dome_plate()
     drift = (0, 0, -40.0)
     state = state_of([(0, plate, drift), (1, cube_points([0, 0, 1 * DX]), drift)])
@@ -365,7 +365,7 @@ def test_first_perforated_is_the_earliest_perforated_entry():
 
 
 def test_analyze_line_shows_the_apex_and_leading_face_speeds_relative_to_the_plate():
-    """`analyze` prints the speeds that judge (relative, physics.md §6), not the absolute ones;
+    """`analyze` prints the speeds that judge (relative, theory.md §9.3), not the absolute ones;
     a result made before the relative figures existed still prints its absolute ones."""
     from taichi_sph.cli import _analysis_line
     plate, _ = dome_plate()

@@ -123,7 +123,7 @@ def test_checkpoint_wall_option_takes_durations_and_refuses_others(tmp_path, cap
 @pytest.mark.parametrize("extra", [' beta_mode="adaptive" beta_gain="20"',
                                    ' gradient_correction="on" smoothing_length="adaptive"'])
 def test_resume_with_an_option_is_bitwise_equal(tmp_path, extra):
-    """beta is state when it adapts (physics.md §3.4): the checkpoint must carry it; the
+    """beta is state when it adapts (theory.md §5.4): the checkpoint must carry it; the
     kernel-gradient correction (§2.1) has none: the resumed run recomputes the same B; an
     adaptive h (§2.2) is state, and the largest h (the grid's) a resumed clock value."""
     scene_file = _scene_file(tmp_path, extra=extra)

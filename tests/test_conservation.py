@@ -1,6 +1,6 @@
-"""Conservation laws of every scheme (physics.md §3) and both integrators (physics.md §4).
+"""Conservation laws of every scheme (theory.md §5) and both integrators (theory.md §8).
 
-Every pair term is antisymmetric (physics.md §3: the pair uses h_ik = (h_i + h_k)/2,
+Every pair term is antisymmetric (theory.md §5.8: the pair uses h_ik = (h_i + h_k)/2,
 beta_ik = (beta_i + beta_k)/2 and quantities symmetric in i and k), so the total linear momentum
 sum m u is conserved to round-off by either integrator, each of which moves every particle by
 the same dt times its rate. The energy equations make the total energy sum m (u^2/2 + e)
@@ -118,7 +118,7 @@ def test_oblique_collision_conserves_with_artificial_stress_in_tension():
 
 
 def test_oblique_collision_conserves_with_adaptive_beta():
-    """Adaptive beta (physics.md §3.4) makes beta differ between the two particles of a pair;
+    """Adaptive beta (theory.md §5.4) makes beta differ between the two particles of a pair;
     the pair's beta_ik = (beta_i + beta_k)/2 keeps the blend antisymmetric."""
     sim, record = _run_oblique(scheme="hybrid", beta_mode="adaptive")
     assert record["largest_beta"] > sim.settings.beta_min + 0.02   # beta did adapt (0.175 measured)
@@ -140,7 +140,7 @@ def test_predictor_corrector_and_seed_integrators_both_conserve_momentum(integra
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_oblique_collision_conserves_with_gradient_correction(scheme):
-    """The kernel-gradient correction (physics.md §2.1) changes L only, not the pairwise
+    """The kernel-gradient correction (theory.md §2.4) changes L only, not the pairwise
     momentum and energy terms: conservation must hold as without it, in every scheme."""
     sim, record = _run_oblique(scheme=scheme, gradient_correction="on")
     _assert_conserved_in_a_real_collision(record)
@@ -148,7 +148,7 @@ def test_oblique_collision_conserves_with_gradient_correction(scheme):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_oblique_collision_conserves_with_adaptive_smoothing_length(scheme):
-    """With h following the density (physics.md §2.2) the pairs use h_ik = (h_i + h_k)/2 in W
+    """With h following the density (theory.md §2.5) the pairs use h_ik = (h_i + h_k)/2 in W
     and grad W, so every pair term stays antisymmetric: momentum to round-off; energy within
     the bound of the others (the neglected grad-h terms are part of what that bound allows)."""
     sim, record = _run_oblique(scheme=scheme, smoothing_length="adaptive")

@@ -1,4 +1,4 @@
-"""The constitutive update of physics.md §1 and §4, through the production Taichi functions of
+"""The constitutive update of theory.md §3, §4 and §8.3, through the production Taichi functions of
 taichi_sph/solver/materials.py, against the formulas written out by hand:
 
 - radial return (Wilkins): yield when S:S > 2k^2, k = Y/sqrt(3); S <- S sqrt(2k^2 / S:S);
@@ -12,8 +12,8 @@ taichi_sph/solver/materials.py, against the formulas written out by hand:
   D5 term see that temperature, not e's;
 - failure: damage D >= 1 (D += d eps_p / eps_f, eps_f = D1 = failure_strain for a material
   with D2..D5 = 0, physics.md §1.1 revision 2; revision 1 failed at eps_p >= D1) or
-  p < -p_spall fails a particle for good; a failed particle has S = 0 and p >= 0 (physics.md
-  §1.1, "A failed particle (permanent)"). The damage model itself: tests/test_damage.py.
+  p < -p_spall fails a particle for good; a failed particle has S = 0 and p >= 0 (theory.md
+  §4.4). The damage model itself: tests/test_damage.py.
 
 Stresses are in Voigt order (xx, yy, zz, xy, yz, xz); S:S counts each shear component twice.
 """
@@ -97,7 +97,7 @@ def constitutive(material, stress, plastic=0.0, density=RHO0, energy=0.0, failed
                  accumulate=True, damage=0.0, work=0.0, thermal=None, plastic_heating=False):
     """Run the production constitutive_update on n states; scalars broadcast over n. `thermal`
     (e_T, default `energy`) and `plastic_heating` (<solver temperature="plastic-work">): the
-    temperature of physics.md §1; the default is revision 2's T from e."""
+    temperature of theory.md §3.6; the default is revision 2's T from e."""
     stress = np.atleast_2d(np.asarray(stress, dtype=np.float64))
     n = len(stress)
     table = _table(material)
@@ -142,7 +142,7 @@ def deviators_of_equivalent_stress(equivalent, seed=3):
 
 def test_radial_return_puts_a_trial_stress_beyond_yield_on_the_yield_surface():
     """S:S = 2k^2 = 2Y^2/3 after the return, S keeps its direction (S_new = lambda S_trial,
-    0 < lambda < 1) and d eps_p = (sqrt(3/2 S_trial:S_trial) - Y)/(3 mu) (physics.md §1)."""
+    0 < lambda < 1) and d eps_p = (sqrt(3/2 S_trial:S_trial) - Y)/(3 mu) (theory.md §3.5)."""
     equivalent = YIELD * np.array([1.001, 1.5, 3.0, 10.0])
     trial = deviators_of_equivalent_stress(equivalent)
     out = constitutive(von_mises_steel(), trial, plastic=0.05)
@@ -195,7 +195,7 @@ def test_radial_return_uses_the_johnson_cook_flow_stress_of_the_state():
 # --- Johnson-Cook flow stress and temperature ---------------------------------------------
 
 def johnson_cook(eps_p, rate, energy, a, b, n, c, m, t_melt, heat, rate0=1.0, t_room=293.0):
-    """Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), physics.md §1, with its clamps."""
+    """Y = (A + B eps_p^n)(1 + C ln eps_rate*)(1 - T*^m), theory.md §3.4, with its clamps."""
     rate_star = max(rate / rate0, 1.0)
     t_star = min(max((energy / heat) / (t_melt - t_room), 0.0), 1.0)
     return (a + b * eps_p ** n) * (1.0 + c * math.log(rate_star)) * (1.0 - t_star ** m)
@@ -281,7 +281,7 @@ def failing_steel():
 
 
 def test_plastic_strain_reaching_the_failure_strain_fails_the_particle():
-    """Revision 2 (physics.md §1.1) with D2..D5 = 0: D += d eps_p / D1, failure at D >= 1 (S = 0,
+    """theory.md §4.1 with D2..D5 = 0: D += d eps_p / D1, failure at D >= 1 (S = 0,
     p, compressive here, kept). A particle that has already accumulated eps_p = 0.29 as
     D = 0.29 / D1 fails when its increment brings D to 1 (revision 1's eps_p >= D1); just short
     of it, or without accumulation, it stays intact with S on the yield surface. (Revision 1's
@@ -328,7 +328,7 @@ def test_a_failed_particle_stays_failed_without_shear_or_tension():
     assert out["pressure"][1] == 0.0 and out["pressure"][2] == 0.0
 
 
-# --- temperature from plastic work (physics.md §1, revision 3) -----------------------------
+# --- temperature from plastic work (theory.md §3.6) --------------------------------------------
 
 HEAT, CHI = 452.0, 0.8     # c_v [J/kg/K]; a Taylor-Quinney chi other than the default 0.9
 
@@ -339,7 +339,7 @@ def heated_steel(**extra):
 
 def test_one_plastic_increment_heats_by_chi_sigma_eq_d_eps_p_over_rho_c_v():
     """dT = chi sigma_eq d eps_p / (rho c_v) with the returned sigma_eq = Y, and
-    w_p += Y d eps_p / rho (physics.md §1), at a density other than rho0, on top of earlier
+    w_p += Y d eps_p / rho (theory.md §3.5), at a density other than rho0, on top of earlier
     plastic work and heat; the internal energy e does not enter (plastic-work model)."""
     equivalent = YIELD * np.array([1.2, 2.0, 5.0])
     trial = deviators_of_equivalent_stress(equivalent, seed=19)

@@ -1,8 +1,8 @@
-"""Contact between bodies and pairs with a failed particle (physics.md revision 2, §1.1 last
-paragraph, §1.2, §3).
+"""Contact between bodies and pairs with a failed particle (theory.md §4.4, §6,
+§5).
 
 - A failed layer between two intact blocks under tension (and pulled apart) transmits no force,
-  in every scheme: physics.md §1.1 makes such pairs pressure-only, and the failed particles'
+  in every scheme: theory.md §4.4 makes such pairs pressure-only, and the failed particles'
   pressure is 0 in tension. The same layer intact transmits the tension (the check has teeth).
 - Two elastic blocks that collide head-on (touching lattices, equal and opposite velocities)
   separate again under contact="sliding", since the interface can carry no tension once the
@@ -61,8 +61,8 @@ def _failed_layer_simulation(scheme, failed_layer):
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_a_failed_layer_transmits_no_tension(scheme):
     """Total force on block B = the force across the layer (B's own pairs cancel): exactly zero
-    when the layer has failed (pressure-only pairs, p = 0 in the failed particles, physics.md
-    §1.1), while the intact layer pulls B towards A with the bar's tension."""
+    when the layer has failed (pressure-only pairs, p = 0 in the failed particles, theory.md
+    §4.4), while the intact layer pulls B towards A with the bar's tension."""
     forces = {}
     for failed in (False, True):
         sim, block_b = _failed_layer_simulation(scheme, failed)
@@ -100,7 +100,7 @@ def _gaps_and_velocity(contact, scheme, times=(3.0e-4, 3.5e-4, 4.0e-4)):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_sliding_bodies_separate_after_an_elastic_collision(scheme):
-    """Contact (physics.md §1.2): no tension across the interface, so after the compression wave
+    """Contact (theory.md §6): no tension across the interface, so after the compression wave
     has returned (~93 us) the blocks rebound: 300-400 us after impact the gap has opened beyond
     the lattice spacing and grows, and the upper block moves up (measured 4.6-8.8 m/s of the
     10 m/s it came with; the schemes' dissipation differs)."""
@@ -118,7 +118,7 @@ def test_welded_bodies_stick_together(scheme):
 
 
 def test_an_elastic_block_rebounds_from_a_rigid_wall_and_leaves_it():
-    """physics.md §1.2: a rigid wall is a contact (no tension, friction 0): an elastic block
+    """theory.md §7.3: a rigid wall is a contact (no tension, friction 0): an elastic block
     thrown at a wall (its nearest layer dx/2 from it) at 10 m/s rebounds and leaves it: 350-400 us
     later it moves away (mean velocity up, at most the 10 m/s: the wall does no work) and its
     nearest layer, beyond where it started, moves off the wall; the tangential 3 m/s is kept to
@@ -136,8 +136,8 @@ def test_an_elastic_block_rebounds_from_a_rigid_wall_and_leaves_it():
         nearest.append(s["position"][:, 2].min())
     velocity = np.average(s["velocity"], axis=0, weights=s["mass"])
     # rebounds, restitution <= 1: measured 4.9 m/s (revision 2's wall, the body's own mirror
-    # half with its full stresses, 6.7 m/s); the hybrid's loss is docs/numerics.md's
-    # "Contact pairs" (the pre-touch contact lasts several round trips of the wave)
+    # half with its full stresses, 6.7 m/s); the hybrid's loss is that of theory.md §6.7
+    # (the pre-touch contact lasts several round trips of the wave)
     assert 0.0 < velocity[2] <= 10.0, velocity
     assert nearest[1] > nearest[0] > 0.5 * DX, nearest   # leaving the wall
     assert abs(velocity[0] - 3.0) < 1e-9 * 3.0
@@ -189,7 +189,7 @@ def test_friction_on_a_symmetry_plane_is_an_error():
 
 # ----------------------------------------------------------------- conservation (§3)
 def test_oblique_collision_conserves_with_frictional_sliding_contact():
-    """Momentum to round-off and energy within 1 % (physics.md §3) with the contact rules and
+    """Momentum to round-off and energy within 1 % (theory.md §5.8) with the contact rules and
     Coulomb friction mu_f = 0.3 acting between the two unequal bodies (hybrid: both halves)."""
     sim, record = _run_oblique(scheme="hybrid", contact="sliding", contact_friction=0.3)
     assert sim.model.params.to_numpy()[schemes.P_CONTACT_FRICTION] == 0.3   # the setting reached the pairs

@@ -1,4 +1,4 @@
-"""Contact pairs of physics.md §1.2 (revision 3) through the production `schemes.pair_rates`, one
+"""Contact pairs of theory.md §6 through the production `schemes.pair_rates`, one
 pair at a time, on random states in every scheme:
 
 - against an independent NumPy statement of §1.2 (classic form with the clamped normal traction
@@ -29,7 +29,7 @@ TOUCHING = schemes.CONTACT_BODIES | schemes.CONTACT_TOUCHING
 
 
 def contact_np(scheme, pairs, c, flags, friction):
-    """physics.md §1.2 revision 3 by hand: the rates (d rho, du, de, L) of i from contact pair c."""
+    """theory.md §6 by hand: the rates (d rho, du, de, L) of i from contact pair c."""
     s = pairs["scalars"][c]
     dx, u_i, u_k = pairs["dx"][c], pairs["u_i"][c], pairs["u_k"][c]
     sigma_i, sigma_k = pairs["sigma_i"][c], pairs["sigma_k"][c]
@@ -120,7 +120,7 @@ def _scale(pairs, c):
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_contact_pairs_follow_revision_3(scheme):
     """Production rates of random contact pairs (tension and shear on both sides, friction 0.3,
-    a shear cap on some) equal the NumPy statement of physics.md §1.2; every kind occurs."""
+    a shear cap on some) equal the NumPy statement of theory.md §6; every kind occurs."""
     rng = np.random.default_rng(41)
     n = 60
     pairs = random_pairs(rng, n)
@@ -137,7 +137,7 @@ def test_contact_pairs_follow_revision_3(scheme):
 @pytest.mark.parametrize("kind", ["ordinary", "contact"])
 def test_pair_terms_conserve_momentum_and_energy(scheme, kind):
     """i from k and k from i: m_i du_i + m_k du_k = 0 and
-    m_i (de_i + u_i.du_i) + m_k (de_k + u_k.du_k) = 0 to round-off (physics.md §3: every term
+    m_i (de_i + u_i.du_i) + m_k (de_k + u_k.du_k) = 0 to round-off (theory.md §5.8: every term
     antisymmetric, energy with the same traction as momentum), with friction 0.3."""
     rng = np.random.default_rng(42)
     n = 60
@@ -157,7 +157,7 @@ def test_pair_terms_conserve_momentum_and_energy(scheme, kind):
 
 @pytest.mark.parametrize("scheme", SCHEMES)
 def test_a_contact_pair_never_pulls(scheme):
-    """The force of a contact pair on i points away from k: du_i . e_R <= 0 (physics.md §1.2),
+    """The force of a contact pair on i points away from k: du_i . e_R <= 0 (theory.md §6.1),
     for pairs whose stresses are tensile, compressive or mixed."""
     rng = np.random.default_rng(43)
     n = 90
@@ -185,7 +185,7 @@ def _stress_power(pairs, c, d_rho, grad_u, side):
 @pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("friction", [0.0, 0.3])
 def test_contact_pairs_heat_is_never_negative(scheme, friction):
-    """Per pair, (m_i de_i + m_k de_k) - (the two sides' stress power) >= 0 (physics.md §1.2):
+    """Per pair, (m_i de_i + m_k de_k) - (the two sides' stress power) >= 0 (theory.md §6.6):
     classic sum_j (sigma_hat_j - chi_j sigma^R_j) w - Pi w, Riemann Z_l,i ((u* - u_i).e_R)^2,
     friction |t_f| |s|; random contact pairs with equal densities, as in §1.2's statement."""
     rng = np.random.default_rng(44)
@@ -209,7 +209,7 @@ def test_contact_pairs_heat_is_never_negative(scheme, friction):
 
 
 def test_bodies_apart_interact_through_the_classic_form_in_every_scheme():
-    """No dissipation before touching (physics.md §1.2): for two bodies apart, the Riemann,
+    """No dissipation before touching (theory.md §6.5): for two bodies apart, the Riemann,
     viscosity and hybrid rates equal the classic ones (the viscosity of approaching pairs and the
     Riemann form are off); touching, they differ (the check has teeth)."""
     rng = np.random.default_rng(45)
@@ -226,7 +226,7 @@ def test_bodies_apart_interact_through_the_classic_form_in_every_scheme():
 
 
 def test_friction_is_the_same_in_both_forms_and_coulomb():
-    """Friction (physics.md §1.2): a touching pair pressed together with equal normal tractions in
+    """Friction (theory.md §6.4): a touching pair pressed together with equal normal tractions in
     both forms (equal states, no normal velocity jump) gets the same tangential force from the
     classic, Riemann and hybrid terms, of magnitude min(mu_f |sigma_n|, k, Z_t_bar |s|) scale."""
     n = 3

@@ -1,4 +1,4 @@
-"""Damage and failure of physics.md revision 2 §1.1, through the production code
+"""Damage and failure of theory.md §4, through the production code
 (materials.damage_increment, damage.average / damage.nonlocal_damage, Simulation.step):
 
 - the Johnson & Cook (1985) increment Delta D = Delta eps_p / eps_f,
@@ -157,7 +157,7 @@ def interior(x, dx=DX, cells=(16, 12, 12)):
 
 
 def test_average_of_a_band_is_its_convolution_with_the_kernel():
-    """Delta eps_bar_i = sum V_k Delta eps_k W(r, l/2) / sum V_k W (physics.md §1.1): equal to the
+    """Delta eps_bar_i = sum V_k Delta eps_k W(r, l/2) / sum V_k W (theory.md §4.2): equal to the
     same sums done on the host (round-off), and converging to the slab's analytic convolution
     with the normalised kernel of smoothing length l/2: the lattice sum is a midpoint rule, so
     the largest (absolute) error over the planes within w/2 + l/2 of the band's centre falls by
@@ -215,7 +215,7 @@ def test_narrow_band_reaches_a_larger_strain_before_it_fails_and_failed_ones_sto
 
 def test_average_is_over_the_particles_own_body():
     """Two blocks in contact, plastic increment 1 in one, 0 in the other: the average of every
-    particle is that of its own body (1 and 0 exactly, physics.md §1.1), the interface too."""
+    particle is that of its own body (1 and 0 exactly, theory.md §4.2), the interface too."""
     material = Material(name="m", density=7850.0, bulk_modulus=160e9, failure_strain=D1,
                         failure_length=LENGTH)
     cells = np.array([6, 8, 8])
@@ -230,7 +230,7 @@ def test_average_is_over_the_particles_own_body():
 
 
 def brute_force_average(state):
-    """The average of physics.md §1.1 over all pairs, on the host: intact particles of a
+    """The average of theory.md §4.2 over all pairs, on the host: intact particles of a
     particle's own body within l (every particle of these tests has l = LENGTH)."""
     x, body, intact = state["position"], state["body"], state["failed"] == 0
     volume = state["mass"] / state["density"]

@@ -1,4 +1,4 @@
-"""Nonlocal damage inside `Simulation.step` and its schedule (physics.md §1.1, revision 3):
+"""Nonlocal damage inside `Simulation.step` and its schedule (theory.md §4.3):
 
 - a step's damage is the nonlocal average of its plastic increments over l (Pijaudier-Cabot &
   Bazant 1987) divided by eps_f of the end-of-step state, recomputed here on the host by brute
@@ -66,7 +66,7 @@ def shear_above_yield(n, band, plastic):
 
 
 def host_damage_increment(state, material):
-    """The damage increment of physics.md §1.1 on the host from a state: the average of
+    """The damage increment of theory.md §4.2 on the host from a state: the average of
     plastic_strain_increment over the intact particles of the own body within l, weights
     V_k W(r, l/2), over all pairs (brute force), divided by eps_f of the particle's own stress
     state; 0 below the triaxiality cut-off, for failed particles and where the average is 0."""

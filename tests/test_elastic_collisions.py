@@ -1,4 +1,4 @@
-"""Elastic collisions in 3D, every scheme (physics.md §1.2 revision 3, §3.5): two steel cubes
+"""Elastic collisions in 3D, every scheme (theory.md §6, §5.5): two steel cubes
 head-on, the same cubes oblique with Coulomb friction mu_f = 0.3, one cube onto a rigid wall
 (tools/studies/elastic_collisions.py, 0.5 mm: 6 particles across, 15 us). Nothing in the physics
 dissipates or creates energy there (yield far above the contact stress), so:
@@ -8,8 +8,9 @@ dissipates or creates energy there (yield far above the contact stress), so:
   restitution <= 1, and momentum is kept to round-off;
 - |dE|/E0 <= 1e-3, and the stricter targets of issue 34, which not every scheme meets yet:
   restitution >= 0.9 for the flat-faced blocks and min particle e >= -1e-6 v0^2. Where a scheme
-  is measured to miss one, its case is a strict xfail naming the measured value (docs/numerics.md,
-  "Elastic collisions"): it fails the suite the day the scheme starts to meet it.
+  is measured to miss one, its case is a strict xfail naming the measured value (theory.md §6.7,
+  docs/studies/numerics_elastic_collisions.md): it fails the suite the day the scheme starts to
+  meet it.
 """
 import functools
 
@@ -77,14 +78,14 @@ E_MISSES = {"classic": "measured min e / v0^2 = -0.25", "viscosity": "measured -
 def test_no_particle_energy_goes_negative(scheme):
     """min particle e >= -1e-6 v0^2 over the head-on collision (issue 34): the Riemann form's
     energy equation is each particle's own stress power plus a heat >= 0; the classic form's
-    (physics.md §3.1, §1.2) gives each particle half of each pair's work, which can be negative
+    (theory.md §5.1, §6.2) gives each particle half of each pair's work, which can be negative
     where its neighbours' stresses exceed its own."""
     assert collision("cube", scheme)["e_min_over_v2"] >= -1.0e-6
 
 
 def test_the_godunov_reference_of_the_elastic_step_loses_less_with_order_and_resolution():
     """tools/studies/elastic_step.py's 1D finite-volume reference (linear acoustics, the acoustic Riemann
-    solver of physics.md §3.2, free ends): a Godunov scheme's loss on a step falls with the
+    solver of theory.md §5.2, free ends): a Godunov scheme's loss on a step falls with the
     resolution and the second-order (minmod) one keeps more than the first-order one; neither
     creates energy."""
     tool = tool_module("elastic_step")

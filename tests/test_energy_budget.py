@@ -1,5 +1,5 @@
-"""The energy budget of physics.md §3.5 ("Report it") and the temperature from plastic work of
-§1 (revision 3) in a whole run (taichi_sph/output/bodies.py, runner.py, summary.json):
+"""The energy budget of theory.md §9.2 and the temperature from plastic work of theory.md §3.6
+in a whole run (taichi_sph/output/bodies.py, runner.py, summary.json):
 
 - the budget closes: in every sample of `energy_history` and at the end, the bodies' kinetic
   plus internal energies add up to the run's total, which stays within the run's dE/E0 (its

@@ -1,4 +1,4 @@
-"""Equations of state (physics.md §1) against NumPy references written from the formulas, and
+"""Equations of state (theory.md §3.2) against NumPy references written from the formulas, and
 the thermodynamic sound speed c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho against finite
 differences of the pressure. Tillotson (1962) with the aluminium constants of Melosh (1989);
 Murnaghan; Mie-Grueneisen as corrected in physics.md revision 2 (the compression branch is
@@ -104,7 +104,7 @@ def test_tillotson_reference_state_and_small_compression():
 
 
 def test_murnaghan_against_the_formulas():
-    """Murnaghan p = (K/n)((rho/rho0)^n - 1), c^2 = (K/rho0)(rho/rho0)^(n-1) (physics.md §1),
+    """Murnaghan p = (K/n)((rho/rho0)^n - 1), c^2 = (K/rho0)(rho/rho0)^(n-1) (theory.md §3.2),
     in tension, at rho0 and in compression."""
     murnaghan = Material(name="m", density=7850.0, bulk_modulus=160e9, murnaghan_n=5.3)
     rho = np.array([7000.0, 7850.0, 9000.0])

@@ -1,4 +1,4 @@
-"""Kernel-gradient correction of the velocity gradient (physics.md §2.1; Randles & Libersky
+"""Kernel-gradient correction of the velocity gradient (theory.md §2.4; Randles & Libersky
 1996, Bonet & Lok 1999): L_i <- L_i B_i, B_i = [sum_k V_k (x_k - x_i) (x) grad_i W_ik]^-1.
 
 Analytic check: for a linear velocity field u = A x the corrected L is A at every particle,
@@ -72,7 +72,7 @@ def test_without_correction_the_surface_gradient_is_off():
 
 @pytest.mark.parametrize("scheme", ["classic", "viscosity", "riemann"])
 def test_the_stress_rate_sees_the_corrected_gradient_in_every_scheme(scheme):
-    """dS/dt = 2 mu dev(sym L) with S = 0 (physics.md §1): exact for u = A x with the option."""
+    """dS/dt = 2 mu dev(sym L) with S = 0 (theory.md §3.1): exact for u = A x with the option."""
     sim = _block("on", scheme)
     state = sim.read_state()
     sim.write_state({"velocity": state["position"] @ A.T})

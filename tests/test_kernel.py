@@ -1,4 +1,4 @@
-"""The cubic-spline kernel (physics.md §2): normalisation, gradient consistency, and that the
+"""The cubic-spline kernel (theory.md §2.2): normalisation, gradient consistency, and that the
 Taichi functions equal their NumPy twins."""
 import math
 

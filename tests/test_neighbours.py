@@ -63,7 +63,7 @@ def test_two_bodies_on_a_jittered_lattice():
     bodies = [Body("a", m.name, a, 0.01, velocities=rng.normal(size=a.shape)),
               Body("b", m.name, b, 0.007, velocities=rng.normal(size=b.shape))]
     # welded: every pair an ordinary one, so the density rate is the plain continuity sum (a
-    # contact pair's is gated, physics.md §1.2; tests/test_pair_loop_paths.py checks that)
+    # contact pair's is gated, theory.md §6.2; tests/test_pair_loop_paths.py checks that)
     _check(Simulation(scene(bodies, [m], scheme="classic", contact="welded")))
 
 

@@ -1,4 +1,4 @@
-"""Objectivity of the Jaumann stress rate (physics.md §1): a pre-stressed block in rigid rotation
+"""Objectivity of the Jaumann stress rate (theory.md §3.1): a pre-stressed block in rigid rotation
 keeps its stress fixed in the body frame, S(t) = Q(t) S0 Q(t)^T. This decides the sign of the
 spin terms: with the seed's sign the stress would turn the other way."""
 import numpy as np

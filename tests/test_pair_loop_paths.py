@@ -3,14 +3,14 @@ is 0) against the batched CPU loop and against an O(N^2) NumPy brute force.
 
 The scene: two bodies of different spacing on jittered lattices, random velocities, densities,
 and deviatoric stresses, beside a tilted symmetry plane (mirror ghosts, boundaries.py).
-- For each scheme of physics.md §3 both loops must give the same rates (density rate,
+- For each scheme of theory.md §5 both loops must give the same rates (density rate,
   acceleration, energy rate, Jaumann stress rate, strain rate, neighbour count, and the stored
   velocity gradient where the contact reconstruction keeps it) to f64 round-off: they visit the
   same candidates in the same order (measured: ~5e-16 of each field's largest value).
-- The unbatched loop's neighbour counts and classic rates (physics.md §3.1: dρ/dt, du/dt,
+- The unbatched loop's neighbour counts and classic rates (theory.md §5.1: dρ/dt, du/dt,
   de/dt) must equal a brute-force sum over every pair within 2 h_ik, ghosts included
   (ghost of k: x -> M x + t, u -> M u, sigma -> M sigma M^T, M = I - 2 n n^T, t = 2 (p.n) n);
-  a pair of the two bodies is a contact (physics.md §1.2 revision 3, solver contact="sliding",
+  a pair of the two bodies is a contact (theory.md §6, solver contact="sliding",
   the default): the classic form with the normal tractions clamped to compression and the chi
   gate of the density rate. The body ids reach both loops packed with the
   failed flags (schemes.pair_inputs), so the comparison of the loops covers them too.
@@ -57,7 +57,7 @@ def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sli
     evaluated three times after a random density change: the last two read the velocity
     gradients of the one before (the contact reconstruction of Riemann and hybrid). `adaptive`:
     solver smoothing_length="adaptive" and densities of 0.35-1.6 rho0, so that every particle
-    has its own h (0.86-1.42 h0, physics.md §2.2) and the largest outgrows the start's grid."""
+    has its own h (0.86-1.42 h0, theory.md §2.5) and the largest outgrows the start's grid."""
     monkeypatch.setitem(defaults.NEIGHBOURS, "cpu_pair_batch", batch)
     rng = np.random.default_rng(seed)
     m = elastic_material(murnaghan_n=4.0)
@@ -80,7 +80,7 @@ def _simulation(scheme, batch, monkeypatch, seed=5, adaptive=False, contact="sli
     ("hybrid", "linear-stress")])
 def test_unbatched_loop_equals_batched_loop(scheme, reconstruction, monkeypatch):
     """Both loops sum the same pairs in the same order: equal to f64 round-off, same counts
-    (linear-stress: the stress gradient's rows of the slopes too, physics.md §3.5)."""
+    (linear-stress: the stress gradient's rows of the slopes too, theory.md §5.5)."""
     batch = defaults.NEIGHBOURS["cpu_pair_batch"] or 128         # the CPU default, if it batches
     batched = _simulation(scheme, batch, monkeypatch, reconstruction=reconstruction).read_state()
     unbatched = _simulation(scheme, 0, monkeypatch, reconstruction=reconstruction).read_state()
@@ -107,9 +107,9 @@ def _stress_matrices(state):
 
 
 def brute_force_classic(state, body):
-    """Neighbour counts and physics.md §3.1 rates over all pairs within 2 h_ik (h_ik the mean),
+    """Neighbour counts and theory.md §5.1 rates over all pairs within 2 h_ik (h_ik the mean),
     real neighbours and the ghosts of the symmetry plane; pairs of different bodies (`body`:
-    each particle's body) in the classic contact form of physics.md §1.2 revision 3:
+    each particle's body) in the classic contact form of theory.md §6.2:
     A = min(sigma^R_i, 0)/rho_i^2 + min(sigma^R_k, 0)/rho_k^2, du_i = m_k A |W'| e_R,
     de_i = m_k A w |W'| / 2, d rho_i = -chi_i m_k w |W'| (w = (u_k - u_i).e_R)."""
     x, u, m, rho, h = (state[k] for k in ("position", "velocity", "mass", "density",
@@ -201,10 +201,10 @@ def test_unbatched_start_check_finds_a_lonely_particle(monkeypatch):
 @pytest.mark.parametrize("batched", [False, True], ids=["unbatched", "batched"])
 def test_density_only_floor_is_the_classic_continuity_term(batched, monkeypatch):
     """The benchmark's floor (schemes.DENSITY_ONLY: the same loop with the continuity term
-    alone) sums the classic scheme's density rate over the same neighbours (physics.md §3.1,
+    alone) sums the classic scheme's density rate over the same neighbours (theory.md §5.1,
     the term is the same in both) and nothing else: a floor that skipped pairs or terms of the
     traversal would time less than the loop it bounds. Welded bodies: the floor has no contact
-    pairs' chi gate (physics.md §1.2), which only the classic form's contact pairs apply."""
+    pairs' chi gate (theory.md §6.2), which only the classic form's contact pairs apply."""
     from taichi_sph.solver.schemes import DENSITY_ONLY
     batch = (defaults.NEIGHBOURS["cpu_pair_batch"] or 128) if batched else 0
     sim = _simulation("classic", batch, monkeypatch, contact="welded")

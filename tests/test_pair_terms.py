@@ -1,4 +1,4 @@
-"""Pair terms of physics.md §3 through the production `schemes.pair_rates`, one pair at a time,
+"""Pair terms of theory.md §5 through the production `schemes.pair_rates`, one pair at a time,
 against hand formulas of §3 written here in NumPy (an independent computation).
 
 - §3.2 "Check: in a uniform state t* = sigma.e_R and the Riemann rates equal the classic ones",
@@ -12,7 +12,7 @@ against hand formulas of §3 written here in NumPy (an independent computation).
   nothing to a receding pair.
 Artificial stress and the contact reconstruction are off here (they have their own tests).
 Every pair here is an ordinary one (both intact, one body); `production` also takes the failed
-flags and the contact flag of physics.md §1.1-1.2, which tests/test_contact.py uses.
+flags and the contact flag of theory.md §4.4, §6, which tests/test_contact.py uses.
 """
 import numpy as np
 import taichi as ti
@@ -27,7 +27,7 @@ N_SCALARS = 12
 # columns of the per-pair flag table: failed_i, failed_k, contact (the pair's schemes.CONTACT_*
 # bits: different bodies, touching, wall)
 FAILED_I, FAILED_K, CONTACT = range(3)
-AV_ALPHA, AV_BETA = 1.0, 2.0      # physics.md §3.3 defaults a = 1, b = 2
+AV_ALPHA, AV_BETA = 1.0, 2.0      # theory.md §5.3 defaults a = 1, b = 2
 
 
 @ti.kernel
@@ -90,15 +90,15 @@ def production(scheme, pairs, flags=None, friction=0.0):
     return d_rho.to_numpy(), d_u.to_numpy(), d_e.to_numpy(), grad_u.to_numpy()
 
 
-# ----------------------------------------------------------------- hand formulas of physics.md §3
+# ----------------------------------------------------------------- hand formulas of theory.md §5
 def _geometry(dx, h):
-    """e_R = (x_k - x_i)/r and |W'| of the cubic spline (physics.md §2)."""
+    """e_R = (x_k - x_i)/r and |W'| of the cubic spline (theory.md §2.2)."""
     r = np.linalg.norm(dx)
     return dx / r, -float(kernel_derivative_np(r, h)), r
 
 
 def classic_np(dx, u_i, u_k, s_i, s_k, rho_i, rho_k, m_k, h, viscous_pressure=0.0):
-    """physics.md §3.1 (and §3.3 when viscous_pressure = Pi_ik): rates of i from the pair."""
+    """theory.md §5.1 (and §5.3 when viscous_pressure = Pi_ik): rates of i from the pair."""
     e, abs_dw, _ = _geometry(dx, h)
     grad_w = abs_dw * e
     a = s_i / rho_i**2 + s_k / rho_k**2 - viscous_pressure * np.eye(3)
@@ -111,7 +111,7 @@ def classic_np(dx, u_i, u_k, s_i, s_k, rho_i, rho_k, m_k, h, viscous_pressure=0.
 
 
 def monaghan_pi(dx, u_i, u_k, c_i, c_k, rho_i, rho_k, h):
-    """Pi_ik of physics.md §3.3 (0 unless the pair approaches)."""
+    """Pi_ik of theory.md §5.3 (0 unless the pair approaches)."""
     mu = h * (u_i - u_k) @ (-dx) / (dx @ dx + 0.01 * h * h)
     if mu >= 0.0:
         return 0.0
@@ -127,7 +127,7 @@ def _frame(e):
 
 
 def riemann_np(dx, u_i, u_k, s_i, s_k, rho_i, rho_k, m_k, h, zl_i, zt_i, zl_k, zt_k):
-    """physics.md §3.2: acoustic contact in the frame (e_R, e_S, e_T), then the four rates."""
+    """theory.md §5.2: acoustic contact in the frame (e_R, e_S, e_T), then the four rates."""
     e, abs_dw, _ = _geometry(dx, h)
     u_star, t_star = np.zeros(3), np.zeros(3)
     for basis, z_i, z_k in zip(_frame(e), (zl_i, zt_i, zt_i), (zl_k, zt_k, zt_k)):
@@ -218,7 +218,7 @@ def _rows(rates, c):
 
 # ----------------------------------------------------------------- §3.2: uniform state
 def test_riemann_equals_classic_in_a_uniform_state():
-    """physics.md §3.2 check: same sigma (non-diagonal), rho, Z and velocity on both sides give
+    """theory.md §5.2 check: same sigma (non-diagonal), rho, Z and velocity on both sides give
     t* = sigma.e_R, u* = u, and Riemann rates equal to the classic ones (and to §3.1 by hand)."""
     rng = np.random.default_rng(11)
     pairs = random_pairs(rng, 40, uniform=True, relative_velocity=False)
@@ -260,7 +260,7 @@ def test_riemann_with_relative_velocity_in_a_uniform_stress_state():
 
 
 def test_riemann_matches_the_pair_frame_formulas_for_random_states():
-    """physics.md §3.2 for unequal states and impedances: production against the NumPy pair-frame
+    """theory.md §5.2 for unequal states and impedances: production against the NumPy pair-frame
     solution (u^{R*}, sigma^{RR*} and their S, T twins) and the four Riemann rates."""
     rng = np.random.default_rng(13)
     pairs = random_pairs(rng, 40)
@@ -272,7 +272,7 @@ def test_riemann_matches_the_pair_frame_formulas_for_random_states():
 
 # ----------------------------------------------------------------- §3.4: hybrid
 def test_hybrid_is_the_beta_blend_of_classic_and_riemann():
-    """physics.md §3.4: every rate is (1 - beta) classic + beta Riemann (beta the pair's value,
+    """theory.md §5.4: every rate is (1 - beta) classic + beta Riemann (beta the pair's value,
     random in 0.05..0.95), for random unequal states; hand formulas of §3.1 and §3.2."""
     rng = np.random.default_rng(14)
     pairs = random_pairs(rng, 40)
@@ -291,7 +291,7 @@ def _approaching(pairs, c):
 
 
 def test_viscosity_repels_and_heats_approaching_pairs_only():
-    """physics.md §3.3: for an approaching pair the viscosity scheme's du_i minus the classic one
+    """theory.md §5.3: for an approaching pair the viscosity scheme's du_i minus the classic one
     is -m_k Pi |W'| e_R with Pi > 0 (away from k), its de_i minus the classic one is
     m_k Pi |W'| (u_i - u_k).e_R / 2 > 0 (heating); for a receding pair both differences are 0."""
     rng = np.random.default_rng(15)
@@ -327,7 +327,7 @@ def test_viscosity_repels_and_heats_approaching_pairs_only():
 def test_viscosity_of_a_head_on_pair():
     """A stress-free pair closing at speed v along e_R (u_i = v e_R / 2, u_k = -v e_R / 2):
     classic rates give no force; viscosity pushes i back along -e_R by m_k Pi |W'| with
-    Pi = (a c mu_ik' + b mu_ik^2)/rho from physics.md §3.3, mu_ik = -h v r/(r^2 + 0.01 h^2)."""
+    Pi = (a c mu_ik' + b mu_ik^2)/rho from theory.md §5.3, mu_ik = -h v r/(r^2 + 0.01 h^2)."""
     h, r, v, rho, c0 = 1e-3, 1.2e-3, 400.0, 7850.0, 4500.0
     e = np.array([0.0, 0.6, 0.8])
     pairs = {"dx": (r * e)[None], "u_i": (0.5 * v * e)[None], "u_k": (-0.5 * v * e)[None],

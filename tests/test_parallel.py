@@ -227,7 +227,7 @@ def test_a_decomposed_run_resumes_on_two_processes_or_on_one(tmp_path):
     """Stopped at --max-steps (a checkpoint of every particle), resumed under mpirun -n 2 and,
     from a copy, in a single process: both end bitwise equal to an uninterrupted run, the
     2-process one writing a wall-clock checkpoint after every step (--checkpoint-wall). With
-    nonlocal damage (l = 3 mm > 2h = 2.6 mm, physics.md §1.1), which accumulates."""
+    nonlocal damage (l = 3 mm > 2h = 2.6 mm, theory.md §4.2), which accumulates."""
     xml = tmp_path / "tiny.xml"
     nonlocal_impact = TINY_IMPACT.replace(
         'yield_stress="1 GPa"/>', 'yield_stress="1 GPa" failure_strain="0.05"\n'

@@ -1,4 +1,4 @@
-"""physics.md §6 (revision 2): a plate run ends no earlier than 100 us after impact. For each
+"""theory.md §9.3: a plate run ends no earlier than 100 us after impact. For each
 bundled scene that judges a plate outcome, the impact time is the gap between the projectile's
 leading face and the target's front face along the impact axis, over the initial speed (the
 particles at a coarse spacing; each face half a spacing beyond its outermost particle centres).

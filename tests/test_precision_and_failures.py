@@ -62,7 +62,7 @@ def test_switching_precision_repeatedly_keeps_arrays_valid():
 
 
 def test_debris_density_floor_applies_to_failed_particles_only():
-    """docs/numerics.md: a failed particle's density is kept >= debris_density_ratio x rho0 (so an
+    """theory.md §4.5: a failed particle's density is kept >= debris_density_ratio x rho0 (so an
     isolated fragment cannot drive the CFL step to zero); intact particles are left alone."""
     sim = Simulation(colliding_blocks(scheme="hybrid", debris_density_ratio=0.05))
     state = sim.read_state()

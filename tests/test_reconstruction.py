@@ -1,4 +1,4 @@
-"""The linear (MUSCL-type) reconstruction of the Riemann contact's velocities (docs/numerics.md):
+"""The linear (MUSCL-type) reconstruction of the Riemann contact's velocities (theory.md §5.5):
 the limiter's properties on random pairs, and, on a lattice in a linear velocity field with no
 stress, the analytic result that no heat is produced (sigma : eps_dot = 0), which the first-order
 contact violates."""
@@ -82,7 +82,7 @@ def test_swapping_the_pair_swaps_left_and_right():
 
 def _heating_in_shear_flow(reconstruction):
     """Interior particles' d e/dt / (mu_eff eps_dot^2 scale) in the isochoric linear field
-    u = (g y, g x, 0) (pure shear, no stress, rho = rho0): analytically 0 (physics.md §1,
+    u = (g y, g x, 0) (pure shear, no stress, rho = rho0): analytically 0 (theory.md §2.1,
     de/dt = sigma : eps_dot / rho). Returns (mean interior |de/dt|, kinetic scale g^2 dx^2)."""
     dx, rate = 1.0e-3, 1.0e4
     material = elastic_material(density=7850.0, bulk=160e9, shear=80e9)
@@ -102,7 +102,7 @@ def _heating_in_shear_flow(reconstruction):
 def test_no_heating_in_a_linear_velocity_field():
     """With the reconstruction the contact adds (almost) no dissipation to a smooth flow; the
     first-order contact heats it at a rate of order Z |du|^2 / (rho^2 h), the over-stiffness of
-    docs/numerics.md. The residual comes from the SPH gradient of the lattice (about 1 %
+    theory.md §5.5. The residual comes from the SPH gradient of the lattice (about 1 %
     off the exact L at h = 1.3 dx), which the limiter turns into a small remaining jump."""
     first_order, scale = _heating_in_shear_flow("none")
     linear, _ = _heating_in_shear_flow("linear")
@@ -121,8 +121,8 @@ def test_an_unknown_reconstruction_is_refused():
 @pytest.mark.parametrize("reconstruction", ["linear", "linear-stress"])
 def test_the_slopes_are_the_gradients_of_a_linear_field(reconstruction):
     """The stored slopes (solver/slopes.py) of interior particles in u = G x and a stress with
-    S_xy linear in x: rows 0-2 the velocity gradient G, rows 3-8 the stress gradient (physics.md
-    §3.5) under linear-stress, absent under linear (velocities only): within 4 % (the lattice's SPH
+    S_xy linear in x: rows 0-2 the velocity gradient G, rows 3-8 the stress gradient (theory.md
+    §5.5) under linear-stress, absent under linear (velocities only): within 4 % (the lattice's SPH
     gradient, Sum V_k (x_k - x_i) (x) grad W, is about 3 % off the identity at h = 1.3 dx)."""
     dx = 0.01
     material = elastic_material(bulk=1e9, shear=5e8)

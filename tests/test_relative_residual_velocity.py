@@ -1,4 +1,4 @@
-"""The residual velocity relative to the plate (physics.md §6, revision 3) carried through what
+"""The residual velocity relative to the plate (theory.md §9.3) carried through what
 consumes the analysis: the `analyze` line, the sweep's rows, the ballistic-limit summary and its
 Lambert-Jonas fit (of the relative velocity: a free plate's drift is no part of what came
 through), and the tools that print or fit residual velocities. Results made before the

@@ -1,7 +1,7 @@
-"""The acoustic contact (Riemann) solver of Parshikov & Medin (2002), physics.md §3.2, against a
+"""The acoustic contact (Riemann) solver of Parshikov & Medin (2002), theory.md §5.2, against a
 NumPy reference written in the explicit pair frame (e_R, e_S, e_T), and its analytic limits.
-The pairs here are ordinary ones (one body, both intact); the contact pairs of physics.md §1.2
-(revision 3: closed or open, Coulomb friction) are tested in tests/test_contact.py and
+The pairs here are ordinary ones (one body, both intact); the contact pairs of theory.md §6
+(closed or open, Coulomb friction) are tested in tests/test_contact.py and
 tests/test_pair_terms.py through schemes.pair_rates."""
 import numpy as np
 import taichi as ti
@@ -11,9 +11,9 @@ from taichi_sph.solver.riemann import NO_SHEAR_LIMIT, acoustic_contact
 
 
 def reference(e, u_i, s_i, zl_i, zt_i, u_k, s_k, zl_k, zt_k, limit=NO_SHEAR_LIMIT):
-    """physics.md §3.2 component by component in the frame (e_R, e_S, e_T); then the shear
-    traction (S and T components together) scaled back to at most `limit` (docs/numerics.md).
-    An ordinary pair: contact pairs (§1.1, §1.2) are tested in tests/test_contact.py."""
+    """theory.md §5.2 component by component in the frame (e_R, e_S, e_T); then the shear
+    traction (S and T components together) scaled back to at most `limit` (theory.md §5.6).
+    An ordinary pair: contact pairs (theory.md §6) are tested in tests/test_contact.py."""
     helper = np.array([1.0, 0, 0]) if abs(e[0]) < 0.9 else np.array([0, 1.0, 0])
     e_s = np.cross(e, helper)
     e_s /= np.linalg.norm(e_s)
@@ -112,7 +112,7 @@ def test_symmetric_head_on_collision():
 
 
 def test_shear_traction_is_scaled_back_to_the_shear_yield():
-    """The plastic limit of docs/numerics.md: |t*_t| <= min(k_i, k_k); the normal traction, the
+    """The plastic limit of theory.md §5.6: |t*_t| <= min(k_i, k_k); the normal traction, the
     contact velocity and the direction of the shear traction are those of the acoustic solution.
     Random pairs, half of them with a limit below their acoustic shear traction."""
     rng = np.random.default_rng(9)

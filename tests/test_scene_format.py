@@ -1,6 +1,6 @@
 """The scene file format (taichi_sph/scene/reader.py and friends, docs/scene-format.md).
 
-Proves: the four seed scenes load with the parameters of physics.md §6 (masses, plate
+Proves: the four seed scenes load with the parameters of theory.md §9.3 (masses, plate
 thicknesses, speeds, quarter models, output with an axis slice, a section view and particle
 dumps); every class of bad input gives its message with the right file and line number, and
 all of them are reported together; overlapping bodies give a warning, not an error; overrides
@@ -335,7 +335,7 @@ def test_preset_models_and_attribute_overrides():
 
 
 def test_the_temperature_model_and_the_taylor_quinney_coefficient():
-    """<solver temperature> is plastic-work (physics.md §1, revision 3) or internal-energy and
+    """<solver temperature> is plastic-work (theory.md §3.6) or internal-energy and
     defaults to plastic-work; taylor_quinney (chi) is a number in 0..1, 0.9 by default and in
     every preset; both are in the resolved scene. Bad values give file:line: element:
     attribute errors, all of them together."""

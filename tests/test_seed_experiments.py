@@ -1,9 +1,9 @@
-"""The seed's cube experiment (physics.md §6, scenes/cube.xml) run whole at the coarse level of
+"""The seed's cube experiment (theory.md §9.3, scenes/cube.xml) run whole at the coarse level of
 tools/reproduce_seed.py: the 1.5 g steel 20 cube at 1150 m/s must perforate the 6.2 mm 09G2S
 plate, as in the experiment and LS-DYNA (the seed, section 5.1). The scene file is the bundled
 one with its frames and slices removed (they change nothing in the solution) and dx = 0.576 mm
 (10 cube layers, 13 725 particles in the quarter model; 460 s on 2 cores shared with other
-work, load about 6). It runs to the scene's end time, 101 us: physics.md §6 judges a plate outcome no earlier than 100 us after impact, and a
+work, load about 6). It runs to the scene's end time, 101 us: theory.md §9.3 judges a plate outcome no earlier than 100 us after impact, and a
 perforation seen earlier is not the outcome. (Until issue 34 it stopped at 60 us on the claim
 that "a perforation, once made, is decided"; docs/results.md contradicts it: the Johnson-Cook
 cube at 1200 m/s at 0.24 mm was perforated in its 30 and 35 us dumps and held from 40 us on.)
@@ -38,7 +38,7 @@ def test_cube_perforates_the_plate_at_the_coarse_level(tmp_path):
                             timeout=1800)
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["time"] >= 100e-6                  # judged when physics.md §6 judges
+    assert summary["time"] >= 100e-6                  # judged when theory.md §9.3 judges
     plate = summary["perforation"]["plate"]
     assert plate["perforated"] is True
     assert 0 < plate["residual_velocity_relative"] < 1150

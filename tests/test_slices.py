@@ -1,4 +1,4 @@
-"""Slices (physics.md §5): probe points, the Shepard-normalised kernel interpolation against
+"""Slices (theory.md §9.1): probe points, the Shepard-normalised kernel interpolation against
 analytic fields and a brute-force NumPy sum, symmetry images, the HDF5 files a run writes,
 resume truncation, atomic writes, and the matplotlib tools."""
 import os
@@ -41,7 +41,7 @@ def test_constant_field_reproduced_to_round_off(cube_sim):
     n = cube_sim.n
     values = {"density": np.full(n, 1234.5), "velocity": np.tile([3.0, -4.0, 12.0], (n, 1)),
               "pressure": np.full(n, 2.0e8), "internal_energy": np.full(n, 1000.0),
-              "thermal_energy": np.full(n, 1000.0),   # T = T_room + e_T / c_v, physics.md §1
+              "thermal_energy": np.full(n, 1000.0),   # T = T_room + e_T / c_v, theory.md §3.6
               "deviatoric_stress": np.tile([1.0e7, -4.0e6, -6.0e6, 2.0e6, -3.0e6, 5.0e5], (n, 1)),
               "plastic_strain": np.full(n, 0.25), "beta": np.full(n, 0.5)}
     cube_sim.write_state(values)

@@ -1,4 +1,4 @@
-"""The variable smoothing length of physics.md §2.2 (solver smoothing_length="adaptive").
+"""The variable smoothing length of theory.md §2.5 (solver smoothing_length="adaptive").
 
 Analytic relation: h_i = h_factor dx_i (rho0_i / rho_i)^(1/3), the integral of
 dh_i/dt = -(h_i / 3 rho_i) drho_i/dt, clamped to [h_min_factor, h_max_factor] h_factor dx_i.

@@ -1,4 +1,4 @@
-"""What counts as "through" a plate (physics.md §6, revision 3), on constructed particle states
+"""What counts as "through" a plate (theory.md §9.3), on constructed particle states
 whose answers are known by construction: material is through when it lies beyond the intact
 plate's rear face *as it is at that time* and moves away from the plate (velocity relative to
 the plate's centre of mass, along the normal n, > 0); the residual velocity is reported

@@ -66,7 +66,7 @@ def test_wave_reference_satisfies_the_eulerian_jump_conditions_across_both_waves
     rho_a (D - u_a) = rho_b (D - u_b) and rho_a (D - u_a) (u_b - u_a) = sigma_b - sigma_a, with
     the front's lab-frame speed D = u_a + U rho0 / rho_a, checked on the solution's states
     (densities, particle velocities, stresses); the stresses are recomputed here from each
-    state's density with the constitutive law of physics.md §1 (linear EOS, S_zz = -2Y/3
+    state's density with the constitutive law of theory.md §3 (linear EOS, S_zz = -2Y/3
     in plastic flow, S_zz = (4/3) mu ln(rho0/rho) while elastic), not taken from solve()."""
     exact = wave_reference.solve()["exact"]
     rho0, bulk, shear, yield_stress = (wave_reference.DENSITY, wave_reference.BULK,

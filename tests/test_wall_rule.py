@@ -1,5 +1,5 @@
 """The rigid wall's two rules (<boundary type="wall" rule="contact|mirror">, theory.md §7.3,
-docs/numerics.md "The wall rule"):
+docs/studies/numerics_wall_rule.md):
 - rule="mirror" is the mirror problem while the body presses on the wall: a block thrown at a
   mirror-rule wall moves, during the impact, as the same block at a symmetry plane (the exact
   mirror solution), while the contact rule (the specification's) departs from it;
@@ -88,9 +88,9 @@ def test_wall_rule_errors_name_the_line_and_attribute(boundary, attribute):
 
 
 def test_the_mirror_rule_is_refused_off_the_cpu():
-    """Vulkan miscompiled a kernel holding the mirror rule's test (docs/numerics.md, "The wall
-    rule"): a scene with such a wall is refused there, with the reason, before any kernel runs;
-    on the CPU it is accepted."""
+    """Vulkan miscompiled a kernel holding the mirror rule's test (theory.md §7.3,
+    docs/studies/numerics_wall_rule.md): a scene with such a wall is refused there, with the
+    reason, before any kernel runs; on the CPU it is accepted."""
     from taichi_sph.solver import model, runtime
     from taichi_sph.solver.pair_contact import MIRROR_RULE_WALLS
     m = elastic_material()

@@ -60,7 +60,7 @@ def body_totals(sim, initial=None):
     """summary.json's `bodies`: mass, mass-weighted velocity, failed fraction (of the particles
     and of the mass), damage statistics (theory.md §4: mean and max of D over the body's
     particles, the fraction of them with D > 0.5), the fraction of its particles held at the
-    debris density floor (docs/numerics.md), its smallest and largest h (theory.md §2.5) and
+    debris density floor (theory.md §4.5), its smallest and largest h (theory.md §2.5) and
     its energy budget (ENERGY_KEYS, theory.md §9.2; `initial`: the bodies of t = 0, None when
     these are they) of each body (float64 sums; collective in a decomposed run, None off
     process 0)."""

@@ -32,9 +32,9 @@ SOLVER = {
     "debris_density_ratio": 0.01,  # a failed particle's density stays >= this x rho0 (debris)
     "reconstruction": "linear",    # Riemann states: linear | linear-stress | none (first order, P&M 2002);
                                    # linear: MUSCL-type velocities, slopes from the last L; linear-stress:
-                                   # the tractions too (theory.md §5.5; docs/numerics.md, measured)
+                                   # the tractions too (theory.md §5.5, measured there)
     "contact_shear_limit": True,   # Riemann contact: |shear traction t*_t| <= min(k_i, k_k), k = Y/sqrt(3)
-                                   # (docs/numerics.md); False gives the plain acoustic solution
+                                   # (theory.md §5.6); False gives the plain acoustic solution
     "contact": "sliding",          # bodies meet through a contact: no tension, shear <= friction (theory.md §6);
                                    # welded: bonded, every pair an ordinary pair (revision 1)
     "contact_friction": 0.0,       # Coulomb coefficient mu_f of contacts between bodies (theory.md §6 default 0)
@@ -42,7 +42,7 @@ SOLVER = {
     # B = I unless 4 det M / (tr M)^2, a lower bound of the smallest eigenvalue of the
     # (symmetric, positive semi-definite) moment matrix M, reaches this: then |B| <= 20. A lattice
     # particle (h = 1.3 dx) has 0.44 in the bulk, >= 0.17 on a face, 0.12 on an edge and at a
-    # corner; a line or plane of particles (debris) 0 (docs/numerics.md, "Kernel-gradient correction")
+    # corner; a line or plane of particles (debris) 0 (theory.md §2.4)
     "gradient_correction_min_eigenvalue": 0.05,
     "smoothing_length": "constant",  # adaptive: h_i = h_factor dx_i (rho0_i/rho_i)^(1/3), clamped (theory.md §2.5);
                                      # constant: h_i = h_factor dx_i for the whole run (revision 1)

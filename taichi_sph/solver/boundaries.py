@@ -19,8 +19,8 @@ their combined image, a translation by twice the gap, matters only for bodies th
   along the pair's line (e_R . sigma . e_R < 0 for the particle and the ghost) is the mirror
   problem's ordinary pair, as at a symmetry plane (the mirror problem is exact for a body
   pressed on a frictionless wall), and any other a contact pair, so the body still leaves the
-  wall freely; no friction then. docs/numerics.md ("The wall rule") measures the two on the
-  Taylor bars. A ghost of another body is a contact pair like the real one.
+  wall freely; no friction then. theory.md §7.3 measures the two on the Taylor bars.
+  A ghost of another body is a contact pair like the real one.
 A particle that nevertheless ends a step behind a plane is reflected back (position and normal
 velocity), so it can never leave the simulated side.
 """

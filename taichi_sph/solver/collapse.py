@@ -1,4 +1,4 @@
-"""The report of a collapsed time step (docs/numerics.md, "Numerical failure"): which particle
+"""The report of a collapsed time step (theory.md §8.5): which particle
 limits the CFL step of theory.md §8.4, where it is, and what drives it (its density and signal
 speed). Host side, run once, when the step has fallen below dt_collapse_ratio x the first."""
 import numpy as np

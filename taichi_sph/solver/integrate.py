@@ -130,7 +130,7 @@ def constitutive(accumulate: ti.template(), plastic_heating: ti.template(), n: t
     `plastic_heating` under <solver temperature="plastic-work">, else e_T = e) are updated. The
     pair loop's sigma = -p I + S (and the artificial stress) follow in schemes.pair_inputs.
 
-    Debris floor (not in physics.md; docs/numerics.md): a failed particle carries no tension,
+    Debris floor (not in the specification; theory.md §4.5): a failed particle carries no tension,
     so nothing stops its continuity density from falling when its neighbours fly apart, and
     d rho/dt = sum m_k u_ik . grad W does not shrink with rho: an isolated piece of debris
     drives rho -> 0 and the CFL term h (d rho/dt) / rho collapses the time step. Its density
@@ -215,7 +215,7 @@ def adapt_beta(n: ti.i32, dt: float, beta_min: float, beta_max: float, decay: fl
     beta_min over a few h/C_l behind it; isochoric plastic flow (div u = 0) does not raise it.
     The gain g (1 in Morris & Monaghan; ours): the source integrates to g ln(rho/rho_0) over a
     compression, so a shock raises beta by at most about (beta_max - beta) g eta, eta the
-    volumetric strain: with g = 1 by ~0.1 in steel on steel at 1 km/s (docs/numerics.md).
+    volumetric strain: with g = 1 by ~0.1 in steel on steel at 1 km/s (theory.md §5.4).
     Over one step the coefficients are frozen and the linear equation is integrated exactly,
         beta <- beta_eq + (beta - beta_eq) exp(-b dt),  b = 1/tau + S,
         beta_eq = (beta_min / tau + S beta_max) / b,

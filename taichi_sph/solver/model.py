@@ -108,8 +108,8 @@ class Model:
         if self.image_level == 2 and arch not in ("x64", "arm64"):
             raise InputError([f"<boundary type='wall' rule='mirror'> runs on the CPU only: on "
                               f"{arch} its pressed-pair test is not verified (on Vulkan a "
-                              f"kernel holding it disagreed with the CPU, docs/numerics.md "
-                              f"'The wall rule'); use rule='contact' or --arch cpu"])
+                              f"kernel holding it disagreed with the CPU, docs/theory.md "
+                              f"§7.3); use rule='contact' or --arch cpu"])
         self.images = runtime.upload(images)
         self.reference_smoothing_length = runtime.upload(self.reference_smoothing_length_np)
         self.params = runtime.upload(self.parameter_table())

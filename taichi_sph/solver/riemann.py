@@ -3,7 +3,7 @@ the acoustic contact solution of Parshikov & Medin (2002) with the plastic limit
 traction, its normal part for the contact pairs of theory.md §6 (closed or open), the Coulomb
 friction of contacts between bodies (§6, the same in the classic and the Riemann form), and
 the limited linear reconstruction of the contact's velocities and tractions at the pair's
-midpoint (§5.5, docs/numerics.md). Pure ti.funcs of one pair; schemes.pair_rates calls them."""
+midpoint (§5.5). Pure ti.funcs of one pair; schemes.pair_rates calls them."""
 
 import taichi as ti
 
@@ -30,7 +30,7 @@ def acoustic_contact(e, u_i, t_i, z_l_i, z_t_i, u_k, t_k, z_l_k, z_t_k, shear_li
         s^RR*   = (Z_l,k s_i^RR + Z_l,i s_k^RR + Z_l,i Z_l,k (u_k^R - u_i^R)) / (Z_l,i + Z_l,k)
     and the same across e_R with Z_t; Z_t,i + Z_t,k = 0 gives averaged transverse velocity and
     no shear traction.
-    Plastic limit (not in physics.md; docs/numerics.md): the shear traction is scaled back to
+    Plastic limit (not in the specification; theory.md §5.6): the shear traction is scaled back to
     |t*_t| <= shear_limit = min(k_i, k_k), k = Y/sqrt(3) the shear yield stress, the largest shear
     traction a von Mises material transmits on any plane. The contact velocity u* stays the
     acoustic one (a limited traction changes how the pair's heat is shared between i and k,
@@ -93,7 +93,7 @@ def limited_slope(slope, jump):
     """Vector minmod: the slope s scaled by clamp(s.d / s.s, 0, 1), d the pair's velocity jump.
     Like the scalar minmod(s, d) it gives s where s is shorter than d's projection on it, that
     projection's length where s is longer, and 0 where s opposes d, so the reconstructed jump
-    never exceeds or reverses d (docs/numerics.md)."""
+    never exceeds or reverses d (theory.md §5.5)."""
     ss = slope.dot(slope)
     factor = 0.0
     if ss > 0.0:

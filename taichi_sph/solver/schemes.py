@@ -7,8 +7,8 @@ All four share the kernel, neighbour grid, EOS and strength; they differ only in
 - riemann: Parshikov & Medin (2002) inter-particle contact — the acoustic Riemann solution in the
   pair frame (e_R, e_S, e_T) with longitudinal impedances along e_R and transverse ones across it
   (theory.md §5.2; riemann.py), with the plastic limit on its shear traction and the limited
-  linear reconstruction of its velocities and tractions at the pair's midpoint (theory.md §5.5;
-  docs/numerics.md; solver `contact_shear_limit`, `reconstruction`);
+  linear reconstruction of its velocities and tractions at the pair's midpoint (theory.md §5.5,
+  §5.6; solver `contact_shear_limit`, `reconstruction`);
 - viscosity: classic plus Monaghan's (1992) artificial viscosity Pi_ik (theory.md §5.3);
 - hybrid: (1 - beta) classic + beta Riemann for every rate (theory.md §5.4); beta is a per-particle
   field and the pair uses beta_ik = (beta_i + beta_k)/2 so that the pair terms stay antisymmetric.

@@ -4,13 +4,13 @@
     mpirun -n 2 python tests/mpi/check_parallel.py f32
 
 (adaptive: the hybrid's adaptive beta, which is state and travels in the halo, and the adaptive
-smoothing length of physics.md §2.2, whose largest h sets the halo width and the global grid
+smoothing length of theory.md §2.5, whose largest h sets the halo width and the global grid
 of every process; nonlocal: damage
 with a failure length of 3 mm, wider than the kernel support, averaged over a halo exchanged
 again after each step's last constitutive update; interval: the same with the average every
 third step (damage_interval 3, over the plastic increments summed since the last one, which
 migrate with their particles); corrected: the kernel-gradient correction of
-physics.md §2.1, whose moment matrix sums over the halo and the mirror images.)
+theory.md §2.4, whose moment matrix sums over the halo and the mirror images.)
 
 Every process steps a DistributedSimulation and, beside it, a single-process Simulation of
 the same scene, and asserts after every step that its own particles are bitwise equal to the
@@ -180,7 +180,7 @@ if comm.Get_rank() == 0:
         check(np.allclose(bodies[name]["velocity"], totals["velocity"], rtol=1e-9, atol=1e-9),
               f"{name} velocity")
         check(bodies[name]["failed_fraction"] == totals["failed_fraction"], f"{name} failed")
-        for key in ("kinetic_energy", "internal_energy", "plastic_work"):  # physics.md §3.5
+        for key in ("kinetic_energy", "internal_energy", "plastic_work"):  # theory.md §9.2
             check(np.isclose(bodies[name][key], totals[key], rtol=1e-10, atol=1e-12),
                   f"{name} {key}")
     single_renderer = frames.ParticleRenderer(reference)

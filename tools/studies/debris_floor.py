@@ -1,4 +1,4 @@
-"""How often the debris density floor acts (docs/numerics.md), dump by dump, and the smoothing
+"""How often the debris density floor acts (theory.md §4.5), dump by dump, and the smoothing
 length's range (theory.md §2.5): python tools/studies/debris_floor.py OUT
 
 Reads OUT/scene.xml (the resolved scene: each body's material density and the solver's
