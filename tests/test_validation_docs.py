@@ -17,7 +17,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # page: the least number of Backed-by blocks it must have
-PAGES = {"docs/validation.md": 6}
+PAGES = {"docs/validation.md": 6, "docs/performance.md": 2}
 
 UNIT_SCALE = {"m/s": 1.0, "mm": 1e-3, "µs": 1e-6, "GPa": 1e9, "MPa": 1e6, "%": 1e-2,
               "particles": 1.0, "steps": 1.0, "s": 1.0, "K": 1.0}
@@ -83,6 +83,8 @@ def candidate_values(data) -> list:
                 walk(value)
 
     walk(data)
+    if not isinstance(data, dict):  # a list of records (docs/results/side_by_side_pysph.json)
+        return values
     if isinstance(data.get("history"), list) and data["history"]:
         walk(data["history"][-1])
     for low, high in (data.get("settling_range") or {}).values():
