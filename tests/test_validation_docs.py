@@ -17,7 +17,16 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # page: the least number of Backed-by blocks it must have
-PAGES = {"docs/validation.md": 6}
+PAGES = {"docs/validation.md": 5,
+         "docs/studies/validation_taylor_anvil.md": 2,
+         "docs/studies/validation_taylor_convergence.md": 1,
+         "docs/studies/validation_taylor_lip.md": 2,
+         "docs/studies/validation_taylor_options.md": 3,
+         "docs/studies/validation_taylor_schemes.md": 3,
+         "docs/studies/validation_taylor_adaptive_beta.md": 1,
+         "docs/studies/validation_wave_fronts.md": 1,
+         "docs/studies/validation_wave_sensitivity.md": 1,
+         "docs/studies/validation_borvik_variants.md": 5}
 
 UNIT_SCALE = {"m/s": 1.0, "mm": 1e-3, "µs": 1e-6, "GPa": 1e9, "MPa": 1e6, "%": 1e-2,
               "particles": 1.0, "steps": 1.0, "s": 1.0, "K": 1.0}
