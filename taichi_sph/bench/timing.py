@@ -1,6 +1,7 @@
 """Timing of a benchmark run, shared by the benchmark's cases (shells.py: the colliding shells;
 impact.py: a perforation in progress): timed steps between two syncs, the profile of one
 step's parts, and the peak resident memory."""
+import functools
 import time
 
 import numpy as np
@@ -22,14 +23,57 @@ def _timed(function, calls: int) -> float:
     return (time.perf_counter() - start) / calls
 
 
+@functools.lru_cache(maxsize=None)
+def _census_kernel():
+    """The traversal census kernel, made once when first needed (this module imports Taichi
+    late)."""
+    import taichi as ti
+    from taichi_sph.solver.neighbours import continuous_cell_coordinates, row_slots, stencil_rows
+
+    @ti.kernel
+    def traversal_census(n: ti.i32, position: ti.types.ndarray(ndim=1),
+                         smoothing_length: ti.types.ndarray(ndim=1),
+                         grid_real: ti.types.ndarray(dtype=float, ndim=1),
+                         grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                         cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
+                         counts: ti.types.ndarray(dtype=ti.i64, ndim=1)):
+        """counts = (candidates, accepted pairs): the slots the pair loop's traversal of the
+        real particles visits (the rows of `stencil_rows`, each row's `row_slots`:
+        pair_loop._visit; mirror images not included) and those within the support 2 h_ik,
+        summed over the n particles of a grid built with reordering."""
+        counts[0] = 0
+        counts[1] = 0
+        for i in range(n):
+            x = position[i]
+            h_i = smoothing_length[i]
+            t = continuous_cell_coordinates(x, grid_real)
+            y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
+            seen = 0
+            accepted = 0
+            for cz in range(z0, z1 + 1):
+                for cy in range(y0, y1 + 1):
+                    begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
+                    seen += end - begin
+                    for k in range(begin, end):
+                        offset = position[k] - x
+                        r2 = offset.dot(offset)
+                        support = h_i + smoothing_length[k]
+                        accepted += ti.cast(r2 > 0.0, ti.i32) & \
+                            ti.cast(r2 < support * support, ti.i32)
+            ti.atomic_add(counts[0], ti.cast(seen, ti.i64))
+            ti.atomic_add(counts[1], ti.cast(accepted, ti.i64))
+
+    return traversal_census
+
+
 def traversal_counts(sim) -> dict:
-    """The pair loop's traversal of the real particles on the current grid (neighbours.
-    traversal_census): candidates visited, pairs accepted (within 2 h_ik), their ratio."""
-    from taichi_sph.solver import neighbours, runtime
+    """The pair loop's traversal of the real particles on the current grid (the census kernel
+    above): candidates visited, pairs accepted (within 2 h_ik), their ratio."""
+    from taichi_sph.solver import runtime
     import taichi as ti
     grid, s = sim.grid, sim.state
     counts = runtime.ndarray(ti.i64, 2)
-    neighbours.traversal_census(sim.n, s.position, s.smoothing_length, grid.grid_real,
+    _census_kernel()(sim.n, s.position, s.smoothing_length, grid.grid_real,
                                 grid.grid_int, grid.cell_start, counts)
     candidates, pairs = (int(v) for v in counts.to_numpy())
     return {"candidates": candidates, "pairs": pairs,

@@ -388,36 +388,3 @@ def grid_bytes(slots: int, capacity: int, block: int = defaults.NEIGHBOURS["scan
     block_sums = (capacity + block - 1) // block
     return 4 * (3 * capacity + 1 + 2 * slots + block_sums) + 4 * (12 + GRID_REAL) + 4 * GRID_INT
 
-
-@ti.kernel
-def traversal_census(n: ti.i32, position: ti.types.ndarray(ndim=1),
-                     smoothing_length: ti.types.ndarray(ndim=1),
-                     grid_real: ti.types.ndarray(dtype=float, ndim=1),
-                     grid_int: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                     cell_start: ti.types.ndarray(dtype=ti.i32, ndim=1),
-                     counts: ti.types.ndarray(dtype=ti.i64, ndim=1)):
-    """counts = (candidates, accepted pairs): the slots the pair loop's traversal of the real
-    particles visits (the rows of `stencil_rows`, each row's `row_slots`: pair_loop._visit, mirror
-    images not included) and those within the support 2 h_ik, summed over the n particles of a
-    grid built with reordering. For the benchmark's cost per pair (bench_timing), not the
-    time loop."""
-    counts[0] = 0
-    counts[1] = 0
-    for i in range(n):
-        x = position[i]
-        h_i = smoothing_length[i]
-        t = continuous_cell_coordinates(x, grid_real)
-        y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
-        seen = 0
-        accepted = 0
-        for cz in range(z0, z1 + 1):
-            for cy in range(y0, y1 + 1):
-                begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
-                seen += end - begin
-                for k in range(begin, end):
-                    offset = position[k] - x
-                    r2 = offset.dot(offset)
-                    support = h_i + smoothing_length[k]
-                    accepted += ti.cast(r2 > 0.0, ti.i32) & ti.cast(r2 < support * support, ti.i32)
-        ti.atomic_add(counts[0], ti.cast(seen, ti.i64))
-        ti.atomic_add(counts[1], ti.cast(accepted, ti.i64))

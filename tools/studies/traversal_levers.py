@@ -22,6 +22,7 @@ Serial loops over a particle's candidates, one thread per particle, as the GPU p
 pair_loop._visit (the CPU path batches the accepted pairs, which both traversals could do)."""
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -32,6 +33,162 @@ import taichi as ti
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 from taichi_sph.solver import runtime  # noqa: E402
+
+
+from taichi_sph.solver.kernel import kernel_derivative  # noqa: E402
+from taichi_sph.solver.neighbours import (NeighbourGrid, continuous_cell_coordinates,  # noqa: E402
+                                         row_slots, row_slots_within, search_radius_cells,
+                                         stencil_rows, stencil_rows_within)
+
+
+@ti.func
+def _rows_within(x, radius, grid_real: ti.template(), grid_int: ti.template()):
+    """Cell coordinates of x, the search radius in cells and the stencil rows for `radius` [m]."""
+    t = continuous_cell_coordinates(x, grid_real)
+    cells = search_radius_cells(radius, grid_real, grid_int)
+    y0, y1, z0, z1 = stencil_rows_within(t, cells, grid_int)
+    return t, cells, y0, y1, z0, z1
+
+
+@ti.kernel
+def grid_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
+               smoothing_length: ti.types.ndarray(ndim=1), grid_real: ti.types.ndarray(ndim=1),
+               grid_int: ti.types.ndarray(ndim=1), cell_start: ti.types.ndarray(ndim=1),
+               out: ti.types.ndarray(ndim=1), counts: ti.types.ndarray(ndim=1)):
+    """The floor over the solver's grid traversal; counts = (candidates, accepted) per particle."""
+    for i in range(n):
+        x = position[i]
+        h_i = smoothing_length[i]
+        t = continuous_cell_coordinates(x, grid_real)
+        y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
+        total = 0.0
+        seen = 0
+        accepted = 0
+        for cz in range(z0, z1 + 1):
+            for cy in range(y0, y1 + 1):
+                begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
+                for k in range(begin, end):
+                    offset = position[k] - x
+                    r2 = offset.dot(offset)
+                    support = h_i + smoothing_length[k]
+                    seen += 1
+                    if r2 > 0.0 and r2 < support * support:
+                        total += -kernel_derivative(ti.sqrt(r2), 0.5 * support)
+                        accepted += 1
+        out[i] = total
+        counts[2 * i] = seen
+        counts[2 * i + 1] = accepted
+
+
+@ti.kernel
+def list_fill(n: ti.i32, radius: float, position: ti.types.ndarray(ndim=1),
+              grid_real: ti.types.ndarray(ndim=1), grid_int: ti.types.ndarray(ndim=1),
+              cell_start: ti.types.ndarray(ndim=1), start: ti.types.ndarray(ndim=1),
+              entries: ti.types.ndarray(ndim=1), fill: ti.i32):
+    """The list of radius `radius` in the grid's order: its lengths into start[i] (fill 0), or
+    (fill 1) its entries from start[i] on."""
+    for i in range(n):
+        x = position[i]
+        t, cells, y0, y1, z0, z1 = _rows_within(x, radius, grid_real, grid_int)
+        m = 0
+        if fill != 0:
+            m = start[i]
+        for cz in range(z0, z1 + 1):
+            for cy in range(y0, y1 + 1):
+                begin, end = row_slots_within(t, cells, cy, cz, grid_int, cell_start)
+                for k in range(begin, end):
+                    offset = position[k] - x
+                    r2 = offset.dot(offset)
+                    if r2 > 0.0 and r2 < radius * radius:
+                        if fill != 0:
+                            entries[m] = k
+                        m += 1
+        if fill == 0:
+            start[i] = m
+
+
+@ti.kernel
+def list_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
+               smoothing_length: ti.types.ndarray(ndim=1), start: ti.types.ndarray(ndim=1),
+               entries: ti.types.ndarray(ndim=1), out: ti.types.ndarray(ndim=1)):
+    """The floor over the list (each entry tested against the current 2 h_ik)."""
+    for i in range(n):
+        x = position[i]
+        h_i = smoothing_length[i]
+        total = 0.0
+        for j in range(start[i], start[i + 1]):
+            k = entries[j]
+            offset = position[k] - x
+            r2 = offset.dot(offset)
+            support = h_i + smoothing_length[k]
+            if r2 < support * support:
+                total += -kernel_derivative(ti.sqrt(r2), 0.5 * support)
+        out[i] = total
+
+
+def _timed(function, calls):
+    function()
+    ti.sync()
+    begin = time.perf_counter()
+    for _ in range(calls):
+        function()
+    ti.sync()
+    return (time.perf_counter() - begin) / calls
+
+
+def _by_id(state, values, n):
+    """values (slot order) in particle-id order: each grid build re-sorts the particles."""
+    ordered = np.empty(n)
+    ordered[state.particle_id.to_numpy()[:n]] = values.to_numpy()[:n]
+    return ordered
+
+
+def measure_grid(sim, cps, calls):
+    """The floor over a grid of cells of 2h/cps: (row, the per-particle sums by id)."""
+    n, s = sim.n, sim.state
+    grid = NeighbourGrid(n, {"cells_per_support": cps})
+    grid.build(s, sim.max_smoothing_length, reorder=True)
+    out = runtime.ndarray(float, n)
+    counts = runtime.ndarray(ti.i32, 2 * n)
+    seconds = _timed(lambda: grid_floor(n, s.position, s.smoothing_length, grid.grid_real,
+                                        grid.grid_int, grid.cell_start, out, counts), calls)
+    c = counts.to_numpy().reshape(-1, 2)
+    pairs = int(c[:, 1].sum())
+    return {"traversal": f"grid, cells of 2h/{cps}", "candidates_per_pair": float(c[:, 0].sum() / pairs),
+            "pairs": pairs, "ms": 1e3 * seconds, "ns_per_pair": 1e9 * seconds / pairs,
+            "bytes_per_particle": 0.0}, _by_id(s, out, n)
+
+
+def measure_list(sim, skin, pairs, calls):
+    """The floor over a list of radius 2h_max (1 + skin), and the list's build: (row, sums)."""
+    n, s = sim.n, sim.state
+    radius = 2.0 * sim.max_smoothing_length * (1.0 + skin)
+    grid = NeighbourGrid(n)
+    grid.build(s, 0.5 * radius, reorder=True)
+    start = runtime.ndarray(ti.i32, n + 1)
+    holder = {}
+
+    def build():
+        list_fill(n, radius, s.position, grid.grid_real, grid.grid_int, grid.cell_start, start,
+                  start, 0)
+        offsets = np.zeros(n + 1, dtype=np.int32)
+        np.cumsum(start.to_numpy()[:n], out=offsets[1:])
+        start.from_numpy(offsets)
+        if "entries" not in holder:
+            holder["entries"] = runtime.ndarray(ti.i32, max(int(offsets[-1]), 1))
+        list_fill(n, radius, s.position, grid.grid_real, grid.grid_int, grid.cell_start, start,
+                  holder["entries"], 1)
+        return offsets
+
+    build_s = _timed(build, calls)
+    offsets = start.to_numpy()
+    out = runtime.ndarray(float, n)
+    seconds = _timed(lambda: list_floor(n, s.position, s.smoothing_length, start,
+                                        holder["entries"], out), calls)
+    return {"traversal": f"list, skin {skin:g} x 2h", "candidates_per_pair":
+            float(offsets[-1] / pairs), "pairs": pairs, "ms": 1e3 * seconds,
+            "ns_per_pair": 1e9 * seconds / pairs, "build_ms": 1e3 * build_s,
+            "bytes_per_particle": 4.0 * (offsets[-1] + n + 1) / n + 12.0}, _by_id(s, out, n)
 
 
 def main(argv=None):
@@ -48,168 +205,19 @@ def main(argv=None):
     runtime.init("cpu", "f32")
     if args.schedule:
         return schedule(args)
-    from taichi_sph import bench
-    from taichi_sph.solver.kernel import kernel_derivative
-    from taichi_sph.solver.neighbours import (NeighbourGrid, continuous_cell_coordinates,
-                                             row_slots, row_slots_within, search_radius_cells,
-                                             stencil_rows, stencil_rows_within)
+    from taichi_sph.bench import shells
     from taichi_sph.solver.simulation import Simulation
-
-    sim = Simulation(bench.sphere_collision_scene(args.dx, "classic", args.h_factor))
-    n = sim.n
-    s = sim.state
-    h_max = sim.max_smoothing_length
-
-    @ti.kernel
-    def grid_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
-                   smoothing_length: ti.types.ndarray(ndim=1),
-                   grid_real: ti.types.ndarray(ndim=1), grid_int: ti.types.ndarray(ndim=1),
-                   cell_start: ti.types.ndarray(ndim=1), out: ti.types.ndarray(ndim=1),
-                   counts: ti.types.ndarray(ndim=1)):
-        for i in range(n):
-            x = position[i]
-            h_i = smoothing_length[i]
-            t = continuous_cell_coordinates(x, grid_real)
-            y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
-            total = 0.0
-            seen = 0
-            accepted = 0
-            for cz in range(z0, z1 + 1):
-                for cy in range(y0, y1 + 1):
-                    begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
-                    for k in range(begin, end):
-                        offset = position[k] - x
-                        r2 = offset.dot(offset)
-                        support = h_i + smoothing_length[k]
-                        seen += 1
-                        if r2 > 0.0 and r2 < support * support:
-                            total += -kernel_derivative(ti.sqrt(r2), 0.5 * support)
-                            accepted += 1
-            out[i] = total
-            counts[2 * i] = seen
-            counts[2 * i + 1] = accepted
-
-    @ti.kernel
-    def list_count(n: ti.i32, radius: float, position: ti.types.ndarray(ndim=1),
-                   grid_real: ti.types.ndarray(ndim=1), grid_int: ti.types.ndarray(ndim=1),
-                   cell_start: ti.types.ndarray(ndim=1), length: ti.types.ndarray(ndim=1)):
-        for i in range(n):
-            x = position[i]
-            t = continuous_cell_coordinates(x, grid_real)
-            cells = search_radius_cells(radius, grid_real, grid_int)
-            y0, y1, z0, z1 = stencil_rows_within(t, cells, grid_int)
-            m = 0
-            for cz in range(z0, z1 + 1):
-                for cy in range(y0, y1 + 1):
-                    begin, end = row_slots_within(t, cells, cy, cz, grid_int, cell_start)
-                    for k in range(begin, end):
-                        offset = position[k] - x
-                        r2 = offset.dot(offset)
-                        if r2 > 0.0 and r2 < radius * radius:
-                            m += 1
-            length[i] = m
-
-    @ti.kernel
-    def list_fill(n: ti.i32, radius: float, position: ti.types.ndarray(ndim=1),
-                  grid_real: ti.types.ndarray(ndim=1), grid_int: ti.types.ndarray(ndim=1),
-                  cell_start: ti.types.ndarray(ndim=1), start: ti.types.ndarray(ndim=1),
-                  entries: ti.types.ndarray(ndim=1)):
-        for i in range(n):
-            x = position[i]
-            t = continuous_cell_coordinates(x, grid_real)
-            cells = search_radius_cells(radius, grid_real, grid_int)
-            y0, y1, z0, z1 = stencil_rows_within(t, cells, grid_int)
-            m = start[i]
-            for cz in range(z0, z1 + 1):
-                for cy in range(y0, y1 + 1):
-                    begin, end = row_slots_within(t, cells, cy, cz, grid_int, cell_start)
-                    for k in range(begin, end):
-                        offset = position[k] - x
-                        r2 = offset.dot(offset)
-                        if r2 > 0.0 and r2 < radius * radius:
-                            entries[m] = k
-                            m += 1
-
-    @ti.kernel
-    def list_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
-                   smoothing_length: ti.types.ndarray(ndim=1), start: ti.types.ndarray(ndim=1),
-                   entries: ti.types.ndarray(ndim=1), out: ti.types.ndarray(ndim=1)):
-        for i in range(n):
-            x = position[i]
-            h_i = smoothing_length[i]
-            total = 0.0
-            for j in range(start[i], start[i + 1]):
-                k = entries[j]
-                offset = position[k] - x
-                r2 = offset.dot(offset)
-                support = h_i + smoothing_length[k]
-                if r2 < support * support:
-                    total += -kernel_derivative(ti.sqrt(r2), 0.5 * support)
-            out[i] = total
-
-    def timed(function):
-        function()
-        ti.sync()
-        begin = time.perf_counter()
-        for _ in range(args.calls):
-            function()
-        ti.sync()
-        return (time.perf_counter() - begin) / args.calls
-
-    rows = []
-    reference = None
-    for cps in [int(v) for v in args.cells_per_support.split(",")]:
-        grid = NeighbourGrid(n, {"cells_per_support": cps})
-        grid.build(s, h_max, reorder=True)
-        out = runtime.ndarray(float, n)
-        counts = runtime.ndarray(ti.i32, 2 * n)
-        seconds = timed(lambda: grid_floor(n, s.position, s.smoothing_length, grid.grid_real,
-                                           grid.grid_int, grid.cell_start, out, counts))
-        c = counts.to_numpy().reshape(-1, 2)
-        pairs = int(c[:, 1].sum())
-        ids = s.particle_id.to_numpy()[:n]
-        by_id = np.empty(n)
-        by_id[ids] = out.to_numpy()[:n]
-        reference = by_id if reference is None else reference
-        rows.append({"traversal": f"grid, cells of 2h/{cps}", "candidates_per_pair":
-                     float(c[:, 0].sum() / pairs), "pairs": pairs, "ms": 1e3 * seconds,
-                     "ns_per_pair": 1e9 * seconds / pairs, "bytes_per_particle": 0.0,
-                     "sum_error": float(np.abs(by_id - reference).max()
-                                        / np.abs(reference).max())})
-    for skin in [float(v) for v in args.skins.split(",")]:
-        radius = 2.0 * h_max * (1.0 + skin)
-        grid = NeighbourGrid(n)
-        grid.build(s, 0.5 * radius, reorder=True)
-        length = runtime.ndarray(ti.i32, n)
-        start = runtime.ndarray(ti.i32, n + 1)
-
-        def build():
-            list_count(n, radius, s.position, grid.grid_real, grid.grid_int, grid.cell_start, length)
-            lengths = length.to_numpy()
-            offsets = np.zeros(n + 1, dtype=np.int32)
-            np.cumsum(lengths, out=offsets[1:])
-            start.from_numpy(offsets)
-            return offsets
-
-        offsets = build()
-        entries = runtime.ndarray(ti.i32, int(offsets[-1]))
-        build_s = timed(lambda: (build(), list_fill(n, radius, s.position, grid.grid_real,
-                                                    grid.grid_int, grid.cell_start, start,
-                                                    entries)))
-        out = runtime.ndarray(float, n)
-        seconds = timed(lambda: list_floor(n, s.position, s.smoothing_length, start, entries, out))
-        pairs = rows[0]["pairs"]
-        ids = s.particle_id.to_numpy()[:n]
-        by_id = np.empty(n)
-        by_id[ids] = out.to_numpy()[:n]
-        rows.append({"traversal": f"list, skin {skin:g} x 2h", "candidates_per_pair":
-                     float(offsets[-1] / pairs), "pairs": pairs, "ms": 1e3 * seconds,
-                     "ns_per_pair": 1e9 * seconds / pairs, "build_ms": 1e3 * build_s,
-                     "bytes_per_particle": 4.0 * (offsets[-1] + n + 1) / n + 12.0,
-                     "sum_error": float(np.abs(by_id - reference).max()
-                                        / np.abs(reference).max())})
-    print(f"shells, dx {args.dx} m, h = {args.h_factor} dx, {n} particles, "
-          f"{rows[0]['pairs'] / n:.1f} neighbours per particle, 2 threads (ti.cpu), f32, "
+    sim = Simulation(shells.sphere_collision_scene(args.dx, "classic", args.h_factor))
+    rows, reference = [], None
+    measured = [measure_grid(sim, int(v), args.calls) for v in args.cells_per_support.split(",")]
+    pairs = measured[0][0]["pairs"]
+    measured += [measure_list(sim, float(v), pairs, args.calls) for v in args.skins.split(",")]
+    for row, sums in measured:
+        reference = sums if reference is None else reference
+        row["sum_error"] = float(np.abs(sums - reference).max() / np.abs(reference).max())
+        rows.append(row)
+    print(f"shells, dx {args.dx} m, h = {args.h_factor} dx, {sim.n} particles, "
+          f"{pairs / sim.n:.1f} neighbours per particle, ti.cpu ({os.cpu_count()} threads), f32, "
           f"{args.calls} calls each")
     print(f"{'traversal':<24} {'cand/pair':>9} {'ms':>8} {'ns/pair':>8} {'build ms':>9} "
           f"{'B/particle':>10} {'sum err':>8}")
@@ -218,8 +226,8 @@ def main(argv=None):
               f"{row['ns_per_pair']:8.2f} {row.get('build_ms', float('nan')):9.2f} "
               f"{row['bytes_per_particle']:10.0f} {row['sum_error']:8.1e}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"n": n, "dx": args.dx, "h_factor": args.h_factor,
-                                               "rows": rows}, indent=1))
+        Path(args.json).write_text(json.dumps({"n": sim.n, "dx": args.dx, "h_factor": args.h_factor,
+                                               "threads": os.cpu_count(), "rows": rows}, indent=1))
 
 
 def schedule(args):
