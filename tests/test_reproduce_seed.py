@@ -1,6 +1,8 @@
 """tools/reproduce_seed.py without running anything: its experiments match the bundled scenes
 (files, material names, the seed's outcome in physics.md §6), its commands switch the model of
-exactly those materials, and its table shows finished and missing runs."""
+exactly those materials, its table shows finished and missing runs, and the table of
+docs/results.md is the one it makes from the committed summaries."""
+import json
 import os
 import re
 import sys
@@ -169,3 +171,34 @@ def test_the_third_level_keeps_whole_fragment_layers(name):
     fine, third = (parse_quantity(experiment.levels[k], "length") for k in ("fine", "third"))
     assert fine >= 1.5 * third * (1 - 1e-9)
     assert volumes["third"] == pytest.approx(volumes["fine"], rel=1e-9)
+
+
+@pytest.mark.parametrize("key", sorted(reproduce_seed.COMMITTED))
+def test_each_committed_summary_is_a_finished_run_of_its_key(key):
+    """A committed summary (seed_experiments.COMMITTED) finished, of the scene and scheme its key
+    names, with the target the experiment judges."""
+    name, level, scheme, model = key.split("/")
+    experiment = reproduce_seed.EXPERIMENTS[name]
+    assert level in experiment.levels and model in reproduce_seed.MODELS
+    summary = json.loads((ROOT / reproduce_seed.COMMITTED[key]).read_text())
+    assert summary["exit"] == "done" and summary["scene"] == name and summary["scheme"] == scheme
+    assert experiment.target in summary["perforation"]
+
+
+def test_the_table_of_results_md_is_the_committed_summaries(capsys):
+    """`--committed` runs nothing and reads no OUT; docs/results.md holds exactly its table
+    between the markers, so every number of that table is a committed file's (after a rerun:
+    `python tools/reproduce_seed.py --committed --docs`)."""
+    assert reproduce_seed.main(["--committed", "--out", "/nonexistent/seed"]) == 0
+    block = capsys.readouterr().out
+    assert block.count("**perforated**") + block.count("**not perforated**") == len(
+        reproduce_seed.COMMITTED)
+    assert "--out /nonexistent/seed/cube/coarse_hybrid_seed" in block
+    assert not Path("/nonexistent").exists()
+    reproduce_seed.main(["--committed"])
+    block = capsys.readouterr().out
+    text = (ROOT / "docs" / "results.md").read_text()
+    from seed_tables import MARK_BEGIN, MARK_END
+    assert MARK_BEGIN + "\n" + block.rstrip("\n") + "\n" + MARK_END in text, (
+        "docs/results.md's table is not the committed summaries': "
+        "python tools/reproduce_seed.py --committed --docs")

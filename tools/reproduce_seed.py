@@ -1,11 +1,13 @@
 #!/usr/bin/env python
 """Rerun the seed's four experiments (theory.md §9.3) over schemes, material models and two
-resolutions, tabulate the outcomes, and regenerate the figures of docs/results.md.
+resolutions, tabulate the outcomes, and regenerate the table and figures of docs/results.md.
 
     python tools/reproduce_seed.py                      # everything: 4 x 3 x 2 x 2 = 48 runs
     python tools/reproduce_seed.py --default-only       # hybrid + seed model, both levels (8 runs)
     python tools/reproduce_seed.py --scene cube --level coarse --scheme riemann
     python tools/reproduce_seed.py --table-only         # rebuild table and figures from OUT
+    python tools/reproduce_seed.py --committed --docs   # docs/results.md's table, from the
+                                                        # committed summaries; runs nothing
     python tools/reproduce_seed.py --scene cube tile --level third --default-only   # cube ~1 h on 2 threads; tile GPU-sized
     python tools/reproduce_seed.py --scene tile --level third --default-only --arch cuda
 
@@ -17,7 +19,9 @@ run again unless --force, and one that stopped part-way goes on from its last ch
 OUT/runs.json; the table (markdown, one row per run, with the command of each row) goes to
 OUT/table.md and, with --docs, replaces the block between the markers in docs/results.md;
 figures (section-view frames at the seed's figure times, line-slice profiles along the impact
-axis) go to OUT/figures/ and, with --docs, to docs/results/.
+axis) go to OUT/figures/ and, with --docs, to docs/results/. With --committed nothing is run and
+OUT is not read: the table is made from the summaries committed under docs/results/ (COMMITTED
+in seed_experiments.py), each row's command the one that made it with OUT as its folder.
 
 Long: on the 2-vCPU machine of docs/performance.md the 8 default runs take about an hour and
 the whole table about five; not part of the test suite. Needs matplotlib (taichi_sph[tools]).
@@ -43,8 +47,8 @@ from taichi_sph.scene.defaults import ARCH_CHOICES, RUNTIME  # noqa: E402  (the 
 TOOLS = ROOT / "tools"
 if str(TOOLS) not in sys.path:  # the experiments and tables beside this script
     sys.path.insert(0, str(TOOLS))
-from seed_experiments import (ALL_LEVELS, DEFAULT, EXPERIMENTS, LEVELS, MODELS,  # noqa: E402,F401
-                              SCHEMES, Experiment)
+from seed_experiments import (ALL_LEVELS, COMMITTED, DEFAULT, EXPERIMENTS, LEVELS,  # noqa: E402,F401
+                              MODELS, SCHEMES, Experiment)
 from seed_tables import (disagreement_gallery, last_figure_table, replace_block,  # noqa: E402,F401
                          table)
 
@@ -153,6 +157,10 @@ def record(name: str, level: str, scheme: str, model: str, folder: Path, argv: l
         "penetration_depth": perforation.get("penetration_depth"),
         "bulge_height": perforation.get("bulge_height"),
         "plug_mass": perforation.get("plug_mass"),
+        # the apex's speed at the end (the summary's own analysis; a timeline from the dumps,
+        # below, replaces it with the last dump's)
+        "final_bulge_velocity": perforation.get("bulge_velocity"),
+        "final_bulge_velocity_relative": perforation.get("bulge_velocity_relative"),
         "failed_fraction": {b: v.get("failed_fraction") for b, v in summary.get("bodies", {}).items()},
     })
     row["agrees_with_seed"] = row["perforated"] == experiment.perforated
@@ -235,11 +243,38 @@ def write_figures(rows: list, dest: Path, docs: bool):
                 print(f"figure {path}")
 
 
-def main(argv=None) -> int:
+def committed_rows(combos: list, out: Path) -> list:
+    """The records of the committed summaries (COMMITTED) of `combos` [(scene, level, scheme,
+    model)], in that order: from the files alone (no dumps, so no timeline); each row's command
+    is its run's with OUT/SCENE/LEVEL_SCHEME_MODEL as the folder, as `--out OUT` runs it, and
+    `summary` names the committed file."""
+    rows = []
+    for name, level, scheme, model in combos:
+        path = COMMITTED.get(f"{name}/{level}/{scheme}/{model}")
+        if path is None:
+            continue
+        summary = json.loads((ROOT / path).read_text())
+        folder = run_dir(out, name, level, scheme, model)
+        argv = command(name, level, scheme, model, folder)
+        rows.append({**record(name, level, scheme, model, folder, argv, summary, None, 0),
+                     "summary": path})
+    return rows
+
+
+def committed_block(rows: list) -> str:
+    """The table of committed rows and the file behind each row."""
+    files = "\n".join(f"- [{i}] [`{r['summary']}`]({Path(r['summary']).relative_to('docs')})"
+                       for i, r in enumerate(rows, 1))
+    return (table(rows) + "\nEach row's summary.json (its `run_on` says the commit and machine "
+            "that made it):\n\n" + files + "\n")
+
+
+def arguments() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="tools/reproduce_seed.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", nargs="+", choices=sorted(EXPERIMENTS), default=list(EXPERIMENTS))
-    parser.add_argument("--level", nargs="+", choices=ALL_LEVELS, default=list(LEVELS),
-                        help="default coarse fine; third (cube, tile only): the tile's is GPU-sized")
+    parser.add_argument("--level", nargs="+", choices=ALL_LEVELS,
+                        help="default coarse fine (with --committed: all three); third (cube, "
+                             "tile only): the tile's is GPU-sized")
     parser.add_argument("--scheme", nargs="+", choices=SCHEMES, default=list(SCHEMES))
     parser.add_argument("--model", nargs="+", choices=MODELS, default=list(MODELS))
     parser.add_argument("--default-only", action="store_true", help="only hybrid + seed model")
@@ -251,12 +286,21 @@ def main(argv=None) -> int:
     parser.add_argument("--arch", default=RUNTIME["arch"], choices=ARCH_CHOICES,
                         help="the runs' Taichi backend (default cpu; the tile's third level wants cuda)")
     parser.add_argument("--table-only", action="store_true", help="run nothing; tabulate what is there")
+    parser.add_argument("--committed", action="store_true",
+                        help="run nothing, read no OUT: tabulate the summaries committed under "
+                             "docs/results/ (seed_experiments.COMMITTED); with --docs, into "
+                             "docs/results.md")
     parser.add_argument("--no-figures", action="store_true")
     parser.add_argument("--docs", action="store_true",
                         help="also write the table into docs/results.md and the figures to docs/results/")
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = arguments()
     args = parser.parse_args(argv)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args.level = args.level or list(ALL_LEVELS if args.committed else LEVELS)
     lacking = [f"{s} has no level '{lv}'" for s in args.scene for lv in args.level
                if lv not in EXPERIMENTS[s].levels]
     if lacking and len(args.scene) == 1:
@@ -264,6 +308,14 @@ def main(argv=None) -> int:
     combos = [(s, lv, sc, m) for s in args.scene for lv in args.level if lv in EXPERIMENTS[s].levels
               for sc in (["hybrid"] if args.default_only else args.scheme)
               for m in (["seed"] if args.default_only else args.model)]
+    if args.committed:
+        block = committed_block(committed_rows(combos, out))
+        print(block)
+        if args.docs:
+            replace_block(ROOT / "docs" / "results.md", block)
+            print("updated docs/results.md")
+        return 0
+    out.mkdir(parents=True, exist_ok=True)
     records_path = out / "runs.json"
     touched = {}  # the records of this invocation's runs (merged into runs.json: save_records)
     cache_path = out / "timelines.json"

@@ -29,7 +29,7 @@ class Experiment:
 # both of its levels here are coarser. `third` is 1.5x (cube: 24 layers, 0.24 mm, about 183,000
 # particles) and 2x (tile: 56 x 56 x 18 layers, 0.15 mm, about 1.34 million) finer than `fine`,
 # the spacings the scenes' comments name; the cube's took 55 min on 2 CPU threads (session 20),
-# the tile's is a GPU run (docs/results.md, "Levels").
+# the tile's is a GPU run (docs/studies/levels.md).
 EXPERIMENTS = {
     "cube": Experiment("scenes/cube.xml", True, {"coarse": "0.576 mm", "fine": "0.36 mm",
                                                  "third": "0.24 mm"},
@@ -44,4 +44,16 @@ EXPERIMENTS = {
                          (0.0, 11.7, 13.0, 24.7, 37.6, 44.1, 55.9, 65.0), "5.3"),
     "satellite": Experiment("scenes/satellite.xml", True, {"coarse": "30 mm", "fine": "20 mm"},
                             ("iron", "plastic"), (417.0, 814.0), "5.4", target="inner_shell"),
+}
+
+# The committed summaries of the current physics revision (theory.md §9.3), by run
+# (scene/level/scheme/model): each is the summary.json of `tools/reproduce_seed.py`'s run of
+# that key, copied into docs/results/. `tools/reproduce_seed.py --committed` tabulates them
+# without running anything; that table is docs/results.md's. A rerun replaces the file and
+# its line here.
+COMMITTED = {
+    "cube/coarse/hybrid/seed": "docs/results/cube_coarse_rev3/summary.json",
+    "tile/coarse/hybrid/seed": "docs/results/tile_coarse_rev3/summary.json",
+    "sphere/coarse/hybrid/seed": "docs/results/sphere_coarse_rev3/summary.json",
+    "satellite/coarse/hybrid/seed": "docs/results/satellite_coarse_rev3/summary.json",
 }
