@@ -5,8 +5,9 @@ one with its frames and slices removed (they change nothing in the solution) and
 (10 cube layers, 13 725 particles in the quarter model; 460 s on 2 cores shared with other
 work, load about 6). It runs to the scene's end time, 101 us: physics.md §6 judges a plate outcome no earlier than 100 us after impact, and a
 perforation seen earlier is not the outcome. (Until issue 34 it stopped at 60 us on the claim
-that "a perforation, once made, is decided"; docs/results.md contradicts it: the Johnson-Cook
-cube at 1200 m/s at 0.24 mm was perforated in its 30 and 35 us dumps and held from 40 us on.)
+that "a perforation, once made, is decided"; docs/studies/v50_searches.md contradicts it: the
+Johnson-Cook cube at 1200 m/s at 0.24 mm was perforated in its 30 and 35 us dumps and held from
+40 us on.)
 At 101 us the through material moves away from the plate (relative to its centre of mass,
 revision 3), the plate's drift being no part of its residual velocity.
 

@@ -17,7 +17,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # page: the least number of Backed-by blocks it must have
-PAGES = {"docs/validation.md": 6}
+PAGES = {"docs/validation.md": 6, "docs/results.md": 6}
 
 UNIT_SCALE = {"m/s": 1.0, "mm": 1e-3, "µs": 1e-6, "GPa": 1e9, "MPa": 1e6, "%": 1e-2,
               "particles": 1.0, "steps": 1.0, "s": 1.0, "K": 1.0}

@@ -1,8 +1,8 @@
 #!/usr/bin/env python
-"""The runs of a sweep or ballistic-limit folder as the Markdown table docs/results.md shows:
-one row per finished case, by impact speed, read from each case's summary.json (so nothing is
-copied by hand), then V50, its bracket and the Lambert-Jonas fit when DIR/ballistic_limit.json
-exists.
+"""The runs of a sweep or ballistic-limit folder as the Markdown table
+docs/studies/v50_searches.md shows: one row per finished case, by impact speed, read from each
+case's summary.json (so nothing is copied by hand), then V50, its bracket and the Lambert-Jonas
+fit when DIR/ballistic_limit.json exists.
 
     python tools/ballistic_limit_table.py DIR [--target plate] [--vary fragment.velocity]
 

@@ -43,7 +43,7 @@ class Search:
     note: str = ""
 
 
-# ranges: from the runs of docs/results.md (the fine seed-model tile perforates at 1200 m/s; the
+# ranges: from the runs of docs/studies/v50_searches.md (the fine seed-model tile perforates at 1200 m/s; the
 # fine Johnson-Cook tile's: around its coarse V50 less the cube's 9.5 % fall with refinement, ...)
 SEARCHES = {
     "cube_jc_coarse": Search("scenes/cube.xml", "0.576 mm", "1200:1800 m/s", JOHNSON_COOK,
