@@ -17,7 +17,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 # page: the least number of Backed-by blocks it must have
-PAGES = {"docs/validation.md": 5, "docs/performance.md": 2,
+PAGES = {"docs/validation.md": 5, "docs/performance.md": 2, "docs/results.md": 6,
          "docs/studies/performance_impact_case.md": 1,
          "docs/studies/performance_pair_loop_floor.md": 1,
          "docs/studies/performance_pysph_side_by_side.md": 1,
