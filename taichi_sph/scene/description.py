@@ -36,6 +36,7 @@ BOUNDARY_TYPES = ("symmetry", "wall")
 # pair (the specification's rule); "mirror", a pair compressed along its line is the mirror
 # problem's ordinary pair (a symmetry plane's), any other a contact pair
 WALL_RULES = ("contact", "mirror")
+ENERGY_SPLITS = ("half", "own-stress")   # <solver energy_split> (theory.md §5.1)
 TEMPERATURE_MODELS = ("plastic-work", "internal-energy")   # <solver temperature> (theory.md §3.6)
 
 
@@ -160,6 +161,7 @@ class SolverSettings:
     damage_interval: int = defaults.SOLVER["damage_interval"]
     dt_collapse_ratio: float = defaults.SOLVER["dt_collapse_ratio"]
     debris_density_ratio: float = defaults.SOLVER["debris_density_ratio"]
+    energy_split: str = defaults.SOLVER["energy_split"]   # ENERGY_SPLITS (theory.md §5.1)
     temperature: str = defaults.SOLVER["temperature"]   # TEMPERATURE_MODELS (theory.md §3.6)
 
 

@@ -71,6 +71,7 @@ SOLVER = {
     "dt_collapse_ratio": Q(check="positive"),
     "debris_density_ratio": Q(check="nonnegative"),
     "temperature": C(description.TEMPERATURE_MODELS),
+    "energy_split": C(description.ENERGY_SPLITS),
 }
 
 # the Material fields (all but name), in the order of description.Material

@@ -123,4 +123,5 @@ class Model:
         p[schemes.P_AS_EXPONENT] = settings.artificial_stress_exponent
         p[schemes.P_AS_Q0] = 1.0 / settings.h_factor
         p[schemes.P_CONTACT_FRICTION] = settings.contact_friction
+        p[schemes.P_ENERGY_OWN] = float(settings.energy_split == "own-stress")
         return p

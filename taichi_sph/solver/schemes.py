@@ -51,6 +51,7 @@ P_AV_BETA = next(_entry)            # Monaghan's beta
 P_AS_EXPONENT = next(_entry)        # artificial-stress exponent n (Gray, Monaghan & Swift 2001)
 P_AS_Q0 = next(_entry)              # W(dx)/W(0) argument q0 = 1/h_factor
 P_CONTACT_FRICTION = next(_entry)   # Coulomb friction mu_f of contacts between bodies (§6)
+P_ENERGY_OWN = next(_entry)         # 1: <solver energy_split="own-stress">, 0: "half" (§5.1)
 N_PARAMS = next(_entry)
 # the contact bits of a pair (pair_loop._neighbour sets them; theory.md §6): different bodies
 # (a wall's image counts as one), touching (r < r_c = (d_i + d_k)/2), and a rigid wall's image
@@ -121,6 +122,7 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     # loads of params outside any branch, so that LLVM vectorises the batched pair loop
     # (docs/performance.md, "AVX2")
     friction = ti.select((pair.contact & CONTACT_WALL) != 0, 0.0, params[P_CONTACT_FRICTION])
+    energy_own = params[P_ENERGY_OWN]
     pi_ik = 0.0
     if ti.static(scheme == VISCOSITY):
         # Monaghan's Pi_ik (theory.md §5.3), +0 for a receding pair (branch-free)
@@ -142,7 +144,8 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     # what both forms read: the pair frame, the kernel slope and the pair's scale
     # 2 m_k |W'| / (rho_i rho_k), Pi, the reconstructed states
     terms = ti.Struct(e=e, r=r, h=h, abs_dw=abs_dw, scale=2.0 * abs_dw * side_k.volume * side_i.inv_rho,
-                      pi_ik=pi_ik, friction=friction, shear_limit=pair.shear_limit,
+                      pi_ik=pi_ik, friction=friction, energy_own=energy_own,
+                      shear_limit=pair.shear_limit,
                       beta=pair.beta, contact=pair.contact, either_failed=either_failed,
                       u_left=u_left, t_left=t_left, u_right=u_right, t_right=t_right)
     d_rho = 0.0
@@ -181,11 +184,17 @@ def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(),
     d_e = 0.0
     grad_u = ti.Matrix.zero(float, 3, 3)
     if ti.static(scheme != RIEMANN):
-        a = side_i.a + side_k.a - terms.pi_ik * ti.Matrix.identity(float, 3)
+        identity = ti.Matrix.identity(float, 3)
+        a = side_i.a + side_k.a - terms.pi_ik * identity
         force = a @ grad_w
         d_rho = m_k * relative.dot(grad_w)
         d_u = m_k * force
-        d_e = -0.5 * m_k * relative.dot(force)
+        # the pair's stress work split half and half (own = 0: theory.md §5.1), or each particle
+        # its own stress's work (own = 1: Libersky & Petschek 1991); Pi's heat half and half
+        own = terms.energy_own
+        share = (0.5 + 0.5 * own) * side_i.a + (0.5 - 0.5 * own) * side_k.a \
+            - 0.5 * terms.pi_ik * identity
+        d_e = -m_k * relative.dot(share @ grad_w)
         grad_u = side_k.volume * (-relative).outer_product(grad_w)
     if ti.static(scheme == RIEMANN or scheme == HYBRID):
         u_star, t_star = acoustic_contact(e, terms.u_left, terms.t_left, side_i.z_l, side_i.z_t,

@@ -128,6 +128,9 @@ def main(argv=None) -> int:
     parser.add_argument("--face-zone", default="12 mm",
                         help="depth on each side of the face summed as 'near' (default 12 mm)")
     parser.add_argument("--json", help="also write the rows here")
+    parser.add_argument("--solver", action="append", default=[], metavar="NAME=VALUE",
+                        help="a <solver> attribute for every run (repeatable), e.g. "
+                             "energy_split=own-stress")
     args = parser.parse_args(argv)
     import taichi as ti
     ti.init(arch=ti.cpu, default_fp=ti.f32, log_level=ti.WARN)
@@ -146,7 +149,8 @@ def main(argv=None) -> int:
     for scheme in args.schemes:
         previous = None
         for dx in spacings:
-            row = run_level(dx, scheme, end, face_zone, reference)
+            row = run_level(dx, scheme, end, face_zone, reference,
+                            dict(item.split("=", 1) for item in args.solver) or None)
             order = "–"
             if previous and previous["face_excess"] > 0 and row["face_excess"] > 0:
                 row["order"] = math.log(previous["face_excess"] / row["face_excess"]) / \
