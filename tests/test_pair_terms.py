@@ -62,10 +62,11 @@ def _pair_kernel(scheme: ti.template(), n: ti.i32, params: ti.types.ndarray(dtyp
         grad_u[c] = p_grad
 
 
-def production(scheme, pairs, flags=None, friction=0.0):
+def production(scheme, pairs, flags=None, friction=0.0, energy_own=0.0):
     """schemes.pair_rates for every pair of `pairs` (dict of arrays): (d_rho, d_u, d_e, L).
     flags: (n, 3) ints failed_i, failed_k, contact (default all 0: ordinary pairs); friction:
-    the contact's Coulomb coefficient mu_f."""
+    the contact's Coulomb coefficient mu_f; energy_own: 1 for <solver energy_split=
+    "own-stress">, 0 for "half"."""
     runtime.init("cpu", "f64")
     n = len(pairs["dx"])
     vec, mat = ti.types.vector(3, ti.f64), ti.types.matrix(3, 3, ti.f64)
@@ -79,6 +80,7 @@ def production(scheme, pairs, flags=None, friction=0.0):
     p = np.zeros(schemes.N_PARAMS)
     p[schemes.P_AV_ALPHA], p[schemes.P_AV_BETA] = AV_ALPHA, AV_BETA
     p[schemes.P_CONTACT_FRICTION] = friction
+    p[schemes.P_ENERGY_OWN] = energy_own
     params.from_numpy(p)
     flag_table = runtime.ndarray(ti.i32, (n, 3))
     flag_table.from_numpy(np.zeros((n, 3), np.int32) if flags is None
@@ -340,3 +342,49 @@ def test_viscosity_of_a_head_on_pair():
     assert np.allclose(classic[1][0], 0.0, atol=0.0)
     assert np.allclose(viscosity[1][0], -rho * 1e-9 * pi * abs_dw * e, rtol=1e-12)
     assert np.isclose(viscosity[2][0], 0.5 * rho * 1e-9 * pi * abs_dw * v, rtol=1e-12)
+
+
+# ----------------------------------------------------------------- theory.md §5.1: energy_split
+def _swapped(pairs):
+    """The same pairs seen from k: i and k exchanged (x_ik reversed, m_i = rho_i (h/1.3)^3 as
+    random_pairs makes m_k)."""
+    swapped = {"dx": -pairs["dx"], "u_i": pairs["u_k"], "u_k": pairs["u_i"],
+               "sigma_i": pairs["sigma_k"], "sigma_k": pairs["sigma_i"]}
+    scalars = pairs["scalars"].copy()
+    for own, other in ((RHO_I, RHO_K), (C_I, C_K), (ZL_I, ZL_K), (ZT_I, ZT_K)):
+        scalars[:, own], scalars[:, other] = pairs["scalars"][:, other], pairs["scalars"][:, own]
+    scalars[:, M_K] = pairs["scalars"][:, RHO_I] * (pairs["scalars"][:, H] / 1.3) ** 3
+    swapped["scalars"] = scalars
+    return swapped
+
+
+def test_own_stress_split_gives_each_particle_its_own_stress_work_and_conserves_energy():
+    """<solver energy_split="own-stress"> (theory.md §5.1; Libersky & Petschek 1991): in the
+    classic form de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2 - Pi/2 I) grad_i W, whatever sigma_k
+    (against the hand formula), and the pair conserves energy exactly, like the half split:
+    m_i de_i + m_k de_k + m_i u_i.du_i + m_k u_k.du_k = 0 (i's and k's rates from the production
+    code, k's by exchanging the two). Viscosity and hybrid likewise (Pi's heat, the Riemann
+    half's own terms)."""
+    rng = np.random.default_rng(35)
+    pairs = random_pairs(rng, 40)
+    _, _, d_e, _ = production("classic", pairs, energy_own=1.0)
+    for c in range(len(pairs["dx"])):
+        dx, u_i, u_k, s_i, s_k, rho_i, rho_k, m_k, h = _case(pairs, c)
+        e, abs_dw, _ = _geometry(dx, h)
+        want = -m_k * (u_i - u_k) @ (s_i / rho_i**2 @ (abs_dw * e))
+        assert np.isclose(d_e[c], want, rtol=0.0, atol=1e-12 * _scales(pairs, c)[2])
+    masses_i = pairs["scalars"][:, RHO_I] * (pairs["scalars"][:, H] / 1.3) ** 3
+    masses_k = pairs["scalars"][:, M_K]
+    for scheme in ("classic", "viscosity", "hybrid"):
+        for own in (0.0, 1.0):
+            _, du_i, de_i, _ = production(scheme, pairs, energy_own=own)
+            _, du_k, de_k, _ = production(scheme, _swapped(pairs), energy_own=own)
+            budget = (masses_i * de_i + masses_k * de_k
+                      + masses_i * np.einsum("nd,nd->n", pairs["u_i"], du_i)
+                      + masses_k * np.einsum("nd,nd->n", pairs["u_k"], du_k))
+            scale = np.array([masses_i[c] * _scales(pairs, c)[2] for c in range(len(budget))])
+            assert np.all(np.abs(budget) <= 1e-11 * scale), (scheme, own, np.abs(budget / scale).max())
+    # the split matters: with it the classic d_e does not depend on sigma_k
+    changed = dict(pairs, sigma_k=pairs["sigma_k"] * 3.0)
+    assert np.allclose(production("classic", changed, energy_own=1.0)[2], d_e, rtol=1e-12, atol=0)
+    assert not np.allclose(production("classic", changed)[2], production("classic", pairs)[2])
