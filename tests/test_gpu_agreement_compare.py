@@ -3,7 +3,7 @@ GPU) reports agreement only where they agree to the tool's bound (10 x steps x e
 precision, relative to each quantity's largest magnitude in the reference). A velocity off by
 more than the bound, a failed flag that differs, a NaN (a run that blew up) are disagreement;
 `main` then prints DISAGREE and exits 1. A check that could not fail would pass a GPU run
-with a wrong neighbour set as readily as a right one (issue 19, docs/performance.md)."""
+with a wrong neighbour set as readily as a right one (docs/performance.md, "GPU check")."""
 import numpy as np
 import pytest
 

@@ -70,9 +70,9 @@ def test_lip_above_the_face_is_the_largest_section():
 
 
 def test_hollow_face_keeps_its_outer_diameter():
-    """The deformed rod's face can be hollow on the axis (docs/validation.md): the outline is
-    the outer one (holes inside it count as inside), and the colour's plateau is not taken on
-    the axis."""
+    """The deformed rod's face can be hollow on the axis (docs/studies/
+    validation_taylor_convergence.md, "Noticed"): the outline is the outer one (holes inside it
+    count as inside), and the colour's plateau is not taken on the axis."""
     position, volume, h = lattice_body(lambda z: RADIUS, 8e-3,
                                        hole_at=lambda z: 0.4 * RADIUS if z < 1.5e-3 else 0.0)
     measured = outline.measure(position, volume, h, DX, 0.0)

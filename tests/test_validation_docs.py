@@ -1,13 +1,13 @@
 """Every measured number the report pages quote (PAGES: docs/validation.md, and each page added
 there once it follows the convention) is in a committed results file.
 
-The convention (stated at the top of docs/validation.md): a line `Backed by: `path@commit`, ...`
-opens a block that runs to the next heading or the next such line; every number with a unit
-(mm, m/s, µs, GPa, MPa, %, s, K, particles, steps) in a block must equal, to the digits quoted,
-a value of one of the named files (JSON under validation/results/ or docs/results/) as committed
-in the named commit (git show commit:path), scaled to that unit. A number marked `†` is exempt:
-the doc says it is derived or not from a results file. Every section whose heading names
-results must open with such a line."""
+The convention (stated in docs/validation.md, "Where the numbers come from"): a line
+`Backed by: `path@commit`, ...` opens a block that runs to the next heading or the next such
+line; every number with a unit (mm, m/s, µs, GPa, MPa, %, s, K, particles, steps) in a block
+must equal, to the digits quoted, a value of one of the named files (JSON under
+validation/results/ or docs/results/) as committed in the named commit (git show commit:path),
+scaled to that unit. A number marked `†` is exempt: the doc says it is derived or not from a
+results file. Every section whose heading names results must open with such a line."""
 import json
 import re
 import subprocess

@@ -1,5 +1,5 @@
 """A reduced run of the elastic-plastic wave validation case (docs/validation.md, "Reduced
-level"): the uniaxial-strain flyer-plate impact at dx = 0.5 mm for 30 us, compared with its
+level"): the uniaxial-strain flyer-plate impact at dx = 0.5 mm for 25 us, compared with its
 analytic solution (validation/elastic_plastic_wave/reference.json: precursor at the Hugoniot
 elastic limit, plastic shock and final state from the exact Lagrangian jump conditions and the
 impedance match u_final = v_impact / 2), with the validation's own tolerances."""

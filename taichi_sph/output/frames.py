@@ -1,7 +1,8 @@
 """Frames: particles coloured by a scalar field, rendered on a schedule: by Taichi kernels on the
 simulation's own device (<frames renderer="splat">, the default: output/rasterise.py, no Vulkan
 needed) or offscreen with GGUI on Vulkan (renderer="ggui"; Mesa's software Vulkan without a
-GPU); both draw the same picture, the first about 4x faster on a CPU (docs/performance.md).
+GPU); both draw the same picture, the first about 4x faster on a CPU
+(docs/studies/performance_frame_renderers.md).
 
 Each <frames> element of the scene (a description.FrameSpec) is one output task: at t = 0 and
 every `every` seconds it writes OUT/frames/frame_STEP.png (the unnamed first view, called

@@ -4,11 +4,11 @@
 Why: on a machine without a GPU, GGUI draws on Mesa's software Vulkan (lavapipe), whose
 particle pipeline shades every covered pixel of every drawn sprite before the depth test (the
 sprite writes its own depth): 0.3 s for the 10,112 visible particles of the README cube's
-1280 x 720 view, ~0.4 µs per covered pixel on the 2-vCPU AMD EPYC guest (docs/performance.md,
-"Frames"). The same picture as three passes of Taichi kernels over the particles' pixel disks
-costs a few milliseconds there, on the CPU or the run's CUDA GPU. On Taichi's Vulkan backend
-frames go to GGUI instead (particle_renderer.effective_renderer: integer atomics inside a
-thread's loop lose updates there, tests/test_rasterise.py pins it down).
+1280 x 720 view, ~0.4 µs per covered pixel on the 2-vCPU AMD EPYC guest. The same picture as
+three passes of Taichi kernels over the particles' pixel disks (on the CPU or the run's CUDA
+GPU) costs 0.0752 s there on the CPU, about 4x less (docs/studies/performance_frame_renderers.md).
+On Taichi's Vulkan backend frames go to GGUI instead (particle_renderer.effective_renderer:
+integer atomics inside a thread's loop lose updates there, tests/test_rasterise.py pins it down).
 
 The picture is GGUI's (render.render_image): a pinhole camera at `camera` looking at `look_at`
 with `up`, vertical field of view `fov`, image rows from the top; particle k is a sphere of

@@ -127,7 +127,8 @@ FRAMES = {
     "failed": "grey",              # failed particles: grey (dark grey, out of the automatic range)
                                    # | field (coloured by the field like the others: a debris cloud)
     "renderer": "splat",           # splat (Taichi kernels on the run's device: output/rasterise.py;
-                                   # 4x faster than GGUI on software Vulkan, docs/performance.md)
+                                   # 4x faster than GGUI on software Vulkan,
+                                   # docs/studies/performance_frame_renderers.md)
                                    # | ggui (GGUI on Vulkan: the same picture)
 }
 

@@ -113,7 +113,7 @@ def obtained_arch() -> str:
 
 def current_precision() -> str:
     if _current is None:
-        raise RuntimeError("taichi_sph.runtime.init() has not been called")
+        raise RuntimeError("taichi_sph.solver.runtime.init() has not been called")
     return _current[1]
 
 

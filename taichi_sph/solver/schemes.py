@@ -42,7 +42,8 @@ from taichi_sph.solver.riemann import (NO_SHEAR_LIMIT, acoustic_contact, frictio
 CLASSIC, RIEMANN, VISCOSITY, HYBRID = 0, 1, 2, 3
 SCHEME_IDS = {"classic": CLASSIC, "riemann": RIEMANN, "viscosity": VISCOSITY, "hybrid": HYBRID}
 # Not a scheme (no scene can name it): the pair loop's floor that the benchmark times
-# (bench/timing.py, docs/performance.md): the same traversal with the continuity term alone.
+# (bench/timing.py, docs/studies/performance_pair_loop_floor.md): the same traversal with the
+# continuity term alone.
 DENSITY_ONLY = 4
 # Entries of the scheme parameter array (model.Model.parameter_table), in order
 _entry = itertools.count()
@@ -119,7 +120,7 @@ def pair_rates(scheme: ti.template(), artificial_stress: ti.template(), reconstr
     grad_w = abs_dw * e                       # nabla_i W_ik = |W'| e_R
     relative = side_i.u - side_k.u
     # loads of params outside any branch, so that LLVM vectorises the batched pair loop
-    # (docs/performance.md, "AVX2")
+    # (docs/studies/performance_avx2_vectorisation.md)
     friction = ti.select((pair.contact & CONTACT_WALL) != 0, 0.0, params[P_CONTACT_FRICTION])
     pi_ik = 0.0
     if ti.static(scheme == VISCOSITY):

@@ -190,7 +190,7 @@ class Simulation(StateIO):
         Rates; schemes.PairInputs, PairSources) holding `arrays`, made once per pack type and its members set again at each call
         (a sort swaps the state's arrays with the scratch arrays, a grown state or grid replaces
         them): building a pack costs ~0.3 ms of host time, setting its members ~0.04 ms
-        (docs/performance.md, "Named kernel arguments")."""
+        (docs/studies/performance_kernel_arguments.md)."""
         pack = self._packs.get(pack_type)
         if pack is None:
             pack = self._packs[pack_type] = pack_type(**arrays)

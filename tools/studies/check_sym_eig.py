@@ -1,5 +1,5 @@
 """Reproduce docs/taichi-notes.md's figure for ti.sym_eig (Taichi 1.7.4) on repeated and
-nearly repeated eigenvalues, next to taichi_sph.linalg.symmetric_eigen.
+nearly repeated eigenvalues, next to taichi_sph.solver.linalg.symmetric_eigen.
 
     python tools/studies/check_sym_eig.py
 

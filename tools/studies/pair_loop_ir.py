@@ -4,8 +4,8 @@ Builds two colliding elastic blocks (tests/conftest.colliding_blocks, f32) with 
 compiles the solver's kernels with Taichi's print_kernel_llvm_ir_optimized (offline cache off,
 so every kernel is compiled), and prints, for the optimised LLVM IR file of compute_rates, how
 often each float vector type occurs: `<8 x float>` (AVX 8-wide) means the loop is vectorised,
-only `<2 x float>` that it is scalar (docs/performance.md, "AVX2"). The IR files go to OUT_DIR
-(default: a temporary folder)."""
+only `<2 x float>` that it is scalar (docs/studies/performance_avx2_vectorisation.md). The IR
+files go to OUT_DIR (default: a temporary folder)."""
 import collections
 import os
 import re

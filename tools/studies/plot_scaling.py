@@ -1,5 +1,6 @@
-"""Strong-scaling figure from the JSON lines of tools/studies/bench_parallel.py (docs/performance.md):
-the median of repeated runs of each (particles, processes), bars from the fastest to the slowest.
+"""Strong-scaling figure from the JSON lines of tools/studies/bench_parallel.py
+(docs/studies/performance_parallel_scaling.md): the median of repeated runs of each
+(particles, processes), bars from the fastest to the slowest.
 
     python tools/studies/plot_scaling.py scaling.jsonl docs/parallel_scaling.png"""
 import json

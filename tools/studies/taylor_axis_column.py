@@ -1,6 +1,7 @@
 #!/usr/bin/env python
-"""Follow the column of particles nearest the Taylor rod's axis (docs/validation.md, "Noticed,
-not changed"): where they go when the face looks hollow on the axis.
+"""Follow the column of particles nearest the Taylor rod's axis
+(docs/studies/validation_taylor_convergence.md, "Noticed"): where they go when the face looks
+hollow on the axis.
 
     python tools/studies/taylor_axis_column.py [--per-radius 6] [--full-rod] [--every-us 4] \
         [--json validation/results/diagnostics/taylor_bar_axis_column.json]

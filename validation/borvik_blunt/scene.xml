@@ -19,7 +19,7 @@
     projectile radii from the axis where the test's frame held the plate at 250 mm;
     docs/validation.md says why, and how the doubling check (clamp at 100 mm) measures what it
     does to V50. A free plate of 50 mm radius dished and went along with the projectile
-    instead of shearing out a plug (docs/validation.md).
+    instead of shearing out a plug (docs/studies/validation_borvik_variants.md).
   - the plate's front face at z = 0, the projectile's nose 2 mm above it, along -z: the
     nearest particles of the two bodies are then more than 2h apart at both levels (no
     interaction before the impact).

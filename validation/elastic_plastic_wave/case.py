@@ -8,9 +8,10 @@ plate impact. The material is the steel4340 preset's seed model (von Mises, Y = 
 linear EOS (murnaghan_n = 1). reference.py beside this file gives the analytic solution (and
 writes reference.json); docs/validation.md discusses the tolerances.
 
-The scene is built here in Python, not in an XML file: the scene format refuses two parallel
-symmetry planes (docs/scene-format.md, <boundary>), which the solver supports
-(taichi_sph/boundaries.py) and this confinement needs.
+The scene is built here in Python, not read from an XML file. The scene format accepts the
+same confinement (two pairs of facing symmetry planes at least 2h apart: docs/scene-format.md,
+"The symmetry cut"), which the solver's mirror images (taichi_sph/solver/boundaries.py) make
+exact.
 
 Measurement (target only; speeds are Lagrangian: positions are the particles' initial z):
 - every `snapshot_every_us` up to `end_us` the cross-section mean of u_z and sigma_zz of each
@@ -43,8 +44,8 @@ REFERENCE = HERE / "reference.json"
 FLYER_LENGTH = 0.15     # m: its rear-face release reaches the impact face only at ~51 us
 TARGET_LENGTH = 0.30    # m: the precursor's toe is still ~25 mm short of the far end at end_us
 # particles across the column: 3 dx > 2h = 2.6 dx, so the two images of each pair of parallel
-# planes (taichi_sph/boundaries.py) are all the images the kernel reaches, and the confinement
-# is exact
+# planes (taichi_sph/solver/boundaries.py) are all the images the kernel reaches, and the
+# confinement is exact
 WIDTH_CELLS = 3
 RESOLUTIONS = {"coarse": 0.5e-3, "fine": 0.5e-3 / 1.5, "reduced": 0.5e-3}  # dx [m]
 # The hybrid scheme smears each front over ~15 mm at dx = 0.5 mm by 15 us, growing like

@@ -90,9 +90,9 @@ def build(resolution: str, overrides=(), per_radius: int | None = None, scene_pa
 
 def anvil_plane(scene) -> float:
     """z of the anvil: the boundary normal to the rod's axis (z). It is the scene's rigid wall,
-    or, for the mirror check of docs/validation.md (`--set anvil.type=symmetry`), a symmetry
-    plane: the rod then hits its own mirror image, which is the ideal frictionless rigid anvil
-    with no contact rule at all."""
+    or, for the mirror check of docs/studies/validation_taylor_anvil.md
+    (`--set anvil.type=symmetry`), a symmetry plane: the rod then hits its own mirror image,
+    which is the ideal frictionless rigid anvil with no contact rule at all."""
     anvils = [b for b in scene.boundaries if tuple(b.normal) == (0.0, 0.0, 1.0)]
     if len(anvils) != 1:
         raise ValueError(f"the Taylor scene needs exactly one boundary normal to z (the anvil), "

@@ -2,7 +2,7 @@
 
 The validation's footprint (case.footprint_diameter) is 2 max r + dx over the particles of the
 impact-face layer: an extreme value of a lattice, which jumps by whole spacings when the rim of
-the curled lip lifts out of the layer (docs/validation.md, "spatial convergence"). Here the
+the curled lip lifts out of the layer (docs/studies/validation_taylor_convergence.md). Here the
 body is the region where the SPH colour field
 
     c(x) = sum_j V_j W(|x - x_j|, h_j),     V_j = m_j / rho_j     (the Shepard sum of 1)
@@ -74,7 +74,7 @@ def section_colour(z: float, position: np.ndarray, volume: np.ndarray, h: np.nda
 def plateau(colour: np.ndarray) -> float:
     """The section's interior value of c: the median over the points where c is at least half
     its largest value in the plane (not the axis: the deformed rod's face can be hollow there,
-    docs/validation.md)."""
+    docs/studies/validation_taylor_convergence.md, "Noticed")."""
     largest = float(colour.max())
     return float(np.median(colour[colour >= 0.5 * largest])) if largest > 0.0 else 0.0
 

@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!--
   Taylor bar: an OFHC copper cylinder hits a rigid anvil face-on (validation/taylor_bar,
-  docs/validation.md "Taylor bar").
+  docs/validation.md "`taylor_bar`: OFHC copper at 190 m/s").
 
   The test (reference.json beside this file has the numbers and the citations):
   - OFHC copper rod, length L0 = 25.4 mm, diameter D0 = 7.62 mm (1.00 in x 0.30 in),
@@ -20,7 +20,8 @@
     strained particles at the centre of the impact face "fail" (lose strength) would be an
     artefact of the single-strain failure model, not of the test.
   - anvil: a rigid frictionless wall at z = 0 (the real anvil is hardened steel with friction;
-    docs/validation.md discusses what that does to the footprint).
+    docs/validation.md "Tolerances" says what that does to the footprint, and
+    docs/studies/validation_taylor_options.md measures it).
   - quarter model: symmetry planes x = 0 and y = 0.
   - the rod's axis is z, its impact face at z = 0 (the lowest particle layer lies at about
     dx/2 above the wall: the cylinder's lattice is centred on its mid-plane z = 12.7 mm).

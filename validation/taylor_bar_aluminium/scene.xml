@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!--
   Taylor bar, second material: a 6061-T6 aluminium cylinder hits a rigid anvil face-on
-  (validation/taylor_bar_aluminium, docs/validation.md "Taylor bar, 6061-T6 aluminium").
+  (validation/taylor_bar_aluminium, docs/validation.md "`taylor_bar_aluminium`: 6061-T6
+  aluminium at 373 m/s").
 
   The test (reference.json beside this file has the numbers and the citations): Wilkins &
   Guinan (1973, J. Appl. Phys. 44, 1200), rod length L0 = 23.47 mm, diameter D0 = 7.62 mm,
