@@ -24,9 +24,12 @@ SPEED = 10.0
 
 
 @functools.lru_cache(maxsize=None)
-def collision(shape, scheme):
+def collision(shape, scheme, energy_split="half"):
     tool = tool_module("elastic_collisions")
-    return tool.run(shape, 0.5e-3, SPEED, scheme, 15.0e-6, 15, ("solver.contact_friction=0.3",))
+    options = ("solver.contact_friction=0.3",)
+    if energy_split != "half":
+        options += (f"solver.energy_split={energy_split}",)
+    return tool.run(shape, 0.5e-3, SPEED, scheme, 15.0e-6, 15, options)
 
 
 def _miss(reason):
@@ -81,6 +84,24 @@ def test_no_particle_energy_goes_negative(scheme):
     (theory.md §5.1, §6.2) gives each particle half of each pair's work, which can be negative
     where its neighbours' stresses exceed its own."""
     assert collision("cube", scheme)["e_min_over_v2"] >= -1.0e-6
+
+
+OWN_STRESS_MISSES = {"classic": "measured min e / v0^2 = -8.7e-4 (its |dE|/E0 is 1.2e-3: the "
+                                "time integration's error)"}
+
+
+@pytest.mark.parametrize("scheme", [
+    pytest.param(s, marks=_miss(OWN_STRESS_MISSES[s])) if s in OWN_STRESS_MISSES else s
+    for s in ("classic", "viscosity", "hybrid")])
+def test_no_particle_energy_goes_negative_with_the_own_stress_split(scheme):
+    """The same bound under <solver energy_split="own-stress"> (theory.md §5.1): each particle's
+    e takes the work of its own stress, so the reversible elastic compression of the collision
+    leaves no particle below zero (the Riemann scheme has no classic half: unchanged). The
+    totals are those of the half split: the split moves energy between the two particles of a
+    pair, never in or out."""
+    own, half = collision("cube", scheme, "own-stress"), collision("cube", scheme)
+    assert abs(own["energy_error"] - half["energy_error"]) <= 1.0e-6, (own, half)
+    assert own["e_min_over_v2"] >= -1.0e-6, own
 
 
 def test_the_godunov_reference_of_the_elastic_step_loses_less_with_order_and_resolution():

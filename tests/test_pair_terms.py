@@ -359,8 +359,8 @@ def _swapped(pairs):
 
 
 def test_own_stress_split_gives_each_particle_its_own_stress_work_and_conserves_energy():
-    """<solver energy_split="own-stress"> (theory.md §5.1; Libersky & Petschek 1991): in the
-    classic form de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2 - Pi/2 I) grad_i W, whatever sigma_k
+    """<solver energy_split="own-stress"> (theory.md §5.1; Monaghan 1992, eq. 2.23; Gray,
+    Monaghan & Swift 2001): in the classic form de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2 - Pi/2 I) grad_i W, whatever sigma_k
     (against the hand formula), and the pair conserves energy exactly, like the half split:
     m_i de_i + m_k de_k + m_i u_i.du_i + m_k u_k.du_k = 0 (i's and k's rates from the production
     code, k's by exchanging the two). Viscosity and hybrid likewise (Pi's heat, the Riemann

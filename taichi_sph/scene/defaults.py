@@ -51,8 +51,9 @@ SOLVER = {
     "energy_split": "half",        # how an ordinary pair's stress work divides between its particles in the
                                    # classic form (classic, viscosity, hybrid's classic half): half: each half
                                    # of it (theory.md §5.1, physics.md §3.1); own-stress: each the work of its
-                                   # own stress, de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2) grad W (Libersky &
-                                   # Petschek 1991), which keeps e of a reversible elastic cycle >= 0
+                                   # own stress, de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2) grad W (the form
+                                   # of the continuity equation: Monaghan 1992 eq. 2.23; Gray, Monaghan &
+                                   # Swift 2001), which keeps e of a reversible elastic cycle >= 0
     "temperature": "plastic-work",  # T of Johnson-Cook strength and damage (theory.md §3.6):
                                     # plastic-work: T = T0 + taylor_quinney/c_v int sigma_eq d eps_p / rho;
                                     # internal-energy: revision 2's T = T_room + (e - e0)/c_v

@@ -191,7 +191,8 @@ def ordinary_pair_rates(scheme: ti.template(), artificial_stress: ti.template(),
         d_rho = m_k * relative.dot(grad_w)
         d_u = m_k * force
         # the pair's stress work split half and half (own = 0: theory.md §5.1), or each particle
-        # its own stress's work (own = 1: Libersky & Petschek 1991); Pi's heat half and half
+        # its own stress's work (own = 1: Monaghan 1992 eq. 2.23; Gray, Monaghan & Swift 2001);
+        # Pi's heat half and half
         own = terms.energy_own
         share = (0.5 + 0.5 * own) * side_i.a + (0.5 - 0.5 * own) * side_k.a \
             - 0.5 * terms.pi_ik * identity
