@@ -3,7 +3,7 @@
   A reduced fragment / plate pair for sweeps and ballistic-limit searches on a laptop
   (docs/sweeps.md): a 4 mm steel 20 cube face-on against a 2 mm 09G2S plate, dx = 0.5 mm
   (4 layers across the plate, 2 432 particles in the quarter model), 105 us, about a minute per
-  run on 2 CPU cores (20 s at the former 30 us). The same pair is the suite's perforation / non-perforation test
+  run on 2 CPU cores. The same pair is the suite's perforation / non-perforation test
   (tests/test_perforation_pair.py). It is not one of the seed's experiments: those are
   cube.xml, tile.xml, sphere.xml and satellite.xml (docs/results.md).
 
@@ -13,7 +13,7 @@
     the low end of the search in docs/sweeps.md), and physics.md §6 (revision 2) judges a plate
     outcome no earlier than 100 us after impact: 105 us is enough for every v >= 100 m/s.
     (Near V50 the fragment is still pushing a bulge 6 mm deep at 12 us at 931 m/s, moving at
-    446 m/s; the end time was 30 us until issue 16.) At this resolution the plate is 4
+    446 m/s.) At this resolution the plate is 4
     particle layers thick, so V50 here is a demonstration, not a converged value.
 -->
 <scene name="ballistic_demo">

@@ -30,9 +30,9 @@
     `dx=10 mm` gives 1.7 million, `dx=20 mm` about 210 000 for a quick look);
   - materials: the seed's model (Murnaghan + von Mises, failure at a plastic strain);
   - end time 1.6 ms: under contact (physics.md §1.2) the inner shell is pushed ahead of the
-    ball before it opens: at 1.2 ms, the former end time, the ball was still going through it
-    at 1.7 km/s (docs/results.md), and it was through by 1.6 ms. The ball hits the outer shell
-    at 5 cm / 2 km/s = 25 us and the inner one before 0.9 ms, so the run ends more than 100 us
+    ball before it opens; by 1.6 ms the ball is through it at every level run with this
+    scene's scheme and model (docs/results.md, docs/studies/levels.md). The ball hits the outer
+    shell at 5 cm / 2 km/s = 25 us and the inner one before 0.9 ms, so the run ends more than 100 us
     after both impacts (physics.md §6, revision 2: a plate outcome is judged no earlier than
     100 us after impact), before the inner shell's edge reflections return.
 -->

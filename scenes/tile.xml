@@ -25,11 +25,9 @@
   - materials: the seed's model (Murnaghan + von Mises yield = Johnson-Cook A, failure at D1);
   - end time 101 us: impact at gap / speed = 1 mm / 1200 m/s = 0.83 us, and physics.md §6
     (revision 2) judges a plate outcome no earlier than 100 us after impact. The seed's figures
-    stop at 21 us with the tile arrested. The former end time, 60 us, was long enough for the
-    seed model's outcome (perforated by 30-50 us), not for Johnson-Cook at dx = 0.3 mm: that
-    plate still bulged at 68 m/s at 60 us and perforated at 80 us (docs/results.md, "Runs that
-    had not settled"); extend a run with the resume command's end-time option
-    (docs/outputs.md).
+    stop at 21 us with the tile arrested. A plate that still bulges at the end of a run may
+    tear later (docs/analysis.md, "Settled or not"): extend a run with the resume command's
+    end-time option (docs/outputs.md).
 -->
 <scene name="tile">
   <solver scheme="hybrid" beta="0.5" end_time="101 us" cfl="0.3" h_factor="1.3"

@@ -8,7 +8,7 @@ dx = 0.5 mm (4 layers, 2 432 particles in a quarter model), run for 12 us. At 15
 fragment width 0.5, against 1.08 for the seed's cube): it must perforate with a plug. At
 150 m/s (5.6 J) it must not. The outcomes are clear-cut
 so the test checks the solver and the analysis together, not the seed's borderline claims
-(those need the full scenes: issue #5, docs/results.md)."""
+(those need the full scenes: docs/results.md)."""
 import json
 import subprocess
 import sys

@@ -3,16 +3,15 @@ tools/reproduce_seed.py: the 1.5 g steel 20 cube at 1150 m/s must perforate the 
 plate, as in the experiment and LS-DYNA (the seed, section 5.1). The scene file is the bundled
 one with its frames and slices removed (they change nothing in the solution) and dx = 0.576 mm
 (10 cube layers, 13 725 particles in the quarter model; 460 s on 2 cores shared with other
-work, load about 6). It runs to the scene's end time, 101 us: theory.md §9.3 judges a plate outcome no earlier than 100 us after impact, and a
-perforation seen earlier is not the outcome. (Until issue 34 it stopped at 60 us on the claim
-that "a perforation, once made, is decided"; docs/studies/v50_searches.md contradicts it: the
-Johnson-Cook cube at 1200 m/s at 0.24 mm was perforated in its 30 and 35 us dumps and held from
-40 us on.)
+work, load about 6). It runs to the scene's end time, 101 us: theory.md §9.3 judges a plate
+outcome no earlier than 100 us after impact, and a perforation seen earlier is not the outcome
+(the Johnson-Cook cube at 1200 m/s at 0.24 mm was perforated in its 30 and 35 us dumps and held
+from 40 us on: docs/studies/v50_searches.md, "Result: revision 2").
 At 101 us the through material moves away from the plate (relative to its centre of mass,
 revision 3), the plate's drift being no part of its residual velocity.
 
 The tile (scenes/tile.xml, must not perforate) is not here: at its coarse level (0.45 mm) the
-default scheme perforates it, against the seed (docs/results.md)."""
+default scheme perforates it, against the seed (docs/results.md, "Known disagreements")."""
 import json
 import re
 import subprocess

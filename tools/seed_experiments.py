@@ -28,8 +28,8 @@ class Experiment:
 # keeps whole layers. The satellite's own spacing (8.5 mm, 2.7 million particles) needs a GPU:
 # both of its levels here are coarser. `third` is 1.5x (cube: 24 layers, 0.24 mm, about 183,000
 # particles) and 2x (tile: 56 x 56 x 18 layers, 0.15 mm, about 1.34 million) finer than `fine`,
-# the spacings the scenes' comments name; the cube's took 55 min on 2 CPU threads (session 20),
-# the tile's is a GPU run (docs/studies/levels.md).
+# the spacings the scenes' comments name; the cube's took 3,282 s on 2 CPU threads, the tile's
+# is a GPU run (docs/studies/levels.md).
 EXPERIMENTS = {
     "cube": Experiment("scenes/cube.xml", True, {"coarse": "0.576 mm", "fine": "0.36 mm",
                                                  "third": "0.24 mm"},

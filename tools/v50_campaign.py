@@ -1,8 +1,8 @@
 #!/usr/bin/env python
-"""The ballistic limits (V50) issue 16 asks for, as one resumable campaign: the tile and the cube
-with each material model at the coarse and fine levels (target 1: the levels within 5 %), and
-the coarse tile's V50 with the failure length, the triaxiality cut-off and contact friction
-changed one at a time (target 3). Each search is `python -m taichi_sph ballistic-limit` with
+"""The ballistic limits (V50) of docs/studies/v50_searches.md and docs/studies/sensitivity.md, as
+one resumable campaign: the tile and the cube with each material model at the coarse and fine
+levels (do the two levels agree within 5 %?), and the coarse tile's V50 with the failure length,
+the triaxiality cut-off and contact friction changed one at a time. Each search is `python -m taichi_sph ballistic-limit` with
 `--widen`, so a first guess of the range that misses is extended, not rerun by hand.
 
     python tools/v50_campaign.py --list                       # the searches and their commands
@@ -43,37 +43,39 @@ class Search:
     note: str = ""
 
 
-# ranges: from the runs of docs/studies/v50_searches.md (the fine seed-model tile perforates at 1200 m/s; the
-# fine Johnson-Cook tile's: around its coarse V50 less the cube's 9.5 % fall with refinement, ...)
+# ranges: from the runs of docs/studies/v50_searches.md (the coarse Johnson-Cook cube's: that of
+# its revision-3 search; the fine seed-model tile perforates at 1200 m/s; the fine Johnson-Cook
+# tile's: around its coarse V50 less the cube's 9.5 % fall with refinement, ...); each note:
+# the V50 the search gave, and under which revision of the physics
 SEARCHES = {
-    "cube_jc_coarse": Search("scenes/cube.xml", "0.576 mm", "1200:1800 m/s", JOHNSON_COOK,
-                             note="session 12: 1378.1 m/s"),
+    "cube_jc_coarse": Search("scenes/cube.xml", "0.576 mm", "1300:1450 m/s", JOHNSON_COOK,
+                             note="revision 3: 1437.5 m/s"),
     "cube_jc_fine": Search("scenes/cube.xml", "0.36 mm", "1150:1309 m/s", JOHNSON_COOK,
-                           coarse="cube_jc_coarse", note="sessions 14-15: 1247.2 m/s"),
+                           coarse="cube_jc_coarse", note="revision 2: 1247.2 m/s"),
     "tile_seed_coarse": Search("scenes/tile.xml", "0.45 mm", "1000:1200 m/s",
-                               note="session 15: 1122.2 m/s"),
+                               note="revision 2: 1122.2 m/s"),
     "tile_seed_fine": Search("scenes/tile.xml", "0.3 mm", "1000:1066 m/s", coarse="tile_seed_coarse",
-                             note="session 18: 1033.0 m/s (975, 1000 held first)"),
+                             note="revision 2: 1033.0 m/s (975, 1000 held first)"),
     "tile_jc_coarse": Search("scenes/tile.xml", "0.45 mm", "1500:1800 m/s", JOHNSON_COOK,
-                             note="session 16: 1762.5 m/s"),
+                             note="revision 2: 1762.5 m/s"),
     "tile_jc_fine": Search("scenes/tile.xml", "0.3 mm", "1575:1650 m/s", JOHNSON_COOK,
                            coarse="tile_jc_coarse",
                            note="first guess: 1762.5 x 0.905-0.921 (the cube's and seed tile's fine/coarse); "
-                                "sessions 19-20: 1659.4 m/s (1575, 1650 held; 1668.75, 1687.5, 1725 perforated)"),
-    # the sensitivity searches' ranges: session 17's (first guesses from the 1200 m/s runs by
-    # tools/studies/lambert_jonas_estimate.py; the cut-off's widened once, to 910)
+                                "revision 2: 1659.4 m/s (1575, 1650 held; 1668.75, 1687.5, 1725 perforated)"),
+    # the sensitivity searches' ranges (docs/studies/sensitivity.md): first guesses from the
+    # 1200 m/s runs by tools/studies/lambert_jonas_estimate.py (the cut-off's widened once, to 910)
     "tile_seed_coarse_l0.8": Search("scenes/tile.xml", "0.45 mm", "1088.89:1111.11 m/s",
                                     _both_steels("failure_length", "0.8 mm"),
-                                    note="session 17: 1100.0 m/s"),
+                                    note="revision 2: 1100.0 m/s"),
     "tile_seed_coarse_l2.4": Search("scenes/tile.xml", "0.45 mm", "1125:1175 m/s",
                                     _both_steels("failure_length", "2.4 mm"),
-                                    note="session 17: 1162.5 m/s"),
+                                    note="revision 2: 1162.5 m/s"),
     "tile_seed_coarse_no_cutoff": Search("scenes/tile.xml", "0.45 mm", "960:1010 m/s",
                                          _both_steels("failure_triaxiality_cutoff", "-inf"),
-                                         note="session 17: 947.5 m/s"),
+                                         note="revision 2: 947.5 m/s"),
     "tile_seed_coarse_friction0.1": Search("scenes/tile.xml", "0.45 mm", "1111.11:1133.33 m/s",
                                            ("--set", "solver.contact_friction=0.1"),
-                                           note="session 17: 1122.2 m/s"),
+                                           note="revision 2: 1122.2 m/s"),
 }
 
 
