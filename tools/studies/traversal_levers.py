@@ -126,6 +126,13 @@ def list_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
         out[i] = total
 
 
+def _record() -> dict:
+    """The command, the machine and the code a results file was made with."""
+    from taichi_sph.output.provenance import machine_description, run_on
+    return {"command": "python " + " ".join(sys.argv), "machine": machine_description(),
+            "run_on": run_on(), "load_average": list(os.getloadavg())}
+
+
 def _timed(function, calls):
     function()
     ti.sync()
@@ -226,8 +233,9 @@ def main(argv=None):
               f"{row['ns_per_pair']:8.2f} {row.get('build_ms', float('nan')):9.2f} "
               f"{row['bytes_per_particle']:10.0f} {row['sum_error']:8.1e}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"n": sim.n, "dx": args.dx, "h_factor": args.h_factor,
-                                               "threads": os.cpu_count(), "rows": rows}, indent=1))
+        Path(args.json).write_text(json.dumps(dict(_record(), n=sim.n, dx=args.dx,
+                                                   h_factor=args.h_factor, threads=os.cpu_count(),
+                                                   rows=rows), indent=1))
 
 
 def schedule(args):
@@ -270,8 +278,8 @@ def schedule(args):
                      "steps_per_build": steps / count})
         print(f"{skin:11g} {rule:>9} {count:7d} {steps / count:16.2f}")
     if args.json:
-        Path(args.json).write_text(json.dumps({"scene": args.schedule, "dx": args.dx,
-                                               "n": sim.n, "rows": rows}, indent=1))
+        Path(args.json).write_text(json.dumps(dict(_record(), scene=args.schedule, dx=args.dx,
+                                                   n=sim.n, rows=rows), indent=1))
 
 
 if __name__ == "__main__":
