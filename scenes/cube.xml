@@ -21,7 +21,7 @@
     plastic strain D1); set model="johnson-cook" on both materials for the seed's LS-DYNA model.
   - end time 101 us: impact at gap / speed = 1 mm / 1150 m/s = 0.87 us, and physics.md §6
     (revision 2) judges a plate outcome no earlier than 100 us after impact (the seed's SPH
-    figures stop at 51.8 us). Until issue 16 the end time was 60 us.
+    figures stop at 51.8 us).
 -->
 <scene name="cube">
   <solver scheme="hybrid" beta="0.5" end_time="101 us" cfl="0.3" h_factor="1.3"

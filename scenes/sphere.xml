@@ -17,7 +17,7 @@
   - materials: the seed's model (Murnaghan + von Mises yield = Johnson-Cook A, failure at D1);
   - end time 102 us: impact at gap / speed = 1 mm / 925 m/s = 1.08 us, and physics.md §6
     (revision 2) judges a plate outcome no earlier than 100 us after impact (the seed's
-    figures show the perforated plate at 56 us and stop at 65 us). Until issue 16: 70 us.
+    figures show the perforated plate at 56 us and stop at 65 us).
 -->
 <scene name="sphere">
   <solver scheme="hybrid" beta="0.5" end_time="102 us" cfl="0.3" h_factor="1.3"

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 SCHEMES = ("hybrid", "riemann", "viscosity")
 MODELS = ("seed", "johnson-cook")
 LEVELS = ("coarse", "fine")        # what a campaign runs unless --level says otherwise
-ALL_LEVELS = LEVELS + ("third",)   # third: the finer level of issue 16 (cube: ~1 h on 2 threads; tile: GPU-sized)
+ALL_LEVELS = LEVELS + ("third",)   # third: finer than fine (cube ~1 h on 2 threads; tile GPU-sized)
 DEFAULT = ("hybrid", "seed")
 
 

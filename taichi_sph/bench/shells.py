@@ -50,23 +50,23 @@ BULK = YOUNG / (3.0 * (1.0 - 2.0 * POISSON))
 SHEAR = YOUNG / (2.0 * (1.0 + POISSON))
 C0 = math.sqrt(BULK / DENSITY)
 
-# ---------------------------------------------------------------- the targets (issue "Solver core")
+# ---------------------------------------------------------------- the targets (docs/performance.md)
 PYSPH_REFERENCE = 1.0e5      # particle-steps/s, PySPH 1.0b2 elastic-solid scheme, 2-core CPU, h = 1.5 dx
 CPU_TARGETS = {"classic": 5.0e5, "hybrid": 3.0e5}   # particle-steps/s, predictor-corrector, CPU
 MEMORY_TARGET = 400.0        # device bytes per particle, f32
-GPU_TARGET = ("hybrid", "f32", 3.0e8)  # H100, dx = 0.0005 (~2.5M): issue 19 (the solver-core issue had 1e8)
+GPU_TARGET = ("hybrid", "f32", 3.0e8)  # H100, dx = 0.0005 (~2.5M particles)
 TARGET_H_FACTOR = 1.5        # the h of the PySPH reference figure
 
 HEADER = f"""\
 taichi_sph benchmark: 3D collision of two hollow elastic spheres (inner 0.03 m, outer 0.04 m,
 cubic lattice of spacing dx; rho0 = 1, E = 1e7, nu = 0.3975, Murnaghan n = 1, no yield;
 each sphere at 0.059 c0 = {SPEED_FRACTION * C0:.1f} m/s towards the other along x).
-Reference and targets (issue "Solver core"):
+Reference and targets (docs/performance.md):
   PySPH 1.0b2 elastic-solid scheme, 2-core CPU, h = 1.5 dx: about {PYSPH_REFERENCE:.1e} particle-steps/s
   CPU, default predictor-corrector integrator: classic >= {CPU_TARGETS['classic']:.0e}, \
 hybrid >= {CPU_TARGETS['hybrid']:.0e} particle-steps/s
   memory: <= {MEMORY_TARGET:.0f} device bytes per particle in f32
-  GPU (H100, --dx 0.0005, ~2.5M particles; issue 19): hybrid f32 >= {GPU_TARGET[2]:.0e} particle-steps/s
+  GPU (H100, --dx 0.0005, ~2.5M particles): hybrid f32 >= {GPU_TARGET[2]:.0e} particle-steps/s
 particle-steps/s = particles * timed steps / seconds (set-up and warm-up, hence compile time,
 excluded). neigh = mean neighbours per particle at the end; dev B/p = sim.memory_bytes() / n;
 RSS B/p = peak process RSS (ru_maxrss) / n, which at small n is dominated by the fixed cost of

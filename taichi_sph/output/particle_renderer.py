@@ -65,7 +65,7 @@ class View:
 
 # the particle arrays a frame reads (plastic_strain: the array the field's eps_p is read from,
 # fields.strain_array; internal_energy: the one its e and temperature are, fields.energy_array),
-# and the drawn slots it writes: argument packs (issue 17)
+# and the drawn slots it writes: argument packs
 DrawnParticles = ti.types.argpack(
     position=ti.types.ndarray(ndim=1), velocity=ti.types.ndarray(ndim=1),
     density=ti.types.ndarray(ndim=1), pressure=ti.types.ndarray(ndim=1),

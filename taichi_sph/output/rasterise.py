@@ -1,5 +1,5 @@
 """Frames drawn by Taichi kernels on the simulation's own device: each particle a shaded sphere
-(a disk of pixels with a sphere's depth and normal), no Vulkan needed (issue 19).
+(a disk of pixels with a sphere's depth and normal), no Vulkan needed.
 
 Why: on a machine without a GPU, GGUI draws on Mesa's software Vulkan (lavapipe), whose
 particle pipeline shades every covered pixel of every drawn sprite before the depth test (the

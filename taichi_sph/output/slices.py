@@ -156,7 +156,7 @@ def _stress_channels(pressure, s):
                       ti.sqrt(1.5 * ss)])
 
 
-# the particle arrays a slice reads (one pack: issue 17)
+# the particle arrays a slice reads (one argument pack)
 SampledParticles = particle_argpack(("position", "velocity", "density", "mass", "pressure",
                                      "deviatoric_stress", "smoothing_length", "material",
                                      "failed", "beta", "internal_energy", "thermal_energy",
@@ -275,7 +275,7 @@ class Sampler:
         for name in GRID_ARRAYS:
             self._grid[name] = getattr(g, name)
         # the grid was binned at the last rate evaluation: particles moved <= ~cfl h since
-        # (and an adaptive h may have grown: the reach follows today's largest h)
+        # (and an adaptive h may have grown: the reach follows the largest h now)
         reach = 2.0 * sim.max_smoothing_length * (1.0 + 0.5 * max(sim.settings.cfl, 0.0))
         interpolate_kernel(int(groups), self.count, self.probes, self._particles,
                            sim.rank if sim.processes.decomposed else -1, sim.model.table,

@@ -1,4 +1,4 @@
-"""How big a run will be, known before any particle exists (issue 15): the particle count
+"""How big a run will be, known before any particle exists: the particle count
 estimated from the geometry and dx, the host and device memory that count needs, what this
 machine has, and the refusal (exit 2) when it does not fit or cannot be indexed.
 

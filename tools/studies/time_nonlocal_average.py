@@ -10,7 +10,7 @@ cells per particle) of the damage grid (neighbours.NeighbourGrid settings; the s
 those of defaults.NEIGHBOURS: 1, 1). Each line: the grid's cell edge and cells, ms per average,
 particles with a nonzero average, and the largest difference from the first variant relative
 to the largest average (the sums run in another order: round-off). First, how far the solver's
-damage grid's cell order is from the slot order its gathers read (session 17)."""
+damage grid's cell order is from the slot order its gathers read."""
 from __future__ import annotations
 
 import argparse

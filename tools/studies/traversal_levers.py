@@ -1,5 +1,5 @@
 """The neighbour traversal's levers, measured on the benchmark's shells (docs/studies/
-performance_traversal.md; issue 36): candidates per accepted pair and the cost of the pair loop's
+performance_traversal.md): candidates per accepted pair and the cost of the pair loop's
 floor over (a) the dense grid of the solver (cells of edge 2h / cells_per_support, the row
 stencil of neighbours.py) and (b) a cached neighbour list (Verlet list) of radius
 2h_max (1 + skin), built from that grid and read in the grid's order.
