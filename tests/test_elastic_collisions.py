@@ -6,9 +6,10 @@ dissipates or creates energy there (yield far above the contact stress), so:
 - the kinetic energy never exceeds its initial value by more than 1e-3 (revision 2's classic
   contact created energy: 1.033 KE0 for the cubes at 0.3 mm, tools/studies/elastic_collisions.py),
   restitution <= 1, and momentum is kept to round-off;
-- |dE|/E0 <= 1e-3, and the stricter targets of issue 34, which not every scheme meets yet:
-  restitution >= 0.9 for the flat-faced blocks and min particle e >= -1e-6 v0^2. Where a scheme
-  is measured to miss one, its case is a strict xfail naming the measured value (theory.md §6.7,
+- |dE|/E0 <= 1e-3, and two stricter targets, which not every scheme meets yet: restitution
+  >= 0.9 for the flat-faced blocks (physics.md §3.5) and min particle e >= -1e-6 v0^2 (e >= 0
+  up to the time-integration error, theory.md §6.6). Where a scheme is measured to miss one,
+  its case is a strict xfail naming the measured value (theory.md §6.7,
   docs/studies/numerics_elastic_collisions.md): it fails the suite the day the scheme starts to
   meet it.
 """
@@ -49,8 +50,9 @@ def test_no_energy_is_created_and_momentum_is_kept(shape, scheme):
 @pytest.mark.parametrize("scheme", SCHEMES)
 @pytest.mark.parametrize("shape", CASES)
 def test_total_energy_is_conserved(shape, scheme):
-    """|dE|/E0 <= 1e-3 (issue 34); the classic scheme misses it on the head-on cubes and the
-    wall, either rule (measured 1.2e-3 and 1.3e-3 at 0.5 mm; 5.5e-3 for the cubes at 0.3 mm)."""
+    """|dE|/E0 <= 1e-3 (nothing dissipates here); the classic scheme misses it on the head-on
+    cubes and the wall, either rule (measured 1.2e-3 and 1.3e-3 at 0.5 mm; 5.5e-3 for the cubes
+    at 0.3 mm)."""
     met = abs(collision(shape, scheme)["energy_error"]) <= 1.0e-3
     if scheme == "classic" and shape in ("cube", "wall", "wall-mirror"):   # a strict xfail
         assert not met, "the classic scheme meets the target now: drop this exception"
@@ -66,8 +68,8 @@ FLAT_MISSES = {"riemann": "measured restitution -0.06: the cubes stop before tou
 @pytest.mark.parametrize("scheme", [
     pytest.param(s, marks=_miss(FLAT_MISSES[s])) if s in FLAT_MISSES else s for s in SCHEMES])
 def test_flat_faced_blocks_rebound(scheme):
-    """Issue 34's target: restitution >= 0.9 for flat-faced blocks (10 particles across there;
-    6 here, which the classic scheme meets)."""
+    """physics.md §3.5's target: restitution >= 0.9 for flat-faced blocks (10 particles across
+    there; 6 here, which the classic scheme meets)."""
     row = collision("cube", scheme)
     assert 0.9 <= row["restitution"] <= 1.0, row
 
@@ -79,8 +81,9 @@ E_MISSES = {"classic": "measured min e / v0^2 = -0.25", "viscosity": "measured -
 @pytest.mark.parametrize("scheme", [
     pytest.param(s, marks=_miss(E_MISSES[s])) if s in E_MISSES else s for s in SCHEMES])
 def test_no_particle_energy_goes_negative(scheme):
-    """min particle e >= -1e-6 v0^2 over the head-on collision (issue 34): the Riemann form's
-    energy equation is each particle's own stress power plus a heat >= 0; the classic form's
+    """min particle e >= -1e-6 v0^2 over the head-on collision (e >= 0 up to the
+    time-integration error, theory.md §6.6): the Riemann form's energy equation is each
+    particle's own stress power plus a heat >= 0; the classic form's
     (theory.md §5.1, §6.2) gives each particle half of each pair's work, which can be negative
     where its neighbours' stresses exceed its own."""
     assert collision("cube", scheme)["e_min_over_v2"] >= -1.0e-6

@@ -1,8 +1,8 @@
 """Equations of state (theory.md §3.2) against NumPy references written from the formulas, and
 the thermodynamic sound speed c^2 = dp/drho|_e + (p/rho^2) dp/de|_rho against finite
 differences of the pressure. Tillotson (1962) with the aluminium constants of Melosh (1989);
-Murnaghan; Mie-Grueneisen as corrected in physics.md revision 2 (the compression branch is
-an expected failure until issue 16 implements it) with the seed's steel constants."""
+Murnaghan; Mie-Grueneisen as corrected in physics.md revision 2, its compression branch
+included, with the seed's steel constants."""
 import numpy as np
 import pytest
 import taichi as ti

@@ -1,4 +1,4 @@
-"""A run's size before its particles exist (issue 15): the particle count estimated from the
+"""A run's size before its particles exist: the particle count estimated from the
 geometry, the memory it needs, the refusal (exit 2, before any lattice) when the machine has
 less or the count is past Taichi's int32 indices, and --allow-large."""
 import math

@@ -1,4 +1,4 @@
-"""Wall time per phase (solver/phases.py; summary.json's wall_seconds_by_phase, issue 19):
+"""Wall time per phase (solver/phases.py; summary.json's wall_seconds_by_phase):
 nested phases are exclusive, and a run's phases and outputs add up to its wall time."""
 import json
 import os

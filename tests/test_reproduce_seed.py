@@ -26,7 +26,7 @@ def test_experiment_matches_its_scene(name):
     assert experiment.target in {b.name for b in scene.bodies}
     assert max(experiment.figure_times_us) * 1e-6 <= scene.solver.end_time
     coarse, fine = (parse_quantity(experiment.levels[k], "length") for k in ("coarse", "fine"))
-    assert coarse >= 1.5 * fine * (1 - 1e-9)          # the issue's "at least 1.5x finer"
+    assert coarse >= 1.5 * fine * (1 - 1e-9)          # fine at least 1.5x finer than coarse
 
 
 # the authoritative spec lives in shared/ beside the clone (CI has it; a user's clone may not)
@@ -159,7 +159,7 @@ def test_campaigns_side_by_side_keep_each_others_records(tmp_path):
 @pytest.mark.parametrize("name", [n for n, e in sorted(reproduce_seed.EXPERIMENTS.items())
                                   if "third" in e.levels])
 def test_the_third_level_keeps_whole_fragment_layers(name):
-    """The third level (issue 16, target 2) is at least 1.5x finer than `fine`, and its fragment
+    """The third level is at least 1.5x finer than `fine`, and its fragment
     is made of whole layers: the same fragment volume (count x dx^3) as at the fine level."""
     experiment = reproduce_seed.EXPERIMENTS[name]
     volumes = {}

@@ -3,7 +3,7 @@ tools/reproduce_seed.py: the 1.5 g steel 20 cube at 1150 m/s must perforate the 
 plate, as in the experiment and LS-DYNA (the seed, section 5.1). The scene file is the bundled
 one with its frames and slices removed (they change nothing in the solution) and dx = 0.576 mm
 (10 cube layers, 13 725 particles in the quarter model; 460 s on 2 cores shared with other
-work, load about 6). It runs to the scene's end time, 101 us: theory.md §9.3 judges a plate
+work). It runs to the scene's end time, 101 us: theory.md §9.3 judges a plate
 outcome no earlier than 100 us after impact, and a perforation seen earlier is not the outcome
 (the Johnson-Cook cube at 1200 m/s at 0.24 mm was perforated in its 30 and 35 us dumps and held
 from 40 us on: docs/studies/v50_searches.md, "Result: revision 2").

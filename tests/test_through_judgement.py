@@ -54,11 +54,11 @@ def judged(state):
 
 
 def test_drifting_plate_with_its_lining_and_fragment_behind_the_old_rear_face_is_not_perforated():
-    """The defect of issue 34: the plate of `lodged_state` drifting rigidly at 30 m/s along n.
-    Its failed lining and the lodged fragment now lie behind the rear face of t = 0 (up to
-    8.5 dx) and move away from where the plate was (+30 m/s absolute), but not beyond the
-    plate's rear face now (9 dx) and not away from the plate (0 m/s relative): not perforated,
-    as the same state at rest is not."""
+    """A plate's drift is no perforation: the plate of `lodged_state` drifting rigidly at
+    30 m/s along n. Its failed lining and the lodged fragment now lie behind the rear face of
+    t = 0 (up to 8.5 dx) and move away from where the plate was (+30 m/s absolute), but not
+    beyond the plate's rear face now (9 dx) and not away from the plate (0 m/s relative): not
+    perforated, as the same state at rest is not."""
     at_rest, moving = judged(lodged_state()), judged(drifted(lodged_state(), DRIFT))
     assert at_rest["hole_diameter"] > 0 and moving["hole_diameter"] > 0   # the lining has failed
     assert at_rest["perforated"] is False

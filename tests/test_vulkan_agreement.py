@@ -1,7 +1,7 @@
 """The GPU path on a GPU backend: `--arch vulkan` on Mesa's software Vulkan (lavapipe, the CI's
 driver) runs 200 steps of the README's cube at 1.5 mm (692 particles; the fragment meets the
 plate at ~0.9 µs, so the steps include contact and plastic flow) and agrees with the CPU run of
-the same case to f32 round-off growth (issue 19, "The GPU path").
+the same case to f32 round-off growth.
 
 What it compares against: the CPU reference run (tools/gpu_agreement.py, each arch in its own
 process), not physics. On Vulkan the pair loop is the unbatched one GPUs take, compiled to
