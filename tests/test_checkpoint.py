@@ -374,7 +374,7 @@ def test_resume_refuses_a_checkpoint_written_without_plastic_work(tmp_path, caps
     traceback) instead of continuing with a temperature and an energy budget from nothing."""
     out = tmp_path / "out"
     assert _run(_scene_file(tmp_path), out, max_steps=2) == 0
-    assert checkpoint.FORMAT == 3
+    assert checkpoint.FORMAT == 4
     saved = checkpoint.load(out)
     assert {"plastic_work", "thermal_energy"} <= set(saved.arrays)
     assert "energy_history" in saved.meta

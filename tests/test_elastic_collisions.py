@@ -25,10 +25,11 @@ SPEED = 10.0
 
 
 @functools.lru_cache(maxsize=None)
-def collision(shape, scheme, energy_split="half"):
+def collision(shape, scheme, energy_split=None):
+    """The tool's row of one collision (energy_split: None for the default, own-stress)."""
     tool = tool_module("elastic_collisions")
     options = ("solver.contact_friction=0.3",)
-    if energy_split != "half":
+    if energy_split is not None:
         options += (f"solver.energy_split={energy_split}",)
     return tool.run(shape, 0.5e-3, SPEED, scheme, 15.0e-6, 15, options)
 
@@ -74,37 +75,30 @@ def test_flat_faced_blocks_rebound(scheme):
     assert 0.9 <= row["restitution"] <= 1.0, row
 
 
-E_MISSES = {"classic": "measured min e / v0^2 = -0.25", "viscosity": "measured -0.24",
-            "hybrid": "measured -0.21"}
+E_MISSES = {"classic": "measured min e / v0^2 = -8.7e-4 (its |dE|/E0 is 1.2e-3: the time "
+                       "integration's error)"}
 
 
 @pytest.mark.parametrize("scheme", [
     pytest.param(s, marks=_miss(E_MISSES[s])) if s in E_MISSES else s for s in SCHEMES])
 def test_no_particle_energy_goes_negative(scheme):
-    """min particle e >= -1e-6 v0^2 over the head-on collision (e >= 0 up to the
-    time-integration error, theory.md §6.6): the Riemann form's energy equation is each
-    particle's own stress power plus a heat >= 0; the classic form's
-    (theory.md §5.1, §6.2) gives each particle half of each pair's work, which can be negative
-    where its neighbours' stresses exceed its own."""
+    """min particle e >= -1e-6 v0^2 over the head-on collision: each particle's e takes the work
+    of its own stress (the Riemann form's stress power plus a heat >= 0; the classic form under
+    the default energy_split="own-stress", theory.md §5.1), so the reversible elastic
+    compression of the collision leaves no particle below zero."""
     assert collision("cube", scheme)["e_min_over_v2"] >= -1.0e-6
 
 
-OWN_STRESS_MISSES = {"classic": "measured min e / v0^2 = -8.7e-4 (its |dE|/E0 is 1.2e-3: the "
-                                "time integration's error)"}
-
-
-@pytest.mark.parametrize("scheme", [
-    pytest.param(s, marks=_miss(OWN_STRESS_MISSES[s])) if s in OWN_STRESS_MISSES else s
-    for s in ("classic", "viscosity", "hybrid")])
-def test_no_particle_energy_goes_negative_with_the_own_stress_split(scheme):
-    """The same bound under <solver energy_split="own-stress"> (theory.md §5.1): each particle's
-    e takes the work of its own stress, so the reversible elastic compression of the collision
-    leaves no particle below zero (the Riemann scheme has no classic half: unchanged). The
-    totals are those of the half split: the split moves energy between the two particles of a
-    pair, never in or out."""
-    own, half = collision("cube", scheme, "own-stress"), collision("cube", scheme)
+@pytest.mark.parametrize("scheme", ["classic", "viscosity", "hybrid"])
+def test_the_half_split_moves_energy_between_particles_and_nothing_else(scheme):
+    """energy_split="half" (physics.md §3.1's form) gives each particle half of each pair's
+    work: the same totals as the default (energy error and kinetic energy kept), but interior
+    particles whose neighbours carry more stress lose energy they never had (theory.md §6.6:
+    measured min e / v0^2 = -0.25, -0.24, -0.21 for classic, viscosity, hybrid)."""
+    own, half = collision("cube", scheme), collision("cube", scheme, "half")
     assert abs(own["energy_error"] - half["energy_error"]) <= 1.0e-6, (own, half)
-    assert own["e_min_over_v2"] >= -1.0e-6, own
+    assert abs(own["kinetic_kept"] - half["kinetic_kept"]) <= 1.0e-6, (own, half)
+    assert half["e_min_over_v2"] < -0.1 < own["e_min_over_v2"], (own, half)
 
 
 def test_the_godunov_reference_of_the_elastic_step_loses_less_with_order_and_resolution():

@@ -42,13 +42,18 @@ from taichi_sph.solver.state import LAYOUT
 # 3: physics.md revision 3's temperature from plastic work (plastic_work and thermal_energy in
 # LAYOUT; <solver temperature> in the resolved scene; the energy history in the manifest). A
 # format-2 state has no plastic work: its temperature and energy budget cannot be continued.
-FORMAT = 3
+# 4: <solver energy_split> (default own-stress, theory.md §5.1) in the resolved scene. A format-3
+# state holds energies split half and half between the particles of a pair.
+FORMAT = 4
 # why a checkpoint of an older format cannot be resumed, by format
 OLDER_FORMATS = {
     1: "it was written before physics.md revision 2 (no damage state, bodies welded)",
     2: "it was written by format 2, without plastic work (no plastic_work or thermal_energy "
        "state: physics.md revision 3 takes the temperature from the plastic work, §1, and "
        "reports the energy budget, §3.5)",
+    3: "it was written by format 3, whose particles' energies were split half and half between "
+       "the two particles of each pair (the default is now each particle's own stress work, "
+       "<solver energy_split=\"own-stress\">, docs/theory.md §5.1)",
 }
 FOLDER = "checkpoint"
 MANIFEST = "manifest.json"

@@ -48,12 +48,13 @@ SOLVER = {
                                      # constant: h_i = h_factor dx_i for the whole run (revision 1)
     "h_min_factor": 0.5,           # adaptive h >= h_min_factor h_factor dx_i (theory.md §2.5 default)
     "h_max_factor": 3.0,           # adaptive h <= h_max_factor h_factor dx_i (theory.md §2.5 default)
-    "energy_split": "half",        # how an ordinary pair's stress work divides between its particles in the
-                                   # classic form (classic, viscosity, hybrid's classic half): half: each half
-                                   # of it (theory.md §5.1, physics.md §3.1); own-stress: each the work of its
-                                   # own stress, de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2) grad W (the form
-                                   # of the continuity equation: Monaghan 1992 eq. 2.23; Gray, Monaghan &
-                                   # Swift 2001), which keeps e of a reversible elastic cycle >= 0
+    "energy_split": "own-stress",  # how an ordinary pair's stress work divides between its particles in the
+                                   # classic form (classic, viscosity, hybrid's classic half): own-stress: each
+                                   # the work of its own stress, de_i = -m_k (u_i - u_k).(sigma_i/rho_i^2) grad W
+                                   # (the form of the continuity equation: Monaghan 1992 eq. 2.23; Gray,
+                                   # Monaghan & Swift 2001), which keeps e of a reversible elastic cycle >= 0;
+                                   # half: each half of it (physics.md §3.1), which leaves interior particles
+                                   # below e = 0. Same totals, same seed outcomes (theory.md §5.1)
     "temperature": "plastic-work",  # T of Johnson-Cook strength and damage (theory.md §3.6):
                                     # plastic-work: T = T0 + taylor_quinney/c_v int sigma_eq d eps_p / rho;
                                     # internal-energy: revision 2's T = T_room + (e - e0)/c_v

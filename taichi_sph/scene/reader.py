@@ -269,9 +269,6 @@ def resolved_xml(scene: SceneDescription, root: Node, values: dict, built: dict)
     # damage_interval only where it is not 1 (every step: the schedule before it existed)
     if scene.solver.damage_interval == 1:
         unused = unused | {"damage_interval"}
-    # energy_split only where it is not the default half split (likewise)
-    if scene.solver.energy_split == "half":
-        unused = unused | {"energy_split"}
     out.add(Node("solver", _attributes(schema["solver"].attributes, [
         (f.name, getattr(scene.solver, f.name)) for f in dataclasses.fields(scene.solver)
         if f.name in schema["solver"].attributes and f.name not in unused])))

@@ -88,7 +88,9 @@ def closest_approach(state):
     return float(d.min())
 
 
-def run(shape, dx, speed, scheme, end_time, samples, overrides):
+def run(shape, dx, speed, scheme, end_time, samples, overrides, history=None):
+    """One collision: its row (below); with `history` a list, (t, KE/KE0, normal relative speed,
+    closest approach / dx) at each sample is appended to it."""
     text = scene_text(shape, dx, speed, scheme, end_time)
     sim = Simulation(load_scene_string(text, overrides=overrides), arch="cpu")
     state = sim.read_state()
@@ -105,6 +107,9 @@ def run(shape, dx, speed, scheme, end_time, samples, overrides):
         ke_max = max(ke_max, kinetic(state))
         e_min = min(e_min, float(state["internal_energy"].min()))
         closest = min(closest, closest_approach(state))
+        if history is not None:
+            history.append((float(t), kinetic(state) / ke0, float(normal_speed(state)),
+                            closest_approach(state) / dx))
     separation = normal_speed(state)
     momentum = (state["mass"][:, None] * state["velocity"]).sum(axis=0)
     scale = float((state["mass"] * speed).sum())
@@ -126,12 +131,19 @@ def main(argv=None):
     parser.add_argument("--schemes", nargs="+", default=["classic", "riemann", "viscosity", "hybrid"])
     parser.add_argument("--set", action="append", default=[], metavar="NAME.ATTRIBUTE=VALUE")
     parser.add_argument("--json", action="store_true", help="one JSON object per line")
+    parser.add_argument("--history", action="store_true",
+                        help="also print KE/KE0, the relative normal speed and the closest "
+                             "approach at each sample")
     args = parser.parse_args(argv)
     dx = parse_quantity(args.dx, "length")
     speed = parse_quantity(args.speed, "velocity")
     end = parse_quantity(args.end_time, "time")
     for scheme in args.schemes:
-        row = run(args.shape, dx, speed, scheme, end, args.samples, args.set)
+        history = [] if args.history else None
+        row = run(args.shape, dx, speed, scheme, end, args.samples, args.set, history)
+        for t, ke, relative, gap in history or ():
+            print(f"  {scheme:9s} t {t * 1e6:7.2f} us  KE/KE0 {ke:.3f}  relative speed "
+                  f"{relative:7.2f} m/s  closest {gap:.2f} dx", flush=True)
         if args.json:
             print(json.dumps(row), flush=True)
         else:
