@@ -22,6 +22,8 @@ PAGES = {"docs/validation.md": 5, "docs/performance.md": 2, "docs/results.md": 6
          "docs/studies/performance_pair_loop_floor.md": 1,
          "docs/studies/performance_pysph_side_by_side.md": 1,
          "docs/studies/performance_traversal.md": 1,
+         "docs/studies/energy_split.md": 1,
+         "docs/studies/numerics_damage_interval.md": 1,
          "docs/studies/performance_runs_against_benchmark.md": 3,
          "docs/studies/validation_taylor_anvil.md": 2,
          "docs/studies/validation_taylor_convergence.md": 1,
