@@ -107,7 +107,8 @@ def _stress_matrices(state):
 
 
 def brute_force_classic(state, body):
-    """Neighbour counts and theory.md §5.1 rates over all pairs within 2 h_ik (h_ik the mean),
+    """Neighbour counts and theory.md §5.1 rates over all pairs within 2 h_ik (h_ik the mean;
+    de_i of the default own-stress split, -m_k (u_i - u_k).(sigma_i/rho_i^2) grad W),
     real neighbours and the ghosts of the symmetry plane; pairs of different bodies (`body`:
     each particle's body) in the classic contact form of theory.md §6.2:
     A = min(sigma^R_i, 0)/rho_i^2 + min(sigma^R_k, 0)/rho_k^2, du_i = m_k A |W'| e_R,
@@ -139,7 +140,9 @@ def brute_force_classic(state, body):
         rel = u[:, None, :] - u_k[None, :, :]
         force = np.einsum("ikab,ikb->ika", a[:, None] + a_k[None, :], grad)
         drho_pair = np.einsum("ikc,ikc->ik", rel, grad)         # (u_i - u_k).grad W = -w |W'|
-        e_pair = -0.5 * np.einsum("ika,ika->ik", rel, force)
+        # each particle its own stress's work (the default energy_split="own-stress", §5.1)
+        own = np.einsum("iab,ikb->ika", a, grad)
+        e_pair = -np.einsum("ika,ika->ik", rel, own)
         # the contact pairs (revision 3)
         w = np.einsum("ikc,ikc->ik", u_k[None, :, :] - u[:, None, :], e)
         sr_i = np.einsum("ika,iab,ikb->ik", e, sigma, e)
