@@ -56,4 +56,6 @@ COMMITTED = {
     "tile/coarse/hybrid/seed": "docs/results/tile_coarse_rev3/summary.json",
     "sphere/coarse/hybrid/seed": "docs/results/sphere_coarse_rev3/summary.json",
     "satellite/coarse/hybrid/seed": "docs/results/satellite_coarse_rev3/summary.json",
+    "cube/fine/hybrid/seed": "docs/results/cube_fine_rev3/summary.json",
+    "sphere/fine/hybrid/seed": "docs/results/sphere_fine_rev3/summary.json",
 }
