@@ -58,4 +58,5 @@ COMMITTED = {
     "satellite/coarse/hybrid/seed": "docs/results/satellite_coarse_rev3/summary.json",
     "cube/fine/hybrid/seed": "docs/results/cube_fine_rev3/summary.json",
     "sphere/fine/hybrid/seed": "docs/results/sphere_fine_rev3/summary.json",
+    "satellite/fine/hybrid/seed": "docs/results/satellite_fine_rev3/summary.json",
 }
