@@ -66,12 +66,13 @@ def _census_kernel():
     return traversal_census
 
 
-def traversal_counts(sim) -> dict:
-    """The pair loop's traversal of the real particles on the current grid (the census kernel
-    above): candidates visited, pairs accepted (within 2 h_ik), their ratio."""
+def traversal_counts(sim, grid=None) -> dict:
+    """The pair loop's traversal of the real particles on `grid` (default the run's current one,
+    sim.grid; either built with reordering; the census kernel above): candidates visited, pairs
+    accepted (within 2 h_ik), their ratio."""
     from taichi_sph.solver import runtime
     import taichi as ti
-    grid, s = sim.grid, sim.state
+    grid, s = grid or sim.grid, sim.state
     counts = runtime.ndarray(ti.i64, 2)
     _census_kernel()(sim.n, s.position, s.smoothing_length, grid.grid_real,
                                 grid.grid_int, grid.cell_start, counts)

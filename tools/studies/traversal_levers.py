@@ -35,6 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 from taichi_sph.solver import runtime  # noqa: E402
 
 
+from taichi_sph.bench.timing import traversal_counts  # noqa: E402
 from taichi_sph.solver.kernel import kernel_derivative  # noqa: E402
 from taichi_sph.solver.neighbours import (NeighbourGrid, continuous_cell_coordinates,  # noqa: E402
                                          row_slots, row_slots_within, search_radius_cells,
@@ -54,16 +55,15 @@ def _rows_within(x, radius, grid_real: ti.template(), grid_int: ti.template()):
 def grid_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
                smoothing_length: ti.types.ndarray(ndim=1), grid_real: ti.types.ndarray(ndim=1),
                grid_int: ti.types.ndarray(ndim=1), cell_start: ti.types.ndarray(ndim=1),
-               out: ti.types.ndarray(ndim=1), counts: ti.types.ndarray(ndim=1)):
-    """The floor over the solver's grid traversal; counts = (candidates, accepted) per particle."""
+               out: ti.types.ndarray(ndim=1)):
+    """The floor over the solver's grid traversal (its candidates are counted by the bench's
+    census, bench/timing.traversal_counts)."""
     for i in range(n):
         x = position[i]
         h_i = smoothing_length[i]
         t = continuous_cell_coordinates(x, grid_real)
         y0, y1, z0, z1 = stencil_rows(t, grid_real, grid_int)
         total = 0.0
-        seen = 0
-        accepted = 0
         for cz in range(z0, z1 + 1):
             for cy in range(y0, y1 + 1):
                 begin, end = row_slots(t, cy, cz, grid_real, grid_int, cell_start)
@@ -71,13 +71,9 @@ def grid_floor(n: ti.i32, position: ti.types.ndarray(ndim=1),
                     offset = position[k] - x
                     r2 = offset.dot(offset)
                     support = h_i + smoothing_length[k]
-                    seen += 1
                     if r2 > 0.0 and r2 < support * support:
                         total += -kernel_derivative(ti.sqrt(r2), 0.5 * support)
-                        accepted += 1
         out[i] = total
-        counts[2 * i] = seen
-        counts[2 * i + 1] = accepted
 
 
 @ti.kernel
@@ -156,12 +152,11 @@ def measure_grid(sim, cps, calls):
     grid = NeighbourGrid(n, {"cells_per_support": cps})
     grid.build(s, sim.max_smoothing_length, reorder=True)
     out = runtime.ndarray(float, n)
-    counts = runtime.ndarray(ti.i32, 2 * n)
     seconds = _timed(lambda: grid_floor(n, s.position, s.smoothing_length, grid.grid_real,
-                                        grid.grid_int, grid.cell_start, out, counts), calls)
-    c = counts.to_numpy().reshape(-1, 2)
-    pairs = int(c[:, 1].sum())
-    return {"traversal": f"grid, cells of 2h/{cps}", "candidates_per_pair": float(c[:, 0].sum() / pairs),
+                                        grid.grid_int, grid.cell_start, out), calls)
+    census = traversal_counts(sim, grid)
+    pairs = census["pairs"]
+    return {"traversal": f"grid, cells of 2h/{cps}", "candidates_per_pair": census["candidates_per_pair"],
             "pairs": pairs, "ms": 1e3 * seconds, "ns_per_pair": 1e9 * seconds / pairs,
             "bytes_per_particle": 0.0}, _by_id(s, out, n)
 
